@@ -1,0 +1,74 @@
+"""Test harness.
+
+* The source tree is loaded as the package ``mocap_interp`` for bpy-free tests.
+* Blender tests use the *installed* extension (``bl_ext.user_default.mocap_interp``),
+  built and installed once per session with Blender's own tools; the Blender user
+  folder is a temporary directory, set before the first ``import bpy``.
+* Data from ``../shared`` skips when absent on a developer machine, fails in CI.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared"
+MOCAP = SHARED / "mocap"
+REFERENCE = SHARED / "reference"
+SAMPLES = ROOT / "samples"
+IN_CI = os.environ.get("CI", "").lower() == "true"
+
+# Keep Blender away from the user's own configuration (before any `import bpy`).
+os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_blender_user_")
+
+
+def _load_source_package():
+    if "mocap_interp" in sys.modules:
+        return sys.modules["mocap_interp"]
+    spec = importlib.util.spec_from_file_location(
+        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["mocap_interp"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+_load_source_package()
+
+# The four CMU clips: (skeleton, motion, frames).
+CMU_CLIPS = [
+    ("07-walk.asf", "07_05-walk.amc", 517),
+    ("09-run.asf", "09_06-run.amc", 141),
+    ("131-dance.asf", "131_04-dance.amc", 1086),
+    ("135-martialArts.asf", "135_06-martialArts.amc", 3261),
+]
+CMU_IDS = [amc.split("-")[0] for _, amc, _ in CMU_CLIPS]
+
+
+def need_shared(path: Path) -> Path:
+    """A file of ../shared: skip without it on a developer machine, fail in CI."""
+    if not path.exists():
+        msg = f"{path} is missing (../shared beside the clone holds the CMU clips and references)"
+        if IN_CI:
+            pytest.fail(msg + " — required when CI=true")
+        pytest.skip(msg)
+    return path
+
+
+@pytest.fixture(params=CMU_CLIPS, ids=CMU_IDS)
+def cmu_clip(request):
+    """(asf path, amc path, frame count) of each CMU clip in turn."""
+    asf, amc, frames = request.param
+    return need_shared(MOCAP / asf), need_shared(MOCAP / amc), frames
+
+
+@pytest.fixture
+def martial_arts():
+    return need_shared(MOCAP / "135-martialArts.asf"), need_shared(MOCAP / "135_06-martialArts.amc")
