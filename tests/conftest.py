@@ -72,3 +72,73 @@ def cmu_clip(request):
 @pytest.fixture
 def martial_arts():
     return need_shared(MOCAP / "135-martialArts.asf"), need_shared(MOCAP / "135_06-martialArts.amc")
+
+
+# --- Blender (the real bpy module) ------------------------------------------------
+
+EXTENSION_MODULE = "bl_ext.user_default.mocap_interp"
+
+
+def _import_bpy():
+    try:
+        import bpy
+    except ImportError as exc:  # a plain-Python run of the bpy-free tests
+        if IN_CI:
+            pytest.fail(f"bpy is required in CI: {exc}")
+        pytest.skip(f"bpy not installed: {exc}")
+    return bpy
+
+
+@pytest.fixture(scope="session")
+def extension_zip(tmp_path_factory):
+    """The extension zip, built and validated by Blender's own builder."""
+    _import_bpy()
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        import extension
+    finally:
+        sys.path.pop(0)
+    return extension.build(tmp_path_factory.mktemp("dist"))
+
+
+@pytest.fixture(scope="session")
+def installed_extension(extension_zip):
+    """The extension installed from its zip and enabled, as a user gets it."""
+    bpy = _import_bpy()
+    result = bpy.ops.extensions.package_install_files(
+        filepath=str(extension_zip), repo="user_default", enable_on_install=True
+    )
+    assert result == {"FINISHED"}, result
+    module = importlib.import_module(EXTENSION_MODULE)
+    assert module.__file__.startswith(os.environ["BLENDER_USER_RESOURCES"]), module.__file__
+    return module
+
+
+class InstalledExtension:
+    """The installed package; ``ext.compat``, ``ext.io_asf_amc.blender.armature``… import on access."""
+
+    def __init__(self, module):
+        self.module = module
+        self.__name__ = module.__name__
+
+    def __getattr__(self, name):
+        try:
+            return importlib.import_module(f"{self.__name__}.{name}")
+        except ModuleNotFoundError:
+            return getattr(self.module, name)
+
+    def sub(self, dotted: str):
+        """A submodule by dotted path, e.g. ``ext.sub("io_asf_amc.blender.armature")``."""
+        return importlib.import_module(f"{self.__name__}.{dotted}")
+
+
+@pytest.fixture
+def blender(installed_extension):
+    """``(bpy, ext)`` on an empty factory scene, with the installed extension enabled."""
+    bpy = _import_bpy()
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    import addon_utils
+
+    enabled = {mod.__name__ for mod in addon_utils.modules() if addon_utils.check(mod.__name__)[1]}
+    assert EXTENSION_MODULE in enabled, "the extension was disabled by the reset"
+    return bpy, InstalledExtension(installed_extension)
