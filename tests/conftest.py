@@ -142,3 +142,10 @@ def blender(installed_extension):
     enabled = {mod.__name__ for mod in addon_utils.modules() if addon_utils.check(mod.__name__)[1]}
     assert EXTENSION_MODULE in enabled, "the extension was disabled by the reset"
     return bpy, InstalledExtension(installed_extension)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests that use Blender get the ``blender`` marker (the version matrix runs only those)."""
+    for item in items:
+        if {"blender", "installed_extension", "extension_zip"} & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.blender)

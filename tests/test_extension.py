@@ -37,25 +37,35 @@ def test_register_unregister_register(blender):
     assert hasattr(bpy.types, PANEL)
     assert {name for name in dir(bpy.types)} == classes_before
     # menus are not duplicated by a second register
-    import_menu = getattr(bpy.types, "TOPBAR_MT_file_import")
-    draws = [f for f in getattr(import_menu.draw, "_draw_funcs", []) if "mocap_interp" in getattr(f, "__module__", "")]
+    import_menu = bpy.types.TOPBAR_MT_file_import
+    draws = [
+        f
+        for f in getattr(import_menu.draw, "_draw_funcs", [])
+        if "mocap_interp" in getattr(f, "__module__", "")
+    ]
     assert len(draws) == len(set(draws))
 
 
+BPY_FREE_IMPORT = """
+import importlib, importlib.util, pkgutil, sys
+sys.modules["bpy"] = None  # any `import bpy` now fails
+sys.modules["mathutils"] = None
+root = sys.argv[1]
+spec = importlib.util.spec_from_file_location(
+    "mocap_interp", root + "/__init__.py", submodule_search_locations=[root]
+)
+package = importlib.util.module_from_spec(spec)
+sys.modules["mocap_interp"] = package
+spec.loader.exec_module(package)
+for name in ("mocap_interp.io_asf_amc", "mocap_interp.interp"):
+    layer = importlib.import_module(name)
+    for info in pkgutil.iter_modules(layer.__path__):
+        if info.name != "blender":
+            importlib.import_module(name + "." + info.name)
+print("ok")
+"""
+
+
 def test_bpy_free_layers_import_without_bpy():
-    code = (
-        "import sys, importlib.util\n"
-        "sys.modules['bpy'] = None; sys.modules['mathutils'] = None\n"
-        f"spec = importlib.util.spec_from_file_location('mocap_interp', r'{ROOT / '__init__.py'}',"
-        f" submodule_search_locations=[r'{ROOT}'])\n"
-        "m = importlib.util.module_from_spec(spec); sys.modules['mocap_interp'] = m; spec.loader.exec_module(m)\n"
-        "import pkgutil, importlib\n"
-        "for pkg in ('mocap_interp.io_asf_amc', 'mocap_interp.interp'):\n"
-        "    p = importlib.import_module(pkg)\n"
-        "    for info in pkgutil.iter_modules(p.__path__):\n"
-        "        if info.name != 'blender':\n"
-        "            importlib.import_module(pkg + '.' + info.name)\n"
-        "print('ok')\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", BPY_FREE_IMPORT, str(ROOT)], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

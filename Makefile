@@ -1,0 +1,56 @@
+# mocap_interp — the two set-up commands are `make demo` and `make test`.
+# Each creates its virtual environment (pinned bpy + requirements/dev.txt) on first use.
+
+PYTHON ?= python3
+BPY ?= 5.0.1
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-bpy-$(BPY)
+# The version matrix (make test-all): latest 4.2 LTS and 4.5 LTS besides $(BPY).
+MATRIX := 4.2.23 4.5.15
+
+.PHONY: demo test test-all test-blender lint format zip validate bench videos report clean
+
+$(STAMP): requirements/dev.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check bpy==$(BPY) -r requirements/dev.txt
+	touch $@
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/python tools/demo.py --out out/demo
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
+
+validate: $(STAMP)
+	$(BIN)/python tools/extension.py validate
+
+zip: $(STAMP)
+	$(BIN)/python tools/extension.py build
+
+test: lint zip
+	$(BIN)/python -m pytest
+
+# Only the Blender tests: the bpy-free layers do not depend on the Blender version.
+test-blender: $(STAMP)
+	$(BIN)/python tools/extension.py build --out $(VENV)/dist
+	$(BIN)/python -m pytest -m blender
+
+test-all: test
+	@for v in $(MATRIX); do \
+		echo "=== bpy $$v ==="; \
+		$(MAKE) --no-print-directory test-blender BPY=$$v VENV=.venv-$$(echo $$v | cut -d. -f1,2) || exit 1; \
+	done
+
+bench: $(STAMP)
+	@for f in benchmarks/bench_*.py; do echo "=== $$f ==="; $(BIN)/python $$f || exit 1; done
+
+clean:
+	rm -rf dist out .pytest_cache .ruff_cache .hypothesis
