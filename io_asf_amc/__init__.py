@@ -6,8 +6,8 @@ side (armature and action building, bpy only) lives in ``io_asf_amc.blender``
 and is never imported from here.
 """
 
-from .errors import AcclaimFormatError
+from .errors import AcclaimFormatError, AcclaimFormatWarning
 from .motion import Motion
 from .skeleton import Bone, Root, Skeleton
 
-__all__ = ["AcclaimFormatError", "Bone", "Motion", "Root", "Skeleton"]
+__all__ = ["AcclaimFormatError", "AcclaimFormatWarning", "Bone", "Motion", "Root", "Skeleton"]
