@@ -87,7 +87,7 @@ def squad_curve(sp: _Space, P, x, frames, seg, t):
     s = P.copy()
     cur = P[1:-1]
     s[1:-1] = sp.exp_at(cur, -0.25 * (sp.log_at(cur, P[2:]) + sp.log_at(cur, P[:-2])))
-    L = sp.lerp
+    L = sp.lerp if not sp.is_sphere else (lambda a, b, u: rot.slerp(a, b, u, shortest=False))
     return L(L(P[seg], P[seg + 1], t), L(s[seg], s[seg + 1], t), 2.0 * t * (1.0 - t))
 
 

@@ -117,18 +117,19 @@ def quat_exp(v) -> np.ndarray:
     return np.concatenate((np.cos(theta)[..., None], v * sinc[..., None]), axis=-1)
 
 
-def slerp(q0, q1, t) -> np.ndarray:
+def slerp(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
     """Shortest-arc spherical interpolation, broadcasting ``t`` over the leading axes.
 
     ``q1`` is aligned to ``q0`` first (``q ≡ -q``); ``t`` outside ``[0, 1]``
     extrapolates along the same great circle (``t = 2`` is Shoemake's *double*).
-    Near-identical inputs (``sin θ ≈ 0``) use normalised lerp.
+    Near-identical inputs (``sin θ ≈ 0``) use normalised lerp.  ``shortest=False``
+    keeps the 4-D great arc between the given signs (Shoemake's squad needs it).
     """
     q0 = np.asarray(q0, dtype=np.float64)
     q1 = np.asarray(q1, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
     d = np.einsum("...i,...i->...", q0, q1)
-    ad = np.minimum(np.abs(d), 1.0)
+    ad = np.minimum(np.abs(d), 1.0) if shortest else np.clip(d, -1.0, 1.0)
     theta = np.arccos(ad)
     s = np.sqrt((1.0 - ad) * (1.0 + ad))  # sin θ, consistent with θ also for tiny angles
     small = s < 1e-10
@@ -136,7 +137,8 @@ def slerp(q0, q1, t) -> np.ndarray:
     # Inside the fallback the two inputs agree to ~1e-10: lerp is unit to ~1e-20.
     w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
     w1 = np.where(small, t, np.sin(t * theta) / safe)
-    w1 = np.where(d < 0.0, -w1, w1)
+    if shortest:
+        w1 = np.where(d < 0.0, -w1, w1)
     shape = np.broadcast_shapes(q0.shape, q1.shape, w0.shape + (4,))
     out = np.empty(shape)
     for c in range(4):  # per component: much faster than broadcasting over a length-4 axis

@@ -1,0 +1,79 @@
+"""Forward kinematics of an Acclaim skeleton, vectorised over frames.
+
+Acclaim (and the CMU mocapPlayer): a bone's dof rotations ``L`` act in its
+joint frame ``C`` (the ASF ``axis``), so in the global rest frame the bone
+turns by ``C · L · C⁻¹`` relative to its parent, and its rest offset is
+``direction × length`` in global rest coordinates:
+
+    W_b   = W_parent · C_b · L_b · C_b⁻¹
+    end_b = end_parent + W_b · direction_b · length_b
+
+The root has ``C`` from ``orientation`` (in ``root.axis`` order) and sits at
+``position + (tx, ty, tz)``.  Positions are in ASF units.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..io_asf_amc.skeleton import Skeleton
+from . import rotations
+from .channels import Channels
+
+
+def joint_frames(skeleton: Skeleton, names: list[str]) -> np.ndarray:
+    """``C`` of every bone ``(B, 3, 3)`` (the root's from its orientation)."""
+    out = np.empty((len(names), 3, 3))
+    for b, name in enumerate(names):
+        if name == "root":
+            angles, order = skeleton.root.orientation, skeleton.root.axis
+        else:
+            bone = skeleton.bones[name]
+            angles, order = bone.axis, bone.axis_order
+        out[b] = rotations.euler_to_matrix(np.radians(skeleton.to_degrees(angles)), str(order).upper())
+    return out
+
+
+def rest_offsets(skeleton: Skeleton, names: list[str]) -> np.ndarray:
+    """``direction × length`` of every bone ``(B, 3)`` (0 for the root)."""
+    out = np.zeros((len(names), 3))
+    for b, name in enumerate(names):
+        if name != "root":
+            bone = skeleton.bones[name]
+            out[b] = np.asarray(bone.direction, dtype=np.float64) * float(bone.length)
+    return out
+
+
+def forward_kinematics(
+    skeleton: Skeleton, channels: Channels, *, rotations_q=None, translation=None
+) -> np.ndarray:
+    """Joint positions ``(F, B, 3)``: the root's position, then every bone's end point.
+
+    Local rotations come from ``channels`` (Euler) unless ``rotations_q``
+    ``(F, B, 4)`` quaternions are given; likewise ``translation`` ``(F, 3)``.
+    """
+    names = channels.names
+    local = channels.matrices() if rotations_q is None else rotations.quat_to_matrix(rotations_q)
+    C = joint_frames(skeleton, names)
+    # M_b = C_b · L_b · C_bᵀ for all bones and frames at once.
+    M = np.einsum("bij,fbjk,blk->fbil", C, local, C, optimize=True)
+    offsets = rest_offsets(skeleton, names)
+    trans = channels.translation if translation is None else np.asarray(translation, dtype=np.float64)
+    index = {name: b for b, name in enumerate(names)}
+    parents = [None if n == "root" else skeleton.bones[n].parent for n in names]
+    world = np.empty_like(M)
+    pos = np.empty(M.shape[:2] + (3,))
+    for b, p in enumerate(parents):  # parents before children
+        if p is None:
+            world[:, b] = M[:, b]
+            pos[:, b] = np.asarray(skeleton.root.position, dtype=np.float64) + trans
+            continue
+        pb = index[p]
+        world[:, b] = world[:, pb] @ M[:, b]
+        pos[:, b] = pos[:, pb] + world[:, b] @ offsets[b]
+    return pos
+
+
+def cm_per_unit(skeleton: Skeleton) -> float:
+    """Centimetres per ASF length unit (``:units length`` is units per inch: CMU 2.54 / 0.45)."""
+    return 2.54 / skeleton.length_unit

@@ -1,0 +1,99 @@
+"""Error metrics of an interpolation against the capture, on dropped frames only.
+
+* geodesic angle (degrees) between the true and rebuilt local rotation ``L``
+  of every bone that has rotation dofs, per dropped frame;
+* MPJPE (cm): per dropped frame, the mean over joints (root and every bone
+  end) of the world-space distance between true and rebuilt forward
+  kinematics;
+* summaries: mean, 95th percentile, max.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..io_asf_amc.skeleton import Skeleton
+from . import rotations
+from .channels import Channels
+from .keyframes import KeySchedule
+from .kinematics import cm_per_unit, forward_kinematics
+from .methods import Interpolation, run
+
+
+def geodesic_degrees(qa, qb) -> np.ndarray:
+    """Angle (degrees) of ``qa⁻¹ · qb``: ``acos((tr(RaᵀRb) - 1) / 2)``, computed as ``2·atan2`` (precise)."""
+    return np.degrees(rotations.quat_angle(qa, qb))
+
+
+def geodesic_degrees_matrix(ra, rb) -> np.ndarray:
+    """The same from rotation matrices ``(..., 3, 3)`` (clipped ``acos`` of the trace)."""
+    tr = np.einsum("...ij,...ij->...", ra, rb)
+    return np.degrees(np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def joint_errors_cm(pa, pb, skeleton: Skeleton) -> np.ndarray:
+    """World distances ``(F, J)`` in cm between two sets of joint positions in ASF units."""
+    return np.linalg.norm(np.asarray(pa) - np.asarray(pb), axis=-1) * cm_per_unit(skeleton)
+
+
+@dataclass(frozen=True)
+class Summary:
+    mean: float
+    p95: float
+    max: float
+
+    @classmethod
+    def of(cls, values) -> Summary:
+        v = np.asarray(values, dtype=np.float64).ravel()
+        if v.size == 0:
+            return cls(0.0, 0.0, 0.0)
+        return cls(float(v.mean()), float(np.percentile(v, 95)), float(v.max()))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Metrics of one method on one clip and schedule."""
+
+    method: str
+    n_dropped: int
+    geodesic: Summary  # degrees, over (dropped frame, bone with rotation dofs)
+    mpjpe: Summary  # cm, over dropped frames (each the mean over joints)
+
+
+class Evaluator:
+    """Ground truth of one clip (rotations, FK) computed once, then any method scored against it."""
+
+    def __init__(self, skeleton: Skeleton, channels: Channels):
+        self.skeleton = skeleton
+        self.channels = channels
+        self.truth_rotations = channels.quaternions()
+        self.truth_positions = forward_kinematics(skeleton, channels, rotations_q=self.truth_rotations)
+        self.rotating = channels.dof_mask.any(axis=1)
+
+    def score(self, result: Interpolation) -> Evaluation:
+        d = result.schedule.dropped
+        r = self.rotating
+        geo = geodesic_degrees(self.truth_rotations[d][:, r], result.rotations[d][:, r])
+        rebuilt = self._positions(result, d)
+        per_frame = joint_errors_cm(self.truth_positions[d], rebuilt, self.skeleton).mean(axis=1)
+        return Evaluation(result.method, int(d.sum()), Summary.of(geo), Summary.of(per_frame))
+
+    def evaluate(self, schedule: KeySchedule, method_id: str) -> Evaluation:
+        return self.score(run(self.channels, schedule, method_id))
+
+    def _positions(self, result: Interpolation, frames) -> np.ndarray:
+        sub = Channels(
+            self.channels.names,
+            self.channels.euler[frames],
+            self.channels.dof_mask,
+            self.channels.orders,
+            result.translation[frames],
+        )
+        return forward_kinematics(self.skeleton, sub, rotations_q=result.rotations[frames])
+
+
+def evaluate(skeleton: Skeleton, channels: Channels, schedule: KeySchedule, method_id: str) -> Evaluation:
+    """Metrics of one method (for many methods, reuse an :class:`Evaluator`)."""
+    return Evaluator(skeleton, channels).evaluate(schedule, method_id)
