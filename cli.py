@@ -1,0 +1,253 @@
+"""mocap_interp command line.
+
+    python cli.py interpolate ASF AMC --method bezier_slerp -N 40 -o out.amc [--mocapplayer]
+    python cli.py evaluate ASF AMC [ASF AMC ...] --methods all -N 5 10 20 40 [--csv FILE]
+    blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
+
+The source tree is loaded as the package ``mocap_interp`` (no install
+needed).  A subcommand is a ``run_*(args) -> int`` function plus an
+``add_*(subparsers)`` registration listed in :data:`SUBCOMMANDS`; Blender
+subcommands import ``bpy`` inside their function, never at module level.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+
+
+def _load_source_package():
+    if "mocap_interp" in sys.modules:
+        return sys.modules["mocap_interp"]
+    spec = importlib.util.spec_from_file_location(
+        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["mocap_interp"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+_load_source_package()
+
+
+# --- helpers ---------------------------------------------------------------------------
+
+
+def method_names() -> list[str]:
+    from mocap_interp.interp.methods import METHODS
+
+    return [m.lower() for m in METHODS]
+
+
+def _methods_arg(values: list[str]) -> list[str]:
+    names = method_names()
+    if not values or values == ["all"]:
+        return names
+    out = []
+    for v in values:
+        for name in v.split(","):
+            name = name.strip().lower()
+            if name not in names:
+                raise SystemExit(f"unknown method {name!r}; choose from: all, {', '.join(names)}")
+            out.append(name)
+    return out
+
+
+def _load_clip(asf_path: str, amc_path: str):
+    from mocap_interp.interp.channels import Channels
+    from mocap_interp.io_asf_amc.amc import read_amc
+    from mocap_interp.io_asf_amc.asf import read_asf
+
+    skeleton = read_asf(asf_path)
+    motion = read_amc(amc_path, skeleton)
+    return skeleton, motion, Channels.from_motion(skeleton, motion)
+
+
+class Progress:
+    """A one-line progress bar on stderr (silent when disabled)."""
+
+    def __init__(self, total: int, *, enabled: bool = True, width: int = 30):
+        self.total, self.done, self.width = max(total, 1), 0, width
+        self.enabled = enabled
+        self.start = time.perf_counter()
+
+    def step(self, label: str = "") -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        filled = int(self.width * self.done / self.total)
+        elapsed = time.perf_counter() - self.start
+        bar = "#" * filled + "-" * (self.width - filled)
+        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} {elapsed:5.1f}s {label:<40.40}")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+# --- interpolate -----------------------------------------------------------------------
+
+
+def add_interpolate(sub) -> None:
+    p = sub.add_parser("interpolate", help="drop N frames between keys, refill them, write an AMC")
+    p.add_argument("asf")
+    p.add_argument("amc")
+    p.add_argument("--method", "-m", default="bezier_slerp", type=str.lower, choices=method_names())
+    p.add_argument("-N", "--n-skip", dest="n_skip", type=int, default=40, help="frames dropped between keys")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument(
+        "--mocapplayer",
+        action="store_true",
+        help="mocapPlayer-compatible: tail after the last key copied, :FORCE-ALL-JOINTS-BE-3DOF output",
+    )
+    p.add_argument(
+        "--keep-last",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="make the last frame a key (default: yes, except with --mocapplayer)",
+    )
+    p.set_defaults(func=run_interpolate)
+
+
+def run_interpolate(args) -> int:
+    from mocap_interp.interp import keyframes, methods
+    from mocap_interp.io_asf_amc.amc import write_amc
+
+    skeleton, motion, channels = _load_clip(args.asf, args.amc)
+    keep_last = (not args.mocapplayer) if args.keep_last is None else args.keep_last
+    schedule = keyframes.uniform(channels.n_frames, args.n_skip, keep_last=keep_last)
+    result = methods.interpolate(channels, schedule, args.method, full_3dof=args.mocapplayer)
+    out = result.to_motion(skeleton, motion, force_3dof=args.mocapplayer)
+    write_amc(args.output, out, skeleton, force_3dof=args.mocapplayer)
+    return 0
+
+
+# --- evaluate --------------------------------------------------------------------------
+
+COLUMNS = (
+    "clip",
+    "N",
+    "method",
+    "geo_mean_deg",
+    "geo_p95_deg",
+    "geo_max_deg",
+    "mpjpe_mean_cm",
+    "mpjpe_p95_cm",
+    "mpjpe_max_cm",
+    "mpjpe_vs_slerp",
+)
+
+
+def add_evaluate(sub) -> None:
+    p = sub.add_parser("evaluate", help="error of each method on dropped frames (Markdown table, CSV)")
+    p.add_argument("files", nargs="+", metavar="ASF AMC", help="pairs of skeleton and motion files")
+    p.add_argument("--methods", nargs="+", default=["all"], help="'all' or method ids (lower case)")
+    p.add_argument("-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40])
+    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument("--csv", help="also write the rows as CSV")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.set_defaults(func=run_evaluate)
+
+
+def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None) -> list[dict]:
+    """One row per (clip, N, method); ``clips`` are ``(name, skeleton, channels)``."""
+    from mocap_interp.interp import keyframes
+    from mocap_interp.interp.metrics import Evaluator
+
+    rows = []
+    for name, skeleton, channels in clips:
+        evaluator = Evaluator(skeleton, channels)
+        for n in n_skips:
+            schedule = keyframes.uniform(channels.n_frames, n, keep_last=keep_last)
+            group = []
+            for method in method_ids:
+                e = evaluator.evaluate(schedule, method)
+                group.append(
+                    {
+                        "clip": name,
+                        "N": n,
+                        "method": method,
+                        "geo_mean_deg": e.geodesic.mean,
+                        "geo_p95_deg": e.geodesic.p95,
+                        "geo_max_deg": e.geodesic.max,
+                        "mpjpe_mean_cm": e.mpjpe.mean,
+                        "mpjpe_p95_cm": e.mpjpe.p95,
+                        "mpjpe_max_cm": e.mpjpe.max,
+                    }
+                )
+                if progress is not None:
+                    progress.step(f"{name} N={n} {method}")
+            slerp = next((r["mpjpe_mean_cm"] for r in group if r["method"] == "slerp"), None)
+            for r in group:
+                r["mpjpe_vs_slerp"] = r["mpjpe_mean_cm"] / slerp if slerp else float("nan")
+            rows.extend(group)
+    return rows
+
+
+def markdown_table(rows: list[dict]) -> str:
+    head = (
+        "| clip | N | method | geodesic mean ° | p95 ° | max ° | MPJPE mean cm | p95 cm | max cm | vs SLERP |"
+    )
+    lines = [head, "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(
+            f"| {r['clip']} | {r['N']} | {r['method']} | {r['geo_mean_deg']:.3f} | {r['geo_p95_deg']:.3f} "
+            f"| {r['geo_max_deg']:.2f} | {r['mpjpe_mean_cm']:.3f} | {r['mpjpe_p95_cm']:.3f} "
+            f"| {r['mpjpe_max_cm']:.2f} | {r['mpjpe_vs_slerp']:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+def write_csv(path: str, rows: list[dict]) -> None:
+    import csv
+
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def run_evaluate(args) -> int:
+    if len(args.files) % 2:
+        raise SystemExit("evaluate: give ASF AMC pairs")
+    method_ids = _methods_arg(args.methods)
+    pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
+    progress = Progress(len(pairs) * len(args.n_skip) * len(method_ids), enabled=args.progress)
+    clips = []
+    for asf_path, amc_path in pairs:
+        skeleton, _motion, channels = _load_clip(asf_path, amc_path)
+        clips.append((Path(amc_path).stem, skeleton, channels))
+    rows = evaluate_rows(clips, method_ids, args.n_skip, keep_last=args.keep_last, progress=progress)
+    print(markdown_table(rows))
+    if args.csv:
+        write_csv(args.csv, rows)
+    return 0
+
+
+# --- entry -----------------------------------------------------------------------------
+
+SUBCOMMANDS = [add_interpolate, add_evaluate]  # later: import, render, report
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cli.py", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in SUBCOMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    if argv is None:
+        argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
