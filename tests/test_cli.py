@@ -1,0 +1,82 @@
+"""cli.py as a user runs it (subprocess, plain python)."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import MOCAP, ROOT, need_shared
+
+from mocap_interp.interp import keyframes, methods
+from mocap_interp.interp.channels import Channels
+from mocap_interp.io_asf_amc.amc import read_amc
+from mocap_interp.io_asf_amc.asf import read_asf
+
+
+def run_cli(*args, check=True):
+    return subprocess.run(
+        [sys.executable, str(ROOT / "cli.py"), *map(str, args)],
+        capture_output=True,
+        text=True,
+        check=check,
+        cwd=ROOT.parent,
+    )
+
+
+@pytest.fixture
+def run_clip():
+    return need_shared(MOCAP / "09-run.asf"), need_shared(MOCAP / "09_06-run.amc")
+
+
+@pytest.mark.parametrize(
+    "method, mocapplayer", [("bezier_slerp", True), ("cubic_quat", False), ("linear_euler", False)]
+)
+def test_interpolate_writes_the_library_result(tmp_path, run_clip, method, mocapplayer):
+    asf, amc = run_clip
+    out = tmp_path / "out.amc"
+    args = ["interpolate", asf, amc, "--method", method, "-N", 9, "-o", out]
+    run_cli(*args, *(["--mocapplayer"] if mocapplayer else []))
+    skeleton = read_asf(asf)
+    motion = read_amc(amc, skeleton)
+    written = read_amc(out, skeleton)
+    assert written.force_3dof == mocapplayer
+    assert np.array_equal(written.frame_numbers, motion.frame_numbers)
+    channels = Channels.from_motion(skeleton, motion)
+    schedule = keyframes.uniform(channels.n_frames, 9, keep_last=not mocapplayer)
+    expected = methods.interpolate(channels, schedule, method, full_3dof=mocapplayer)
+    got = Channels.from_motion(skeleton, written)
+    assert np.array_equal(got.euler, expected.euler)  # repr: exact round trip
+    assert np.array_equal(got.translation, expected.translation)
+    kept = ~schedule.dropped
+    assert np.array_equal(got.euler[kept], channels.euler[kept])
+
+
+def test_evaluate_prints_a_table(tmp_path, run_clip):
+    asf, amc = run_clip
+    csv = tmp_path / "e.csv"
+    r = run_cli("evaluate", asf, amc, "--methods", "slerp", "cubic_quat", "-N", 5, 10, "--csv", csv)
+    lines = r.stdout.strip().splitlines()
+    assert lines[0].startswith("| clip | N | method")
+    assert len(lines) == 2 + 4
+    assert any("| 09_06-run | 10 | cubic_quat |" in line for line in lines)
+    rows = csv.read_text().strip().splitlines()
+    assert rows[0].startswith("clip,N,method,") and len(rows) == 5
+
+
+def test_bad_usage(run_clip):
+    asf, amc = run_clip
+    assert run_cli("evaluate", asf, check=False).returncode != 0
+    assert run_cli("interpolate", asf, amc, "--method", "nope", "-o", "x", check=False).returncode != 0
+    assert run_cli(check=False).returncode != 0
+
+
+def test_blender_style_arguments(tmp_path, run_clip):
+    """Arguments after "--" are the CLI's (blender -b --python cli.py -- ...)."""
+    asf, amc = run_clip
+    out = tmp_path / "b.amc"
+    subprocess.run(
+        [sys.executable, str(ROOT / "cli.py"), "--", "interpolate", asf, amc, "-N", "20", "-o", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    assert out.exists()
