@@ -31,6 +31,7 @@ _INTEGER = re.compile(r"[0-9]+")
 _LIMIT = re.compile(r"[+-]?inf", re.IGNORECASE)
 _CONTROL = re.compile(r"[\x00-\x08\x0e-\x1f\x7f]")
 _CONTROL_BYTES = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
+_CONTROL_SET = bytes([*range(9), *range(14, 32), 127])
 _SECTIONS = ("version", "name", "units", "documentation", "root", "bonedata", "hierarchy")
 
 
@@ -59,8 +60,8 @@ def check_bytes(data: bytes, path: str | None, *, kind: str) -> None:
     """Reject empty and binary data, with the line of the first control byte."""
     if not data.strip():
         raise AcclaimFormatError("empty file", path=path, line=1, expected=f"{kind} text")
-    m = _CONTROL_BYTES.search(data)
-    if m:
+    if len(data.translate(None, _CONTROL_SET)) != len(data):
+        m = _CONTROL_BYTES.search(data)
         line = data.count(b"\n", 0, m.start()) + 1
         raise AcclaimFormatError(
             f"binary data (byte 0x{data[m.start()]:02x}), not a text file",

@@ -1,0 +1,551 @@
+"""AMC reader and writer: Acclaim motion files against a :class:`Skeleton`.
+
+Reading keeps every value exactly as written (float64, correctly rounded,
+angles not wrapped).  A regular file (every frame lists the same bones in the
+same order, the CMU case) is parsed as a whole with numpy: one tokenisation
+of the bytes and a vectorised decimal parser, no Python call per number.
+Anything else goes through a line-by-line reader that accepts what the
+grammar allows (bones in any order, frames that omit a bone, comments) and
+raises :class:`AcclaimFormatError` with file, line, text and expectation for
+what it does not.  A frame that omits a bone holds the bone's previous values
+(zeros before its first appearance); this is reported once per file with
+:func:`warnings.warn` (:class:`AcclaimFormatWarning`, naming file and line),
+as are unknown header keywords.
+
+``:FORCE-ALL-JOINTS-BE-3DOF`` (mocapPlayer) means every bone lists its ASF
+dofs, then the missing ones of rx, ry, rz in that order; the root keeps its
+``order``.  :class:`Motion` ``dofs`` names the columns either way.
+"""
+
+from __future__ import annotations
+
+import bisect
+import io
+import os
+import re
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from .asf import _CONTROL_BYTES, _CONTROL_SET, _NUMBER, MAX_LINE_BYTES, check_bytes, decode
+from .errors import AcclaimFormatError, warn_format
+from .motion import DEFAULT_FRAME_RATE, Motion
+from .skeleton import ROTATION_DOFS, Skeleton
+
+MAX_AMC_BYTES = 1 << 30  # an hour at 120 fps is ~350 MB; bigger is not a motion we can hold
+_CHUNK = 1 << 20
+_MAX_FRAME_DIGITS = 9
+_NUMBER_BYTES = re.compile(_NUMBER.pattern.encode())
+
+
+# -- reading ---------------------------------------------------------------------------
+
+
+def read_amc(path, skeleton: Skeleton, *, frame_rate: float = DEFAULT_FRAME_RATE) -> Motion:
+    """Read an AMC file (see :func:`parse_amc`), in bounded memory.
+
+    A file over ``MAX_AMC_BYTES`` is rejected unread; otherwise it is read in
+    chunks and rejected as soon as a chunk holds a control byte or a line
+    grows past ``MAX_LINE_BYTES`` (a 1 GB file of one line costs one chunk).
+    """
+    path = os.fspath(path)
+    return parse_amc(_read_bounded(path), skeleton, path, frame_rate=frame_rate)
+
+
+def _read_bounded(path: str) -> bytes:
+    try:
+        size = os.path.getsize(path)
+        if size > MAX_AMC_BYTES:
+            raise AcclaimFormatError(
+                f"file is {size} bytes, too big for an AMC motion",
+                path=path,
+                expected=f"at most {MAX_AMC_BYTES} bytes",
+            )
+        parts, lines, run = [], 0, 0  # run: bytes since the last newline
+        with open(path, "rb") as f:
+            while chunk := f.read(_CHUNK):
+                if len(chunk.translate(None, _CONTROL_SET)) != len(chunk):
+                    m = _CONTROL_BYTES.search(chunk)
+                    raise AcclaimFormatError(
+                        f"binary data (byte 0x{chunk[m.start()]:02x}), not a text file",
+                        path=path,
+                        line=lines + chunk.count(b"\n", 0, m.start()) + 1,
+                        expected="AMC text",
+                    )
+                last = chunk.rfind(b"\n")
+                if last < 0:
+                    run += len(chunk)
+                else:
+                    if run + chunk.find(b"\n") > MAX_LINE_BYTES:
+                        raise _long_line(path, lines + 1)
+                    run = len(chunk) - last - 1
+                if run > MAX_LINE_BYTES:
+                    raise _long_line(path, lines + chunk.count(b"\n") + 1)
+                lines += chunk.count(b"\n")
+                parts.append(chunk)
+    except OSError as e:
+        raise AcclaimFormatError(f"cannot read file: {e.strerror or e}", path=path) from e
+    return b"".join(parts)
+
+
+def _long_line(path: str | None, line: int) -> AcclaimFormatError:
+    return AcclaimFormatError(
+        f"line longer than {MAX_LINE_BYTES} bytes: not an AMC file",
+        path=path,
+        line=line,
+        expected=f"lines shorter than {MAX_LINE_BYTES} bytes",
+    )
+
+
+def parse_amc(
+    data: bytes | str,
+    skeleton: Skeleton,
+    path: str | None = None,
+    *,
+    frame_rate: float = DEFAULT_FRAME_RATE,
+) -> Motion:
+    """Parse the bytes (or text) of an AMC file; ``path`` only names the file in messages."""
+    if isinstance(data, str):
+        data = data.encode("utf-8", "surrogatepass")
+    check_bytes(data, path, kind="AMC")
+    if b"\r" in data:
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    newlines = np.flatnonzero(np.frombuffer(data, np.uint8) == 10)
+    gaps = np.diff(newlines, prepend=-1, append=len(data)) - 1
+    if gaps.max() > MAX_LINE_BYTES:
+        raise _long_line(path, int(np.argmax(gaps > MAX_LINE_BYTES)) + 1)
+    reader = _AmcReader(data, skeleton, path)
+    header, flags, start, first_line = reader.header()
+    columns = _columns(skeleton, flags["force_3dof"])
+    body = data[start:]
+    body_newlines = newlines[np.searchsorted(newlines, start) :] - start
+    result = _parse_regular(body, body_newlines, columns) or reader.parse_irregular(body, first_line, columns)
+    frames, channels = result
+    order = {name: k for k, name in enumerate(["root", *skeleton.bones])}
+    names = sorted(channels, key=order.__getitem__)
+    return Motion(
+        frame_numbers=frames,
+        channels={n: channels[n] for n in names},
+        dofs={n: columns[n] for n in names},
+        angle_unit=flags["angle_unit"] or skeleton.angle_unit,
+        fully_specified=flags["fully_specified"],
+        force_3dof=flags["force_3dof"],
+        frame_rate=float(frame_rate),
+        header=header,
+        source=path,
+    )
+
+
+def _columns(skeleton: Skeleton, force_3dof: bool) -> dict[str, tuple[str, ...]]:
+    """Names of the values on each bone's line: its dofs (the root's order), 3-DOF padded on request."""
+    out = {"root": tuple(skeleton.root.order)}
+    for name, bone in skeleton.bones.items():
+        dofs = tuple(bone.dofs)
+        if force_3dof:
+            dofs += tuple(r for r in ROTATION_DOFS if r not in dofs)
+        out[name] = dofs
+    return out
+
+
+class _AmcReader:
+    """The header and the line-by-line path, with located errors."""
+
+    def __init__(self, data: bytes, skeleton: Skeleton, path: str | None):
+        self.data, self.skeleton, self.path = data, skeleton, path
+
+    def error(self, message: str, line: int | None, text: bytes | None, expected: str | None):
+        shown = None if text is None else decode(text.strip())
+        return AcclaimFormatError(message, path=self.path, line=line, text=shown, expected=expected)
+
+    def header(self) -> tuple[list[str], dict, int, int]:
+        """Comment lines, keyword flags, and the offset and line number where frames start."""
+        data = self.data
+        header: list[str] = []
+        flags = {"fully_specified": False, "force_3dof": False, "angle_unit": None}
+        pos, line = 0, 1
+        while pos < len(data):
+            nl = data.find(b"\n", pos)
+            end = len(data) if nl < 0 else nl
+            stripped = data[pos:end].strip()
+            if stripped.startswith(b"#"):
+                header.append(decode(stripped))
+            elif stripped.startswith(b":"):
+                keyword = decode(stripped.split()[0]).upper()
+                if keyword == ":FULLY-SPECIFIED":
+                    flags["fully_specified"] = True
+                elif keyword == ":FORCE-ALL-JOINTS-BE-3DOF":
+                    flags["force_3dof"] = True
+                elif keyword in (":DEGREES", ":RADIANS"):
+                    unit = keyword[1:4].lower()
+                    if flags["angle_unit"] not in (None, unit):
+                        raise self.error("both :DEGREES and :RADIANS", line, stripped, "one angle unit")
+                    flags["angle_unit"] = unit
+                else:
+                    warn_format(f"unknown keyword {keyword!r} skipped", path=self.path, line=line)
+            elif stripped:
+                return header, flags, pos, line
+            pos, line = end + 1, line + 1
+        raise self.error("no frames", line - 1, None, "a frame number line after the header")
+
+    def parse_irregular(self, body: bytes, first_line: int, columns: dict[str, tuple[str, ...]]):
+        """Line by line: any bone order, omitted bones held, every error located."""
+        frames: list[int] = []
+        frame_lines: list[int] = []
+        records: list[tuple[int, str, int, int]] = []  # frame index, bone, line, first value index
+        tokens: list[bytes] = []
+        seen: set[str] = set()
+        for lineno, raw in enumerate(body.split(b"\n"), start=first_line):
+            parts = raw.split()
+            if not parts or parts[0].startswith(b"#"):
+                continue
+            head = parts[0]
+            if head.isdigit():
+                if len(parts) > 1:
+                    raise self.error("text after the frame number", lineno, raw, "the frame number alone")
+                if len(head) > _MAX_FRAME_DIGITS:
+                    raise self.error("frame number too large", lineno, raw, "a frame number below 1e9")
+                number = int(head)
+                if frames and number != frames[-1] + 1:
+                    raise self.error(
+                        f"non-sequential frame number {number} after {frames[-1]}",
+                        lineno,
+                        raw,
+                        f"frame {frames[-1] + 1}",
+                    )
+                frames.append(number)
+                frame_lines.append(lineno)
+                seen = set()
+                continue
+            if head.startswith(b":"):
+                raise self.error("keyword among the frames", lineno, raw, "keywords before the first frame")
+            if _NUMBER_BYTES.fullmatch(head):
+                raise self.error(
+                    "frame number is not a whole number, or a bone line lacks its name",
+                    lineno,
+                    raw,
+                    "a whole frame number alone on its line, or '<bone> <values>'",
+                )
+            name = decode(head)
+            if not frames:
+                raise self.error("bone line before any frame number", lineno, raw, "a frame number line")
+            if name not in columns:
+                raise self.error(
+                    f"bone {name!r} not defined in the skeleton",
+                    lineno,
+                    raw,
+                    f"a bone of {self.skeleton.source or 'the ASF'}",
+                )
+            if name in seen:
+                raise self.error(
+                    f"bone {name!r} twice in frame {frames[-1]} (is a frame number missing?)",
+                    lineno,
+                    raw,
+                    "each bone once per frame",
+                )
+            expected = columns[name]
+            if len(parts) - 1 != len(expected):
+                raise self.error(
+                    f"wrong number of values for {name}: {len(parts) - 1}",
+                    lineno,
+                    raw,
+                    f"{len(expected)} values ({' '.join(expected) or 'none'})",
+                )
+            seen.add(name)
+            records.append((len(frames) - 1, name, lineno, len(tokens)))
+            tokens.extend(parts[1:])
+        if not frames:
+            raise self.error("no frames", first_line, None, "a frame number line")
+
+        values, bad = _parse_tokens(b" ".join(tokens))
+        if bad >= 0:
+            k = bisect.bisect_right([r[3] for r in records], bad) - 1
+            _, name, lineno, _ = records[k]
+            raise self.error(
+                f"non-numeric value {decode(tokens[bad])!r} for {name}",
+                lineno,
+                tokens[bad],
+                "a finite number",
+            )
+        return np.asarray(frames, dtype=np.int64), self.assemble(
+            frames, frame_lines, records, values, columns
+        )
+
+    def assemble(self, frame_numbers, frame_lines, records, values, columns) -> dict[str, np.ndarray]:
+        """Per-bone (F, n) arrays; a frame without the bone holds the previous frame's values."""
+        n_frames = len(frame_numbers)
+        by_bone: dict[str, list[tuple[int, int]]] = {}
+        for frame, name, _, start in records:
+            by_bone.setdefault(name, []).append((frame, start))
+        channels = {}
+        omitted: list[tuple[int, str]] = []
+        for name, rows in by_bone.items():
+            n = len(columns[name])
+            frames = np.array([r[0] for r in rows])
+            starts = np.array([r[1] for r in rows])
+            have = np.full(n_frames, -1)
+            have[frames] = np.arange(len(rows))
+            if len(rows) < n_frames:
+                omitted.append((int(np.argmax(have < 0)), name))
+                have = np.maximum.accumulate(have)
+            block = np.zeros((len(rows) + 1, n))  # last row: zeros, before the first appearance
+            block[:-1] = values[starts[:, None] + np.arange(n)]
+            channels[name] = block[have]
+        if omitted:
+            frame, name = min(omitted)
+            others = len(omitted) - 1
+            warn_format(
+                f"bone {name!r} omitted from frame {frame_numbers[frame]}"
+                + (f" (and {others} more bone{'s' * (others > 1)} omitted somewhere)" if others else "")
+                + "; the previous frame's values are held",
+                path=self.path,
+                line=frame_lines[frame],
+            )
+        return channels
+
+
+def _parse_regular(body: bytes, newlines: np.ndarray, columns: dict[str, tuple[str, ...]]):
+    """Every frame the same lines in the same order: all numbers at once, or None to fall back."""
+    buf = np.frombuffer(body, np.uint8)
+    st, en = _token_bounds(buf)
+    if len(st) < 2:
+        return None
+    first = np.zeros(len(st), bool)  # the token heads its line
+    first[0] = True
+    after_newline = np.searchsorted(st, newlines)
+    first[after_newline[after_newline < len(st)]] = True
+    starts = np.flatnonzero(first)
+    if starts[0] != 0 or len(starts) < 2 or starts[1] != 1 or not body[st[0] : en[0]].isdigit():
+        return None
+    per_frame = len(st)
+    for j in starts[1:].tolist():
+        if body[st[j] : en[j]].isdigit():
+            per_frame = j
+            break
+    if len(st) % per_frame:
+        return None
+    n_frames = len(st) // per_frame
+    layout = first[:per_frame]
+    if not (first.reshape(n_frames, per_frame) == layout).all():
+        return None
+
+    heads = np.flatnonzero(layout)  # token index of each line head in a frame
+    line_ends = np.append(heads[1:], per_frame)
+    names, widths = [], []
+    for j, end in zip(heads[1:].tolist(), line_ends[1:].tolist(), strict=True):
+        name = body[st[j] : en[j]].decode("latin-1")
+        if name not in columns or name in names or end - j - 1 != len(columns[name]):
+            return None
+        names.append(name)
+        widths.append(end - j - 1)
+
+    pad = np.concatenate((buf, np.zeros(64, np.uint8)))
+    frame_heads = st[::per_frame]
+    frame_numbers = _whole_numbers(pad, frame_heads, en[::per_frame] - frame_heads)
+    if frame_numbers is None or not np.array_equal(
+        frame_numbers, frame_numbers[0] + np.arange(n_frames, dtype=np.int64)
+    ):
+        return None
+
+    name_tokens = (np.arange(n_frames)[:, None] * per_frame + heads[1:]).ravel()
+    ns, ne = st[name_tokens], en[name_tokens]
+    lengths = (ne - ns).reshape(n_frames, -1)
+    if not (lengths == lengths[0]).all():
+        return None
+    width = int(lengths.max(initial=1))
+    if width > 60:
+        return None
+    chars = sliding_window_view(pad, width)[ns].reshape(n_frames, len(names), width)
+    inside = np.arange(width) < lengths[0][:, None]
+    if not ((chars == chars[0]) | ~inside).all():
+        return None
+
+    is_value = ~first
+    values, bad = _numbers(body, pad, st[is_value], en[is_value])
+    if bad >= 0:
+        return None
+    values = values.reshape(n_frames, -1)
+    channels, col = {}, 0
+    for name, n in zip(names, widths, strict=True):
+        channels[name] = np.ascontiguousarray(values[:, col : col + n])
+        col += n
+    return frame_numbers, channels
+
+
+def _token_bounds(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end offsets of the whitespace-separated tokens of ``buf``."""
+    if not len(buf):
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    solid = buf > 32
+    edges = np.flatnonzero(solid[1:] != solid[:-1]) + 1
+    if solid[0]:
+        edges = np.concatenate(([0], edges))
+    if solid[-1]:
+        edges = np.concatenate((edges, [len(buf)]))
+    return edges[0::2], edges[1::2]
+
+
+def _whole_numbers(pad: np.ndarray, st: np.ndarray, lengths: np.ndarray) -> np.ndarray | None:
+    """Tokens of ASCII digits only (at most 9) as int64, else None."""
+    if lengths.max() > _MAX_FRAME_DIGITS:
+        return None
+    chars = sliding_window_view(pad, _MAX_FRAME_DIGITS)[st].astype(np.int64) - 48
+    inside = np.arange(_MAX_FRAME_DIGITS) < lengths[:, None]
+    if not ((chars >= 0) & (chars <= 9) | ~inside).all():
+        return None
+    out = np.zeros(len(st), np.int64)
+    for k in range(_MAX_FRAME_DIGITS):
+        out = np.where(inside[:, k], out * 10 + chars[:, k], out)
+    return out
+
+
+def _parse_tokens(blob: bytes) -> tuple[np.ndarray, int]:
+    """The numbers of a space-separated blob, and the index of the first bad token (or -1)."""
+    buf = np.frombuffer(blob, np.uint8)
+    st, en = _token_bounds(buf)
+    return _numbers(blob, np.concatenate((buf, np.zeros(64, np.uint8))), st, en)
+
+
+# -- the vectorised decimal parser -----------------------------------------------------
+# A DFA over the characters of all tokens at once (one column of the character matrix
+# per step) validates [+-]?(d+.?d*|.d+)([eE][+-]?d+)?; the digits are accumulated into an
+# integer mantissa m (exact below 2**53) and a decimal exponent e.  For |e| <= 22 the
+# powers of ten are exact, so m * 10**e or m / 10**-e is the correctly rounded value,
+# bit for bit what float() gives.  Other tokens (rare: > 15 significant digits, huge
+# exponents, > 24 characters) go through float() one by one.
+
+_END, _DIG, _DOT, _EXP, _PLUS, _MINUS, _OTHER = range(7)
+_CLASS = np.full(256, _OTHER, np.uint8)
+_CLASS[:33] = _END
+_CLASS[48:58] = _DIG
+_CLASS[ord(".")] = _DOT
+_CLASS[[ord("e"), ord("E")]] = _EXP
+_CLASS[ord("+")] = _PLUS
+_CLASS[ord("-")] = _MINUS
+(_DEAD, _START, _SIGN, _NEG, _INT, _DOT_INT, _DOT_BARE, _FRAC, _E, _E_SIGN, _E_NEG, _E_DIG, _ACCEPT) = range(
+    13
+)
+_STEP = np.full((16, 8), _DEAD, np.uint8)
+_STEP[_START, [_DIG, _DOT, _PLUS, _MINUS]] = [_INT, _DOT_BARE, _SIGN, _NEG]
+_STEP[[_SIGN, _NEG], _DIG] = _INT
+_STEP[[_SIGN, _NEG], _DOT] = _DOT_BARE
+_STEP[_INT, [_DIG, _DOT, _EXP, _END]] = [_INT, _DOT_INT, _E, _ACCEPT]
+_STEP[_DOT_INT, [_DIG, _EXP, _END]] = [_FRAC, _E, _ACCEPT]
+_STEP[_DOT_BARE, _DIG] = _FRAC
+_STEP[_FRAC, [_DIG, _EXP, _END]] = [_FRAC, _E, _ACCEPT]
+_STEP[_E, [_DIG, _PLUS, _MINUS]] = [_E_DIG, _E_SIGN, _E_NEG]
+_STEP[[_E_SIGN, _E_NEG], _DIG] = _E_DIG
+_STEP[_E_DIG, [_DIG, _END]] = [_E_DIG, _ACCEPT]
+_STEP[_ACCEPT, :] = _ACCEPT  # whatever follows the token's end
+_STEP_BY_BYTE = _STEP[:, _CLASS].ravel().astype(np.uint16)  # index: state << 8 | byte
+_IN_MANTISSA = np.zeros(256, bool)
+_IN_MANTISSA[[_INT, _FRAC]] = True
+_POW10 = 10.0 ** np.arange(23)
+_MAX_WIDTH = 24
+
+
+def _numbers(text: bytes, pad: np.ndarray, st: np.ndarray, en: np.ndarray) -> tuple[np.ndarray, int]:
+    """Values of the tokens ``text[st:en]`` (``pad``: the bytes plus >= 25 zeros), first bad index or -1."""
+    n = len(st)
+    if n == 0:
+        return np.zeros(0), -1
+    lengths = en - st
+    width = int(min(lengths.max(), _MAX_WIDTH))
+    chars = np.empty((width + 1, n), np.uint8)
+    states = np.empty((width + 1, n), np.uint8)
+    s = np.full(n, _START, np.uint16)
+    idx = np.empty(n, np.uint16)
+    for k in range(width + 1):
+        pad.take(st + k, out=chars[k])
+        np.left_shift(s, 8, out=idx)
+        idx |= chars[k]
+        _STEP_BY_BYTE.take(idx, out=s)
+        states[k] = s
+    ok = s == _ACCEPT
+    mantissa = np.zeros(n)
+    frac = np.zeros(n, np.int64)
+    for k in range(width):
+        sk = states[k]
+        m = _IN_MANTISSA.take(sk)
+        if m.any():
+            mantissa = np.where(m, mantissa * 10 + (chars[k] - np.uint8(48)), mantissa)
+            frac += sk == _FRAC
+    e10 = -frac
+    last = states.ravel().take(np.minimum(lengths - 1, width) * n + np.arange(n))
+    with_e = np.flatnonzero(last == _E_DIG)
+    if len(with_e):
+        sub_states, sub_chars = states[:width, with_e], chars[:width, with_e]
+        exponent = np.zeros(len(with_e), np.int64)
+        for k in np.flatnonzero((sub_states == _E_DIG).any(axis=1)).tolist():
+            d = sub_states[k] == _E_DIG
+            exponent = np.where(d, np.minimum(exponent * 10 + (sub_chars[k] - np.uint8(48)), 10**6), exponent)
+        exponent[(sub_states == _E_NEG).any(axis=0)] *= -1
+        e10[with_e] += exponent
+    fast = ok & (mantissa <= 2.0**53) & (np.abs(e10) <= 22)
+    e = np.clip(e10, -22, 22)
+    values = np.where(e >= 0, mantissa * _POW10[np.maximum(e, 0)], mantissa / _POW10[np.maximum(-e, 0)])
+    values = np.where(states[0] == _NEG, -values, values)
+    for k in np.flatnonzero(~fast).tolist():
+        token = text[st[k] : en[k]]
+        value = float(token) if _NUMBER_BYTES.fullmatch(token) else float("nan")
+        if not np.isfinite(value):
+            return values, k
+        values[k] = value
+    return values, -1
+
+
+# -- writing ---------------------------------------------------------------------------
+
+
+def format_amc(
+    motion: Motion, skeleton: Skeleton, *, force_3dof: bool = False, precision: int | None = None
+) -> str:
+    """The AMC text of ``motion``: header comments, keywords, one block per frame.
+
+    Each bone of ``motion`` is written with its ASF dofs (with
+    ``force_3dof``: then the missing rx, ry, rz, as mocapPlayer does), values
+    taken by dof name (absent ones are 0).  ``precision=None`` writes the
+    shortest text that reads back bit for bit (``repr``); an int writes that
+    many significant digits (``%.6g`` like mocapPlayer).
+    """
+    columns = _columns(skeleton, force_3dof)
+    number = "%r" if precision is None else f"%.{int(precision)}g"
+    blocks, template = [np.asarray(motion.frame_numbers, dtype=np.float64)[:, None]], ["%d\n"]
+    for name in motion.channels:
+        if name not in columns:
+            raise ValueError(f"bone {name!r} of the motion is not in the skeleton")
+        dofs = columns[name]
+        if not dofs:
+            continue
+        blocks.append(np.column_stack([motion.channel(name, d) for d in dofs]))
+        template.append(name + f" {number}" * len(dofs) + "\n")
+    lines = [h if h.startswith("#") else "# " + h for h in motion.header]
+    if motion.fully_specified:
+        lines.append(":FULLY-SPECIFIED")
+    if force_3dof:
+        lines.append(":FORCE-ALL-JOINTS-BE-3DOF")
+    lines.append(":RADIANS" if motion.angle_unit == "rad" else ":DEGREES")
+    table = np.column_stack(blocks)
+    body = ("".join(template) * len(table)) % tuple(table.ravel().tolist())
+    return "\n".join(lines) + "\n" + body
+
+
+def write_amc(
+    path_or_file,
+    motion: Motion,
+    skeleton: Skeleton,
+    *,
+    force_3dof: bool = False,
+    precision: int | None = None,
+) -> None:
+    """Write ``motion`` as AMC to a path or an open (text or binary) file; see :func:`format_amc`."""
+    text = format_amc(motion, skeleton, force_3dof=force_3dof, precision=precision)
+    if hasattr(path_or_file, "write"):
+        if isinstance(path_or_file, io.TextIOBase):
+            path_or_file.write(text)
+        else:
+            path_or_file.write(text.encode("utf-8"))
+        return
+    with open(path_or_file, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
