@@ -7,9 +7,9 @@ in reverse, so register → unregister → register leaves Blender clean.
 
 import bpy
 
-from . import panel
+from . import io, panel
 
-MODULES = (panel,)
+MODULES = (io, panel)
 
 
 def register():

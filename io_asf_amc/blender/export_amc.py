@@ -1,0 +1,71 @@
+"""Export the action of one of our armatures as AMC: ``save(context, filepath, *, …)``.
+
+The action is read back into ASF joint space (:func:`action.read_channels`:
+raw, continuous Euler angles in each bone's axis order and dofs) and written
+with the format layer's writer, with the skeleton rebuilt from the
+armature's custom properties, so the file opens with the original .asf.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..amc import write_amc
+from ..motion import DEFAULT_FRAME_RATE
+from .action import action_key_times, read_channels
+from .armature import is_acclaim_armature, skeleton_from_armature
+
+
+def save(
+    context,
+    filepath,
+    *,
+    obj=None,
+    action=None,
+    frame_start: float | None = None,
+    frame_end: float | None = None,
+    force_3dof: bool = False,
+    precision: int | None = 9,
+    report=print,
+):
+    """Write ``action`` (default: the active armature's) to ``filepath``; ``{'FINISHED'}``/``{'CANCELLED'}``.
+
+    Frames: every key of the action within ``[frame_start, frame_end]``
+    (default all), numbered from the AMC's first frame number as imported
+    (else 1).  ``precision`` significant digits (``None``: shortest exact
+    ``repr``); ``force_3dof`` writes every bone with rx ry rz as mocapPlayer does.
+    """
+    obj = context.active_object if obj is None else obj
+    if not is_acclaim_armature(obj):
+        report({"ERROR"}, "Select an armature imported from an ASF skeleton")
+        return {"CANCELLED"}
+    if action is None:
+        action = obj.animation_data.action if obj.animation_data else None
+    if action is None:
+        report({"ERROR"}, f"{obj.name} has no action to export")
+        return {"CANCELLED"}
+    times = action_key_times(action)
+    if frame_start is not None:
+        times = times[times >= frame_start]
+    if frame_end is not None:
+        times = times[times <= frame_end]
+    if len(times) == 0:
+        report({"ERROR"}, f"{action.name} has no keys in the frame range")
+        return {"CANCELLED"}
+    skeleton = skeleton_from_armature(obj)
+    channels = read_channels(obj, action, frames=times)
+    motion = channels.to_motion(skeleton, force_3dof=force_3dof)
+    first = int(action.get("amc_first_frame_number", 1))
+    step = int(action.get("amc_frame_step", 1))
+    start = float(action.get("amc_frame_start", times[0]))
+    motion.frame_numbers = first + np.round(times - start).astype(np.int64)  # consecutive frames
+    motion.frame_rate = float(action.get("amc_frame_rate", DEFAULT_FRAME_RATE)) / max(step, 1)
+    motion.header = [f"exported by mocap_interp from {obj.name} / {action.name}"]
+    motion.fully_specified = True
+    try:
+        write_amc(filepath, motion, skeleton, force_3dof=force_3dof, precision=precision)
+    except OSError as exc:
+        report({"ERROR"}, f"Cannot write {filepath}: {exc}")
+        return {"CANCELLED"}
+    report({"INFO"}, f"Exported {action.name}: {len(times)} frames to {filepath}")
+    return {"FINISHED"}

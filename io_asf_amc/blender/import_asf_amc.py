@@ -1,0 +1,320 @@
+"""Import ASF skeletons and AMC motions: ``load(context, filepath, *, …, report)``.
+
+An .asf with any number of .amc: one armature, one action per motion (the
+first assigned, the others kept with a fake user).  An .amc alone goes onto
+the active armature when its bones match, else onto the .asf beside it with
+the same subject prefix (``135_06-martialArts.amc`` → ``135-martialArts.asf``).
+Everything is parsed and checked before any data-block is made, and whatever
+was made is removed again if the import fails: a failed import leaves nothing.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ...interp.channels import Channels
+from ..amc import read_amc
+from ..asf import read_asf
+from ..errors import AcclaimFormatError
+from ..motion import DEFAULT_FRAME_RATE
+from ..skeleton import Skeleton
+from .action import BoneMismatchError, check_bones, write_action
+from .armature import build_armature, is_acclaim_armature, skeleton_from_armature
+from .joint_space import ASF_TO_BLENDER, metres_per_unit
+
+
+class _Progress:
+    """``window_manager.progress_*`` when there is a window (none in background mode)."""
+
+    def __init__(self, context, steps: int):
+        self.wm = context.window_manager if context.window is not None else None
+        self.steps = max(1, steps)
+        if self.wm is not None:
+            self.wm.progress_begin(0.0, float(self.steps))
+
+    def __call__(self, value: float) -> None:
+        if self.wm is not None:
+            self.wm.progress_update(min(float(value), self.steps))
+
+    def end(self) -> None:
+        if self.wm is not None:
+            self.wm.progress_end()
+
+
+def find_skeleton(amc_path) -> Path | None:
+    """The .asf beside an .amc: same stem, ``<subject>-<rest>``, ``<subject>``, or the only ``<subject>-*``.
+
+    The subject is the stem up to the first ``_`` (CMU: ``135_06-martialArts``
+    → ``135``, tried as ``135-martialArts.asf``, ``135.asf``, ``135-*.asf``).
+    """
+    amc = Path(amc_path)
+    stem = amc.stem
+    subject = stem.split("_")[0]
+    rest = stem.split("-", 1)[1] if "-" in stem else ""
+    names = [stem, f"{subject}-{rest}" if rest else None, subject]
+    by_lower = {p.name.lower(): p for p in amc.parent.glob("*") if p.suffix.lower() == ".asf"}
+    for name in names:
+        if name and f"{name}.asf".lower() in by_lower:
+            return by_lower[f"{name}.asf".lower()]
+    matches = [p for n, p in by_lower.items() if n.startswith(f"{subject}-".lower())]
+    return matches[0] if len(matches) == 1 else None
+
+
+def bones_needing_channels(skeleton: Skeleton) -> list[str]:
+    """The bones an AMC must give values for: the root and every bone with dofs."""
+    return [n for n in skeleton.bone_names if skeleton.dofs_of(n)]
+
+
+def _read_motion(path: Path, skeleton: Skeleton, frame_rate: float, target: str):
+    """Parse an AMC for ``skeleton``; bones that do not match are named all at once."""
+    needed = bones_needing_channels(skeleton)
+    try:
+        motion = read_amc(str(path), skeleton, frame_rate=frame_rate)
+    except AcclaimFormatError:
+        first = first_frame_bones(path)
+        if first is not None:  # the parser stops at the first odd bone: name them all
+            check_bones(needed, first, what=path.name, target=target)
+        raise
+    check_bones(needed, motion.bone_names, what=path.name, target=target)
+    return motion
+
+
+def first_frame_bones(path, limit: int = 1 << 16) -> list[str] | None:
+    """The bone names of an AMC's first frame (read from its first ``limit`` bytes), or None."""
+    try:
+        with open(path, "rb") as f:
+            text = f.read(limit).decode("utf-8", "replace")
+    except OSError:
+        return None
+    names: list[str] = []
+    in_frame = False
+    for line in text.splitlines():
+        tokens = line.split("#")[0].split()
+        if not tokens or tokens[0].startswith(":"):
+            continue
+        if len(tokens) == 1 and tokens[0].isdigit():
+            if in_frame:
+                return names
+            in_frame = True
+        elif in_frame:
+            names.append(tokens[0])
+    return names if in_frame and names else None
+
+
+def _remove(created: list) -> None:
+    """Remove data-blocks made by a failed import (newest first)."""
+    collections = {
+        bpy.types.Object: bpy.data.objects,
+        bpy.types.Armature: bpy.data.armatures,
+        bpy.types.Action: bpy.data.actions,
+    }
+    for block in reversed(created):
+        for kind, coll in collections.items():
+            if isinstance(block, kind):
+                try:
+                    coll.remove(block)
+                except ReferenceError:
+                    pass
+                break
+    created.clear()
+
+
+def load(
+    context,
+    filepath,
+    *,
+    files=(),
+    directory="",
+    global_scale: float = 1.0,
+    use_metric: bool = True,
+    axis_matrix=None,
+    rotate_mode: str = "QUATERNION",
+    frame_start: int = 1,
+    frame_step: int = 1,
+    frame_rate: float = DEFAULT_FRAME_RATE,
+    update_scene_fps: bool = False,
+    update_scene_duration: bool = False,
+    use_limits: bool = False,
+    report=print,
+):
+    """Import the ASF/AMC files ``files`` (names in ``directory``, or paths), else ``filepath``.
+
+    ``use_metric``: ASF units to metres (``0.0254 / :units length``), times
+    ``global_scale``.  ``axis_matrix`` (3×3, ASF → Blender; default ASF Y-up
+    → Blender Z-up: (x, y, z) → (x, −z, y)).  ``rotate_mode`` ``'QUATERNION'``
+    or ``'NATIVE'`` (Euler in each bone's ASF axis order) for new armatures
+    (an existing armature keeps its pose bones' modes).  ``frame_step`` keys
+    every n-th AMC frame (4: 120 → 30 fps) on consecutive frames from
+    ``frame_start``.  Returns ``{'FINISHED'}`` or ``{'CANCELLED'}`` (after
+    ``report({'ERROR'}, …)``).
+    """
+    start = time.perf_counter()
+    paths = [Path(directory, getattr(f, "name", f)) for f in files if getattr(f, "name", f)] or [
+        Path(filepath)
+    ]
+    a = ASF_TO_BLENDER if axis_matrix is None else np.asarray(axis_matrix, dtype=np.float64)[:3, :3]
+    frame_step = max(1, int(frame_step))
+    created: list = []
+    progress = _Progress(context, 4)
+    previous_active = context.view_layer.objects.active
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = _load(
+                context, paths, a, created, progress,
+                global_scale=global_scale, use_metric=use_metric, rotate_mode=rotate_mode,
+                frame_start=frame_start, frame_step=frame_step, frame_rate=frame_rate,
+                update_scene_fps=update_scene_fps, update_scene_duration=update_scene_duration,
+                use_limits=use_limits,
+            )  # fmt: skip
+        for w in caught[:5]:
+            report({"WARNING"}, str(w.message))
+        if len(caught) > 5:
+            report({"WARNING"}, f"… and {len(caught) - 5} more warnings")
+    except (AcclaimFormatError, BoneMismatchError, OSError) as exc:
+        _cleanup(context, created, previous_active)
+        report({"ERROR"}, str(exc))
+        return {"CANCELLED"}
+    except BaseException:
+        _cleanup(context, created, previous_active)
+        raise
+    finally:
+        progress.end()
+    elapsed = time.perf_counter() - start
+    for name, frames, bones in result:
+        what = f"{frames} frames" if frames is not None else "skeleton"
+        report({"INFO"}, f"Imported {name}: {what}, {bones} bones, {elapsed:.1f} s")
+    return {"FINISHED"}
+
+
+def _cleanup(context, created, previous_active) -> None:
+    if context.object is not None and context.object.mode != "OBJECT":
+        bpy.ops.object.mode_set(mode="OBJECT")
+    _remove(created)
+    try:
+        if previous_active is not None and previous_active.name in context.view_layer.objects:
+            context.view_layer.objects.active = previous_active
+    except ReferenceError:
+        pass
+
+
+def _load(context, paths, a, created, progress, *, global_scale, use_metric, rotate_mode, frame_start,
+          frame_step, frame_rate, update_scene_fps, update_scene_duration, use_limits):  # fmt: skip
+    asfs = [p for p in paths if p.suffix.lower() == ".asf"]
+    amcs = [p for p in paths if p.suffix.lower() == ".amc"]
+    others = [p.name for p in paths if p.suffix.lower() not in {".asf", ".amc"}]
+    if others:
+        raise AcclaimFormatError("not an Acclaim .asf or .amc file", path=", ".join(others))
+    if context.object is not None and context.object.mode != "OBJECT":
+        bpy.ops.object.mode_set(mode="OBJECT")
+
+    # 1. Parse and check everything first.
+    skeletons: dict[Path, Skeleton] = {p: read_asf(str(p)) for p in asfs}
+    progress(1)
+    targets: list[tuple[Path | object, Path, object]] = []  # (asf path or armature object, amc, motion)
+    active = context.view_layer.objects.active
+    for amc in amcs:
+        if asfs:
+            asf = _pick_skeleton(amc, asfs)
+            targets.append((asf, amc, _read_motion(amc, skeletons[asf], frame_rate, asf.name)))
+            continue
+        mismatch = None
+        if is_acclaim_armature(active):
+            try:
+                motion = _read_motion(amc, skeleton_from_armature(active), frame_rate, active.name)
+                targets.append((active, amc, motion))
+                continue
+            except (AcclaimFormatError, BoneMismatchError) as exc:
+                mismatch = exc
+        asf = find_skeleton(amc)
+        if asf is None:
+            why = f"it does not fit the active armature ({mismatch}) and" if mismatch else ""
+            raise BoneMismatchError(
+                f"{amc.name}: no skeleton to put it on: {why} no matching .asf next to it "
+                f"(e.g. {amc.stem.split('_')[0]}-….asf); select its .asf file together with the .amc"
+            )
+        skeletons.setdefault(asf, read_asf(str(asf)))
+        targets.append((asf, amc, _read_motion(amc, skeletons[asf], frame_rate, asf.name)))
+    progress(2)
+
+    # 2. Build armatures, then actions.
+    objects = {}
+    result = []
+    for asf, skeleton in skeletons.items():
+        scale = (metres_per_unit(skeleton.length_unit) if use_metric else 1.0) * float(global_scale)
+        objects[asf] = build_armature(
+            context, skeleton, name=asf.stem, scale=scale, axis_matrix=a,
+            rotation_mode=rotate_mode, use_limits=use_limits, created=created,
+        )  # fmt: skip
+        if not any(t[0] == asf for t in targets):
+            result.append((asf.stem, None, len(skeleton.bone_names)))
+    progress(3)
+    assigned = set()
+    last_frame = None
+    for i, (target, amc, motion) in enumerate(targets):
+        obj = objects[target] if isinstance(target, Path) else target
+        skeleton = skeletons[target] if isinstance(target, Path) else skeleton_from_armature(obj)
+        channels = Channels.from_motion(skeleton, motion)
+        if frame_step > 1:
+            channels = _every(channels, frame_step)
+        action = bpy.data.actions.new(amc.stem)
+        created.append(action)
+        action["amc_file"] = str(amc)
+        action["amc_frame_rate"] = float(motion.frame_rate)
+        action["amc_frame_step"] = frame_step
+        action["amc_frame_start"] = int(frame_start)
+        action["amc_first_frame_number"] = int(motion.frame_numbers[0]) if motion.n_frames else 1
+        first = obj.name not in assigned
+        write_action(
+            obj, action, channels, frame_start=float(frame_start),
+            rotation_mode=rotate_mode if isinstance(target, Path) else None, assign=first,
+            progress=lambda f, i=i: progress(3 + (i + f) / len(targets)),
+        )  # fmt: skip
+        if first:
+            assigned.add(obj.name)
+        else:
+            action.use_fake_user = True
+        n = channels.n_frames
+        last_frame = max(last_frame or 0, frame_start + n - 1)
+        result.append((amc.stem, n, len(skeleton.bone_names)))
+        if update_scene_fps and i == 0:
+            _set_scene_fps(context.scene, motion.frame_rate / frame_step)
+    if update_scene_duration and last_frame is not None:
+        scene = context.scene
+        scene.frame_end = max(scene.frame_end, int(last_frame))
+    progress(4)
+    return result
+
+
+def _pick_skeleton(amc: Path, asfs: list[Path]) -> Path:
+    if len(asfs) == 1:
+        return asfs[0]
+    beside = find_skeleton(amc)
+    for asf in asfs:
+        if beside is not None and asf.resolve() == beside.resolve():
+            return asf
+    subject = amc.stem.split("_")[0].lower()
+    matches = [p for p in asfs if p.stem.lower().split("-")[0] == subject]
+    if len(matches) == 1:
+        return matches[0]
+    raise BoneMismatchError(f"{amc.name}: which of the selected skeletons? none has subject {subject!r}")
+
+
+def _every(channels: Channels, step: int) -> Channels:
+    c = channels.copy()
+    c.euler = c.euler[::step].copy()
+    c.translation = c.translation[::step].copy()
+    return c
+
+
+def _set_scene_fps(scene, fps: float) -> None:
+    """Scene frame rate ``fps`` as Blender stores it (integer ``fps`` / ``fps_base``)."""
+    if fps <= 0:
+        return
+    scene.render.fps = max(1, int(round(fps)))
+    scene.render.fps_base = scene.render.fps / fps
