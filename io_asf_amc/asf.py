@@ -73,8 +73,9 @@ def check_bytes(data: bytes, path: str | None, *, kind: str) -> None:
 
 def decode(data: bytes) -> str:
     """UTF-8 (BOM dropped) or, failing that, Latin-1: every byte is a character."""
+    data = data.removeprefix(b"\xef\xbb\xbf")
     try:
-        return data.decode("utf-8-sig")
+        return data.decode("utf-8")
     except UnicodeDecodeError:
         return data.decode("latin-1")
 
