@@ -196,13 +196,21 @@ class Interpolation:
         near = np.radians(_linear_euler_dropped(ch, self.schedule))
         groups: dict[tuple, list[int]] = {}
         for b, order in enumerate(ch.orders):
-            mask = (True, True, True) if full_3dof else tuple(bool(m) for m in ch.dof_mask[b])
+            mask = tuple(bool(m) for m in ch.dof_mask[b])
+            if full_3dof and sum(mask) > 1:  # a 0/1-dof bone's result stays exactly on its axis
+                mask = (True, True, True)
             groups.setdefault((order, mask), []).append(b)
-        euler_d = np.zeros(near.shape)
+        # Bone-major component blocks (c, B, D): each group is a contiguous slab.
+        qT = np.ascontiguousarray(self._dropped_quats.transpose(2, 1, 0))
+        nT = np.ascontiguousarray(near.transpose(2, 1, 0))
+        eT = np.empty(nT.shape)
         for (order, mask), idx in groups.items():
-            euler_d[:, idx] = rot.quat_to_euler(
-                self._dropped_quats[:, idx], order, dof_mask=np.array(mask), near=near[:, idx]
-            )
+            sel = np.asarray(idx)
+            qc, nc = tuple(qT[:, sel]), tuple(nT[:, sel])
+            e = rot.euler_components(qc, order, dof_mask=np.array(mask), near=nc)
+            for c in range(3):
+                eT[c, sel] = e[c]
+        euler_d = eT.transpose(2, 1, 0)
         out.euler[d] = np.degrees(euler_d)
         return out
 

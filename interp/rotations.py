@@ -257,17 +257,24 @@ def quat_to_euler(q, order: str = "XYZ", *, dof_mask=None, near=None) -> np.ndar
     if near is not None:
         near = np.broadcast_to(np.asarray(near, dtype=np.float64), q.shape[:-1] + (3,))
         near = tuple(np.ascontiguousarray(near[..., c]) for c in range(3))
+    return np.stack(euler_components(qc, order, dof_mask=dof_mask, near=near), axis=-1)
+
+
+def euler_components(qc, order: str, *, dof_mask=None, near=None) -> tuple:
+    """:func:`quat_to_euler` on component arrays: ``qc = (w, x, y, z)``, ``near = (x, y, z)`` or None.
+
+    Returns ``(x, y, z)`` angle arrays; the fast path for big contiguous blocks.
+    """
     mask = np.ones(3, dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
     axes = [a for a in _axes(order) if mask[a]]
-    out = np.zeros(q.shape[:-1] + (3,))
+    out = [np.zeros(qc[0].shape) for _ in range(3)]
     if len(axes) == 3:
         return _euler3(qc, order, near)
     if len(axes) == 1:
         (a,) = axes
         angle = _wrap(2.0 * np.arctan2(qc[1 + a], qc[0]))
-        out[..., a] = angle if near is None else _nearest_turn(angle, near[a])
-        return out
-    if len(axes) == 2:
+        out[a] = angle if near is None else _nearest_turn(angle, near[a])
+    elif len(axes) == 2:
         a, b = axes  # R = Rb(β) · Ra(α), a applied first
         c = 3 - a - b
         sgn = 1.0 if (b - a) % 3 == 1 else -1.0  # e_a × e_b = sgn · e_c
@@ -278,9 +285,8 @@ def quat_to_euler(q, order: str = "XYZ", *, dof_mask=None, near=None) -> np.ndar
         if near is not None:
             alpha = _nearest_turn(alpha, near[a])
             beta = _nearest_turn(beta, near[b])
-        out[..., a] = alpha
-        out[..., b] = beta
-    return out
+        out[a], out[b] = alpha, beta
+    return tuple(out)
 
 
 def _entry(qc, r: int, c: int) -> np.ndarray:
@@ -292,7 +298,13 @@ def _entry(qc, r: int, c: int) -> np.ndarray:
     return 2.0 * (qc[1 + r] * qc[1 + c] + sign * qc[0] * qc[1 + (3 - r - c)])
 
 
-def _euler3(qc, order: str, near) -> np.ndarray:
+def _half_turn(r):
+    """``wrap(r + π)`` for ``r`` already in ``[-π, π]``."""
+    r = r + np.pi
+    return np.where(r > np.pi, r - _TAU, r)
+
+
+def _euler3(qc, order: str, near) -> tuple:
     i, j, k = _axes(order)
     s = _parity(i, j, k)
     m_ii, m_ji = _entry(qc, i, i), _entry(qc, j, i)
@@ -304,15 +316,15 @@ def _euler3(qc, order: str, near) -> np.ndarray:
     if np.any(locked):  # gimbal lock: only alpha ± gamma is defined, put it all in alpha
         alpha = np.where(locked, np.arctan2(-s * _entry(qc, j, k), _entry(qc, j, j)), alpha)
         gamma = np.where(locked, 0.0, gamma)
-    out = np.empty(qc[0].shape + (3,))
+    out = [None, None, None]
     if near is None:
-        out[..., i], out[..., j], out[..., k] = alpha, beta, gamma
-        return out
+        out[i], out[j], out[k] = alpha, beta, gamma
+        return tuple(out)
     ni, nj, nk = near[i], near[j], near[k]
     # Residuals (mod 2π) of both branches: (α, β, γ) and (α + π, π - β, γ + π).
     r1 = (_wrap(alpha - ni), _wrap(beta - nj), _wrap(gamma - nk))
-    r2 = (_wrap(alpha + np.pi - ni), _wrap(np.pi - beta - nj), _wrap(gamma + np.pi - nk))
-    pick = r2[0] ** 2 + r2[1] ** 2 + r2[2] ** 2 < r1[0] ** 2 + r1[1] ** 2 + r1[2] ** 2
+    r2 = (_half_turn(r1[0]), _wrap(np.pi - beta - nj), _half_turn(r1[2]))
+    pick = r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2] < r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2]
     for axis, n, a1, a2 in zip((i, j, k), (ni, nj, nk), r1, r2, strict=True):
-        out[..., axis] = n + np.where(pick, a2, a1)
-    return out
+        out[axis] = n + np.where(pick, a2, a1)
+    return tuple(out)
