@@ -111,6 +111,12 @@ def add_interpolate(sub) -> None:
         default=None,
         help="make the last frame a key (default: yes, except with --mocapplayer)",
     )
+    p.add_argument(
+        "--force-3dof",
+        action="store_true",
+        help="write all of rx ry rz (implied by --mocapplayer): a quaternion result on a 2-dof bone "
+        "is otherwise projected to the nearest rotation its dofs can express",
+    )
     p.set_defaults(func=run_interpolate)
 
 
@@ -121,9 +127,10 @@ def run_interpolate(args) -> int:
     skeleton, motion, channels = _load_clip(args.asf, args.amc)
     keep_last = (not args.mocapplayer) if args.keep_last is None else args.keep_last
     schedule = keyframes.uniform(channels.n_frames, args.n_skip, keep_last=keep_last)
-    result = methods.interpolate(channels, schedule, args.method, full_3dof=args.mocapplayer)
-    out = result.to_motion(skeleton, motion, force_3dof=args.mocapplayer)
-    write_amc(args.output, out, skeleton, force_3dof=args.mocapplayer)
+    three = args.mocapplayer or args.force_3dof
+    result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
+    out = result.to_motion(skeleton, motion, force_3dof=three)
+    write_amc(args.output, out, skeleton, force_3dof=three)
     return 0
 
 
