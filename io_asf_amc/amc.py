@@ -107,11 +107,10 @@ def parse_amc(
     """Parse the bytes (or text) of an AMC file; ``path`` only names the file in messages."""
     if isinstance(data, str):
         data = data.encode("utf-8", "surrogatepass")
+    data = data.removeprefix(b"\xef\xbb\xbf")
     check_bytes(data, path, kind="AMC")
     if b"\r" in data:
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
-    if data.startswith(b"\xef\xbb\xbf"):
-        data = data[3:]
     newlines = np.flatnonzero(np.frombuffer(data, np.uint8) == 10)
     gaps = np.diff(newlines, prepend=-1, append=len(data)) - 1
     if gaps.max() > MAX_LINE_BYTES:
@@ -187,7 +186,7 @@ class _AmcReader:
             elif stripped:
                 return header, flags, pos, line
             pos, line = end + 1, line + 1
-        raise self.error("no frames", line - 1, None, "a frame number line after the header")
+        raise self.error("no frames", max(line - 1, 1), None, "a frame number line after the header")
 
     def parse_irregular(self, body: bytes, first_line: int, columns: dict[str, tuple[str, ...]]):
         """Line by line: any bone order, omitted bones held, every error located."""

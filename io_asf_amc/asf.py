@@ -82,6 +82,7 @@ def decode(data: bytes) -> str:
 
 def split_lines(text: str, path: str | None, *, kind: str) -> list[str]:
     """Lines without their ends (LF, CRLF or CR), after the text checks of :func:`check_bytes`."""
+    text = text.removeprefix("\ufeff")
     if not text.strip():
         raise AcclaimFormatError("empty file", path=path, line=1, expected=f"{kind} text")
     m = _CONTROL.search(text)
@@ -92,8 +93,6 @@ def split_lines(text: str, path: str | None, *, kind: str) -> list[str]:
             line=text.count("\n", 0, m.start()) + 1,
             expected=f"{kind} text",
         )
-    if text.startswith("\ufeff"):
-        text = text[1:]
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     for i, line in enumerate(lines):
         if len(line) > MAX_LINE_BYTES:
