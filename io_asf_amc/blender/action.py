@@ -92,20 +92,26 @@ def write_action(
     n_frames = bone_q.shape[0]
     times = frame_start + np.arange(n_frames) if frames is None else np.asarray(frames, dtype=np.float64)
 
+    maps = frames_of.euler_maps()
     modes = []
-    for name, order in zip(names, frames_of.orders, strict=True):
+    for b, (name, order) in enumerate(zip(names, frames_of.orders, strict=True)):
         pb = obj.pose.bones[name]
         if rotation_mode == "QUATERNION":
             pb.rotation_mode = "QUATERNION"
         elif rotation_mode == "NATIVE":
-            pb.rotation_mode = order
+            pb.rotation_mode = maps[b].order if maps[b] is not None else order
         modes.append(pb.rotation_mode)
     keyed = [b for b in range(len(names)) if frames_of.dof_mask[b].any()]
-    euler_bones = [b for b in keyed if modes[b] in _EULER]
     euler = {}
-    if euler_bones:
-        e = continuous_euler(bone_q[:, euler_bones], [modes[b] for b in euler_bones])
-        euler = {b: e[:, i] for i, b in enumerate(euler_bones)}
+    decompose = []
+    for b in (b for b in keyed if modes[b] in _EULER):
+        if quaternions is None and maps[b] is not None and modes[b] == maps[b].order:
+            euler[b] = maps[b].to_bone(np.radians(channels.euler[:, idx[b]]))  # the ASF angles themselves
+        else:
+            decompose.append(b)
+    if decompose:
+        e = continuous_euler(bone_q[:, decompose], [modes[b] for b in decompose])
+        euler.update({b: e[:, i] for i, b in enumerate(decompose)})
 
     interp = np.full(n_frames, _INTERPOLATION[interpolation], dtype=np.int32)
     co = np.empty(2 * n_frames, dtype=np.float32)
@@ -187,8 +193,10 @@ def read_channels(obj, action=None, *, frames=None) -> Channels:
         fc = curves.get((path, index))
         return np.full(n_frames, default) if fc is None else _sample(fc, times)
 
+    maps = frames_of.euler_maps()
     bone_q = np.zeros((n_frames, len(names), 4))
     bone_q[..., 0] = 1.0
+    direct = {}
     for b, name in enumerate(names):
         qpath, epath = _path(name, "rotation_quaternion"), _path(name, "rotation_euler")
         if any((qpath, i) in curves for i in range(4)):
@@ -197,10 +205,15 @@ def read_channels(obj, action=None, *, frames=None) -> Channels:
             mode = obj.pose.bones[name].rotation_mode
             order = mode if mode in _EULER else frames_of.orders[b]
             e = np.stack([channel(epath, i, 0.0) for i in range(3)], -1)
+            if maps[b] is not None and maps[b].order == order:
+                direct[b] = maps[b].to_joint(e) * frames_of.dof_mask[b]  # no decomposition: exact
             bone_q[:, b] = euler_quats(e[:, None], [order])[:, 0]
     bone_q = rotations.quat_normalize(bone_q)
     joint = frames_of.to_joint(bone_q)
-    euler = np.degrees(continuous_euler(joint, frames_of.orders, frames_of.dof_mask))
+    euler = continuous_euler(joint, frames_of.orders, frames_of.dof_mask)
+    for b, e in direct.items():
+        euler[:, b] = e
+    euler = np.degrees(euler)
     loc = np.stack([channel(_path(ROOT, "location"), i, 0.0) for i in range(3)], -1)
     translation = frames_of.root_translation(loc)
     return Channels(list(names), euler, frames_of.dof_mask.copy(), list(frames_of.orders), translation)

@@ -69,6 +69,24 @@ def rest_frame(direction, frame) -> np.ndarray:
     return np.stack((x, y, z), axis=1)
 
 
+@dataclass(frozen=True)
+class EulerMap:
+    """Bone Euler angles ↔ joint Euler angles of one bone: ``bone[perm[i]] = sign[i] · joint[i]``."""
+
+    order: str  # the pose bone's Euler order (the ASF order in bone axes)
+    perm: np.ndarray  # (3,) int
+    sign: np.ndarray  # (3,) ±1
+
+    def to_bone(self, joint) -> np.ndarray:
+        joint = np.asarray(joint, dtype=np.float64)
+        out = np.empty_like(joint)
+        out[..., self.perm] = joint * self.sign
+        return out
+
+    def to_joint(self, bone) -> np.ndarray:
+        return np.asarray(bone, dtype=np.float64)[..., self.perm] * self.sign
+
+
 @dataclass
 class JointFrames:
     """What converts between one armature's bone space and ASF joint space.
@@ -108,6 +126,27 @@ class JointFrames:
         k = self.conjugators
         kc = rotations.quat_conjugate(k)
         return rotations.quat_multiply(kc, rotations.quat_multiply(bone_quats, k))
+
+    def euler_maps(self, tol: float = 1e-5) -> list[EulerMap | None]:
+        """Per bone, the exact Euler correspondence when ``K`` is a signed axis permutation.
+
+        Then ``B = P · L · Pᵀ``: a turn θ about joint axis ``i`` is a turn
+        ``sign[i] · θ`` about bone axis ``perm[i]``, so the bone's Euler angles
+        (in the permuted order) *are* the ASF angles, signs flipped, with no
+        decomposition (exact at gimbal lock, turns past 360° kept).  CMU bones
+        lie along their frame's Y axis: ``perm`` is the identity there.
+        ``tol`` bounds ``|K − P|`` (float32 rest matrices, 6-decimal directions).
+        """
+        out: list[EulerMap | None] = []
+        for k, order in zip(rotations.quat_to_matrix(self.conjugators), self.orders, strict=True):
+            p = np.round(k)
+            if not (np.array_equal(np.abs(p).sum(0), np.ones(3)) and np.abs(k - p).max() < tol):
+                out.append(None)
+                continue
+            perm = np.argmax(np.abs(p), axis=0)  # joint axis i → bone axis perm[i]
+            sign = p[perm, np.arange(3)]
+            out.append(EulerMap("".join("XYZ"[perm["XYZ".index(c)]] for c in order.upper()), perm, sign))
+        return out
 
     def root_location(self, translation) -> np.ndarray:
         """AMC root ``tx ty tz`` ``(F, 3)`` (ASF units, absolute) → root pose-bone location."""
