@@ -2,6 +2,9 @@
 
     python cli.py interpolate ASF AMC --method bezier_slerp -N 40 -o out.amc [--mocapplayer]
     python cli.py evaluate ASF AMC [ASF AMC ...] --methods all -N 5 10 20 40 [--csv FILE]
+    python cli.py render --asf A.asf --amc M.amc -N 40 --methods bezier_slerp [slerp ...]
+        --layout superimposed|side --out video.mp4 [--frames 600-800] [--resolution 1280x720]
+        [--every 4] [--png DIR]
     blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
 
 The source tree is loaded as the package ``mocap_interp`` (no install
@@ -236,9 +239,37 @@ def run_evaluate(args) -> int:
     return 0
 
 
+# --- render ----------------------------------------------------------------------------
+
+
+def add_render(sub) -> None:
+    p = sub.add_parser("render", help="comparison video (MP4) of the capture and its refilled copies")
+    p.add_argument("--asf", required=True, help="skeleton (.asf)")
+    p.add_argument("--amc", required=True, help="motion (.amc)")
+    p.add_argument("-N", "--n-skip", dest="n_skip", type=int, default=40, help="frames dropped between keys")
+    p.add_argument("--methods", nargs="+", default=["bezier_slerp"], type=str.lower, choices=method_names())
+    p.add_argument("--layout", default="superimposed", choices=["superimposed", "side"])
+    p.add_argument("--out", help="video file (.mp4)")
+    p.add_argument("--png", metavar="DIR", help="also (or only) PNG frames into DIR")
+    p.add_argument("--frames", help="AMC frame range, e.g. 600-800 (default: the whole clip)")
+    p.add_argument("--resolution", default="1280x720", help="WxH (default 1280x720)")
+    p.add_argument("--every", type=int, default=0, help="render every k-th frame (default: fps / 30)")
+    p.add_argument("--engine", default="workbench", type=str.lower, choices=["workbench", "eevee", "cycles"])
+    p.add_argument("--no-ground", dest="ground", action="store_false", help="no ground plane and grid")
+    p.add_argument("--no-shadows", dest="shadows", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.set_defaults(func=run_render)
+
+
+def run_render(args) -> int:
+    from mocap_interp.operators.render import run_cli
+
+    return run_cli(args)
+
+
 # --- entry -----------------------------------------------------------------------------
 
-SUBCOMMANDS = [add_interpolate, add_evaluate]  # later: import, render, report
+SUBCOMMANDS = [add_interpolate, add_evaluate, add_render]  # later: import, report
 
 
 def build_parser() -> argparse.ArgumentParser:

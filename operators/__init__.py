@@ -7,9 +7,9 @@ in reverse, so register → unregister → register leaves Blender clean.
 
 import bpy
 
-from . import io, panel
+from . import io, panel, render
 
-MODULES = (io, panel)
+MODULES = (io, panel, render)
 
 
 def register():

@@ -1,0 +1,273 @@
+"""Figures that render: a proxy mesh per armature, coloured per method.
+
+Armature objects never appear in a final render, so every compared armature
+gets a generated low-poly mesh (one octahedron per bone, Blender's own bone
+shape) with one vertex group per bone and an Armature modifier: it follows
+the pose exactly, costs ~6 vertices per bone, and is built with numpy +
+``foreach_set``.  Workbench draws it in the figure's object colour
+(``shading.color_type = 'OBJECT'``): the capture grey, each method the colour
+of :mod:`..interp.palette` (the same as in the report's plots); an alpha
+below 1 draws it semi-transparent (the method figure of a superimposed
+layout).  An optional ground plane with a grid gives the travel a reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+
+from ..interp import palette
+
+COLLECTION = "Mocap Comparison"  # every generated helper object lives here
+PROXY_SUFFIX = ".proxy"
+GROUND_COLOR = (0.93, 0.93, 0.92)  # sRGB
+GRID_COLOR = (0.80, 0.81, 0.82)
+BACKGROUND_COLOR = (0.82, 0.85, 0.89)
+SUPERIMPOSED_ALPHA = 0.55
+
+
+@dataclass
+class Figure:
+    """One compared performer: its armature, its label, its method and kept keys.
+
+    ``method`` is an interp method id (``None`` = the capture itself);
+    ``keys`` the scene frames that were kept as keys (marked in the video).
+    """
+
+    armature: bpy.types.Object
+    label: str
+    method: str | None = None
+    keys: frozenset[int] = field(default_factory=frozenset)
+    alpha: float = 1.0
+
+    @property
+    def rgba(self) -> tuple[float, float, float, float]:
+        """Scene-linear object colour with alpha (what ``object.color`` stores)."""
+        return (*palette.srgb_to_linear(palette.color(self.method)), float(self.alpha))
+
+
+def helper_collection(scene, name: str = COLLECTION):
+    """The collection of generated objects (created and linked to ``scene`` when missing)."""
+    coll = bpy.data.collections.get(name)
+    if coll is None:
+        coll = bpy.data.collections.new(name)
+    if scene.collection.children.get(coll.name) is None:
+        scene.collection.children.link(coll)
+    return coll
+
+
+def clear_helpers(name: str = COLLECTION) -> None:
+    """Remove every generated object (and its data) so a set-up can be rebuilt."""
+    coll = bpy.data.collections.get(name)
+    if coll is None:
+        return
+    stores = ((bpy.types.Mesh, "meshes"), (bpy.types.Curve, "curves"), (bpy.types.Camera, "cameras"))
+    for obj in list(coll.objects):
+        data = obj.data
+        bpy.data.objects.remove(obj, do_unlink=True)
+        for kind, store in stores:
+            if isinstance(data, kind) and data.users == 0:
+                getattr(bpy.data, store).remove(data)
+
+
+# --- geometry ----------------------------------------------------------------------------
+
+
+def _rest_matrices(armature_data) -> tuple[np.ndarray, np.ndarray]:
+    """Rest matrices ``(B, 4, 4)`` (armature space) and lengths ``(B,)`` of all bones."""
+    n = len(armature_data.bones)
+    m = np.empty(n * 16, dtype=np.float32)
+    armature_data.bones.foreach_get("matrix_local", m)
+    lengths = np.empty(n, dtype=np.float32)
+    armature_data.bones.foreach_get("length", lengths)
+    return m.reshape(n, 4, 4).transpose(0, 2, 1), lengths  # foreach_get is column-major
+
+
+# Octahedron in bone space (y along the bone): head, four waist vertices, tail.
+_OCTA_FACES = np.array(
+    [[0, 2, 1], [0, 3, 2], [0, 4, 3], [0, 1, 4], [5, 1, 2], [5, 2, 3], [5, 3, 4], [5, 4, 1]],
+    dtype=np.int32,
+)
+
+
+def octahedra(matrices, lengths, *, waist=0.2, thickness=0.13, min_radius=0.012, max_radius=0.06):
+    """Vertices ``(B*6, 3)`` and triangles ``(B*8, 3)`` of one octahedron per bone.
+
+    The waist sits at ``waist`` of the bone's length with a radius of
+    ``thickness × length`` clamped to ``[min_radius, max_radius]`` (armature
+    units), so short hand and toe bones stay visible and long ones slender.
+    """
+    n = len(lengths)
+    L = np.asarray(lengths, dtype=np.float64)
+    r = np.clip(thickness * L, min_radius, max_radius)
+    y = waist * L
+    local = np.zeros((n, 6, 4))
+    local[:, :, 3] = 1.0
+    local[:, 1] = np.stack([r, y, 0 * r, 1 + 0 * r], axis=1)
+    local[:, 2] = np.stack([0 * r, y, -r, 1 + 0 * r], axis=1)
+    local[:, 3] = np.stack([-r, y, 0 * r, 1 + 0 * r], axis=1)
+    local[:, 4] = np.stack([0 * r, y, r, 1 + 0 * r], axis=1)
+    local[:, 5, 1] = L
+    verts = np.einsum("bij,bvj->bvi", np.asarray(matrices, dtype=np.float64), local)[..., :3]
+    faces = _OCTA_FACES[None] + 6 * np.arange(n, dtype=np.int32)[:, None, None]
+    return verts.reshape(-1, 3), faces.reshape(-1, 3)
+
+
+def mesh_from_arrays(name: str, verts, faces, *, quads: bool = False):
+    """A new mesh from numpy vertices and triangles (or quads), with ``foreach_set``."""
+    verts = np.asarray(verts, dtype=np.float32).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int32)
+    corners = 4 if quads else 3
+    faces = faces.reshape(-1, corners)
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(verts))
+    mesh.vertices.foreach_set("co", verts.ravel())
+    mesh.loops.add(faces.size)
+    mesh.loops.foreach_set("vertex_index", faces.ravel())
+    mesh.polygons.add(len(faces))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, faces.size, corners, dtype=np.int32))
+    if (
+        "loop_total" in mesh.polygons.bl_rna.properties
+        and not mesh.polygons.bl_rna.properties["loop_total"].is_readonly
+    ):
+        mesh.polygons.foreach_set("loop_total", np.full(len(faces), corners, dtype=np.int32))
+    mesh.update(calc_edges=True)
+    mesh.validate(clean_customdata=False)
+    return mesh
+
+
+def build_proxy(figure: Figure, collection=None, **shape):
+    """The renderable mesh of ``figure``: octahedra skinned to its armature, in its colour.
+
+    Parented to the armature (object transforms and sideways offsets carry
+    over), deformed by an Armature modifier; rebuilt when called again.
+    """
+    arm = figure.armature
+    name = arm.name + PROXY_SUFFIX
+    old = bpy.data.objects.get(name)
+    if old is not None:
+        old_mesh = old.data
+        bpy.data.objects.remove(old, do_unlink=True)
+        if old_mesh.users == 0:
+            bpy.data.meshes.remove(old_mesh)
+    bones = arm.data.bones
+    matrices, lengths = _rest_matrices(arm.data)
+    verts, faces = octahedra(matrices, lengths, **shape)
+    obj = bpy.data.objects.new(name, mesh_from_arrays(name, verts, faces))
+    (collection or bpy.context.scene.collection).objects.link(obj)
+    for b, bone in enumerate(bones):
+        group = obj.vertex_groups.new(name=bone.name)
+        group.add(range(6 * b, 6 * b + 6), 1.0, "REPLACE")
+    mod = obj.modifiers.new("Armature", "ARMATURE")
+    mod.object = arm
+    mod.use_vertex_groups = True
+    mod.use_bone_envelopes = False
+    obj.parent = arm
+    obj.matrix_parent_inverse.identity()
+    obj.color = figure.rgba
+    obj.data.materials.append(figure_material())
+    obj.hide_select = True
+    obj["mocap_figure_of"] = arm.name
+    return obj
+
+
+def ground(
+    scene, z: float, center, size: float, *, spacing: float = 1.0, line: float = 0.015, collection=None
+):
+    """A ground plane at height ``z`` with grid lines every ``spacing``: two objects.
+
+    ``size`` is the side of the square around ``center`` (x, y).  The grid is
+    geometry (thin quads just above the plane), so Workbench draws it in the
+    object colour like everything else.
+    """
+    coll = collection or scene.collection
+    cx, cy = float(center[0]), float(center[1])
+    h = size / 2
+    plane = mesh_from_arrays(
+        "Ground",
+        [[cx - h, cy - h, z], [cx + h, cy - h, z], [cx + h, cy + h, z], [cx - h, cy + h, z]],
+        [[0, 1, 2, 3]],
+        quads=True,
+    )
+    ticks = np.arange(np.ceil((-h) / spacing), np.floor(h / spacing) + 1) * spacing
+    w = line / 2
+    zz = z + 0.002
+    quads = []
+    for t in ticks:  # a few dozen lines: one quad each
+        x, y = cx + t, cy + t
+        quads.append([[x - w, cy - h, zz], [x + w, cy - h, zz], [x + w, cy + h, zz], [x - w, cy + h, zz]])
+        quads.append([[cx - h, y - w, zz], [cx + h, y - w, zz], [cx + h, y + w, zz], [cx - h, y + w, zz]])
+    quads = np.asarray(quads, dtype=np.float32)
+    grid = mesh_from_arrays(
+        "Ground grid", quads.reshape(-1, 3), np.arange(len(quads) * 4).reshape(-1, 4), quads=True
+    )
+    objects = []
+    for mesh, rgb in ((plane, GROUND_COLOR), (grid, GRID_COLOR)):
+        obj = bpy.data.objects.new(mesh.name, mesh)
+        coll.objects.link(obj)
+        obj.color = (*palette.srgb_to_linear(rgb), 1.0)
+        obj.hide_select = True
+        objects.append(obj)
+    return objects
+
+
+MATERIAL = "Mocap figure"
+
+
+def figure_material():
+    """One shared material for EEVEE/Cycles: base colour and alpha from the object colour.
+
+    Workbench ignores it (it draws ``object.color`` directly).
+    """
+    mat = bpy.data.materials.get(MATERIAL)
+    if mat is not None:
+        return mat
+    mat = bpy.data.materials.new(MATERIAL)
+    if mat.node_tree is None:  # 4.x; 5.0 materials always have nodes
+        mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
+    info = nodes.new("ShaderNodeObjectInfo")
+    links.new(info.outputs["Color"], bsdf.inputs["Base Color"])
+    if "Alpha" in info.outputs:
+        links.new(info.outputs["Alpha"], bsdf.inputs["Alpha"])
+    bsdf.inputs["Roughness"].default_value = 0.6
+    if hasattr(mat, "surface_render_method"):
+        mat.surface_render_method = "BLENDED"
+    return mat
+
+
+def setup_workbench(scene, *, shadows: bool = True, outline: bool = False, aa: str = "FXAA") -> None:
+    """Workbench shading for figures: object colours, studio light, optional soft shadows.
+
+    Standard view transform, so that rendered colours are the palette's.
+    """
+    scene.render.engine = "BLENDER_WORKBENCH"
+    shading = scene.display.shading
+    shading.light = "STUDIO"
+    try:
+        shading.studio_light = "paint.sl"  # soft and neutral: a light ground stays light
+    except TypeError:  # a build without Blender's studio lights
+        pass
+    shading.color_type = "OBJECT"
+    shading.show_cavity = False
+    shading.show_object_outline = outline
+    shading.object_outline_color = (0.1, 0.1, 0.1)
+    shading.show_shadows = shadows
+    shading.shadow_intensity = 0.35
+    shading.show_specular_highlight = True
+    scene.display.shadow_focus = 0.6  # soft edges
+    scene.display.shadow_shift = 0.1
+    scene.display.light_direction = (
+        -0.4,
+        0.62,
+        0.67,
+    )  # view space, towards the light: shadows fall back, right
+    scene.display.render_aa = aa
+    scene.view_settings.view_transform = "Standard"
+    scene.view_settings.look = "None"
+    world = scene.world or bpy.data.worlds.new("Mocap background")
+    scene.world = world
+    world.color = palette.srgb_to_linear(BACKGROUND_COLOR)

@@ -1,0 +1,545 @@
+"""Render a comparison set-up to an MP4 (H.264) and/or PNG frames, headless or from the UI.
+
+:func:`render` checks every bad case *before* anything renders (no figures,
+output folder not writable, wrong extension, empty frame range, no ffmpeg in
+the build, unknown engine), renders every k-th frame (120 fps capture → 30
+fps video by default: ``frame_step`` + the video frame rate) to a temporary
+name beside the target and renames it at the end, so an interrupted render
+never leaves a half-written file under the final name; the scene's own
+settings are restored afterwards.  Progress goes to ``wm.progress_*`` when a
+window exists and to a console bar otherwise.
+
+:func:`render_files` is the ``cli.py render`` job: import an ASF/AMC, make
+one interpolated copy per method, arrange, build, render.  Operator:
+``anim.mocap_render_comparison`` (:func:`draw_button` for a panel).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
+
+from .. import compat
+from . import comparison as cmp
+from . import figures as fig
+
+ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
+DEFAULT_RESOLUTION = (1280, 720)
+VIDEO_FPS = 30.0  # what "every k-th frame" aims at by default
+
+
+class RenderError(ValueError):
+    """A render that cannot start (raised before anything is rendered)."""
+
+
+@dataclass
+class RenderResult:
+    video: Path | None
+    png_dir: Path | None
+    frames: list[int]
+    seconds: float
+    video_fps: float
+    png_files: list[Path] = field(default_factory=list)
+
+    @property
+    def fps(self) -> float:
+        """Rendered frames per second of wall time."""
+        passes = (self.video is not None) + (self.png_dir is not None)
+        return passes * len(self.frames) / self.seconds if self.seconds > 0 else float("inf")
+
+
+def scene_fps(scene) -> float:
+    return scene.render.fps / scene.render.fps_base
+
+
+def default_every(scene, video_fps: float = VIDEO_FPS) -> int:
+    """The frame step that brings the scene rate down to ~``video_fps`` (120 → 4)."""
+    return max(1, round(scene_fps(scene) / video_fps))
+
+
+def engine_id(engine: str) -> str:
+    engine = engine.upper()
+    if engine in {"WORKBENCH", "BLENDER_WORKBENCH"}:
+        return "BLENDER_WORKBENCH"
+    if engine.startswith("EEVEE") or engine.startswith("BLENDER_EEVEE"):
+        return compat.eevee_engine()
+    if engine == "CYCLES":
+        return "CYCLES"
+    raise RenderError(f"unknown render engine {engine!r} (one of {', '.join(ENGINES)})")
+
+
+def _writable_folder(folder: Path, what: str) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RenderError(f"cannot create the {what} folder {folder}: {exc.strerror or exc}") from None
+    try:  # a real probe: os.access says yes to root even on read-only file systems
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError:
+        raise RenderError(f"the {what} folder {folder} is not writable") from None
+
+
+def check(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None, every=None,
+          resolution=None, engine="WORKBENCH", methods=(), require_camera=True):  # fmt: skip
+    """Validate a render job; returns ``(video, png_dir, frames, every, (w, h), engine id)``.
+
+    Raises :class:`RenderError` with a message for the user on any bad case.
+    """
+    if video is None and png_dir is None:
+        raise RenderError("nothing to render: give a video file (.mp4) and/or a PNG folder")
+    for method in methods:
+        if method is not None and method.upper() not in _method_ids():
+            raise RenderError(
+                f"unknown method {method!r} (one of {', '.join(m.lower() for m in _method_ids())})"
+            )
+    engine = engine_id(engine)
+    start = scene.frame_start if frame_start is None else int(frame_start)
+    end = scene.frame_end if frame_end is None else int(frame_end)
+    every = default_every(scene) if not every else int(every)
+    if every < 1:
+        raise RenderError(f"--every must be at least 1, got {every}")
+    if end < start:
+        raise RenderError(f"empty frame range {start}-{end}")
+    w, h = resolution or DEFAULT_RESOLUTION
+    if w < 16 or h < 16 or w % 2 or h % 2:
+        raise RenderError(f"bad resolution {w}x{h} (even numbers, at least 16)")
+    if video is not None:
+        video = Path(bpy.path.abspath(str(video))).resolve()
+        if video.suffix.lower() != ".mp4":
+            raise RenderError(f"the video must be an .mp4 file, got {video.name}")
+        if not compat.has_ffmpeg():
+            raise RenderError("this Blender build has no FFmpeg: cannot write MP4 (ask for --png frames)")
+        _writable_folder(video.parent, "output")
+    if png_dir is not None:
+        png_dir = Path(bpy.path.abspath(str(png_dir))).resolve()
+        _writable_folder(png_dir, "PNG")
+    if require_camera and scene.camera is None:
+        raise RenderError("the scene has no camera (build the comparison set-up first)")
+    return video, png_dir, list(range(start, end + 1, every)), every, (int(w), int(h)), engine
+
+
+def _method_ids():
+    from ..interp import palette
+    from ..interp.methods import METHODS
+
+    return set(METHODS) | set(palette.METHOD_COLORS)
+
+
+class _Saved:
+    """Restores scene settings changed for a render (in reverse order)."""
+
+    def __init__(self):
+        self.values = []
+
+    def set(self, owner, attr: str, value) -> None:
+        self.values.append((owner, attr, getattr(owner, attr)))
+        setattr(owner, attr, value)
+
+    def restore(self) -> None:
+        for owner, attr, value in reversed(self.values):
+            try:
+                setattr(owner, attr, value)
+            except (TypeError, ValueError, AttributeError):
+                pass
+        self.values.clear()
+
+
+class _Progress:
+    """Counts written frames: ``wm.progress_*`` with a window, a console bar otherwise."""
+
+    def __init__(self, total: int, label: str, *, enabled: bool = True):
+        self.total, self.done, self.label, self.enabled = max(total, 1), 0, label, enabled
+        self.start = time.perf_counter()
+        self.wm = None
+        if enabled and not bpy.app.background and bpy.context.window is not None:
+            self.wm = bpy.context.window_manager
+            self.wm.progress_begin(0, self.total)
+
+    def __call__(self, *_args) -> None:
+        self.done += 1
+        if self.wm is not None:
+            self.wm.progress_update(min(self.done, self.total))
+        elif self.enabled:
+            width = 30
+            filled = int(width * min(self.done, self.total) / self.total)
+            elapsed = time.perf_counter() - self.start
+            rate = self.done / elapsed if elapsed > 0 else 0.0
+            sys.stderr.write(
+                f"\r{self.label} [{'#' * filled}{'-' * (width - filled)}] {self.done}/{self.total}"
+                f" {rate:4.1f} fps"
+            )
+            if self.done >= self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    def end(self) -> None:
+        if self.wm is not None:
+            self.wm.progress_end()
+
+
+def _render_animation(scene):
+    """Blender's animation render (a seam for tests that simulate an interrupted render)."""
+    return bpy.ops.render.render(animation=True, scene=scene.name)
+
+
+def _render_pass(scene, filepath: str, label: str, progress: bool) -> None:
+    bar = _Progress(
+        len(range(scene.frame_start, scene.frame_end + 1, scene.frame_step)), label, enabled=progress
+    )
+    handler = bpy.app.handlers.render_write
+    handler.append(bar)
+    try:
+        scene.render.filepath = filepath
+        result = _render_animation(scene)
+        if result != {"FINISHED"}:
+            raise RenderError(f"rendering {label} was cancelled")
+    finally:
+        if bar in handler:
+            handler.remove(bar)
+        bar.end()
+
+
+def _prepare_engine(scene, saved: _Saved, engine: str, aa: str | None) -> None:
+    saved.set(scene.render, "engine", engine)
+    if engine == "BLENDER_WORKBENCH":
+        if aa is not None:
+            saved.set(scene.display, "render_aa", aa)
+        return
+    coll = fig.helper_collection(scene)
+    if bpy.data.objects.get("Mocap sun") is None:
+        sun = bpy.data.objects.new("Mocap sun", bpy.data.lights.new("Mocap sun", "SUN"))
+        coll.objects.link(sun)
+        sun.rotation_euler = (math.radians(40), 0.0, math.radians(-30))
+        sun.data.energy = 3.0
+    for obj in coll.objects:
+        if obj.type in {"MESH", "FONT"} and not obj.data.materials:
+            obj.data.materials.append(fig.figure_material())
+    if engine == "CYCLES":
+        saved.set(scene.cycles, "samples", 16)
+        saved.set(scene.cycles, "device", "CPU")
+
+
+def render(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None, every=None,
+           resolution=DEFAULT_RESOLUTION, engine="WORKBENCH", aa=None, progress=True,
+           percentage=100) -> RenderResult:  # fmt: skip
+    """Render ``scene`` (its camera: a :func:`comparison.build_scene` set-up) to ``video`` and/or PNGs.
+
+    Every ``every``-th frame of ``[frame_start, frame_end]`` (default: the
+    scene range, step :func:`default_every`); the video plays at scene fps /
+    ``every``.  PNG frames are ``png_dir/frame_<scene frame>.png``.
+    """
+    video, png_dir, frames, every, (w, h), engine = check(
+        scene, video=video, png_dir=png_dir, frame_start=frame_start, frame_end=frame_end,
+        every=every, resolution=resolution, engine=engine,
+    )  # fmt: skip
+    video_fps = scene_fps(scene) / every
+    saved = _Saved()
+    partial = None
+    started = time.perf_counter()
+    png_files = []
+    try:
+        r = scene.render
+        saved.set(scene, "frame_start", frames[0])
+        saved.set(scene, "frame_end", frames[-1])
+        saved.set(scene, "frame_step", every)
+        saved.set(r, "resolution_x", w)
+        saved.set(r, "resolution_y", h)
+        saved.set(r, "resolution_percentage", int(percentage))
+        saved.set(r, "use_persistent_data", True)
+        saved.set(r, "use_file_extension", True)
+        saved.set(r, "use_overwrite", True)
+        saved.set(r, "use_placeholder", False)
+        saved.set(r, "stamp_font_size", max(10, h * int(percentage) // 100 // 28))
+        _prepare_engine(scene, saved, engine, aa)
+        settings = r.image_settings
+        if hasattr(settings, "media_type"):
+            saved.values.append((settings, "media_type", settings.media_type))
+        saved.values.append((settings, "file_format", settings.file_format))
+        if video is not None:
+            compat.set_video_output(scene)
+            fps0, base0 = r.fps, r.fps_base
+            if abs(video_fps - round(video_fps)) < 1e-6:
+                saved.set(r, "fps", int(round(video_fps)))
+                saved.set(r, "fps_base", 1.0)
+            else:  # e.g. 29.97 / 2: integer time base for the encoder
+                saved.set(r, "fps", int(round(video_fps * 100)))
+                saved.set(r, "fps_base", 100.0)
+            partial = video.with_name(f".{video.stem}.partial-{os.getpid()}{video.suffix}")
+            partial.unlink(missing_ok=True)
+            _render_pass(scene, str(partial), video.name, progress)
+            if not partial.exists() or partial.stat().st_size == 0:
+                raise RenderError(f"Blender wrote no video to {partial}")
+            os.replace(partial, video)
+            partial = None
+            r.fps, r.fps_base = fps0, base0
+        if png_dir is not None:
+            compat.set_image_output(scene, "PNG")
+            settings.color_mode = "RGB"
+            _render_pass(scene, str(png_dir / "frame_"), f"PNG frames in {png_dir.name}", progress)
+            png_files = [png_dir / f"frame_{f:04d}.png" for f in frames]
+    finally:
+        if partial is not None:
+            partial.unlink(missing_ok=True)
+        saved.restore()
+    return RenderResult(video, png_dir, frames, time.perf_counter() - started, video_fps, png_files)
+
+
+# --- the cli.py job --------------------------------------------------------------------
+
+
+def parse_frames(text: str | None):
+    """``"600-800"`` → ``(600, 800)``; ``None`` → ``None`` (the whole clip)."""
+    if not text:
+        return None
+    try:
+        a, b = (int(v) for v in text.replace(":", "-").split("-", 1))
+    except ValueError:
+        raise RenderError(f"bad frame range {text!r} (e.g. 600-800)") from None
+    if b < a:
+        raise RenderError(f"empty frame range {text}")
+    return a, b
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """``"1280x720"`` → ``(1280, 720)``."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise RenderError(f"bad resolution {text!r} (e.g. 1280x720)") from None
+    return w, h
+
+
+def interpolated_copy(source, channels, schedule, method_id: str, *, frame_start: int = 1, frames=None):
+    """A linked duplicate of armature ``source`` with ``channels`` refilled by ``method_id``.
+
+    The action ``"<source action>.<method>.N<n>"`` is keyed (``foreach_set``,
+    through the importer's writer) only on the clip indices ``frames`` (a
+    range; default all) so that a short render does not pay for the whole
+    clip.  Stands in for the Resample & Interpolate operator (issue 6).
+    """
+    from ..interp import methods
+    from ..io_asf_amc.blender.action import write_action
+
+    method = methods.get_method(method_id)
+    n_skip = int(schedule.segment_lengths.max() - 1) if schedule.n_keys > 1 else 0
+    src_action = source.animation_data.action if source.animation_data else None
+    base = src_action.name if src_action else source.name
+    name = f"{base}.{method.id.lower()}.N{n_skip}"
+    copy = bpy.data.objects.get(name)
+    if copy is None:
+        copy = source.copy()
+        copy.name = name
+        for coll in source.users_collection:
+            coll.objects.link(copy)
+    result = methods.run(channels, schedule, method.id)
+    idx = np.arange(channels.n_frames) if frames is None else np.asarray(frames)
+    out = channels.copy()
+    out.euler, out.translation = channels.euler[idx], result.translation[idx]
+    quats = None
+    if method.rotation == "euler":
+        out.euler = result.channels().euler[idx]
+    else:
+        quats = result.rotations[idx]
+    action = bpy.data.actions.get(name) or bpy.data.actions.new(name)
+    action["mocap_method"], action["mocap_n_skip"] = method.id, n_skip
+    write_action(copy, action, out, quaternions=quats, frames=frame_start + idx)
+    return copy
+
+
+def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="superimposed",
+                 video=None, png_dir=None, frames=None, resolution=DEFAULT_RESOLUTION, every=None,
+                 engine="WORKBENCH", ground=True, shadows=True, keep_last=True, aa=None,
+                 progress=True, log=print):  # fmt: skip
+    """The ``cli.py render`` job on the current (empty) scene; returns ``(RenderResult, timings)``.
+
+    Imports ``asf`` + ``amc`` (scene frame = AMC frame, from 1), makes one
+    interpolated copy per method (N = ``n_skip``), lays them out, builds the
+    figures, camera and labels, renders.  ``frames`` is ``(first, last)`` in
+    scene/AMC frames (default: the whole clip).
+    """
+    from ..interp import keyframes
+    from ..interp import methods as registry
+    from ..interp.channels import Channels
+    from ..io_asf_amc.amc import read_amc
+    from ..io_asf_amc.asf import read_asf
+    from ..io_asf_amc.blender import import_asf_amc
+
+    methods = [m.upper() for m in methods]
+    for m in methods:
+        try:
+            registry.get_method(m)
+        except KeyError as exc:
+            raise RenderError(str(exc.args[0])) from None
+    layout = cmp.normalize_layout(layout)
+    if layout == "SIDE" and len(methods) + 1 > cmp.MAX_SIDE:
+        raise RenderError(f"side by side shows at most {cmp.MAX_SIDE} figures (input + {cmp.MAX_SIDE - 1})")
+    scene = bpy.context.scene
+    first, last = frames if frames else (scene.frame_start, scene.frame_end)
+    check(scene, video=video, png_dir=png_dir, frame_start=first, frame_end=last, every=every or 1,
+          resolution=resolution, engine=engine, require_camera=False)  # fmt: skip
+
+    timings = {}
+    t0 = time.perf_counter()
+    messages = []
+    result = import_asf_amc.load(
+        bpy.context, str(asf), files=[str(asf), str(amc)], frame_start=1,
+        update_scene_fps=True, update_scene_duration=True,
+        report=lambda kind, msg: messages.append((kind, msg)),
+    )  # fmt: skip
+    if result != {"FINISHED"}:
+        raise RenderError("; ".join(m for k, m in messages if "ERROR" in k) or f"could not import {amc}")
+    source = bpy.context.view_layer.objects.active
+    timings["import"] = time.perf_counter() - t0
+
+    t1 = time.perf_counter()
+    skeleton = read_asf(str(asf))
+    channels = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
+    n = channels.n_frames
+    if frames is None:
+        first, last = 1, n
+    if first < 1 or last > n:
+        raise RenderError(f"frame range {first}-{last} is outside the clip (frames 1-{n})")
+    schedule = keyframes.uniform(n, int(n_skip), keep_last=keep_last)
+    idx = np.arange(first - 1, last)
+    figures = [fig.Figure(source, "Input")]
+    keys = frozenset(int(k) + 1 for k in schedule.keys if first <= k + 1 <= last)
+    for m in methods:
+        copy = interpolated_copy(source, channels, schedule, m, frame_start=1, frames=idx)
+        figures.append(fig.Figure(copy, cmp.method_label(m, int(n_skip)), m, keys))
+    timings["interpolate"] = time.perf_counter() - t1
+
+    t2 = time.perf_counter()
+    every = every or default_every(scene)
+    figures = cmp.arrange(figures, layout)
+    scene.frame_start, scene.frame_end = first, last
+    scene.render.resolution_x, scene.render.resolution_y = resolution
+    title = f"{Path(amc).stem}  N = {n_skip}"
+    cmp.build_scene(scene, figures, layout, every=every, ground=ground, shadows=shadows, title=title)
+    timings["build"] = time.perf_counter() - t2
+    timings["setup"] = time.perf_counter() - t0
+    log(
+        f"[render] set-up {timings['setup']:.2f} s (import {timings['import']:.2f}, interpolate "
+        f"{timings['interpolate']:.2f}, scene {timings['build']:.2f}); {len(figures)} figures, "
+        f"frames {first}-{last} every {every}"
+    )
+    out = render(scene, video=video, png_dir=png_dir, every=every, resolution=resolution,
+                 engine=engine, aa=aa, progress=progress)  # fmt: skip
+    timings["render"] = out.seconds
+    return out, timings
+
+
+def run_cli(args) -> int:
+    """``cli.py render``: a fresh empty scene, then :func:`render_files`; errors as one line."""
+    try:
+        bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+        result, timings = render_files(
+            args.asf, args.amc, n_skip=args.n_skip, methods=args.methods, layout=args.layout,
+            video=args.out, png_dir=args.png, frames=parse_frames(args.frames),
+            resolution=parse_resolution(args.resolution), every=args.every or None,
+            engine=args.engine, ground=args.ground, shadows=args.shadows, progress=args.progress,
+        )  # fmt: skip
+    except RenderError as exc:
+        print(f"render: error: {exc}", file=sys.stderr)
+        return 2
+    where = ", ".join(str(p) for p in (result.video, result.png_dir) if p is not None)
+    print(
+        f"[render] {len(result.frames)} frames at {result.video_fps:g} fps in {result.seconds:.1f} s "
+        f"({result.fps:.1f} frames/s) -> {where}"
+    )
+    return 0
+
+
+# --- the operator ------------------------------------------------------------------------
+
+
+def _scene_figures(context):
+    """The tagged comparison figures of the scene, else the selected armatures (active = input)."""
+    figures, layout = cmp.figures_from_scene(context.scene)
+    if figures:
+        return figures, layout
+    arms = [o for o in context.selected_objects if o.type == "ARMATURE"]
+    active = context.active_object
+    if active in arms:
+        arms.remove(active)
+        arms.insert(0, active)
+    figures = [fig.Figure(a, "Input" if i == 0 else a.name) for i, a in enumerate(arms)]
+    return figures, "SIDE" if len(figures) > 1 else "SUPERIMPOSED"
+
+
+class ANIM_OT_mocap_render_comparison(bpy.types.Operator):
+    """Render the comparison set-up (capture and interpolated copies) to an MP4 video"""
+
+    bl_idname = "anim.mocap_render_comparison"
+    bl_label = "Render Comparison Video"
+    bl_options = {"REGISTER"}
+
+    filepath: StringProperty(name="File", subtype="FILE_PATH", default="//comparison.mp4")
+    filter_glob: StringProperty(default="*.mp4", options={"HIDDEN"})
+    every: IntProperty(name="Every k-th Frame", min=0, default=0, description="0: scene rate / 30 fps")
+    resolution_x: IntProperty(name="Width", min=16, default=DEFAULT_RESOLUTION[0])
+    resolution_y: IntProperty(name="Height", min=16, default=DEFAULT_RESOLUTION[1])
+    engine: EnumProperty(
+        name="Engine",
+        items=[
+            ("WORKBENCH", "Workbench", "Fast, CPU-only machines"),
+            ("EEVEE", "EEVEE", "Needs a GPU (slow shader compilation otherwise)"),
+            ("CYCLES", "Cycles", "Path traced on the CPU: slow"),
+        ],
+        default="WORKBENCH",
+    )
+    ground: BoolProperty(name="Ground", default=True, description="Ground plane with a grid")
+    shadows: BoolProperty(name="Shadows", default=True)
+    png: BoolProperty(name="Also PNG Frames", default=False, description="Into a folder beside the video")
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        scene = context.scene
+        figures, layout = _scene_figures(context)
+        if not figures:
+            self.report(
+                {"ERROR"},
+                "No comparison set-up: run Resample & Interpolate with Compare, or select armatures",
+            )
+            return {"CANCELLED"}
+        video = Path(bpy.path.abspath(self.filepath))
+        every = self.every or default_every(scene)
+        try:
+            check(scene, video=video, every=every, resolution=(self.resolution_x, self.resolution_y),
+                  engine=self.engine, methods=[f.method for f in figures], require_camera=False)  # fmt: skip
+            cmp.build_scene(scene, figures, layout, every=every, ground=self.ground, shadows=self.shadows)
+            result = render(
+                scene, video=video, png_dir=video.with_suffix("") if self.png else None, every=every,
+                resolution=(self.resolution_x, self.resolution_y), engine=self.engine,
+            )  # fmt: skip
+        except (RenderError, ValueError) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report(
+            {"INFO"}, f"Rendered {len(result.frames)} frames to {video.name} in {result.seconds:.1f} s"
+        )
+        return {"FINISHED"}
+
+
+def draw_button(layout) -> None:
+    """The panel button (for ``operators/panel.py``)."""
+    layout.operator(ANIM_OT_mocap_render_comparison.bl_idname, icon="RENDER_ANIMATION")
+
+
+CLASSES = (ANIM_OT_mocap_render_comparison,)

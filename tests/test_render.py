@@ -1,0 +1,406 @@
+"""Comparison videos (issue 7): figures, layouts, camera, MP4 + PNG output.
+
+Blender tests use the installed extension.  Renders stay tiny (320×180) so
+the suite stays fast on a 2-core machine; the MP4 is checked by reading its
+boxes (avc1 sample entry, track size, sample count), the PNG frames by
+decoding them and looking for every figure's colour away from the edges.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import SAMPLES
+
+# --- a hand-made performer (plain bpy) ---------------------------------------------------
+
+BONES = [  # name, parent, head, tail (rest, metres; Z up, facing -Y)
+    ("hips", None, (0, 0, 1.0), (0, 0, 1.15)),
+    ("spine", "hips", (0, 0, 1.15), (0, 0, 1.45)),
+    ("head", "spine", (0, 0, 1.5), (0, 0, 1.72)),
+    ("upperarm.L", "spine", (0.18, 0, 1.42), (0.45, 0, 1.42)),
+    ("forearm.L", "upperarm.L", (0.45, 0, 1.42), (0.7, 0, 1.42)),
+    ("upperarm.R", "spine", (-0.18, 0, 1.42), (-0.45, 0, 1.42)),
+    ("forearm.R", "upperarm.R", (-0.45, 0, 1.42), (-0.7, 0, 1.42)),
+    ("thigh.L", "hips", (0.1, 0, 1.0), (0.1, 0, 0.52)),
+    ("shin.L", "thigh.L", (0.1, 0, 0.52), (0.1, 0, 0.08)),
+    ("thigh.R", "hips", (-0.1, 0, 1.0), (-0.1, 0, 0.52)),
+    ("shin.R", "thigh.R", (-0.1, 0, 0.52), (-0.1, 0, 0.08)),
+]
+
+
+def make_performer(bpy, compat, name="Performer", frames=48, travel=(1.5, 2.0), phase=0.0):
+    """An armature walking ``travel`` metres (x, y) over ``frames`` frames, keyed with foreach_set."""
+    data = bpy.data.armatures.new(name)
+    obj = bpy.data.objects.new(name, data)
+    bpy.context.scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    edit = {}
+    for bone, parent, head, tail in BONES:
+        eb = data.edit_bones.new(bone)
+        eb.head, eb.tail = head, tail
+        if parent:
+            eb.parent = edit[parent]
+            eb.use_connect = False
+        edit[bone] = eb
+    bpy.ops.object.mode_set(mode="OBJECT")
+    action = bpy.data.actions.new(f"{name} walk")
+    compat.assign_action(obj, action)
+    f = np.arange(frames, dtype=np.float64)
+    t = f / max(frames - 1, 1)
+    swing = 0.6 * np.sin(2 * math.pi * 2 * t + phase)
+    curves = {
+        ('pose.bones["hips"].location', 0): travel[0] * t,  # bone-local axes: x, y (up), z
+        ('pose.bones["hips"].location', 2): -travel[1] * t,
+        ('pose.bones["hips"].location', 1): 0.05 * np.sin(2 * math.pi * 4 * t),
+    }
+    for bone, sign in (("thigh.L", 1), ("thigh.R", -1), ("upperarm.L", -1), ("upperarm.R", 1)):
+        pb = obj.pose.bones[bone]
+        pb.rotation_mode = "XYZ"
+        curves[(f'pose.bones["{bone}"].rotation_euler', 0)] = sign * swing
+    obj.pose.bones["spine"].rotation_mode = "XYZ"
+    curves[('pose.bones["spine"].rotation_euler', 1)] = 0.8 * np.sin(2 * math.pi * t + phase)
+    for (path, index), values in curves.items():
+        fc = compat.new_fcurve(action, path, index=index, group=path.split('"')[1])
+        fc.keyframe_points.add(frames)
+        fc.keyframe_points.foreach_set("co", np.column_stack([f, values]).astype(np.float32).ravel())
+        fc.update()
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 0, frames - 1
+    bpy.context.scene.render.fps = 120
+    return obj
+
+
+# --- MP4 boxes -------------------------------------------------------------------------
+
+CONTAINERS = {b"moov", b"trak", b"mdia", b"minf", b"stbl"}
+
+
+def mp4_boxes(data: bytes, start: int = 0, end: int | None = None):
+    """``(type, payload)`` of the boxes in ``data[start:end]`` (64-bit sizes included)."""
+    end = len(data) if end is None else end
+    pos = start
+    while pos + 8 <= end:
+        size, kind = struct.unpack(">I4s", data[pos : pos + 8])
+        header = 8
+        if size == 1:
+            size = struct.unpack(">Q", data[pos + 8 : pos + 16])[0]
+            header = 16
+        elif size == 0:
+            size = end - pos
+        yield kind, data[pos + header : pos + size]
+        pos += size
+
+
+def mp4_video_track(path: Path) -> dict:
+    """Codec, size and frame count of the first video track of an MP4 file."""
+    info = {}
+
+    def walk(data):
+        for kind, payload in mp4_boxes(data):
+            if kind in CONTAINERS:
+                walk(payload)
+            elif kind == b"tkhd":
+                w, h = struct.unpack(">II", payload[-8:])
+                if w:
+                    info.setdefault("width", w >> 16)
+                    info.setdefault("height", h >> 16)
+            elif kind == b"stsd":
+                entry = payload[8:]  # version/flags, entry count
+                info.setdefault("codec", entry[4:8].decode("latin-1"))
+                info.setdefault("entry_size", struct.unpack(">HH", entry[32:36]))
+            elif kind == b"stsz":
+                info.setdefault("samples", struct.unpack(">I", payload[8:12])[0])
+            elif kind == b"mdhd":
+                version = payload[0]
+                scale, duration = (
+                    struct.unpack(">IQ", payload[20:32]) if version else struct.unpack(">II", payload[12:20])
+                )
+                info.setdefault("timescale", scale)
+                info.setdefault("duration", duration)
+
+    walk(path.read_bytes())
+    return info
+
+
+# --- images ----------------------------------------------------------------------------
+
+
+def load_rgb(bpy, path) -> np.ndarray:
+    """An image file as ``(H, W, 3)`` floats, row 0 at the top."""
+    img = bpy.data.images.load(str(path), check_existing=False)
+    try:
+        w, h = img.size
+        px = np.empty(w * h * 4, dtype=np.float32)
+        img.pixels.foreach_get(px)
+    finally:
+        bpy.data.images.remove(img)
+    return px.reshape(h, w, 4)[::-1, :, :3]
+
+
+def still(bpy, scene, path, frame):
+    """Render one frame to a PNG at the scene's size (test-side, not the module under test)."""
+    scene.frame_set(frame)
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    return load_rgb(bpy, path)
+
+
+def figure_masks(bpy, scene, proxies, frame, tmp_path):
+    """Per proxy: the pixels that change when it is hidden (the figure, wherever it is drawn)."""
+    full = still(bpy, scene, tmp_path / f"all_{frame}.png", frame)
+    masks = []
+    for i, proxy in enumerate(proxies):
+        proxy.hide_render = True
+        try:
+            without = still(bpy, scene, tmp_path / f"without_{i}_{frame}.png", frame)
+        finally:
+            proxy.hide_render = False
+        masks.append(np.abs(full - without).max(axis=-1) > 0.04)
+    return full, masks
+
+
+def assert_visible(masks, what=""):
+    for i, m in enumerate(masks):
+        assert m.sum() >= 25, f"figure {i} is not visible {what}"
+        edge = np.concatenate([m[0], m[-1], m[:, 0], m[:, -1]])
+        assert not edge.any(), f"figure {i} touches the frame edge {what}"
+
+
+def hue_pixels(rgb, target, tol_deg=20.0, min_sat=0.2) -> np.ndarray:
+    """Pixels whose hue is within ``tol_deg`` of the sRGB colour ``target`` (saturated enough)."""
+
+    def hue_sat(c):
+        c = np.asarray(c, dtype=np.float64)
+        mx, mn = c.max(-1), c.min(-1)
+        d = np.where(mx - mn == 0, 1e-9, mx - mn)
+        r, g, b = c[..., 0], c[..., 1], c[..., 2]
+        h = np.where(mx == r, (g - b) / d % 6, np.where(mx == g, (b - r) / d + 2, (r - g) / d + 4)) * 60
+        return h, (mx - mn) / np.maximum(mx, 1e-9)
+
+    h, s = hue_sat(rgb)
+    th, _ = hue_sat(np.asarray(target)[None])
+    dh = np.abs((h - th[0] + 180) % 360 - 180)
+    return (dh <= tol_deg) & (s >= min_sat)
+
+
+# --- placement, camera (hand-made performers) ------------------------------------------------
+
+
+def _two_performers(bpy, ext, layout, frames=48):
+    compat, figures, cmp = ext.compat, ext.sub("operators.figures"), ext.sub("operators.comparison")
+    a = make_performer(bpy, compat, "Capture", frames=frames)
+    b = make_performer(bpy, compat, "Method", frames=frames, phase=0.7)
+    figs = [
+        figures.Figure(a, "Input"),
+        figures.Figure(b, "SLERP N=10", "SLERP", frozenset(range(0, frames, 11))),
+    ]
+    return cmp.arrange(figs, layout)
+
+
+def test_arrange_side_by_side_and_superimposed(blender):
+    bpy, ext = blender
+    cmp = ext.sub("operators.comparison")
+    figs = _two_performers(bpy, ext, "side")
+    width = cmp.skeleton_width(figs[0].armature)
+    assert width == pytest.approx(1.4, abs=0.01)  # hand span of the rest pose
+    assert tuple(figs[1].armature.delta_location) == pytest.approx((1.5 * width, 0, 0))
+    assert [f.alpha for f in figs] == [1.0, 1.0]
+    found, layout = cmp.figures_from_scene(bpy.context.scene)
+    assert layout == "SIDE" and [f.label for f in found] == ["Input", "SLERP N=10"]
+    assert found[1].keys == frozenset(range(0, 48, 11)) and found[1].method == "SLERP"
+
+    figs = cmp.arrange(figs, "superimposed")
+    assert tuple(figs[1].armature.delta_location) == (0, 0, 0)
+    assert figs[0].alpha == 1.0 and 0 < figs[1].alpha < 1
+    with pytest.raises(ValueError, match="at most 5"):
+        cmp.arrange(figs * 3, "side")
+    with pytest.raises(ValueError, match="unknown layout"):
+        cmp.arrange(figs, "diagonal")
+
+
+def test_proxy_follows_the_pose(blender):
+    bpy, ext = blender
+    figures = ext.sub("operators.figures")
+    (f, _) = _two_performers(bpy, ext, "side")
+    proxy = figures.build_proxy(f)
+    assert len(proxy.data.vertices) == 6 * len(f.armature.data.bones)
+    assert {g.name for g in proxy.vertex_groups} == {b.name for b in f.armature.data.bones}
+    scene = bpy.context.scene
+    for frame in (0, 30):
+        scene.frame_set(frame)
+        deps = bpy.context.evaluated_depsgraph_get()
+        mesh = proxy.evaluated_get(deps).to_mesh()
+        tip = np.array(mesh.vertices[6 * 8 + 5].co)  # tail vertex of shin.L
+        proxy.evaluated_get(deps).to_mesh_clear()
+        world = np.array(proxy.matrix_world) @ np.append(tip, 1.0)
+        expected = np.array(f.armature.matrix_world) @ np.append(
+            np.array(f.armature.pose.bones["shin.L"].tail), 1
+        )
+        assert world[:3] == pytest.approx(expected[:3], abs=1e-4)
+
+
+@pytest.mark.parametrize("layout", ["superimposed", "side"])
+def test_camera_keeps_every_figure_in_frame(blender, layout):
+    bpy, ext = blender
+    cmp, cam_mod = ext.sub("operators.comparison"), ext.sub("operators.camera")
+    figs = _two_performers(bpy, ext, layout, frames=96)
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 320, 180
+    c = cmp.build_scene(scene, figs, layout, every=4)
+    assert scene.camera == c.camera
+    for frame in range(0, 96):  # every frame, not only the camera's samples
+        scene.frame_set(frame)
+        points = []
+        for f in figs:
+            m = np.array(f.armature.matrix_world)
+            for pb in f.armature.pose.bones:
+                for p in (pb.head, pb.tail):
+                    points.append((m @ np.append(np.array(p), 1.0))[:3])
+        view = cam_mod.in_view(scene, c.camera, points)
+        assert (view[:, 2] > 0).all()
+        assert view[:, :2].min() > 0.02 and view[:, :2].max() < 0.98, (frame, view[:, :2].min(), view.max())
+
+
+def test_key_marks_follow_the_kept_keys(blender):
+    bpy, ext = blender
+    cmp = ext.sub("operators.comparison")
+    on = cmp.key_windows({10, 20}, 0, 30, hold=2)
+    assert np.flatnonzero(on).tolist() == [8, 9, 10, 11, 12, 18, 19, 20, 21, 22]
+    figs = _two_performers(bpy, ext, "side")
+    c = cmp.build_scene(bpy.context.scene, figs, "side", every=4)
+    assert len(c.marks) == 1  # the input has no keys
+    dot = c.marks[0]
+    scene = bpy.context.scene
+    shown = []
+    for frame in range(0, 48, 4):  # the rendered frames
+        scene.frame_set(frame)
+        shown.append(not dot.hide_render)
+    keys = range(0, 48, 11)
+    assert shown == [any(abs(f - k) <= 2 for k in keys) for f in range(0, 48, 4)]  # hold = every / 2
+
+
+# --- rendering -----------------------------------------------------------------------------
+
+
+def _check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
+    info = mp4_video_track(result.video)
+    assert info["codec"] == "avc1", info
+    assert (info["width"], info["height"]) == size and info["entry_size"] == size
+    assert info["samples"] == frames
+    assert not list(result.video.parent.glob(".*partial*"))
+    cmp = ext.sub("operators.comparison")
+    figs, _ = cmp.figures_from_scene(bpy.context.scene)
+    proxies = [bpy.data.objects[f.armature.name + ".proxy"] for f in figs]
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    palette = ext.sub("interp.palette")
+    for frame in check_frames:
+        png = load_rgb(bpy, result.png_dir / f"frame_{frame:04d}.png")
+        assert png.shape == (size[1], size[0], 3)
+        full, masks = figure_masks(bpy, scene, proxies, frame, tmp_path)
+        top = int(0.8 * size[1])  # above the stamp (its font size is the render's, restored since)
+        assert np.abs(full[:top] - png[:top]).max() < 0.02  # the PNG frame is what the scene renders
+        assert_visible(masks, f"on frame {frame}")
+        for f, m in zip(figs, masks, strict=True):
+            if f.method is not None:  # its own colour is there, inside its figure
+                assert (hue_pixels(png, palette.color(f.method)) & m).sum() >= 10, (frame, f.label)
+
+
+@pytest.mark.parametrize("layout", ["superimposed", "side"])
+def test_render_embedded_sample(blender, layout, tmp_path):
+    bpy, ext = blender
+    render = ext.sub("operators.render")
+    result, timings = render.render_files(
+        SAMPLES / "sample.asf", SAMPLES / "sample.amc", n_skip=40, methods=["bezier_slerp"],
+        layout=layout, video=tmp_path / "out" / f"{layout}.mp4", png_dir=tmp_path / "png",
+        frames=(101, 196), every=4, resolution=(320, 180), progress=False, log=lambda *a: None,
+    )  # fmt: skip
+    assert result.frames == list(range(101, 197, 4)) and len(result.frames) == 24
+    assert result.video_fps == 30
+    assert timings["setup"] < 2.0
+    _check_render(
+        bpy, ext, result, frames=24, size=(320, 180), tmp_path=tmp_path, check_frames=(101, 145, 193)
+    )
+
+
+def test_render_martial_arts(blender, martial_arts, tmp_path):
+    bpy, ext = blender
+    asf, amc = martial_arts
+    render = ext.sub("operators.render")
+    result, timings = render.render_files(
+        asf, amc, n_skip=40, methods=["bezier_slerp", "slerp"], layout="side",
+        video=tmp_path / "ma.mp4", png_dir=tmp_path / "png", frames=(600, 648), every=2,
+        resolution=(320, 180), progress=False, log=lambda *a: None,
+    )  # fmt: skip
+    assert len(result.frames) == 25 and result.video_fps == 60
+    _check_render(
+        bpy, ext, result, frames=25, size=(320, 180), tmp_path=tmp_path, check_frames=(600, 624, 648)
+    )
+
+
+def test_operator_renders_the_scene_set_up(blender, tmp_path):
+    bpy, ext = blender
+    _two_performers(bpy, ext, "superimposed", frames=16)
+    out = tmp_path / "op.mp4"
+    result = bpy.ops.anim.mocap_render_comparison(
+        filepath=str(out), every=2, resolution_x=160, resolution_y=90, shadows=False
+    )
+    assert result == {"FINISHED"}
+    info = mp4_video_track(out)
+    assert info["codec"] == "avc1" and (info["width"], info["height"]) == (160, 90) and info["samples"] == 8
+    assert bpy.context.scene.render.resolution_x != 160  # the scene's own settings are back
+
+
+def test_bad_cases_fail_before_rendering(blender, tmp_path, monkeypatch):
+    bpy, ext = blender
+    render, cmp = ext.sub("operators.render"), ext.sub("operators.comparison")
+    figs = _two_performers(bpy, ext, "side", frames=16)
+    scene = bpy.context.scene
+    cmp.build_scene(scene, figs, "side", every=2)
+    rendered = []
+    monkeypatch.setattr(render, "_render_animation", lambda s: rendered.append(s) or {"FINISHED"})
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    cases = {
+        "cannot create the output folder": dict(video=blocker / "sub" / "v.mp4"),
+        "not writable": dict(video=Path("/proc/v.mp4")),
+        "must be an .mp4": dict(video=tmp_path / "v.avi"),
+        "empty frame range": dict(video=tmp_path / "v.mp4", frame_start=10, frame_end=5),
+        "nothing to render": dict(),
+        "unknown render engine": dict(video=tmp_path / "v.mp4", engine="POVRAY"),
+    }
+    for message, kwargs in cases.items():
+        with pytest.raises(render.RenderError, match=message):
+            render.render(scene, resolution=(64, 36), **kwargs)
+    with pytest.raises(render.RenderError, match="unknown method"):
+        render.render_files(SAMPLES / "sample.asf", SAMPLES / "sample.amc", methods=["cubic_euler"])
+    monkeypatch.setattr(ext.compat, "has_ffmpeg", lambda: False)
+    with pytest.raises(render.RenderError, match="no FFmpeg"):
+        render.render(scene, video=tmp_path / "v.mp4", resolution=(64, 36))
+    assert rendered == []
+
+
+def test_interrupted_render_leaves_no_file(blender, tmp_path, monkeypatch):
+    bpy, ext = blender
+    render, cmp = ext.sub("operators.render"), ext.sub("operators.comparison")
+    figs = _two_performers(bpy, ext, "side", frames=16)
+    scene = bpy.context.scene
+    cmp.build_scene(scene, figs, "side", every=2)
+
+    def interrupted(s):
+        Path(bpy.path.abspath(s.render.filepath)).write_bytes(b"half a movie")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(render, "_render_animation", interrupted)
+    out = tmp_path / "v.mp4"
+    with pytest.raises(KeyboardInterrupt):
+        render.render(scene, video=out, resolution=(64, 36))
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    assert scene.frame_step == 1 and scene.render.resolution_x == 1920
