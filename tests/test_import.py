@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -101,13 +102,14 @@ def test_sample_fk_euler(blender):
     assert err < FK_TOL
 
 
-def test_cmu_fk(blender, cmu_clip):
+@pytest.mark.parametrize("mode", ["QUATERNION", "NATIVE"])
+def test_cmu_fk(blender, cmu_clip, mode):
     bpy, _ = blender
     asf, amc, frames = cmu_clip
-    assert import_files(bpy, asf, amc) == {"FINISHED"}
+    assert import_files(bpy, asf, amc, rotate_mode=mode) == {"FINISHED"}
     obj = armature(bpy)
     err = fk_error(bpy, obj, asf, amc)
-    print(f"FK {amc.stem}: {err:.2e} m")
+    print(f"FK {amc.stem} ({mode}): {err:.2e} m")
     assert err < FK_TOL
 
 
@@ -200,11 +202,28 @@ def test_joint_limits(blender):
     assert np.allclose((lo, hi), (-10, 170), atol=1e-4) or np.allclose((lo, hi), (-170, 10), atol=1e-4)
 
 
-def test_skeleton_only_and_report(blender, capsys):
+def test_skeleton_only(blender):
     bpy, _ = blender
     assert import_files(bpy, SAMPLES / "sample.asf") == {"FINISHED"}
     obj = armature(bpy)
     assert obj.animation_data is None or obj.animation_data.action is None
+
+
+def test_report_line(blender):
+    bpy, ext = blender
+    load = ext.sub("io_asf_amc.blender.import_asf_amc").load
+    reports = []
+    result = load(
+        bpy.context,
+        "",
+        files=["sample.asf", "sample.amc"],
+        directory=str(SAMPLES),
+        report=lambda kind, msg: reports.append((kind, msg)),
+    )
+    assert result == {"FINISHED"}
+    ((kind, msg),) = reports
+    assert kind == {"INFO"}
+    assert re.fullmatch(r"Imported sample: 480 frames, 21 bones, \d+\.\d s", msg), msg
 
 
 # --- .amc alone ------------------------------------------------------------------
