@@ -52,5 +52,19 @@ test-all: test
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "=== $$f ==="; $(BIN)/python $$f || exit 1; done
 
+# The study's three videos: 135_06, N = 40, input + one method superimposed, 1280x720, 30 fps.
+MOCAP ?= ../shared/mocap
+VIDEO_METHODS ?= bezier_euler slerp bezier_slerp
+VIDEO_ARGS ?=
+videos: $(STAMP)
+	@mkdir -p out/videos
+	@start=$$(date +%s); for m in $(VIDEO_METHODS); do \
+		log=out/videos/135_06-input-$$m-N40.log; \
+		$(BIN)/python cli.py render --asf $(MOCAP)/135-martialArts.asf --amc $(MOCAP)/135_06-martialArts.amc \
+			-N 40 --methods $$m --layout superimposed --out out/videos/135_06-input-$$m-N40.mp4 \
+			--no-progress $(VIDEO_ARGS) > $$log 2>&1 || { tail -n 20 $$log; exit 1; }; \
+		grep '^\[render\]' $$log; \
+	done; echo "[videos] $(words $(VIDEO_METHODS)) videos in $$(( $$(date +%s) - start )) s -> out/videos/"
+
 clean:
 	rm -rf dist out .pytest_cache .ruff_cache .hypothesis

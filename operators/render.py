@@ -356,23 +356,9 @@ def interpolated_copy(source, channels, schedule, method_id: str, *, frame_start
     return copy
 
 
-def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="superimposed",
-                 video=None, png_dir=None, frames=None, resolution=DEFAULT_RESOLUTION, every=None,
-                 engine="WORKBENCH", ground=True, shadows=True, keep_last=True, aa=None,
-                 progress=True, log=print):  # fmt: skip
-    """The ``cli.py render`` job on the current (empty) scene; returns ``(RenderResult, timings)``.
-
-    Imports ``asf`` + ``amc`` (scene frame = AMC frame, from 1), makes one
-    interpolated copy per method (N = ``n_skip``), lays them out, builds the
-    figures, camera and labels, renders.  ``frames`` is ``(first, last)`` in
-    scene/AMC frames (default: the whole clip).
-    """
-    from ..interp import keyframes
+def _check_methods(methods, layout):
+    """Method ids (upper case) and layout id, or a :class:`RenderError`."""
     from ..interp import methods as registry
-    from ..interp.channels import Channels
-    from ..io_asf_amc.amc import read_amc
-    from ..io_asf_amc.asf import read_asf
-    from ..io_asf_amc.blender import import_asf_amc
 
     methods = [m.upper() for m in methods]
     for m in methods:
@@ -380,14 +366,31 @@ def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="supe
             registry.get_method(m)
         except KeyError as exc:
             raise RenderError(str(exc.args[0])) from None
-    layout = cmp.normalize_layout(layout)
+    try:
+        layout = cmp.normalize_layout(layout)
+    except ValueError as exc:
+        raise RenderError(str(exc)) from None
     if layout == "SIDE" and len(methods) + 1 > cmp.MAX_SIDE:
         raise RenderError(f"side by side shows at most {cmp.MAX_SIDE} figures (input + {cmp.MAX_SIDE - 1})")
-    scene = bpy.context.scene
-    first, last = frames if frames else (scene.frame_start, scene.frame_end)
-    check(scene, video=video, png_dir=png_dir, frame_start=first, frame_end=last, every=every or 1,
-          resolution=resolution, engine=engine, require_camera=False)  # fmt: skip
+    return methods, layout
 
+
+def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="superimposed", frames=None,
+                resolution=DEFAULT_RESOLUTION, every=None, ground=True, shadows=True, keep_last=True,
+                labels=True):  # fmt: skip
+    """Import ``asf`` + ``amc`` and build the comparison set-up; returns ``(comparison, every, timings)``.
+
+    Scene frame = AMC frame (from 1); one interpolated copy per method
+    (N = ``n_skip``); ``frames`` is ``(first, last)`` (default: the whole clip).
+    """
+    from ..interp import keyframes
+    from ..interp.channels import Channels
+    from ..io_asf_amc.amc import read_amc
+    from ..io_asf_amc.asf import read_asf
+    from ..io_asf_amc.blender import import_asf_amc
+
+    methods, layout = _check_methods(methods, layout)
+    scene = bpy.context.scene
     timings = {}
     t0 = time.perf_counter()
     messages = []
@@ -405,8 +408,7 @@ def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="supe
     skeleton = read_asf(str(asf))
     channels = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
     n = channels.n_frames
-    if frames is None:
-        first, last = 1, n
+    first, last = frames if frames else (1, n)
     if first < 1 or last > n:
         raise RenderError(f"frame range {first}-{last} is outside the clip (frames 1-{n})")
     schedule = keyframes.uniform(n, int(n_skip), keep_last=keep_last)
@@ -423,14 +425,37 @@ def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="supe
     figures = cmp.arrange(figures, layout)
     scene.frame_start, scene.frame_end = first, last
     scene.render.resolution_x, scene.render.resolution_y = resolution
-    title = f"{Path(amc).stem}  N = {n_skip}"
-    cmp.build_scene(scene, figures, layout, every=every, ground=ground, shadows=shadows, title=title)
+    title = f"{Path(amc).stem}   N = {n_skip}"
+    comparison = cmp.build_scene(
+        scene, figures, layout, every=every, ground=ground, shadows=shadows, labels=labels, title=title
+    )
     timings["build"] = time.perf_counter() - t2
     timings["setup"] = time.perf_counter() - t0
+    return comparison, every, timings
+
+
+def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="superimposed",
+                 video=None, png_dir=None, frames=None, resolution=DEFAULT_RESOLUTION, every=None,
+                 engine="WORKBENCH", ground=True, shadows=True, keep_last=True, aa=None,
+                 progress=True, log=print):  # fmt: skip
+    """The ``cli.py render`` job on the current (empty) scene; returns ``(RenderResult, timings)``.
+
+    Everything is checked before the import (output, range, engine), the
+    set-up is :func:`setup_files`, then :func:`render`.
+    """
+    _check_methods(methods, layout)
+    scene = bpy.context.scene
+    first, last = frames if frames else (scene.frame_start, scene.frame_end)
+    check(scene, video=video, png_dir=png_dir, frame_start=first, frame_end=last, every=every or 1,
+          resolution=resolution, engine=engine, require_camera=False)  # fmt: skip
+    comparison, every, timings = setup_files(
+        asf, amc, n_skip=n_skip, methods=methods, layout=layout, frames=frames, resolution=resolution,
+        every=every, ground=ground, shadows=shadows, keep_last=keep_last,
+    )  # fmt: skip
     log(
         f"[render] set-up {timings['setup']:.2f} s (import {timings['import']:.2f}, interpolate "
-        f"{timings['interpolate']:.2f}, scene {timings['build']:.2f}); {len(figures)} figures, "
-        f"frames {first}-{last} every {every}"
+        f"{timings['interpolate']:.2f}, scene {timings['build']:.2f}); {len(comparison.figures)} figures, "
+        f"frames {comparison.frame_start}-{comparison.frame_end} every {every}"
     )
     out = render(scene, video=video, png_dir=png_dir, every=every, resolution=resolution,
                  engine=engine, aa=aa, progress=progress)  # fmt: skip
