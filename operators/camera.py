@@ -79,7 +79,16 @@ def fit_positions(points, rotation, tan_x, tan_y, *, margin=0.1, top=0.2):
     cx, dx = _fit_axis(local[..., 2], local[..., 0], sx, sx)
     cy, dy = _fit_axis(local[..., 2], local[..., 1], tan_y * (1 - margin), tan_y * (1 - top))
     d = np.maximum(dx, dy)
+    # The binding axis fixed d; centre the other one in its (now wider) feasible interval.
+    cx = _centre(local[..., 2], local[..., 0], sx, sx, d)
+    cy = _centre(local[..., 2], local[..., 1], tan_y * (1 - margin), tan_y * (1 - top), d)
     return np.stack([cx, cy, d], axis=-1) @ rotation.T
+
+
+def _centre(depth, coord, lo, hi, d):
+    """The middle of the camera coordinates that keep every point in view at backward coordinate ``d``."""
+    room = d[..., None] - depth
+    return (np.max(coord - hi * room, axis=-1) + np.min(coord + lo * room, axis=-1)) / 2
 
 
 def required_depth(points, centre_xy, rotation, tan_x, tan_y, *, margin=0.1, top=0.2):

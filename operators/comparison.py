@@ -280,9 +280,22 @@ def _labels(scene, comparison: Comparison, framing, coll, every: int) -> None:
             text.location = (x, tan_y * 0.95 - i * 1.25 * size, -depth)
         texts.append(text)
     bpy.context.view_layer.update()  # text dimensions
+    if comparison.layout == "SIDE":  # shrink to fit between neighbours, keep inside the frame
+        xs = np.array([t.location.x for t in texts])
+        widths = np.array([t.dimensions.x for t in texts]) + 0.6 * size  # + the key dot
+        gaps = np.diff(np.sort(xs))
+        room = 0.9 * min(gaps.min() if len(gaps) else 2 * tan_x, 1.9 * tan_x)
+        scale = min(1.0, room / widths.max())
+        for t, x, w in zip(texts, xs, widths * scale, strict=True):
+            t.data.size = size * scale
+            half = tan_x * 0.97 - w / 2
+            t.location.x = float(np.clip(x, -half, half))
+        size *= scale
+        bpy.context.view_layer.update()
     for i, (f, text) in enumerate(zip(comparison.figures, texts, strict=True)):
         text.parent = cam
         text.visible_shadow = False
+        text.show_in_front = True  # Workbench: in-front objects cast no shadow
         comparison.labels.append(text)
         if not f.keys:
             continue
@@ -292,6 +305,7 @@ def _labels(scene, comparison: Comparison, framing, coll, every: int) -> None:
         dot.location = (left - 1.6 * radius, text.location.y - 0.36 * size, -depth)
         dot.parent = cam
         dot.visible_shadow = False
+        dot.show_in_front = True  # Workbench: in-front objects cast no shadow
         key_visibility(
             dot,
             key_windows(f.keys, comparison.frame_start, comparison.frame_end, hold),
@@ -308,6 +322,7 @@ def _title(comparison: Comparison, framing, coll, title: str) -> None:
     text.location = (framing.tan_x * 0.96, -framing.tan_y * 0.95, -1.0)
     text.parent = framing.camera
     text.visible_shadow = False
+    text.show_in_front = True  # Workbench: in-front objects cast no shadow
     comparison.labels.append(text)
 
 
