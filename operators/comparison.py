@@ -160,6 +160,11 @@ def key_windows(keys, frame_start: int, frame_end: int, hold: int) -> np.ndarray
     return nearest <= hold
 
 
+def key_hold(every: int, fps: float, seconds: float = 0.05) -> int:
+    """Frames a key mark stays on either side of its key: at least one rendered frame, ~0.1 s in all."""
+    return max(every // 2, round(seconds * fps))
+
+
 def key_visibility(obj, visible, frame_start: int) -> None:
     """Key ``hide_render``/``hide_viewport`` of ``obj`` from a per-frame ``visible`` mask (constant keys)."""
     visible = np.asarray(visible, dtype=bool)
@@ -263,7 +268,7 @@ def _labels(scene, comparison: Comparison, framing, coll, every: int) -> None:
     size = 0.13 * tan_y
     depth = 1.0
     fps = scene.render.fps / scene.render.fps_base
-    hold = max(every // 2, round(fps / 60), 0)
+    hold = key_hold(every, fps)
     counts = [2 * len(f.armature.pose.bones) for f in comparison.figures]
     bounds = np.cumsum([0] + counts)
     texts = []

@@ -63,13 +63,21 @@ def clear_helpers(name: str = COLLECTION) -> None:
     coll = bpy.data.collections.get(name)
     if coll is None:
         return
-    stores = ((bpy.types.Mesh, "meshes"), (bpy.types.Curve, "curves"), (bpy.types.Camera, "cameras"))
+    stores = (
+        (bpy.types.Mesh, "meshes"),
+        (bpy.types.Curve, "curves"),
+        (bpy.types.Camera, "cameras"),
+        (bpy.types.Light, "lights"),
+    )
     for obj in list(coll.objects):
         data = obj.data
+        action = obj.animation_data.action if obj.animation_data else None
         bpy.data.objects.remove(obj, do_unlink=True)
         for kind, store in stores:
             if isinstance(data, kind) and data.users == 0:
                 getattr(bpy.data, store).remove(data)
+        if action is not None and action.users == 0:
+            bpy.data.actions.remove(action)
 
 
 # --- geometry ----------------------------------------------------------------------------

@@ -229,6 +229,18 @@ def _prepare_engine(scene, saved: _Saved, engine: str, aa: str | None) -> None:
         saved.set(scene.cycles, "device", "CPU")
 
 
+def _remove_stale_partials(video: Path) -> None:
+    """Delete temporary videos left by killed renders (their process is gone)."""
+    for path in video.parent.glob(f".{video.stem}.partial-*{video.suffix}"):
+        try:
+            pid = int(path.stem.rsplit("-", 1)[1])
+            os.kill(pid, 0)
+        except (ValueError, IndexError, ProcessLookupError):
+            path.unlink(missing_ok=True)
+        except PermissionError:  # alive, someone else's
+            pass
+
+
 def render(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None, every=None,
            resolution=DEFAULT_RESOLUTION, engine="WORKBENCH", aa=None, progress=True,
            percentage=100) -> RenderResult:  # fmt: skip
@@ -274,6 +286,7 @@ def render(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None,
             else:  # e.g. 29.97 / 2: integer time base for the encoder
                 saved.set(r, "fps", int(round(video_fps * 100)))
                 saved.set(r, "fps_base", 100.0)
+            _remove_stale_partials(video)
             partial = video.with_name(f".{video.stem}.partial-{os.getpid()}{video.suffix}")
             partial.unlink(missing_ok=True)
             _render_pass(scene, str(partial), video.name, progress)
@@ -498,7 +511,8 @@ def _scene_figures(context):
         arms.remove(active)
         arms.insert(0, active)
     figures = [fig.Figure(a, "Input" if i == 0 else a.name) for i, a in enumerate(arms)]
-    return figures, "SIDE" if len(figures) > 1 else "SUPERIMPOSED"
+    layout = "SIDE" if 1 < len(figures) <= cmp.MAX_SIDE else "SUPERIMPOSED"
+    return (cmp.arrange(figures, layout) if figures else []), layout
 
 
 class ANIM_OT_mocap_render_comparison(bpy.types.Operator):

@@ -281,8 +281,10 @@ def test_key_marks_follow_the_kept_keys(blender):
     for frame in range(0, 48, 4):  # the rendered frames
         scene.frame_set(frame)
         shown.append(not dot.hide_render)
-    keys = range(0, 48, 11)
-    assert shown == [any(abs(f - k) <= 2 for k in keys) for f in range(0, 48, 4)]  # hold = every / 2
+    keys, hold = range(0, 48, 11), cmp.key_hold(4, 120)
+    assert hold == 6  # ±0.05 s at 120 fps
+    assert shown == [any(abs(f - k) <= hold for k in keys) for f in range(0, 48, 4)]
+    assert cmp.key_hold(16, 120) == 8  # never shorter than the render step
 
 
 # --- rendering -----------------------------------------------------------------------------
@@ -400,7 +402,22 @@ def test_interrupted_render_leaves_no_file(blender, tmp_path, monkeypatch):
 
     monkeypatch.setattr(render, "_render_animation", interrupted)
     out = tmp_path / "v.mp4"
+    (tmp_path / ".v.partial-999999999.mp4").write_bytes(b"left by a killed render")
     with pytest.raises(KeyboardInterrupt):
         render.render(scene, video=out, resolution=(64, 36))
     assert not out.exists() and list(tmp_path.iterdir()) == []
     assert scene.frame_step == 1 and scene.render.resolution_x == 1920
+
+
+def test_rebuilding_the_set_up_leaves_nothing_behind(blender):
+    bpy, ext = blender
+    cmp = ext.sub("operators.comparison")
+    figs = _two_performers(bpy, ext, "side", frames=16)
+    scene = bpy.context.scene
+    cmp.build_scene(scene, figs, "side", every=2, title="clip  N = 10")
+    counts = [len(c) for c in (bpy.data.objects, bpy.data.meshes, bpy.data.curves, bpy.data.actions)]
+    cmp.build_scene(scene, figs, "side", every=2, title="clip  N = 10")
+    assert [len(c) for c in (bpy.data.objects, bpy.data.meshes, bpy.data.curves, bpy.data.actions)] == counts
+    helpers = {o.name for o in bpy.data.collections[ext.sub("operators.figures").COLLECTION].objects}
+    expected = {"Capture.proxy", "Method.proxy", "Comparison camera", "Ground", "Key mark 1", "Title"}
+    assert helpers >= expected
