@@ -1,0 +1,153 @@
+"""Blender's own answer to "keep every (N+1)-th key": the ``BLENDER_FCURVE`` baseline.
+
+What a Blender user gets without this add-on: the clip imported with Euler
+pose bones (each bone's ASF axis order, ``rotate_mode='NATIVE'``), every
+F-curve (Euler rotations and the root location) thinned to the key frames of
+a schedule, each kept key ``BEZIER`` with ``AUTO_CLAMPED`` handles (Blender's
+default for new keys), then ``fcurve.update()`` so that Blender computes the
+handles itself.  The curves' ``auto_smoothing`` is left as the importer made
+it (the preference ``edit.fcurve_new_auto_smoothing``; ``CONT_ACCEL`` in a
+factory 5.0, ``NONE`` before 4.4).  Blender then evaluates the curves at every
+frame (``fcurve.evaluate``, the animation system's own F-curve evaluation) and
+:func:`action.read_channels` brings the values back to ASF joint space
+(``joint_frames``; exact for bones whose rest frame is the joint frame up to
+signs, as in every CMU skeleton).  The result is an
+:class:`~interp.methods.Interpolation` scored by :mod:`interp.metrics` exactly
+like the numpy methods.
+
+Nothing is re-implemented: the curve shapes, handles and evaluation are Blender's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ... import compat
+from ...interp.channels import Channels
+from ...interp.keyframes import KeySchedule
+from ...interp.methods import Interpolation
+from .action import read_channels
+
+METHOD = "BLENDER_FCURVE"
+LABEL = "Blender F-curves"
+
+_ENUM = bpy.types.Keyframe.bl_rna.properties
+
+
+def _enum_value(prop: str, identifier: str) -> int:
+    return _ENUM[prop].enum_items[identifier].value
+
+
+def keep_keys(action, key_frames, *, interpolation: str = "BEZIER", handle_type: str = "AUTO_CLAMPED") -> int:
+    """Thin every F-curve of ``action`` to its keys at ``key_frames`` (Blender frames); returns the count.
+
+    The curves keep their identity (paths, groups, ``auto_smoothing``); the
+    kept keys get ``interpolation`` and ``handle_type`` on both sides, and
+    ``fcurve.update()`` lets Blender place the handles.  A key frame a curve
+    has no key at gets the curve's value there (``fcurve.evaluate``).
+    """
+    frames = np.asarray(key_frames, dtype=np.float64)
+    n = len(frames)
+    interp = np.full(n, _enum_value("interpolation", interpolation), dtype=np.int32)
+    handles = np.full(n, _enum_value("handle_left_type", handle_type), dtype=np.int32)
+    co = np.empty(2 * n, dtype=np.float32)
+    co[0::2] = frames
+    curves = compat.fcurves(action)
+    for fc in curves:
+        points = fc.keyframe_points
+        old = np.empty(2 * len(points), dtype=np.float32)
+        points.foreach_get("co", old)
+        t, v = old[0::2], old[1::2]
+        at = np.searchsorted(t, co[0::2])
+        hit = (at < len(t)) & (t[np.minimum(at, len(t) - 1)] == co[0::2])
+        co[1::2] = np.where(hit, v[np.minimum(at, len(t) - 1)], 0.0)
+        for i in np.flatnonzero(~hit):
+            co[2 * i + 1] = fc.evaluate(float(frames[i]))
+        points.clear()
+        points.add(n)
+        points.foreach_set("co", co)
+        points.foreach_set("interpolation", interp)
+        points.foreach_set("handle_left_type", handles)
+        points.foreach_set("handle_right_type", handles)
+        fc.update()
+    return len(curves)
+
+
+def fcurve_interpolation(
+    obj, action, channels: Channels, schedule: KeySchedule, *, frame_start: float = 1.0
+) -> Interpolation:
+    """Blender's F-curves on the keys of ``schedule``, evaluated at every frame (``BLENDER_FCURVE``).
+
+    ``action`` holds the whole clip on ``obj`` (Euler pose bones, clip frame
+    ``i`` at Blender frame ``frame_start + i``); it is not modified (a copy is
+    thinned, evaluated and removed).  ``channels`` is the clip as read from
+    the files: keys and copied frames of the result are its values (as for
+    every method), the dropped frames Blender's.
+    """
+    thinned = action.copy()
+    try:
+        keep_keys(thinned, frame_start + schedule.keys)
+        times = frame_start + np.arange(channels.n_frames, dtype=np.float64)
+        evaluated = read_channels(obj, thinned, frames=times)
+    finally:
+        bpy.data.actions.remove(thinned)
+    idx = [evaluated.index(n) for n in channels.names]
+    euler = channels.euler.copy()
+    translation = channels.translation.copy()
+    d = schedule.dropped
+    euler[d] = evaluated.euler[:, idx][d]
+    translation[d] = evaluated.translation[d]
+    return Interpolation(METHOD, channels, schedule, translation, _euler=euler)
+
+
+class BlenderClip:
+    """One ASF/AMC clip imported into the current scene with Euler pose bones, for the baseline.
+
+    ``with BlenderClip(asf, amc) as clip: clip.interpolate(channels, schedule)``;
+    the armature, its data and actions are removed on exit.
+    """
+
+    def __init__(self, asf, amc, *, context=None, frame_start: int = 1):
+        from .import_asf_amc import load
+
+        context = context or bpy.context
+        messages: list[str] = []
+        before = set(bpy.data.actions)
+        result = load(
+            context,
+            str(asf),
+            files=[str(asf), str(amc)],
+            rotate_mode="NATIVE",
+            frame_start=frame_start,
+            report=lambda kind, msg: messages.append(msg) if "ERROR" in kind else None,
+        )
+        if result != {"FINISHED"}:
+            raise RuntimeError(f"Blender baseline: could not import {Path(amc).name}: {'; '.join(messages)}")
+        self.obj = context.view_layer.objects.active
+        self.action = self.obj.animation_data.action
+        self.actions = [a for a in bpy.data.actions if a not in before]
+        self.frame_start = float(frame_start)
+
+    def interpolate(self, channels: Channels, schedule: KeySchedule) -> Interpolation:
+        return fcurve_interpolation(self.obj, self.action, channels, schedule, frame_start=self.frame_start)
+
+    def remove(self) -> None:
+        if self.obj is None:
+            return
+        arm = self.obj.data
+        bpy.data.objects.remove(self.obj)
+        if arm.users == 0:
+            bpy.data.armatures.remove(arm)
+        for action in self.actions:
+            if action.users == 0 or action.use_fake_user:
+                bpy.data.actions.remove(action)
+        self.obj = None
+
+    def __enter__(self) -> BlenderClip:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.remove()
