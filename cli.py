@@ -2,9 +2,13 @@
 
     python cli.py interpolate ASF AMC --method bezier_slerp -N 40 -o out.amc [--mocapplayer]
     python cli.py evaluate ASF AMC [ASF AMC ...] --methods all -N 5 10 20 40 [--csv FILE]
+        [--blender-baseline]
     python cli.py render --asf A.asf --amc M.amc -N 40 --methods bezier_slerp [slerp ...]
         --layout superimposed|side --out video.mp4 [--frames 600-800] [--resolution 1280x720]
         [--every 4] [--png DIR]
+    python cli.py report ASF AMC [ASF AMC ...] -N 20 [--methods ...] [--ns 5 10 20 40 60]
+        [--joint lfemur --axis x --frames 600-800] [--root-axis z --root-frames 200-500]
+        [--no-blender-baseline] --out report/
     blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
 
 The source tree is loaded as the package ``mocap_interp`` (no install
@@ -70,6 +74,31 @@ def _load_clip(asf_path: str, amc_path: str):
     skeleton = read_asf(asf_path)
     motion = read_amc(amc_path, skeleton)
     return skeleton, motion, Channels.from_motion(skeleton, motion)
+
+
+def _bpy_available() -> bool:
+    return "bpy" in sys.modules or importlib.util.find_spec("bpy") is not None
+
+
+def _open_blender():
+    """``bpy`` on an empty factory scene; outside Blender the user folder is a temp dir (no user config)."""
+    if "bpy" not in sys.modules:
+        import os
+        import tempfile
+
+        os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="mocap_interp_cli_"))
+    import bpy
+
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    return bpy
+
+
+def blender_baseline_factory():
+    """``(asf, amc) -> BlenderClip`` (Blender's own F-curves, the ``blender_fcurve`` row); starts bpy."""
+    _open_blender()
+    from mocap_interp.io_asf_amc.blender.baseline import BlenderClip
+
+    return BlenderClip
 
 
 class Progress:
@@ -160,12 +189,21 @@ def add_evaluate(sub) -> None:
     p.add_argument("-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40])
     p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--csv", help="also write the rows as CSV")
+    p.add_argument(
+        "--blender-baseline",
+        action="store_true",
+        help="add the blender_fcurve row: Blender's own Bezier F-curves on the same keys (needs bpy)",
+    )
     p.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(func=run_evaluate)
 
 
-def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None) -> list[dict]:
-    """One row per (clip, N, method); ``clips`` are ``(name, skeleton, channels)``."""
+def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, baseline=None) -> list[dict]:
+    """One row per (clip, N, method); ``clips`` are ``(name, skeleton, channels)``.
+
+    ``baseline(name, schedule) -> Interpolation``, when given, adds one more
+    row per group (its ``method``, e.g. ``blender_fcurve``).
+    """
     from mocap_interp.interp import keyframes
     from mocap_interp.interp.metrics import Evaluator
 
@@ -175,8 +213,13 @@ def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None) 
         for n in n_skips:
             schedule = keyframes.uniform(channels.n_frames, n, keep_last=keep_last)
             group = []
-            for method in method_ids:
-                e = evaluator.evaluate(schedule, method)
+            extra = [] if baseline is None else [None]
+            for method in [*method_ids, *extra]:
+                if method is None:
+                    e = evaluator.score(baseline(name, schedule))
+                    method = e.method.lower()
+                else:
+                    e = evaluator.evaluate(schedule, method)
                 group.append(
                     {
                         "clip": name,
@@ -227,12 +270,32 @@ def run_evaluate(args) -> int:
         raise SystemExit("evaluate: give ASF AMC pairs")
     method_ids = _methods_arg(args.methods)
     pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
-    progress = Progress(len(pairs) * len(args.n_skip) * len(method_ids), enabled=args.progress)
+    per_group = len(method_ids) + (1 if args.blender_baseline else 0)
+    progress = Progress(len(pairs) * len(args.n_skip) * per_group, enabled=args.progress)
     clips = []
     for asf_path, amc_path in pairs:
         skeleton, _motion, channels = _load_clip(asf_path, amc_path)
         clips.append((Path(amc_path).stem, skeleton, channels))
-    rows = evaluate_rows(clips, method_ids, args.n_skip, keep_last=args.keep_last, progress=progress)
+    baseline = None
+    if args.blender_baseline:
+        if not _bpy_available():
+            raise SystemExit("evaluate: --blender-baseline needs the bpy module (Blender as a Python module)")
+        opened = {}
+        BlenderClip = blender_baseline_factory()
+        files = {Path(amc).stem: (asf, amc) for asf, amc in pairs}
+        by_name = {name: channels for name, _skeleton, channels in clips}
+
+        def baseline(name, schedule):
+            if name not in opened:
+                for other in opened.values():
+                    other.remove()  # one clip in Blender at a time
+                opened.clear()
+                opened[name] = BlenderClip(*files[name])
+            return opened[name].interpolate(by_name[name], schedule)
+
+    rows = evaluate_rows(
+        clips, method_ids, args.n_skip, keep_last=args.keep_last, progress=progress, baseline=baseline
+    )
     print(markdown_table(rows))
     if args.csv:
         write_csv(args.csv, rows)
@@ -267,9 +330,93 @@ def run_render(args) -> int:
     return run_cli(args)
 
 
+# --- report ----------------------------------------------------------------------------
+
+
+def _frame_range(text: str) -> tuple[int, int]:
+    try:
+        a, b = (int(v) for v in text.replace(":", "-").split("-", 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"bad frame range {text!r} (e.g. 600-800)") from None
+    if b < a:
+        raise argparse.ArgumentTypeError(f"empty frame range {text!r}")
+    return a, b
+
+
+def add_report(sub) -> None:
+    p = sub.add_parser(
+        "report", help="analysis report: channel graphs, MPJPE against N, per-joint errors, report.md + CSV"
+    )
+    p.add_argument("files", nargs="+", metavar="ASF AMC", help="pairs of skeleton and motion files")
+    p.add_argument(
+        "-N", "--n-skip", dest="n_skip", type=int, default=20, help="N of the channel and joint graphs"
+    )
+    p.add_argument(
+        "--ns", nargs="+", type=int, default=[5, 10, 20, 40, 60], help="Ns of the table and error graph"
+    )
+    p.add_argument("--methods", nargs="+", default=["all"], help="'all' or method ids (lower case)")
+    p.add_argument("--joint", default="lfemur", help="joint of the first two channel graphs")
+    p.add_argument("--axis", default="x", type=str.lower, choices=["x", "y", "z"])
+    p.add_argument(
+        "--frames", type=_frame_range, default=(600, 800), help="AMC frames (from 1), e.g. 600-800"
+    )
+    p.add_argument("--root-axis", default="z", type=str.lower, choices=["x", "y", "z"])
+    p.add_argument("--root-frames", type=_frame_range, default=(200, 500), help="frames of the root graphs")
+    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument(
+        "--blender-baseline",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="Blender's own F-curves as a row and a curve (default: when bpy is importable)",
+    )
+    p.add_argument("--out", default="report", help="output folder (default: report/)")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.set_defaults(func=run_report)
+
+
+def run_report(args) -> int:
+    if len(args.files) % 2:
+        raise SystemExit("report: give ASF AMC pairs")
+    method_ids = _methods_arg(args.methods)
+    use_blender = _bpy_available() if args.blender_baseline is None else args.blender_baseline
+    if use_blender and not _bpy_available():
+        raise SystemExit("report: --blender-baseline needs the bpy module (Blender as a Python module)")
+    spec = importlib.util.spec_from_file_location("mocap_interp_report", ROOT / "tools" / "report.py")
+    report = sys.modules.setdefault(spec.name, importlib.util.module_from_spec(spec))
+    spec.loader.exec_module(report)  # matplotlib: imported here only
+    pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
+    clips = []
+    for asf_path, amc_path in pairs:
+        skeleton, _motion, channels = _load_clip(asf_path, amc_path)
+        if args.joint not in channels.names:
+            raise SystemExit(f"report: {Path(amc_path).stem} has no joint {args.joint!r}")
+        clips.append((Path(amc_path).stem, skeleton, channels, asf_path, amc_path))
+    graph_options = dict(
+        joint=args.joint,
+        axis=args.axis,
+        frames=args.frames,
+        root_axis=args.root_axis,
+        root_frames=args.root_frames,
+    )
+    path = report.make_report(
+        clips,
+        method_ids,
+        args.ns,
+        args.n_skip,
+        Path(args.out),
+        baseline_factory=blender_baseline_factory() if use_blender else None,
+        keep_last=args.keep_last,
+        graph_options=graph_options,
+        progress_factory=lambda total: Progress(total, enabled=args.progress),
+        argv=getattr(args, "argv", None),
+    )
+    print(path)
+    return 0
+
+
 # --- entry -----------------------------------------------------------------------------
 
-SUBCOMMANDS = [add_interpolate, add_evaluate, add_render]  # later: import, report
+SUBCOMMANDS = [add_interpolate, add_evaluate, add_render, add_report]  # later: import
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -284,6 +431,7 @@ def main(argv: list[str] | None = None) -> int:
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
     args = build_parser().parse_args(argv)
+    args.argv = list(argv)
     return int(args.func(args) or 0)
 
 

@@ -1,0 +1,403 @@
+"""The analysis report: graphs (matplotlib, PNG + SVG), ``report.md`` and ``report.csv``.
+
+Run through ``python cli.py report ASF AMC [ASF AMC …] --out DIR`` (the
+command line is there); this module is the report's computation loop and its
+drawing.  The graph data comes from :mod:`mocap_interp.interp.study` (numpy,
+tested); only this file imports matplotlib, and it is not part of the
+extension zip (``tools/`` is excluded from the build).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.patheffects as path_effects  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mocap_interp.interp import keyframes, methods, palette, study  # noqa: E402
+from mocap_interp.interp.metrics import Evaluator  # noqa: E402
+
+BLENDER = "BLENDER_FCURVE"
+BLENDER_LABEL = "Blender F-curves"
+DPI = 100
+#: Figure sizes in inches; PNGs are these × :data:`DPI` pixels exactly.
+CHANNEL_SIZE = (10.0, 4.5)
+ERROR_SIZE = (8.0, 5.0)
+JOINT_SIZE = (14.0, 5.0)
+CSV_COLUMNS = (
+    "clip",
+    "N",
+    "method",
+    "geo_mean_deg",
+    "geo_p95_deg",
+    "geo_max_deg",
+    "mpjpe_mean_cm",
+    "mpjpe_p95_cm",
+    "mpjpe_max_cm",
+    "mpjpe_vs_slerp",
+    "mpjpe_vs_blender",
+)
+
+
+def png_size(size) -> tuple[int, int]:
+    return round(size[0] * DPI), round(size[1] * DPI)
+
+
+def label(method: str) -> str:
+    if method.upper() == BLENDER:
+        return BLENDER_LABEL
+    return methods.get_method(method).label
+
+
+# --- the computation -----------------------------------------------------------------------------
+
+
+@dataclass
+class ClipStudy:
+    """Everything the report shows about one clip."""
+
+    name: str
+    n_frames: int
+    rows: list[dict] = field(default_factory=list)
+    graphs: list[study.ChannelGraph] = field(default_factory=list)
+    joints: list[str] = field(default_factory=list)
+    joint_errors: dict[str, np.ndarray] = field(default_factory=dict)  # method → (J,) cm at N = n_graph
+
+
+def _row(clip: str, n: int, method: str, e) -> dict:
+    return {
+        "clip": clip,
+        "N": n,
+        "method": method.lower(),
+        "geo_mean_deg": e.geodesic.mean,
+        "geo_p95_deg": e.geodesic.p95,
+        "geo_max_deg": e.geodesic.max,
+        "mpjpe_mean_cm": e.mpjpe.mean,
+        "mpjpe_p95_cm": e.mpjpe.p95,
+        "mpjpe_max_cm": e.mpjpe.max,
+    }
+
+
+def _ratios(group: list[dict]) -> None:
+    ref = {r["method"]: r["mpjpe_mean_cm"] for r in group}
+    for r in group:
+        for col, m in (("mpjpe_vs_slerp", "slerp"), ("mpjpe_vs_blender", BLENDER.lower())):
+            r[col] = r["mpjpe_mean_cm"] / ref[m] if ref.get(m) else float("nan")
+
+
+def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=None, keep_last=True,
+               graph_options=None, progress=None) -> ClipStudy:  # fmt: skip
+    """Evaluate every method (and ``baseline(schedule)``, Blender's) at every N; graph data at ``n_graph``."""
+    evaluator = Evaluator(skeleton, channels)
+    out = ClipStudy(name, channels.n_frames, joints=study.joint_names(skeleton))
+    all_ns = sorted(set(ns) | {n_graph})
+    for n in all_ns:
+        schedule = keyframes.uniform(channels.n_frames, n, keep_last=keep_last)
+        results = {}
+        for m in method_ids:
+            results[m.upper()] = methods.run(channels, schedule, m)
+            if progress:
+                progress.step(f"{name} N={n} {m}")
+        if baseline is not None:
+            results[BLENDER] = baseline(schedule)
+            if progress:
+                progress.step(f"{name} N={n} blender")
+        group = [_row(name, n, m, evaluator.score(r)) for m, r in results.items()]
+        _ratios(group)
+        if n in ns:
+            out.rows.extend(group)
+        if n == n_graph:
+            extra = (BLENDER,) if BLENDER in results else ()
+            labels = {m: label(m) for m in results}
+            out.graphs = study.study_graphs(
+                name, channels, results, schedule, extra=extra, labels=labels, **(graph_options or {})
+            )
+            out.joint_errors = {m: study.joint_errors(evaluator, r) for m, r in results.items()}
+    return out
+
+
+# --- drawing -------------------------------------------------------------------------------------
+
+_STROKE = [path_effects.withStroke(linewidth=3.2, foreground="0.25")]
+
+
+def _style(method: str | None) -> dict:
+    if method is None:
+        return dict(color=palette.hex_color(None), lw=3.0, alpha=0.9, zorder=1)
+    if method.upper() == BLENDER:
+        return dict(color=palette.hex_color(BLENDER), lw=1.8, ls=(0, (5, 2)), path_effects=_STROKE, zorder=3)
+    return dict(color=palette.hex_color(method), lw=1.7, zorder=2)
+
+
+def _save(fig, stem: Path) -> list[Path]:
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    fig.savefig(paths[0], dpi=DPI)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    return paths
+
+
+def draw_channel(graph: study.ChannelGraph, stem: Path) -> list[Path]:
+    fig, ax = plt.subplots(figsize=CHANNEL_SIZE, dpi=DPI, layout="constrained")
+    for k in graph.key_frames:
+        ax.axvline(k, color="0.85", lw=0.8, zorder=0)
+    ax.plot(graph.frames, graph.capture.values, label="Input (capture)", **_style(None))
+    for s in graph.results:
+        ax.plot(graph.frames, s.values, label=s.label, **_style(s.method))
+    ax.plot(graph.key_frames, graph.key_values, "o", ms=5.5, mfc="white", mec="black", mew=1.2, zorder=4,
+            label=f"keys (1 frame in {graph.n_skip + 1})")  # fmt: skip
+    ax.set_title(graph.title, fontsize=11)
+    ax.set_xlabel("frame")
+    ax.set_ylabel(f"{graph.joint} r{graph.axis} (degrees, unwrapped)")
+    ax.set_xlim(graph.frames[0], graph.frames[-1])
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=9, framealpha=0.9)
+    return _save(fig, stem)
+
+
+def draw_error_curves(curves: dict[str, tuple], title: str, stem: Path) -> list[Path]:
+    fig, ax = plt.subplots(figsize=ERROR_SIZE, dpi=DPI, layout="constrained")
+    ns = sorted({int(n) for x, _ in curves.values() for n in x})
+    for m, (x, y) in curves.items():
+        ax.plot(x, y, marker="o", ms=4, label=label(m), **_style(m))
+    ax.set_xticks(ns)
+    ax.set_xlabel("N (frames dropped between keys)")
+    ax.set_ylabel("MPJPE (cm)")
+    ax.set_title(title, fontsize=11)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9)
+    return _save(fig, stem)
+
+
+def draw_joint_errors(clip: ClipStudy, n: int, stem: Path) -> list[Path]:
+    fig, ax = plt.subplots(figsize=JOINT_SIZE, dpi=DPI, layout="constrained")
+    items = list(clip.joint_errors.items())
+    x = np.arange(len(clip.joints))
+    width = 0.85 / max(len(items), 1)
+    for i, (m, e) in enumerate(items):
+        style = {"color": palette.hex_color(m)}
+        if m == BLENDER:
+            style.update(edgecolor="0.25", linewidth=0.6)
+        ax.bar(x + (i - (len(items) - 1) / 2) * width, e, width, label=label(m), **style)
+    ax.set_xticks(x, clip.joints, rotation=60, ha="right", fontsize=8)
+    ax.set_xlim(-0.6, len(x) - 0.4)
+    top = max((float(np.max(e)) for _, e in items), default=1.0)
+    ax.set_ylim(0, 1.2 * top if top > 0 else 1.0)  # room for the legend
+    ax.set_ylabel("mean position error (cm)")
+    ax.set_title(f"{clip.name}: error per joint over the dropped frames, N = {n}", fontsize=11)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, ncol=4)
+    return _save(fig, stem)
+
+
+# --- tables --------------------------------------------------------------------------------------
+
+_MD_COLUMNS = (
+    ("geo_mean_deg", "geodesic mean °", "{:.3f}"),
+    ("geo_p95_deg", "p95 °", "{:.3f}"),
+    ("geo_max_deg", "max °", "{:.2f}"),
+    ("mpjpe_mean_cm", "MPJPE mean cm", "{:.3f}"),
+    ("mpjpe_p95_cm", "p95 cm", "{:.3f}"),
+    ("mpjpe_max_cm", "max cm", "{:.2f}"),
+    ("mpjpe_vs_slerp", "vs SLERP", "{:.3f}"),
+    ("mpjpe_vs_blender", "vs Blender", "{:.3f}"),
+)
+_LOWER_IS_BETTER = {c for c, _, _ in _MD_COLUMNS[:6]}
+
+
+def markdown_table(rows: list[dict], *, with_clip: bool = True) -> str:
+    """Rows grouped by (clip, N); in each group the lowest value of every error column in bold,
+    and the method with the lowest mean MPJPE."""
+    head = (["clip"] if with_clip else []) + ["N", "method"] + [h for _, h, _ in _MD_COLUMNS]
+    lines = [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join("---" if h in ("clip", "method") else "---:" for h in head) + "|",
+    ]
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["clip"], int(r["N"])), []).append(r)
+    for group in groups.values():
+        best = {c: min(r[c] for r in group) for c in _LOWER_IS_BETTER}
+        for r in group:
+            cells = ([r["clip"]] if with_clip else []) + [str(r["N"])]
+            name = label(r["method"])
+            cells.append(f"**{name}**" if r["mpjpe_mean_cm"] == best["mpjpe_mean_cm"] else name)
+            for c, _, fmt in _MD_COLUMNS:
+                text = fmt.format(r[c]) if math.isfinite(r.get(c, float("nan"))) else "–"
+                cells.append(f"**{text}**" if c in best and r[c] == best[c] else text)
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def summary_rows(rows: list[dict]) -> list[dict]:
+    """Per (N, method): each metric averaged over the clips (every clip weighs the same)."""
+    acc: dict[tuple, list[dict]] = {}
+    for r in rows:
+        acc.setdefault((int(r["N"]), r["method"]), []).append(r)
+    out = []
+    for (n, m), group in sorted(acc.items(), key=lambda kv: kv[0][0]):
+        row = {"clip": "mean of clips", "N": n, "method": m}
+        for c, _, _ in _MD_COLUMNS[:6]:
+            row[c] = float(np.mean([g[c] for g in group]))
+        out.append(row)
+    groups: dict[int, list[dict]] = {}
+    for r in out:
+        groups.setdefault(r["N"], []).append(r)
+    for group in groups.values():
+        _ratios(group)
+    return out
+
+
+def best_per_n(summary: list[dict]) -> list[str]:
+    lines = []
+    for (_, n), best in sorted(study.best_rows(summary).items(), key=lambda kv: kv[0][1]):
+        ratio = best.get("mpjpe_vs_blender", float("nan"))
+        vs = f", {ratio:.2f}× Blender's F-curves" if math.isfinite(ratio) else ""
+        lines.append(f"- N = {n}: **{label(best['method'])}**, {best['mpjpe_mean_cm']:.3f} cm{vs}")
+    return lines
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+
+# --- the whole report ----------------------------------------------------------------------------
+
+
+def _link(path: Path, out: Path) -> str:
+    return path.relative_to(out).as_posix()
+
+
+def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command: str = "", notes=()) -> Path:
+    """Graphs into ``out/graphs``, ``out/report.md``, ``out/report.csv``; returns the report path."""
+    graphs_dir = out / "graphs"
+    graphs_dir.mkdir(parents=True, exist_ok=True)
+    rows = [r for c in clips for r in c.rows]
+    write_csv(out / "report.csv", rows)
+    md = ["# Keyframe interpolation report", ""]
+    if command:
+        md += [f"Made by `{command}`.", ""]
+    md += [
+        f"Clips: {', '.join(f'{c.name} ({c.n_frames} frames)' for c in clips)}. "
+        f"N = frames dropped between keys ({', '.join(map(str, ns))}); errors on dropped frames only: "
+        "geodesic angle of every bone's local rotation (°), MPJPE = mean world distance of the joints (cm). "
+        "Bold: the lowest value of each column per clip and N; the method in bold has the lowest mean MPJPE. "
+        "*vs SLERP*, *vs Blender*: mean MPJPE relative to SLERP and to Blender's own F-curves. "
+        "Data: [report.csv](report.csv).",
+        "",
+        *notes,
+    ]
+    if len(clips) > 1:
+        summary = summary_rows(rows)
+        stem = graphs_dir / "all_mpjpe_vs_N"
+        draw_error_curves(study.error_curves(summary), "MPJPE against N, mean of the clips", stem)
+        md += [
+            "## All clips",
+            "",
+            "Best method per N (mean MPJPE over the clips, each clip weighing the same):",
+            "",
+        ]
+        md += best_per_n(summary)
+        md += [
+            "",
+            markdown_table(summary, with_clip=False),
+            "",
+            f"![MPJPE against N]({_link(stem, out)}.png)",
+            "",
+        ]
+    for c in clips:
+        md += [f"## {c.name}", "", "Best method per N:", ""]
+        md += best_per_n(c.rows)
+        md += ["", markdown_table(c.rows), ""]
+        stem = graphs_dir / f"{c.name}_mpjpe_vs_N"
+        draw_error_curves(study.error_curves(c.rows), f"{c.name}: MPJPE against N", stem)
+        md += [f"![MPJPE against N]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))", ""]
+        stem = graphs_dir / f"{c.name}_joint_errors_N{n_graph}"
+        draw_joint_errors(c, n_graph, stem)
+        md += [f"![Error per joint]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))", ""]
+        md += [f"### Channels at N = {n_graph}", ""]
+        for g in c.graphs:
+            pair = "_vs_".join(s.method.lower() for s in g.results if s.method != BLENDER)
+            stem = graphs_dir / f"{c.name}_{g.joint}_r{g.axis}_{pair}_N{g.n_skip}"
+            draw_channel(g, stem)
+            md += [f"![{g.title}]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(md) + "\n")
+    return path
+
+
+def make_report(
+    clips_in,
+    method_ids,
+    ns,
+    n_graph,
+    out,
+    *,
+    baseline_factory=None,
+    keep_last=True,
+    graph_options=None,
+    progress_factory=None,
+    argv=None,
+) -> Path:
+    """The whole report; ``clips_in`` are ``(name, skeleton, channels, asf path, amc path)``.
+
+    ``baseline_factory(asf, amc)`` opens Blender's baseline for one clip: a
+    context manager with ``interpolate(channels, schedule)``
+    (:class:`io_asf_amc.blender.baseline.BlenderClip`); ``None``: no baseline.
+    """
+    started = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    steps_per_n = len(method_ids) + (1 if baseline_factory else 0)
+    total = len(clips_in) * len(set(ns) | {n_graph}) * steps_per_n
+    progress = progress_factory(total) if progress_factory else None
+    studies = []
+    notes = []
+    options = dict(keep_last=keep_last, graph_options=graph_options, progress=progress)
+    for name, skeleton, channels, asf, amc in clips_in:
+        if baseline_factory is None:
+            studies.append(study_clip(name, skeleton, channels, method_ids, ns, n_graph, **options))
+            continue
+        with baseline_factory(asf, amc) as clip:
+
+            def baseline(schedule, clip=clip, channels=channels):
+                return clip.interpolate(channels, schedule)
+
+            studies.append(
+                study_clip(name, skeleton, channels, method_ids, ns, n_graph, baseline=baseline, **options)
+            )
+    if baseline_factory is not None:
+        import bpy
+
+        smoothing = bpy.context.preferences.edit.fcurve_new_auto_smoothing
+        notes += [
+            f"*Blender F-curves*: Blender {bpy.app.version_string}'s own answer — the clip imported with "
+            "Euler bones (ASF axis order), only the keys kept on every rotation and root location F-curve, "
+            f"Bezier with auto-clamped handles (auto smoothing `{smoothing}`), evaluated by Blender at "
+            "every frame.",
+            "",
+        ]
+    else:
+        notes += [
+            "*Blender F-curves*: not included (no `bpy` in this Python, or `--no-blender-baseline`).",
+            "",
+        ]
+    command = "python cli.py " + " ".join(shlex.quote(a) for a in argv) if argv else ""
+    path = write_report(studies, out, n_graph=n_graph, ns=sorted(ns), command=command, notes=notes)
+    print(
+        f"[report] {len(studies)} clip(s), {time.perf_counter() - started:.1f} s -> {path}", file=sys.stderr
+    )
+    return path
