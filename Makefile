@@ -66,5 +66,16 @@ videos: $(STAMP)
 		grep '^\[render\]' $$log; \
 	done; echo "[videos] $(words $(VIDEO_METHODS)) videos in $$(( $$(date +%s) - start )) s -> out/videos/"
 
+# The analysis report (graphs PNG + SVG, report.md, report.csv) on the four CMU clips, with
+# Blender's own F-curves as the baseline; on the embedded sample when $(MOCAP) is absent.
+REPORT_CLIPS := 07-walk.asf 07_05-walk.amc 09-run.asf 09_06-run.amc 131-dance.asf 131_04-dance.amc \
+	135-martialArts.asf 135_06-martialArts.amc
+REPORT_ARGS ?=
+report: $(STAMP)
+	@if [ -d $(MOCAP) ]; then files="$(addprefix $(MOCAP)/,$(REPORT_CLIPS))"; \
+	else echo "[report] $(MOCAP) is absent: the embedded sample only"; files="samples/sample.asf samples/sample.amc"; fi; \
+	start=$$(date +%s); $(BIN)/python cli.py report $$files -N 20 --out out/report $(REPORT_ARGS) && \
+	echo "[report] $$(( $$(date +%s) - start )) s -> out/report/report.md"
+
 clean:
 	rm -rf dist out .pytest_cache .ruff_cache .hypothesis
