@@ -7,9 +7,9 @@ in reverse, so register → unregister → register leaves Blender clean.
 
 import bpy
 
-from . import io, panel, render
+from . import io, panel, render, resample
 
-MODULES = (io, panel, render)
+MODULES = (io, resample, panel, render)
 
 
 def register():

@@ -1,6 +1,61 @@
-"""The "Resample & Interpolate" panel in the 3D viewport sidebar, tab "Mocap"."""
+"""The "Resample & Interpolate" panel in the 3D viewport sidebar, tab "Mocap".
+
+The panel's settings live on the scene (``scene.mocap_resample``, saved with
+the file, shared by every armature); the button passes them to
+``anim.mocap_resample`` as operator properties, so the Adjust Last Operation
+panel (F9) can still tweak a run.  Below: the last run's summary and metrics
+(from the active object's action, or the results of its source), and the
+other operations of the extension that are registered.
+"""
 
 import bpy
+from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
+
+from . import resample
+
+MAX_LISTED = 6  # results of one source listed in the panel
+
+
+class MocapResampleSettings(bpy.types.PropertyGroup):
+    """The panel's values for the next Resample & Interpolate run."""
+
+    n_skip: IntProperty(
+        name="N", description="Frames dropped between two kept keys", min=0, soft_max=120, default=40
+    )
+    method: EnumProperty(name="Method", description="Interpolation method", items=resample.method_items())
+    keep_last_key: BoolProperty(
+        name="Keep Last Key", description="Make the last frame a key too", default=True
+    )
+    frame_range: EnumProperty(name="Frame Range", items=resample.RANGE_ITEMS, default="ACTION")
+    compare: EnumProperty(name="Compare", items=resample.COMPARE_ITEMS, default="SIDE_BY_SIDE")
+
+
+OPTIONS = ("n_skip", "method", "keep_last_key", "frame_range", "compare")
+
+
+def _registered(idname: str) -> bool:
+    """Whether operator ``idname`` (``"anim.mocap_render_comparison"``) is registered."""
+    module, name = idname.split(".")
+    return hasattr(bpy.types, f"{module.upper()}_OT_{name}")
+
+
+def _results_of(action) -> list:
+    """The result actions of ``action`` (itself a result: its source's), newest name last."""
+    source = action.get(resample.SOURCE_TAG, action.name)
+    return sorted((a for a in bpy.data.actions if a.get(resample.SOURCE_TAG) == source), key=lambda a: a.name)
+
+
+def draw_metrics(layout, action) -> None:
+    """The stored run of one result action: its summary line and its error figures."""
+    col = layout.column(align=True)
+    col.label(text=action.get("mocap_summary", action.name), icon="GRAPH")
+    geo = action.get("mocap_geodesic_mean_deg")
+    if geo is not None:
+        worst = action.get("mocap_geodesic_max_deg", 0.0)
+        col.label(text=f"Geodesic error: {geo:.2f}° mean, {worst:.1f}° max")
+    mpjpe = action.get("mocap_mpjpe_cm")
+    if mpjpe is not None:
+        col.label(text=f"MPJPE: {mpjpe:.2f} cm")
 
 
 class VIEW3D_PT_mocap_resample(bpy.types.Panel):
@@ -14,11 +69,55 @@ class VIEW3D_PT_mocap_resample(bpy.types.Panel):
 
     def draw(self, context):
         layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.mocap_resample
         obj = context.active_object
+        action = obj.animation_data.action if obj is not None and obj.animation_data else None
+
         if obj is None or obj.type != "ARMATURE":
             layout.label(text="Select an armature", icon="INFO")
-            return
-        layout.label(text=obj.name, icon="ARMATURE_DATA")
+        else:
+            layout.label(text=f"{obj.name}: {action.name if action else 'no action'}", icon="ARMATURE_DATA")
+        col = layout.column()
+        for name in OPTIONS:
+            col.prop(settings, name)
+        row = layout.row()
+        row.scale_y = 1.4
+        row.enabled = action is not None
+        op = row.operator(resample.ANIM_OT_mocap_resample.bl_idname, icon="IPO_BEZIER")
+        for name in OPTIONS:
+            setattr(op, name, getattr(settings, name))
+
+        if action is not None:
+            box = layout.box()
+            if resample.SOURCE_TAG in action:
+                draw_metrics(box, action)
+                box.label(text=f"Source: {action[resample.SOURCE_TAG]}", icon="ACTION")
+            else:
+                results = _results_of(action)
+                if not results:
+                    box.label(text="No run yet on this action", icon="INFO")
+                for result in results[-MAX_LISTED:]:
+                    box.label(text=result.get("mocap_summary", result.name), icon="GRAPH")
+
+        layout.separator()
+        col = layout.column(align=True)
+        if _registered("import_anim.asf"):
+            col.operator("import_anim.asf", text="Import ASF/AMC…", icon="IMPORT")
+        if _registered("anim.mocap_render_comparison"):
+            col.operator("anim.mocap_render_comparison", text="Render Comparison…", icon="RENDER_ANIMATION")
+        if _registered("export_anim.amc"):
+            col.operator("export_anim.amc", text="Export AMC…", icon="EXPORT")
 
 
-CLASSES = (VIEW3D_PT_mocap_resample,)
+CLASSES = (MocapResampleSettings, VIEW3D_PT_mocap_resample)
+
+
+def register_menus():
+    """(Called after the classes are registered) the scene's settings pointer."""
+    bpy.types.Scene.mocap_resample = PointerProperty(type=MocapResampleSettings)
+
+
+def unregister_menus():
+    del bpy.types.Scene.mocap_resample

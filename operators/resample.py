@@ -1,0 +1,798 @@
+"""Resample & Interpolate: keep every (N+1)-th frame of an armature action, refill the rest.
+
+The operator never touches the source action.  It writes a new action
+``"<source>.<METHOD>.N<n>"`` (re-running replaces that one, found by name and
+tag), tagged with its source and the run's metrics, and assigns it to the
+active armature (the source keeps a fake user) or, for a comparison, to a
+linked duplicate of the armature placed by :func:`comparison.arrange`.
+
+Two spaces:
+
+* **joint space** for armatures of our ASF importer: the pose-bone curves go
+  back to ASF joint-space channels (the stored axis frames), ``interp.methods``
+  runs on them exactly as ``cli.py interpolate`` runs on the files, and the
+  importer's :func:`write_action` keys the result; MPJPE via ``interp`` FK;
+* **bone space** for any other armature (BVH, FBX, hand-made): each pose
+  bone's rotation curves in its own mode (Euler methods: Euler in the bone's
+  order, unwrapped; quaternion methods: quaternions, written back in the
+  bone's mode) and its location curves with the method's Euclidean twin.
+
+Kept keys are the source key values bit for bit; all curves are read with one
+``foreach_get`` and written with ``foreach_set`` per F-curve.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty, IntProperty
+
+from .. import compat
+from ..interp import keyframes, kinematics, methods
+from ..interp import rotations as rot
+from ..interp.channels import Channels
+from ..interp.metrics import geodesic_degrees, joint_errors_cm
+from ..io_asf_amc.blender import armature as asf_armature
+from ..io_asf_amc.blender.joint_space import euler_quats
+
+EULER_MODES = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+SOURCE_TAG = "mocap_source"  # on a result action: the source action's name
+SOURCE_OBJECT_TAG = "mocap_source_object"  # on a comparison copy: the source armature's name
+_TAU = 2.0 * np.pi
+_PIN_TOL = 1e-4  # a written key this close to the source key is the same value (float32 round trip)
+
+#: Each method's curve family (its rotation scheme and the Euclidean twin for locations).
+CURVES = {
+    "LINEAR_EULER": methods.linear_curve,
+    "BEZIER_EULER": methods.bezier_curve,
+    "SLERP": methods.linear_curve,
+    "BEZIER_SLERP": methods.bezier_curve,
+    "SQUAD": methods.squad_curve,
+    "CATMULL_ROM_QUAT": methods.catmull_rom_curve,
+    "CUBIC_QUAT": methods.natural_cubic_curve,
+}
+
+COMPARE_ITEMS = (
+    ("NONE", "None", "Put the result on the active armature (the source action keeps a fake user)"),
+    ("SUPERIMPOSED", "Superimposed", "A linked duplicate at the same place, drawn in the method's colour"),
+    ("SIDE_BY_SIDE", "Side by Side", "A linked duplicate beside the capture (1.5 × skeleton width)"),
+)
+RANGE_ITEMS = (
+    ("ACTION", "Action", "The action's frame range (its manual range when set, else its keys)"),
+    ("SCENE", "Scene", "The scene's start and end frames"),
+)
+
+
+def method_items(_self=None, _context=None):
+    """EnumProperty items over the interp registry: (id, label, description)."""
+    return [(m.id, m.label, m.description) for m in methods.METHODS.values()]
+
+
+class ResampleError(ValueError):
+    """A case the operator refuses, with the message for the user."""
+
+
+# --- reading the source ------------------------------------------------------------------
+
+
+def _path(bone: str, prop: str) -> str:
+    return f'pose.bones["{bpy.utils.escape_identifier(bone)}"].{prop}'
+
+
+def _keys(fc) -> tuple[np.ndarray, np.ndarray]:
+    points = fc.keyframe_points
+    co = np.empty(2 * len(points), dtype=np.float32)
+    points.foreach_get("co", co)
+    return co[0::2], co[1::2]
+
+
+def sample(fc, frames: np.ndarray, keys=None) -> np.ndarray:
+    """Values of ``fc`` at ``frames``: the key values where keys sit exactly there, else evaluated."""
+    t, v = _keys(fc) if keys is None else keys
+    want = frames.astype(np.float32)
+    idx = np.clip(np.searchsorted(t, want), 0, max(len(t) - 1, 0))
+    out = np.empty(len(frames), dtype=np.float64)
+    exact = (t[idx] == want) if len(t) else np.zeros(len(frames), dtype=bool)
+    out[exact] = v[idx[exact]]
+    for i in np.flatnonzero(~exact):  # only sparse, hand-keyed curves get here
+        out[i] = fc.evaluate(float(frames[i]))
+    return out
+
+
+@dataclass
+class Track:
+    """One pose bone's rotation (and location) over the clip frames, in bone space."""
+
+    bone: str
+    mode: str  # "QUATERNION" or an Euler order
+    rotation: np.ndarray | None  # (F, 4) quaternion or (F, 3) Euler radians
+    location: np.ndarray | None = None  # (F, 3)
+    paths: set = field(default_factory=set)  # (data_path, index) of the source curves
+
+    @property
+    def quaternions(self) -> np.ndarray:
+        if self.mode == "QUATERNION":
+            return rot.quat_normalize(self.rotation)
+        return euler_quats(self.rotation[:, None], [self.mode])[:, 0]
+
+
+def pose_curves(action) -> dict:
+    """``{(bone, prop): {index: (fcurve, key times, key values)}}`` of the pose-bone rotation and
+    location curves (keys float32, fetched once)."""
+    out: dict = {}
+    for fc in compat.fcurves(action):
+        path = fc.data_path
+        if not path.startswith("pose.bones["):
+            continue
+        head, _, prop = path.rpartition(".")
+        if prop not in ("rotation_quaternion", "rotation_euler", "location"):
+            continue
+        bone = head[len('pose.bones["') : -2].replace('\\"', '"').replace("\\\\", "\\")
+        out.setdefault((bone, prop), {})[fc.array_index] = (fc, *_keys(fc))
+    return out
+
+
+def read_tracks(obj, curves: dict, frames: np.ndarray) -> list[Track]:
+    """Bone-space tracks of every pose bone with rotation curves (or a location).
+
+    A bone's rotation comes from the curves of its current mode when they
+    exist, else from whichever rotation curves it has (quaternion, then Euler
+    in the bone's mode or XYZ); missing components take the rest value.
+    """
+
+    def read(name, group, prop, n, default, paths):
+        values = np.empty((len(frames), n))
+        for i in range(n):
+            if i in group:
+                fc, t, v = group[i]
+                values[:, i] = sample(fc, frames, (t, v))
+                paths.add((_path(name, prop), i))
+            else:
+                values[:, i] = default[i]
+        return values
+
+    tracks = []
+    for pb in obj.pose.bones:
+        name, mode, paths = pb.name, pb.rotation_mode, set()
+        q, e, loc = (curves.get((name, p)) for p in ("rotation_quaternion", "rotation_euler", "location"))
+        if q and (mode == "QUATERNION" or not e):
+            track = Track(name, "QUATERNION", read(name, q, "rotation_quaternion", 4, (1, 0, 0, 0), paths))
+        elif e:
+            order = mode if mode in EULER_MODES else "XYZ"
+            track = Track(name, order, read(name, e, "rotation_euler", 3, (0, 0, 0), paths))
+        elif loc:
+            track = Track(name, "QUATERNION", None)
+        else:
+            continue
+        if loc:
+            track.location = read(name, loc, "location", 3, (0, 0, 0), paths)
+        track.paths = paths
+        tracks.append(track)
+    return tracks
+
+
+# --- continuity --------------------------------------------------------------------------
+
+
+def _groups(orders, dof_mask) -> dict:
+    """Bone indices per (Euler order, dof mask)."""
+    groups: dict[tuple, list[int]] = {}
+    for i, order in enumerate(orders):
+        groups.setdefault((order.upper(), tuple(bool(m) for m in dof_mask[i])), []).append(i)
+    return groups
+
+
+def continuous_euler(quats, orders, dof_mask=None) -> np.ndarray:
+    """Quaternions ``(F, B, 4)`` → Euler ``(F, B, 3)`` radians, continuous along frames, vectorised.
+
+    The same choice as ``joint_space.continuous_euler`` (each frame: of the
+    two equivalent solutions and their ``2π`` multiples, the one nearest the
+    previous frame; the first nearest 0) without its per-frame loop: which of
+    the two branches is nearer depends only on the previous frame's branch,
+    so the choice is a two-state chain (reset where both states agree, flip
+    or keep elsewhere), solved with cumulative sums; the chosen branch is then
+    unwrapped component by component.
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    n_frames, n_bones = q.shape[:2]
+    mask = np.ones((n_bones, 3), dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
+    a = np.zeros((n_frames, n_bones, 3))
+    b = np.zeros_like(a)
+    for (order, m), idx in _groups(orders, mask).items():
+        if not any(m):
+            continue
+        e = rot.quat_to_euler(q[:, idx], order, dof_mask=np.asarray(m))
+        a[:, idx] = e
+        if all(m):
+            i, j, k = ("XYZ".index(c) for c in order)
+            alt = e.copy()
+            alt[..., i] += np.pi
+            alt[..., j] = np.pi - alt[..., j]
+            alt[..., k] += np.pi
+            b[:, idx] = alt
+        else:
+            b[:, idx] = e
+
+    def dist(x, y):
+        d = x - y
+        return np.sum((d - _TAU * np.round(d / _TAU)) ** 2, axis=-1)
+
+    pick = np.empty((n_frames, n_bones), dtype=bool)  # True: branch b
+    pick[0] = dist(b[0], 0.0) < dist(a[0], 0.0)
+    if n_frames > 1:
+        from_a = dist(b[1:], a[:-1]) < dist(a[1:], a[:-1])
+        from_b = dist(b[1:], b[:-1]) < dist(a[1:], b[:-1])
+        reset = np.ones((n_frames, n_bones), dtype=bool)
+        reset[1:] = from_a == from_b
+        value = np.empty_like(pick)
+        value[0] = pick[0]
+        value[1:] = from_a
+        flip = np.zeros((n_frames, n_bones), dtype=np.int64)
+        flip[1:] = from_a & ~from_b
+        last = np.maximum.accumulate(np.where(reset, np.arange(n_frames)[:, None], 0), axis=0)
+        flips = np.cumsum(flip, axis=0)
+        cols = np.arange(n_bones)[None, :]
+        pick = value[last, cols] ^ ((flips - flips[last, cols]) % 2 == 1)
+    chosen = np.where(pick[..., None], b, a)
+    turns = np.zeros_like(chosen)
+    turns[0] = np.round(-chosen[0] / _TAU)
+    turns[1:] = np.round(-np.diff(chosen, axis=0) / _TAU)
+    return chosen + _TAU * np.cumsum(turns, axis=0)
+
+
+# --- interpolation in bone space ---------------------------------------------------------
+
+
+def _curve_of(method_id: str, n_keys: int):
+    method = methods.get_method(method_id)
+    if method.fallback is not None and n_keys < 3:
+        method = methods.get_method(method.fallback)
+    return method, CURVES[method.id]
+
+
+def refill(values, schedule, curve, space) -> np.ndarray:
+    """``values`` ``(F, ...)`` with the dropped frames rebuilt from the keys by ``curve`` in ``space``."""
+    out = np.array(values, dtype=np.float64, copy=True)
+    frames = np.flatnonzero(schedule.dropped)
+    if not len(frames):
+        return out
+    keys, seg, t = schedule.keys, schedule.segment[frames], schedule.t[frames]
+    if space is methods.SPHERE:
+        P = rot.quat_continuous(out[keys], axis=0)
+        out[frames] = curve(space, P, keys, frames, seg, t.reshape((-1,) + (1,) * (P.ndim - 2)))
+    else:
+        P = out[keys].reshape(len(keys), -1)
+        out[frames] = curve(space, P, keys, frames, seg, t).reshape((len(frames),) + out.shape[1:])
+    return out
+
+
+def interpolate_tracks(tracks: list[Track], schedule, method_id: str) -> tuple[list[Track], np.ndarray]:
+    """Bone-space result tracks (keys = source values bit for bit) and the geodesic errors (D, B)."""
+    method, curve = _curve_of(method_id, schedule.n_keys)
+    keys, dropped = schedule.keys, schedule.dropped
+    rotating = [t for t in tracks if t.rotation is not None]
+    out = []
+    src_q = np.stack([t.quaternions for t in rotating], axis=1) if rotating else None
+    if method.rotation == "euler":
+        euler = []
+        for t in rotating:
+            if t.mode == "QUATERNION":  # no order of its own: Blender's default XYZ, made continuous
+                euler.append(continuous_euler(t.quaternions[:, None], ["XYZ"])[:, 0])
+            else:
+                euler.append(np.unwrap(t.rotation, axis=0))
+        res_e = refill(np.stack(euler, axis=1), schedule, curve, methods.EUCLID) if euler else None
+    else:
+        res_q = refill(src_q, schedule, curve, methods.SPHERE) if rotating else None
+    res_qs = []
+    for i, t in enumerate(rotating):
+        if method.rotation == "euler":
+            e = res_e[:, i]
+            if t.mode == "QUATERNION":
+                value = rot.quat_align(euler_quats(e[:, None], ["XYZ"])[:, 0], t.rotation)
+            else:  # back to the source's own turns: shift each segment by its start key's unwrap
+                offset = (t.rotation - np.unwrap(t.rotation, axis=0))[keys][schedule.segment]
+                value = e + offset
+            res_qs.append(euler_quats(e[:, None], ["XYZ" if t.mode == "QUATERNION" else t.mode])[:, 0])
+        else:
+            q = res_q[:, i]
+            res_qs.append(q)
+            if t.mode == "QUATERNION":
+                value = rot.quat_align(q, t.rotation)  # the source's sign convention, frame by frame
+            else:  # the Euler branch and turns nearest the source's own angles
+                value = rot.quat_to_euler(q, t.mode, near=t.rotation)
+        value[~dropped] = t.rotation[~dropped]  # keys (and copied frames): the source values
+        out.append(Track(t.bone, t.mode, value, paths=t.paths))
+    located = [t for t in tracks if t.location is not None]
+    if located:
+        loc = refill(np.stack([t.location for t in located], axis=1), schedule, curve, methods.EUCLID)
+        by_name = {t.bone: t for t in out}
+        for i, t in enumerate(located):
+            value = loc[:, i]
+            value[~dropped] = t.location[~dropped]
+            if t.bone in by_name:
+                by_name[t.bone].location = value
+            else:
+                out.append(Track(t.bone, t.mode, None, value, paths=t.paths))
+    geo = np.zeros((int(dropped.sum()), 0))
+    if rotating:
+        geo = geodesic_degrees(src_q[dropped], np.stack(res_qs, axis=1)[dropped])
+    return out, geo
+
+
+# --- writing -----------------------------------------------------------------------------
+
+_LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value
+
+
+def _key_curve(action, data_path, index, group, frames32, values) -> None:
+    bag = compat.channelbag(action)
+    old = bag.fcurves.find(data_path, index=index)
+    if old is not None:
+        bag.fcurves.remove(old)
+    fc = compat.new_fcurve(action, data_path, index, group)
+    points = fc.keyframe_points
+    points.add(len(frames32))
+    co = np.empty(2 * len(frames32), dtype=np.float32)
+    co[0::2] = frames32
+    co[1::2] = values
+    points.foreach_set("co", co)
+    points.foreach_set("interpolation", np.full(len(frames32), _LINEAR, dtype=np.int32))
+    # No fc.update(): the keys are in order and linear (nothing to sort, handles unused); it
+    # would recalculate 3261 handles per curve, 40 % of the write.  Blender recalculates the
+    # handles itself when the user edits keys or changes their interpolation.
+
+
+def write_tracks(action, tracks: list[Track], frames: np.ndarray) -> None:
+    """Key bone-space tracks on ``action`` (one curve per source curve, every frame, linear)."""
+    f32 = frames.astype(np.float32)
+    for t in tracks:
+        if t.rotation is not None:
+            prop = "rotation_quaternion" if t.mode == "QUATERNION" else "rotation_euler"
+            for i in range(t.rotation.shape[1]):
+                if (_path(t.bone, prop), i) in t.paths:
+                    _key_curve(action, _path(t.bone, prop), i, t.bone, f32, t.rotation[:, i])
+        if t.location is not None:
+            for i in range(3):
+                if (_path(t.bone, "location"), i) in t.paths:
+                    _key_curve(action, _path(t.bone, "location"), i, t.bone, f32, t.location[:, i])
+
+
+# --- joint space (our ASF armatures) -----------------------------------------------------
+
+
+@dataclass
+class JointClip:
+    """An ASF armature's tracks in joint space: what ``read_channels`` gives, plus the true rotations."""
+
+    skeleton: object
+    channels: Channels
+    truth: np.ndarray  # (F, B, 4) joint-space rotations as read (for the metrics)
+
+
+def joint_clip(obj, tracks: list[Track], *, continuous: bool = True) -> JointClip:
+    """Bone-space tracks of our ASF armature ``obj`` → ASF joint-space channels.
+
+    The same conversion as ``action.read_channels`` (bone → joint by the
+    stored axis frames; Euler bones whose frame is a signed axis permutation
+    give the ASF angles exactly; others continuous from the quaternions),
+    vectorised over frames.  ``continuous=False`` (enough for quaternion
+    methods, which only see rotations) skips the continuity of the angles.
+    """
+    skeleton = asf_armature.skeleton_from_armature(obj)
+    frames_of = asf_armature.joint_frames(obj, skeleton)
+    names = frames_of.names
+    by_name = {t.bone: t for t in tracks}
+    n_frames = len(next(t for t in tracks if t.rotation is not None).rotation)
+    maps = frames_of.euler_maps()
+    bone_q = np.zeros((n_frames, len(names), 4))
+    bone_q[..., 0] = 1.0
+    direct = {}
+    for b, name in enumerate(names):
+        t = by_name.get(name)
+        if t is None or t.rotation is None:
+            continue
+        if t.mode != "QUATERNION" and maps[b] is not None and maps[b].order == t.mode:
+            direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]
+        bone_q[:, b] = t.quaternions
+    joint = frames_of.to_joint(bone_q)
+    if continuous:
+        euler = continuous_euler(joint, frames_of.orders, frames_of.dof_mask)
+    else:
+        euler = np.zeros(joint.shape[:-1] + (3,))
+        for (order, mask), idx in _groups(frames_of.orders, frames_of.dof_mask).items():
+            if any(mask):
+                euler[:, idx] = rot.quat_to_euler(joint[:, idx], order, dof_mask=np.asarray(mask))
+    for b, e in direct.items():
+        euler[:, b] = e
+    root = by_name.get(asf_armature.ROOT)
+    loc = root.location if root is not None and root.location is not None else np.zeros((n_frames, 3))
+    translation = frames_of.root_translation(loc)
+    mask, orders = frames_of.dof_mask.copy(), list(frames_of.orders)
+    return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
+
+
+def _qmul(a, b) -> tuple:
+    """Hamilton product on component tuples ``(w, x, y, z)`` (contiguous arrays: fast)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def positions(skeleton, names, quats, translation) -> np.ndarray:
+    """Joint positions ``(F, B, 3)`` (ASF units), as ``interp.kinematics.forward_kinematics``.
+
+    ``W_b = W_parent · C_b L_b C_b⁻¹`` composed as quaternions on bone-major
+    component blocks (several times faster than the 3×3 matrix version).
+    """
+    c = rot.matrix_to_quat(kinematics.joint_frames(skeleton, names))  # (B, 4)
+    q = np.ascontiguousarray(np.moveaxis(np.asarray(quats, dtype=np.float64), -1, 0).swapaxes(1, 2))
+    cc = tuple(c[:, i, None] for i in range(4))
+    local = _qmul(_qmul(cc, tuple(q)), (cc[0], -cc[1], -cc[2], -cc[3]))  # each (B, F)
+    offsets = kinematics.rest_offsets(skeleton, names)
+    index = {n: b for b, n in enumerate(names)}
+    world: list = [None] * len(names)
+    pos = np.empty((len(names), 3, q.shape[2]))
+    for b, name in enumerate(names):  # parents before children
+        if name == "root":
+            world[b] = tuple(comp[b] for comp in local)
+            pos[b] = (np.asarray(skeleton.root.position, dtype=np.float64) + translation).T
+            continue
+        p = index[skeleton.bones[name].parent]
+        w = world[b] = _qmul(world[p], tuple(comp[b] for comp in local))
+        v = _qmul(_qmul(w, (0.0, *offsets[b])), (w[0], -w[1], -w[2], -w[3]))
+        pos[b] = pos[p] + np.stack(v[1:])
+    return pos.transpose(2, 0, 1)
+
+
+def joint_metrics(clip: JointClip, result) -> tuple[np.ndarray, float]:
+    """Geodesic errors ``(D, B')`` (bones with rotation dofs) and MPJPE (cm) on the dropped frames."""
+    d = result.schedule.dropped
+    ch = clip.channels
+    rotating = ch.dof_mask.any(axis=1)
+    rebuilt = result.rotations[d]
+    geo = geodesic_degrees(clip.truth[d][:, rotating], rebuilt[:, rotating])
+    if not d.any():
+        return geo, 0.0
+    true_pos = positions(clip.skeleton, ch.names, clip.truth[d], ch.translation[d])
+    new_pos = positions(clip.skeleton, ch.names, rebuilt, result.translation[d])
+    return geo, float(joint_errors_cm(true_pos, new_pos, clip.skeleton).mean())
+
+
+def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> list[Track]:
+    """The joint-space ``result`` as bone-space tracks with the source's curves (and modes).
+
+    Quaternion bones: the method's rotations through the stored axis frames
+    (``JointFrames.to_bone``), in the source's sign convention frame by frame.
+    Euler bones whose frame is a signed axis permutation: the result's ASF
+    angles themselves (Euler methods as interpolated, quaternion methods on
+    all three slots, nearest the keys' linear interpolation, as ``cli.py
+    --force-3dof``); other Euler bones: the branch nearest the source angles.
+    Root location from the root translation.  Kept keys: the source values.
+    """
+    frames_of = asf_armature.joint_frames(obj, clip.skeleton)
+    names = frames_of.names
+    index = {n: b for b, n in enumerate(names)}
+    maps = frames_of.euler_maps()
+    euler = methods.get_method(result.method).rotation == "euler"
+    bone_q = frames_of.to_bone(result.rotations)
+    angles = None
+    keep = ~result.schedule.dropped
+    out = []
+    for t in tracks:
+        b = index.get(t.bone)
+        if b is None:
+            continue
+        value = None
+        if t.rotation is not None and t.mode == "QUATERNION":
+            value = rot.quat_align(bone_q[:, b], t.rotation)
+        elif t.rotation is not None:
+            if maps[b] is not None and maps[b].order == t.mode:
+                if angles is None:
+                    angles = np.radians(result.channels(full_3dof=not euler).euler)
+                value = maps[b].to_bone(angles[:, b])
+            else:
+                value = rot.quat_to_euler(bone_q[:, b], t.mode, near=t.rotation)
+        if value is not None:
+            value[keep] = t.rotation[keep]
+        location = None
+        if t.location is not None and t.bone == asf_armature.ROOT:
+            location = frames_of.root_location(result.translation)
+            location[keep] = t.location[keep]
+        elif t.location is not None:
+            location = t.location
+        out.append(Track(t.bone, t.mode, value, location, t.paths))
+    return out
+
+
+# --- the run -----------------------------------------------------------------------------
+
+
+@dataclass
+class Plan:
+    """A checked request: everything needed to run, made before anything changes."""
+
+    obj: object  # the active armature
+    source_obj: object  # the armature a comparison copy duplicates
+    source: object  # the source action
+    curves: dict
+    frames: np.ndarray  # (F,) scene frames of the clip
+    schedule: object
+    method: object
+    n_skip: int
+    name: str  # of the result action (and copy)
+    existing: object  # the result action to replace, or None
+    compare: str
+    joint: bool  # ASF joint space, else bone space
+
+
+def result_name(source_name: str, method_id: str, n_skip: int) -> str:
+    return f"{source_name}.{method_id}.N{n_skip}"
+
+
+def source_action(obj):
+    """The action a run on ``obj`` resamples: its active action, or that result's source."""
+    adt = obj.animation_data
+    action = adt.action if adt is not None else None
+    if action is None:
+        raise ResampleError(f"{obj.name} has no action to resample")
+    name = action.get(SOURCE_TAG)
+    if name is None:
+        return action
+    source = bpy.data.actions.get(name)
+    if source is None:
+        raise ResampleError(f"{action.name} is a result of {name!r}, which is no longer in the file")
+    return source
+
+
+def clip_frames(action, curves: dict, scene, frame_range: str) -> np.ndarray:
+    """The integer scene frames of the clip: the action's range or the scene's."""
+    if frame_range == "SCENE":
+        first, last = scene.frame_start, scene.frame_end
+    elif action.use_frame_range:
+        first, last = action.frame_start, action.frame_end
+    else:
+        times = [t for group in curves.values() for _, t, _ in group.values() if len(t)]
+        if not times:
+            raise ResampleError(f"{action.name} has no keys")
+        first, last = min(float(t[0]) for t in times), max(float(t[-1]) for t in times)
+    first, last = int(round(first)), int(round(last))
+    return np.arange(first, last + 1, dtype=np.float64)
+
+
+def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: str, compare: str) -> Plan:
+    """Check a request (raising :class:`ResampleError` with the user's message); changes nothing."""
+    obj = context.active_object
+    if obj is None or obj.type != "ARMATURE":
+        what = "nothing is active" if obj is None else f"{obj.name} is a {obj.type.lower()}"
+        raise ResampleError(f"Select an armature with an action ({what})")
+    source = source_action(obj)
+    if source.library is not None:
+        raise ResampleError(f"{source.name} is linked from {source.library.filepath}: make it local first")
+    curves = pose_curves(source)
+    if not any(prop.startswith("rotation") for _, prop in curves):
+        raise ResampleError(f"{source.name} has no pose-bone rotation curves")
+    frames = clip_frames(source, curves, context.scene, frame_range)
+    n = len(frames)
+    if n < 2:
+        raise ResampleError(f"The {frame_range.lower()} range has {n} frame(s): at least 2 are needed")
+    if n_skip < 0:
+        raise ResampleError("N (frames dropped between keys) must be ≥ 0")
+    if n_skip > n - 2:
+        raise ResampleError(f"N = {n_skip} is larger than the range: {n} frames allow N ≤ {n - 2}")
+    method = methods.get_method(method_id)
+    name = result_name(source.name, method.id, n_skip)
+    existing = bpy.data.actions.get(name)
+    if existing is not None and (existing.get(SOURCE_TAG) != source.name or existing.library is not None):
+        raise ResampleError(f"An action {name!r} exists and is not a result of {source.name}: rename it")
+    src_obj_name = obj.get(SOURCE_OBJECT_TAG)
+    source_obj = bpy.data.objects.get(src_obj_name) if src_obj_name else None
+    source_obj = source_obj if source_obj is not None and source_obj.data == obj.data else obj
+    if compare == "SIDE_BY_SIDE":
+        count = len(_comparison_figures(context.scene, source_obj, name)) + 2  # + input, + this one
+        limit = _max_side()
+        if count > limit:
+            raise ResampleError(
+                f"Side by side shows at most {limit} figures ({count} with this one): "
+                "use Superimposed, or delete some copies"
+            )
+    schedule = keyframes.uniform(n, n_skip, keep_last=keep_last)
+    joint = asf_armature.is_acclaim_armature(obj)
+    return Plan(
+        obj, source_obj, source, curves, frames, schedule, method, n_skip, name, existing, compare, joint
+    )
+
+
+@dataclass
+class Outcome:
+    action: object
+    target: object
+    summary: str
+    metrics: dict
+    seconds: float
+
+
+def run(context, p: Plan) -> Outcome:
+    """Interpolate, then write the result action and (for a comparison) the copy; returns the outcome."""
+    start = time.perf_counter()
+    tracks = read_tracks(p.obj, p.curves, p.frames)
+    schedule = p.schedule
+    metrics = {}
+    if p.joint:
+        clip = joint_clip(p.obj, tracks, continuous=p.method.rotation == "euler")
+        result = methods.run(clip.channels, schedule, p.method.id)
+        geo, mpjpe = joint_metrics(clip, result)
+        metrics["mpjpe_cm"] = mpjpe
+        result_tracks = joint_result_tracks(p.obj, clip, result, tracks)
+        used = result.method
+    else:
+        result_tracks, geo = interpolate_tracks(tracks, schedule, p.method.id)
+        used = _curve_of(p.method.id, schedule.n_keys)[0].id
+    # Everything is computed: from here on the file changes.
+    action = p.existing or bpy.data.actions.new(p.name)
+    if p.existing is not None:
+        bag = compat.channelbag(action, ensure=False)
+        for fc in list(bag.fcurves) if bag is not None else []:
+            bag.fcurves.remove(fc)
+    target = p.obj if p.compare == "NONE" else _copy(context, p)
+    write_tracks(action, result_tracks, p.frames)
+    compat.assign_action(target, action)
+    if p.compare == "NONE":
+        p.source.use_fake_user = True
+    metrics.update(geodesic_mean_deg=float(geo.mean()) if geo.size else 0.0,
+                   geodesic_max_deg=float(geo.max()) if geo.size else 0.0)  # fmt: skip
+    summary = _summary(p, used, metrics)
+    _tag(action, p, used, metrics, summary)
+    if p.compare != "NONE":
+        _arrange(context, p, target)
+    return Outcome(action, target, summary, metrics, time.perf_counter() - start)
+
+
+def _summary(p: Plan, used: str, metrics: dict) -> str:
+    label = p.method.label if used == p.method.id else f"{p.method.label} (as {used}: < 3 keys)"
+    head = f"{label}, N = {p.n_skip}: {p.schedule.n_keys} keys kept of {len(p.frames)}"
+    if "mpjpe_cm" in metrics:
+        return f"{head}; MPJPE {metrics['mpjpe_cm']:.1f} cm vs source"
+    mean, worst = metrics["geodesic_mean_deg"], metrics["geodesic_max_deg"]
+    return f"{head}; geodesic {mean:.2f}° mean, {worst:.1f}° max vs source"
+
+
+def _tag(action, p: Plan, used: str, metrics: dict, summary: str) -> None:
+    action[SOURCE_TAG] = p.source.name
+    action["mocap_method"] = p.method.id
+    action["mocap_method_used"] = used
+    action["mocap_n_skip"] = p.n_skip
+    action["mocap_keep_last"] = bool(p.schedule.keys[-1] == len(p.frames) - 1)
+    action["mocap_frames"] = [int(p.frames[0]), int(p.frames[-1])]
+    action["mocap_keys"] = [int(k) for k in p.frames[p.schedule.keys]]
+    action["mocap_keys_kept"] = p.schedule.n_keys
+    action["mocap_space"] = "JOINT" if p.joint else "BONE"
+    for k, v in metrics.items():
+        action[f"mocap_{k}"] = v
+    action["mocap_summary"] = summary
+
+
+# --- comparison copies -------------------------------------------------------------------
+
+
+def _layout_module():
+    try:
+        from . import comparison, figures
+    except ImportError:  # the comparison module is optional: a plain offset then
+        return None, None
+    return comparison, figures
+
+
+def _max_side() -> int:
+    comparison, _ = _layout_module()
+    return comparison.MAX_SIDE if comparison is not None else 5
+
+
+def _comparison_figures(scene, source_obj, name: str) -> list:
+    """The copies of ``source_obj`` already in ``scene`` (other than ``name``), oldest first."""
+    found = [
+        o
+        for o in scene.objects
+        if o.type == "ARMATURE" and o.get(SOURCE_OBJECT_TAG) == source_obj.name and o.name != name
+    ]
+    return sorted(found, key=lambda o: o.get("mocap_order", 0))
+
+
+def _copy(context, p: Plan):
+    """The linked duplicate ``p.name`` of the source armature (made once, re-used on re-runs)."""
+    copy = bpy.data.objects.get(p.name)
+    if copy is None or copy.get(SOURCE_OBJECT_TAG) != p.source_obj.name or copy.data != p.source_obj.data:
+        copy = p.source_obj.copy()  # shares the armature data: a linked duplicate
+        copy.name = p.name
+        for coll in p.source_obj.users_collection:
+            coll.objects.link(copy)
+        copy[SOURCE_OBJECT_TAG] = p.source_obj.name
+        copy["mocap_order"] = 1 + max(
+            (o.get("mocap_order", 0) for o in bpy.data.objects if o.get(SOURCE_OBJECT_TAG)), default=0
+        )
+    if copy.name not in context.scene.objects:
+        context.scene.collection.objects.link(copy)
+    return copy
+
+
+def _arrange(context, p: Plan, copy) -> None:
+    """Place the source and its copies (superimposed or side by side) and colour the copy's bones."""
+    comparison, figures = _layout_module()
+    others = _comparison_figures(context.scene, p.source_obj, copy.name) + [copy]
+    keys = frozenset(int(k) for k in p.frames[p.schedule.keys])
+    layout = "SUPERIMPOSED" if p.compare == "SUPERIMPOSED" else "SIDE"
+    if comparison is not None:
+        figs = [figures.Figure(p.source_obj, "Input")]
+        for o in others:
+            act = o.animation_data.action if o.animation_data else None
+            method = act.get("mocap_method") if act is not None else None
+            n = act.get("mocap_n_skip") if act is not None else None
+            label = comparison.method_label(method, n) if method else o.name
+            figs.append(figures.Figure(o, label, method, keys if o == copy else frozenset()))
+        comparison.arrange(figs, layout)
+        rgb = figures.Figure(copy, "", p.method.id).rgba[:3]
+    else:
+        width = max(p.source_obj.dimensions.x, 0.5)
+        for i, o in enumerate(others, start=1):
+            o.delta_location = (1.5 * width * i, 0.0, 0.0) if layout == "SIDE" else (0.0, 0.0, 0.0)
+        rgb = (0.9, 0.4, 0.1)
+    copy.show_in_front = layout == "SUPERIMPOSED"
+    for pb in copy.pose.bones:
+        pb.color.palette = "CUSTOM"
+        pb.color.custom.normal = rgb
+        pb.color.custom.select = tuple(min(1.0, c * 1.3 + 0.1) for c in rgb)
+        pb.color.custom.active = (1.0, 1.0, 1.0)
+    copy.select_set(True)
+    p.source_obj.select_set(True)
+
+
+# --- the operator ------------------------------------------------------------------------
+
+
+class ANIM_OT_mocap_resample(bpy.types.Operator):
+    """Keep every (N+1)-th frame of the active armature's action and refill the others with an \
+interpolation method, into a new action (the source is never changed)"""
+
+    bl_idname = "anim.mocap_resample"
+    bl_label = "Resample & Interpolate"
+    bl_options = {"REGISTER", "UNDO"}
+
+    n_skip: IntProperty(
+        name="N", description="Frames dropped between two kept keys", min=0, soft_max=120, default=40
+    )
+    method: EnumProperty(name="Method", description="Interpolation method", items=method_items())
+    keep_last_key: BoolProperty(
+        name="Keep Last Key",
+        description="Make the last frame a key too (off: frames after the last whole segment are "
+        "copied, as mocapPlayer does)",
+        default=True,
+    )
+    frame_range: EnumProperty(name="Frame Range", items=RANGE_ITEMS, default="ACTION")
+    compare: EnumProperty(name="Compare", items=COMPARE_ITEMS, default="SIDE_BY_SIDE")
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and (context.object is None or context.object.mode != "EDIT")
+
+    def execute(self, context):
+        try:
+            p = plan(
+                context, n_skip=self.n_skip, method_id=self.method, keep_last=self.keep_last_key,
+                frame_range=self.frame_range, compare=self.compare,
+            )  # fmt: skip
+        except ResampleError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        outcome = run(context, p)
+        self.report({"INFO"}, f"{outcome.action.name}: {outcome.summary} ({outcome.seconds:.2f} s)")
+        return {"FINISHED"}
+
+
+CLASSES = (ANIM_OT_mocap_resample,)
