@@ -6,12 +6,12 @@ F-curve (Euler rotations and the root location) thinned to the key frames of
 a schedule, each kept key ``BEZIER`` with ``AUTO_CLAMPED`` handles (Blender's
 default for new keys), then ``fcurve.update()`` so that Blender computes the
 handles itself.  The curves' ``auto_smoothing`` is left as the importer made
-it (the preference ``edit.fcurve_new_auto_smoothing``; ``CONT_ACCEL`` in a
-factory 5.0, ``NONE`` before 4.4).  Blender then evaluates the curves at every
+it (the preference ``edit.fcurve_new_auto_smoothing``; ``CONT_ACCEL`` in the
+factory settings of 4.2 to 5.0).  Blender then evaluates the curves at every dropped
 frame (``fcurve.evaluate``, the animation system's own F-curve evaluation) and
-:func:`action.read_channels` brings the values back to ASF joint space
-(``joint_frames``; exact for bones whose rest frame is the joint frame up to
-signs, as in every CMU skeleton).  The result is an
+:func:`evaluate_pose` brings the pose back to ASF joint space
+(``joint_frames``: the rotation Blender shows, not projected on the dofs).
+The result is an
 :class:`~interp.methods.Interpolation` scored by :mod:`interp.metrics` exactly
 like the numpy methods.
 
@@ -26,15 +26,21 @@ import bpy
 import numpy as np
 
 from ... import compat
+from ...interp import rotations
 from ...interp.channels import Channels
 from ...interp.keyframes import KeySchedule
 from ...interp.methods import Interpolation
-from .action import read_channels
+from .armature import ROOT, joint_frames
 
 METHOD = "BLENDER_FCURVE"
 LABEL = "Blender F-curves"
 
 _ENUM = bpy.types.Keyframe.bl_rna.properties
+_EULER = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}
+
+
+def _path(bone: str, prop: str) -> str:
+    return f'pose.bones["{bpy.utils.escape_identifier(bone)}"].{prop}'
 
 
 def _enum_value(prop: str, identifier: str) -> int:
@@ -76,6 +82,49 @@ def keep_keys(action, key_frames, *, interpolation: str = "BEZIER", handle_type:
     return len(curves)
 
 
+def evaluate_pose(obj, action, times) -> tuple[np.ndarray, np.ndarray | None]:
+    """Blender's values of ``action``'s curves at ``times`` as ASF joint-space rotations and root translation.
+
+    Every pose-bone curve is evaluated by Blender (``fcurve.evaluate``) at
+    every time; each bone's Euler (in its pose bone's rotation mode) or
+    quaternion values become its pose rotation ``B``, then ``L = K⁻¹ B K``
+    (:meth:`JointFrames.to_joint`) — the rotation Blender shows, not projected
+    on the bone's dofs.  Returns quaternions ``(F, B, 4)`` (bones in ASF
+    order) and the root ``tx ty tz`` ``(F, 3)`` (``None`` without location curves).
+    """
+    times = np.asarray(times, dtype=np.float64)
+    frames_of = joint_frames(obj)
+    curves = {(fc.data_path, fc.array_index): fc for fc in compat.fcurves(action)}
+
+    def values(path, index, default):
+        fc = curves.get((path, index))
+        if fc is None:
+            return np.full(len(times), default)
+        return np.fromiter((fc.evaluate(t) for t in times), dtype=np.float64, count=len(times))
+
+    bone_q = np.zeros((len(times), len(frames_of.names), 4))
+    bone_q[..., 0] = 1.0
+    for b, name in enumerate(frames_of.names):
+        mode = obj.pose.bones[name].rotation_mode
+        if mode == "QUATERNION":
+            path = _path(name, "rotation_quaternion")
+            if any((path, i) in curves for i in range(4)):
+                bone_q[:, b] = np.stack([values(path, i, 1.0 if i == 0 else 0.0) for i in range(4)], -1)
+        elif mode in _EULER:
+            path = _path(name, "rotation_euler")
+            if any((path, i) in curves for i in range(3)):
+                e = np.stack([values(path, i, 0.0) for i in range(3)], -1)
+                bone_q[:, b] = rotations.euler_to_quat(e, mode)
+        else:
+            raise ValueError(f"{name}: rotation mode {mode} is not supported (quaternion or Euler)")
+    joint = frames_of.to_joint(rotations.quat_normalize(bone_q))
+    path = _path(ROOT, "location")
+    if not any((path, i) in curves for i in range(3)):
+        return joint, None
+    location = np.stack([values(path, i, 0.0) for i in range(3)], -1)
+    return joint, frames_of.root_translation(location)
+
+
 def fcurve_interpolation(
     obj, action, channels: Channels, schedule: KeySchedule, *, frame_start: float = 1.0
 ) -> Interpolation:
@@ -85,22 +134,23 @@ def fcurve_interpolation(
     ``i`` at Blender frame ``frame_start + i``); it is not modified (a copy is
     thinned, evaluated and removed).  ``channels`` is the clip as read from
     the files: keys and copied frames of the result are its values (as for
-    every method), the dropped frames Blender's.
+    every method), the dropped frames Blender's, as rotations
+    (:meth:`Interpolation.channels` gives them back as Euler angles).
     """
+    d = schedule.dropped
     thinned = action.copy()
     try:
         keep_keys(thinned, frame_start + schedule.keys)
-        times = frame_start + np.arange(channels.n_frames, dtype=np.float64)
-        evaluated = read_channels(obj, thinned, frames=times)
+        times = frame_start + np.flatnonzero(d)
+        joint, translation = evaluate_pose(obj, thinned, times)
     finally:
         bpy.data.actions.remove(thinned)
-    idx = [evaluated.index(n) for n in channels.names]
-    euler = channels.euler.copy()
-    translation = channels.translation.copy()
-    d = schedule.dropped
-    euler[d] = evaluated.euler[:, idx][d]
-    translation[d] = evaluated.translation[d]
-    return Interpolation(METHOD, channels, schedule, translation, _euler=euler)
+    names = joint_frames(obj).names
+    idx = [names.index(n) for n in channels.names]
+    trans = channels.translation.copy()
+    if translation is not None:
+        trans[d] = translation
+    return Interpolation(METHOD, channels, schedule, trans, _dropped_quats=joint[:, idx])
 
 
 class BlenderClip:
