@@ -31,7 +31,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from .. import compat
-from ..interp import keyframes, kinematics, methods
+from ..interp import keyframes, kinematics, methods, palette
 from ..interp import rotations as rot
 from ..interp.channels import Channels
 from ..interp.metrics import geodesic_degrees, joint_errors_cm
@@ -737,12 +737,12 @@ def _arrange(context, p: Plan, copy) -> None:
             label = comparison.method_label(method, n) if method else o.name
             figs.append(figures.Figure(o, label, method, keys if o == copy else frozenset()))
         comparison.arrange(figs, layout)
-        rgb = figures.Figure(copy, "", p.method.id).rgba[:3]
+        rgb = palette.color(p.method.id)  # sRGB, as bone colours take it
     else:
         width = max(p.source_obj.dimensions.x, 0.5)
         for i, o in enumerate(others, start=1):
             o.delta_location = (1.5 * width * i, 0.0, 0.0) if layout == "SIDE" else (0.0, 0.0, 0.0)
-        rgb = (0.9, 0.4, 0.1)
+        rgb = palette.color(p.method.id)
     copy.show_in_front = layout == "SUPERIMPOSED"
     for pb in copy.pose.bones:
         pb.color.palette = "CUSTOM"
