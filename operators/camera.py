@@ -261,7 +261,7 @@ def frame_figures(
     cam.rotation_mode = "XYZ"
     cam.rotation_euler = mathutils.Matrix(rotation.tolist()).to_euler("XYZ")
     _key_vectors(cam, "location", frames, track, group="Camera")
-    reach = np.linalg.norm(points.reshape(-1, 3)[None] - track[:, None], axis=-1).max()
+    reach = np.linalg.norm(points - track[:, None], axis=-1).max()  # per sample: (S, P)
     data.clip_start = 0.05
     data.clip_end = float(max(100.0, 2 * reach))
     scene.camera = cam

@@ -237,10 +237,10 @@ def build_scene(
     coll = fig.helper_collection(scene)
     fig.setup_workbench(scene, shadows=shadows)
     fig.figure_material()
-    proxies = [fig.build_proxy(f, coll) for f in figures]
-    framing = camera_mod.frame_figures(
+    framing = camera_mod.frame_figures(  # before the proxies: sampling frames then skips their modifiers
         scene, [f.armature for f in figures], frame_start, frame_end, every=camera_every, collection=coll
     )
+    proxies = [fig.build_proxy(f, coll) for f in figures]
     comparison = Comparison(
         list(figures), layout, framing.camera, proxies, frame_start=frame_start, frame_end=frame_end
     )
