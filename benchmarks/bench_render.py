@@ -72,10 +72,8 @@ def main(argv=None) -> int:
         "target <= 2 s"
     )
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
-    _, _, t = render.setup_files(
-        args.asf, args.amc, n_skip=40, methods=[], frames=(1, 3261 if first > 1 else 480)
-    )
-    print(f"set-up, input only, camera framed over the whole clip: {t['setup']:.2f} s")
+    _, _, t = render.setup_files(args.asf, args.amc, n_skip=40, methods=["bezier_slerp"])
+    print(f"set-up, whole clip as in make videos (2 figures, camera over every frame): {t['setup']:.2f} s")
 
     print("| figures | resolution | settings | frames/s |")
     print("|---|---|---|---:|")
