@@ -36,12 +36,11 @@ from ..interp import rotations as rot
 from ..interp.channels import Channels
 from ..interp.metrics import geodesic_degrees, joint_errors_cm
 from ..io_asf_amc.blender import armature as asf_armature
-from ..io_asf_amc.blender.joint_space import euler_quats
+from ..io_asf_amc.blender.joint_space import continuous_euler, euler_quats, principal_euler
 
 EULER_MODES = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 SOURCE_TAG = "mocap_source"  # on a result action: the source action's name
 SOURCE_OBJECT_TAG = "mocap_source_object"  # on a comparison copy: the source armature's name
-_TAU = 2.0 * np.pi
 _PIN_TOL = 1e-4  # a written key this close to the source key is the same value (float32 round trip)
 
 #: Each method's curve family (its rotation scheme and the Euclidean twin for locations).
@@ -172,75 +171,6 @@ def read_tracks(obj, curves: dict, frames: np.ndarray) -> list[Track]:
         track.paths = paths
         tracks.append(track)
     return tracks
-
-
-# --- continuity --------------------------------------------------------------------------
-
-
-def _groups(orders, dof_mask) -> dict:
-    """Bone indices per (Euler order, dof mask)."""
-    groups: dict[tuple, list[int]] = {}
-    for i, order in enumerate(orders):
-        groups.setdefault((order.upper(), tuple(bool(m) for m in dof_mask[i])), []).append(i)
-    return groups
-
-
-def continuous_euler(quats, orders, dof_mask=None) -> np.ndarray:
-    """Quaternions ``(F, B, 4)`` → Euler ``(F, B, 3)`` radians, continuous along frames, vectorised.
-
-    The same choice as ``joint_space.continuous_euler`` (each frame: of the
-    two equivalent solutions and their ``2π`` multiples, the one nearest the
-    previous frame; the first nearest 0) without its per-frame loop: which of
-    the two branches is nearer depends only on the previous frame's branch,
-    so the choice is a two-state chain (reset where both states agree, flip
-    or keep elsewhere), solved with cumulative sums; the chosen branch is then
-    unwrapped component by component.
-    """
-    q = np.asarray(quats, dtype=np.float64)
-    n_frames, n_bones = q.shape[:2]
-    mask = np.ones((n_bones, 3), dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
-    a = np.zeros((n_frames, n_bones, 3))
-    b = np.zeros_like(a)
-    for (order, m), idx in _groups(orders, mask).items():
-        if not any(m):
-            continue
-        e = rot.quat_to_euler(q[:, idx], order, dof_mask=np.asarray(m))
-        a[:, idx] = e
-        if all(m):
-            i, j, k = ("XYZ".index(c) for c in order)
-            alt = e.copy()
-            alt[..., i] += np.pi
-            alt[..., j] = np.pi - alt[..., j]
-            alt[..., k] += np.pi
-            b[:, idx] = alt
-        else:
-            b[:, idx] = e
-
-    def dist(x, y):
-        d = x - y
-        return np.sum((d - _TAU * np.round(d / _TAU)) ** 2, axis=-1)
-
-    pick = np.empty((n_frames, n_bones), dtype=bool)  # True: branch b
-    pick[0] = dist(b[0], 0.0) < dist(a[0], 0.0)
-    if n_frames > 1:
-        from_a = dist(b[1:], a[:-1]) < dist(a[1:], a[:-1])
-        from_b = dist(b[1:], b[:-1]) < dist(a[1:], b[:-1])
-        reset = np.ones((n_frames, n_bones), dtype=bool)
-        reset[1:] = from_a == from_b
-        value = np.empty_like(pick)
-        value[0] = pick[0]
-        value[1:] = from_a
-        flip = np.zeros((n_frames, n_bones), dtype=np.int64)
-        flip[1:] = from_a & ~from_b
-        last = np.maximum.accumulate(np.where(reset, np.arange(n_frames)[:, None], 0), axis=0)
-        flips = np.cumsum(flip, axis=0)
-        cols = np.arange(n_bones)[None, :]
-        pick = value[last, cols] ^ ((flips - flips[last, cols]) % 2 == 1)
-    chosen = np.where(pick[..., None], b, a)
-    turns = np.zeros_like(chosen)
-    turns[0] = np.round(-chosen[0] / _TAU)
-    turns[1:] = np.round(-np.diff(chosen, axis=0) / _TAU)
-    return chosen + _TAU * np.cumsum(turns, axis=0)
 
 
 # --- interpolation in bone space ---------------------------------------------------------
@@ -398,13 +328,8 @@ def joint_clip(obj, tracks: list[Track], *, continuous: bool = True) -> JointCli
             direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]
         bone_q[:, b] = t.quaternions
     joint = frames_of.to_joint(bone_q)
-    if continuous:
-        euler = continuous_euler(joint, frames_of.orders, frames_of.dof_mask)
-    else:
-        euler = np.zeros(joint.shape[:-1] + (3,))
-        for (order, mask), idx in _groups(frames_of.orders, frames_of.dof_mask).items():
-            if any(mask):
-                euler[:, idx] = rot.quat_to_euler(joint[:, idx], order, dof_mask=np.asarray(mask))
+    to_euler = continuous_euler if continuous else principal_euler
+    euler = to_euler(joint, frames_of.orders, frames_of.dof_mask)
     for b, e in direct.items():
         euler[:, b] = e
     root = by_name.get(asf_armature.ROOT)

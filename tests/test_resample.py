@@ -250,8 +250,35 @@ def test_bone_space_matches_joint_space_families(blender):
     assert np.abs(rs.rot.quat_angle(got, q_ref)).max() < 1e-9
 
 
+def loop_continuous_euler(rot, quats, orders, dof_mask=None):
+    """The per-frame reference of ``joint_space.continuous_euler``: each frame, of the two
+    solutions and their 2π multiples, the one nearest the previous frame (the first nearest 0)."""
+    tau = 2.0 * np.pi
+    q = np.asarray(quats, dtype=np.float64)
+    n_frames, n_bones = q.shape[:2]
+    mask = np.ones((n_bones, 3), dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
+    first, second = np.zeros((n_frames, n_bones, 3)), np.zeros((n_frames, n_bones, 3))
+    for b in range(n_bones):
+        if not mask[b].any():
+            continue
+        e = rot.quat_to_euler(q[:, b], orders[b], dof_mask=mask[b])
+        first[:, b] = second[:, b] = e
+        if mask[b].all():
+            i, j, k = ("XYZ".index(c) for c in orders[b])
+            second[:, b, i] += np.pi
+            second[:, b, j] = np.pi - second[:, b, j]
+            second[:, b, k] += np.pi
+    out, prev = np.empty_like(first), np.zeros((n_bones, 3))
+    for f in range(n_frames):
+        a = first[f] + tau * np.round((prev - first[f]) / tau)
+        b = second[f] + tau * np.round((prev - second[f]) / tau)
+        pick = np.sum((b - prev) ** 2, axis=-1) < np.sum((a - prev) ** 2, axis=-1)
+        prev = out[f] = np.where(pick[:, None], b, a)
+    return out
+
+
 def test_fast_helpers_equal_the_reference_ones(blender):
-    """Vectorised continuity = joint_space.continuous_euler; quaternion FK = interp FK;
+    """Vectorised continuity = the per-frame loop; quaternion FK = interp FK;
     the joint-space read = action.read_channels."""
     bpy, ext = blender
     rs = ext.sub("operators.resample")
@@ -266,13 +293,14 @@ def test_fast_helpers_equal_the_reference_ones(blender):
     assert np.abs(clip.channels.euler - ch.euler).max() < 1e-9
     assert np.abs(clip.channels.translation - ch.translation).max() < 1e-9
     q = clip.truth
-    fast = rs.continuous_euler(q, ch.orders, ch.dof_mask)
-    slow = js.continuous_euler(q, ch.orders, ch.dof_mask)
+    rot = ext.sub("interp.rotations")
+    fast = js.continuous_euler(q, ch.orders, ch.dof_mask)
+    slow = loop_continuous_euler(rot, q, ch.orders, ch.dof_mask)
     assert np.abs(fast - slow).max() < 1e-9
     noisy = np.random.default_rng(1).normal(size=(400, 3, 4))  # jumpy: many branch switches
     noisy /= np.linalg.norm(noisy, axis=-1, keepdims=True)
     orders = ["XYZ", "ZXY", "YZX"]
-    assert np.abs(rs.continuous_euler(noisy, orders) - js.continuous_euler(noisy, orders)).max() < 1e-9
+    assert np.abs(js.continuous_euler(noisy, orders) - loop_continuous_euler(rot, noisy, orders)).max() < 1e-9
     skel = clip.skeleton
     fk = kin.forward_kinematics(skel, clip.channels, rotations_q=q)
     assert np.abs(rs.positions(skel, ch.names, q, clip.channels.translation) - fk).max() < 1e-9

@@ -166,6 +166,28 @@ def _orthonormal(m) -> np.ndarray:
     return rotations.quat_to_matrix(rotations.matrix_to_quat(np.asarray(m, dtype=np.float64)))
 
 
+def _groups(orders, dof_mask) -> dict[tuple[str, tuple[bool, ...]], list[int]]:
+    """Bone indices per (Euler order, dof mask)."""
+    groups: dict[tuple[str, tuple[bool, ...]], list[int]] = {}
+    for b, order in enumerate(orders):
+        groups.setdefault((order.upper(), tuple(bool(m) for m in dof_mask[b])), []).append(b)
+    return groups
+
+
+def principal_euler(quats, orders, dof_mask=None) -> np.ndarray:
+    """Quaternions ``(F, B, 4)`` → principal Euler angles ``(F, B, 3)`` radians, frame by frame.
+
+    Bone ``b`` in ``orders[b]`` restricted to ``dof_mask[b]`` (absent angles exactly 0).
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    mask = np.ones((q.shape[1], 3), dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
+    out = np.zeros(q.shape[:-1] + (3,))
+    for (order, m), idx in _groups(orders, mask).items():
+        if any(m):
+            out[:, idx] = rotations.quat_to_euler(q[:, idx], order, dof_mask=np.asarray(m))
+    return out
+
+
 def continuous_euler(quats, orders, dof_mask=None, *, start=None) -> np.ndarray:
     """Quaternions ``(F, B, 4)`` → Euler angles ``(F, B, 3)`` radians, continuous along frames.
 
@@ -174,38 +196,53 @@ def continuous_euler(quats, orders, dof_mask=None, *, start=None) -> np.ndarray:
     three-angle solutions and their ``2π`` multiples, the one nearest the
     previous frame (``start`` for the first, default 0): raw-looking, unwrapped
     angles such as a root spin past 360° or a wrist past ±180°.
+
+    Vectorised (no per-frame loop): which of the two solutions is nearer
+    depends only on the previous frame's choice, so the choice is a two-state
+    chain (reset where both states agree, flip or keep elsewhere) solved with
+    cumulative sums; the chosen solution is then unwrapped component by
+    component, each ``2π`` multiple nearest the previous frame's angle.
     """
     q = np.asarray(quats, dtype=np.float64)
     n_frames, n_bones = q.shape[:2]
     mask = np.ones((n_bones, 3), dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
-    first = np.zeros((n_frames, n_bones, 3))
-    second = np.zeros_like(first)
-    groups: dict[tuple[str, tuple[bool, ...]], list[int]] = {}
-    for b in range(n_bones):
-        groups.setdefault((orders[b].upper(), tuple(mask[b])), []).append(b)
-    for (order, m), idx in groups.items():
-        if not any(m):
-            continue
-        e = rotations.quat_to_euler(q[:, idx], order, dof_mask=np.asarray(m))
-        first[:, idx] = e
+    a = principal_euler(q, orders, mask)
+    b = a.copy()
+    for (order, m), idx in _groups(orders, mask).items():
         if all(m):  # the other solution: (α + π, π − β, γ + π) in application order
             i, j, k = ("XYZ".index(c) for c in order)
-            alt = e.copy()
-            alt[..., i] += np.pi
-            alt[..., j] = np.pi - alt[..., j]
-            alt[..., k] += np.pi
-            second[:, idx] = alt
-        else:
-            second[:, idx] = e
-    out = np.empty_like(first)
-    prev = np.zeros((n_bones, 3)) if start is None else np.asarray(start, dtype=np.float64)
-    for f in range(n_frames):  # a sequential choice, vectorised over bones
-        a = first[f] + _TAU * np.round((prev - first[f]) / _TAU)
-        b = second[f] + _TAU * np.round((prev - second[f]) / _TAU)
-        pick = np.sum((b - prev) ** 2, axis=-1) < np.sum((a - prev) ** 2, axis=-1)
-        prev = np.where(pick[:, None], b, a)
-        out[f] = prev
-    return out
+            b[:, idx, i] += np.pi
+            b[:, idx, j] = np.pi - b[:, idx, j]
+            b[:, idx, k] += np.pi
+    prev0 = np.zeros((n_bones, 3)) if start is None else np.asarray(start, dtype=np.float64)
+
+    def dist(x, y):
+        d = x - y
+        return np.sum((d - _TAU * np.round(d / _TAU)) ** 2, axis=-1)
+
+    pick = np.empty((n_frames, n_bones), dtype=bool)  # True: the second solution
+    if n_frames == 0:
+        return a
+    pick[0] = dist(b[0], prev0) < dist(a[0], prev0)
+    if n_frames > 1:
+        from_a = dist(b[1:], a[:-1]) < dist(a[1:], a[:-1])
+        from_b = dist(b[1:], b[:-1]) < dist(a[1:], b[:-1])
+        reset = np.ones((n_frames, n_bones), dtype=bool)
+        reset[1:] = from_a == from_b
+        value = np.empty_like(pick)
+        value[0] = pick[0]
+        value[1:] = from_a
+        flip = np.zeros((n_frames, n_bones), dtype=np.int64)
+        flip[1:] = from_a & ~from_b
+        last = np.maximum.accumulate(np.where(reset, np.arange(n_frames)[:, None], 0), axis=0)
+        flips = np.cumsum(flip, axis=0)
+        cols = np.arange(n_bones)[None, :]
+        pick = value[last, cols] ^ ((flips - flips[last, cols]) % 2 == 1)
+    chosen = np.where(pick[..., None], b, a)
+    turns = np.empty_like(chosen)
+    turns[0] = np.round((prev0 - chosen[0]) / _TAU)
+    turns[1:] = np.round(-np.diff(chosen, axis=0) / _TAU)
+    return chosen + _TAU * np.cumsum(turns, axis=0)
 
 
 def euler_quats(euler_rad, orders) -> np.ndarray:
