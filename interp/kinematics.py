@@ -44,6 +44,18 @@ def rest_offsets(skeleton: Skeleton, names: list[str]) -> np.ndarray:
     return out
 
 
+def _qmul(a, b) -> tuple:
+    """Hamilton product on component tuples ``(w, x, y, z)`` (contiguous arrays: fast)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
 def forward_kinematics(
     skeleton: Skeleton, channels: Channels, *, rotations_q=None, translation=None
 ) -> np.ndarray:
@@ -51,27 +63,31 @@ def forward_kinematics(
 
     Local rotations come from ``channels`` (Euler) unless ``rotations_q``
     ``(F, B, 4)`` quaternions are given; likewise ``translation`` ``(F, 3)``.
+    ``W_b = W_parent · C_b L_b C_b⁻¹`` is composed as quaternions on
+    bone-major component blocks, all frames at once (several times faster
+    than 3×3 matrices).
     """
     names = channels.names
-    local = channels.matrices() if rotations_q is None else rotations.quat_to_matrix(rotations_q)
-    C = joint_frames(skeleton, names)
-    # M_b = C_b · L_b · C_bᵀ for all bones and frames at once.
-    M = np.einsum("bij,fbjk,blk->fbil", C, local, C, optimize=True)
-    offsets = rest_offsets(skeleton, names)
+    quats = channels.quaternions() if rotations_q is None else np.asarray(rotations_q, dtype=np.float64)
     trans = channels.translation if translation is None else np.asarray(translation, dtype=np.float64)
+    c = rotations.matrix_to_quat(joint_frames(skeleton, names))  # (B, 4)
+    q = np.ascontiguousarray(np.moveaxis(quats, -1, 0).swapaxes(1, 2))  # (4, B, F)
+    cc = tuple(c[:, i, None] for i in range(4))
+    local = _qmul(_qmul(cc, tuple(q)), (cc[0], -cc[1], -cc[2], -cc[3]))  # C L C⁻¹, each (B, F)
+    offsets = rest_offsets(skeleton, names)
     index = {name: b for b, name in enumerate(names)}
-    parents = [None if n == "root" else skeleton.bones[n].parent for n in names]
-    world = np.empty_like(M)
-    pos = np.empty(M.shape[:2] + (3,))
-    for b, p in enumerate(parents):  # parents before children
-        if p is None:
-            world[:, b] = M[:, b]
-            pos[:, b] = np.asarray(skeleton.root.position, dtype=np.float64) + trans
+    world: list = [None] * len(names)
+    pos = np.empty((len(names), 3, q.shape[2]))
+    for b, name in enumerate(names):  # parents before children
+        if name == "root":
+            world[b] = tuple(comp[b] for comp in local)
+            pos[b] = (np.asarray(skeleton.root.position, dtype=np.float64) + trans).T
             continue
-        pb = index[p]
-        world[:, b] = world[:, pb] @ M[:, b]
-        pos[:, b] = pos[:, pb] + world[:, b] @ offsets[b]
-    return pos
+        p = index[skeleton.bones[name].parent]
+        w = world[b] = _qmul(world[p], tuple(comp[b] for comp in local))
+        v = _qmul(_qmul(w, (0.0, *offsets[b])), (w[0], -w[1], -w[2], -w[3]))  # W · offset · W⁻¹
+        pos[b] = pos[p] + np.stack(v[1:])
+    return pos.transpose(2, 0, 1)
 
 
 def cm_per_unit(skeleton: Skeleton) -> float:

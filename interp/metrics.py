@@ -38,6 +38,34 @@ def joint_errors_cm(pa, pb, skeleton: Skeleton) -> np.ndarray:
     return np.linalg.norm(np.asarray(pa) - np.asarray(pb), axis=-1) * cm_per_unit(skeleton)
 
 
+def dropped_errors(
+    skeleton: Skeleton, channels: Channels, truth_q, result: Interpolation, *, truth_positions=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Errors of ``result`` (a method run on ``channels``) on its dropped frames.
+
+    Against the true local rotations ``truth_q`` ``(F, B, 4)`` and the true
+    root translation ``channels.translation``: the geodesic angles ``(D, B')``
+    (degrees, bones with rotation dofs) and the per-frame MPJPE ``(D,)`` (cm,
+    the mean over joints).  ``truth_positions`` ``(F, J, 3)``: the true
+    forward kinematics when already known (else computed on the dropped frames only).
+    """
+    d = result.schedule.dropped
+    rotating = channels.dof_mask.any(axis=1)
+    truth = np.asarray(truth_q)[d]
+    rebuilt = result.rotations[d]
+    geo = geodesic_degrees(truth[:, rotating], rebuilt[:, rotating])
+    if not d.any():
+        return geo, np.zeros(0)
+    if truth_positions is None:
+        true_pos = forward_kinematics(
+            skeleton, channels, rotations_q=truth, translation=channels.translation[d]
+        )
+    else:
+        true_pos = truth_positions[d]
+    new_pos = forward_kinematics(skeleton, channels, rotations_q=rebuilt, translation=result.translation[d])
+    return geo, joint_errors_cm(true_pos, new_pos, skeleton).mean(axis=1)
+
+
 @dataclass(frozen=True)
 class Summary:
     mean: float
@@ -73,25 +101,15 @@ class Evaluator:
         self.rotating = channels.dof_mask.any(axis=1)
 
     def score(self, result: Interpolation) -> Evaluation:
-        d = result.schedule.dropped
-        r = self.rotating
-        geo = geodesic_degrees(self.truth_rotations[d][:, r], result.rotations[d][:, r])
-        rebuilt = self._positions(result, d)
-        per_frame = joint_errors_cm(self.truth_positions[d], rebuilt, self.skeleton).mean(axis=1)
-        return Evaluation(result.method, int(d.sum()), Summary.of(geo), Summary.of(per_frame))
+        geo, per_frame = dropped_errors(
+            self.skeleton, self.channels, self.truth_rotations, result, truth_positions=self.truth_positions
+        )
+        return Evaluation(
+            result.method, int(result.schedule.dropped.sum()), Summary.of(geo), Summary.of(per_frame)
+        )
 
     def evaluate(self, schedule: KeySchedule, method_id: str) -> Evaluation:
         return self.score(run(self.channels, schedule, method_id))
-
-    def _positions(self, result: Interpolation, frames) -> np.ndarray:
-        sub = Channels(
-            self.channels.names,
-            self.channels.euler[frames],
-            self.channels.dof_mask,
-            self.channels.orders,
-            result.translation[frames],
-        )
-        return forward_kinematics(self.skeleton, sub, rotations_q=result.rotations[frames])
 
 
 def evaluate(skeleton: Skeleton, channels: Channels, schedule: KeySchedule, method_id: str) -> Evaluation:

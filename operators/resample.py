@@ -31,10 +31,10 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from .. import compat
-from ..interp import keyframes, kinematics, methods, palette
+from ..interp import keyframes, methods, palette
 from ..interp import rotations as rot
 from ..interp.channels import Channels
-from ..interp.metrics import geodesic_degrees, joint_errors_cm
+from ..interp.metrics import dropped_errors, geodesic_degrees
 from ..io_asf_amc.blender import armature as asf_armature
 from ..io_asf_amc.blender.joint_space import continuous_euler, euler_quats, principal_euler
 
@@ -339,58 +339,6 @@ def joint_clip(obj, tracks: list[Track], *, continuous: bool = True) -> JointCli
     return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
 
 
-def _qmul(a, b) -> tuple:
-    """Hamilton product on component tuples ``(w, x, y, z)`` (contiguous arrays: fast)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def positions(skeleton, names, quats, translation) -> np.ndarray:
-    """Joint positions ``(F, B, 3)`` (ASF units), as ``interp.kinematics.forward_kinematics``.
-
-    ``W_b = W_parent · C_b L_b C_b⁻¹`` composed as quaternions on bone-major
-    component blocks (several times faster than the 3×3 matrix version).
-    """
-    c = rot.matrix_to_quat(kinematics.joint_frames(skeleton, names))  # (B, 4)
-    q = np.ascontiguousarray(np.moveaxis(np.asarray(quats, dtype=np.float64), -1, 0).swapaxes(1, 2))
-    cc = tuple(c[:, i, None] for i in range(4))
-    local = _qmul(_qmul(cc, tuple(q)), (cc[0], -cc[1], -cc[2], -cc[3]))  # each (B, F)
-    offsets = kinematics.rest_offsets(skeleton, names)
-    index = {n: b for b, n in enumerate(names)}
-    world: list = [None] * len(names)
-    pos = np.empty((len(names), 3, q.shape[2]))
-    for b, name in enumerate(names):  # parents before children
-        if name == "root":
-            world[b] = tuple(comp[b] for comp in local)
-            pos[b] = (np.asarray(skeleton.root.position, dtype=np.float64) + translation).T
-            continue
-        p = index[skeleton.bones[name].parent]
-        w = world[b] = _qmul(world[p], tuple(comp[b] for comp in local))
-        v = _qmul(_qmul(w, (0.0, *offsets[b])), (w[0], -w[1], -w[2], -w[3]))
-        pos[b] = pos[p] + np.stack(v[1:])
-    return pos.transpose(2, 0, 1)
-
-
-def joint_metrics(clip: JointClip, result) -> tuple[np.ndarray, float]:
-    """Geodesic errors ``(D, B')`` (bones with rotation dofs) and MPJPE (cm) on the dropped frames."""
-    d = result.schedule.dropped
-    ch = clip.channels
-    rotating = ch.dof_mask.any(axis=1)
-    rebuilt = result.rotations[d]
-    geo = geodesic_degrees(clip.truth[d][:, rotating], rebuilt[:, rotating])
-    if not d.any():
-        return geo, 0.0
-    true_pos = positions(clip.skeleton, ch.names, clip.truth[d], ch.translation[d])
-    new_pos = positions(clip.skeleton, ch.names, rebuilt, result.translation[d])
-    return geo, float(joint_errors_cm(true_pos, new_pos, clip.skeleton).mean())
-
-
 def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> list[Track]:
     """The joint-space ``result`` as bone-space tracks with the source's curves (and modes).
 
@@ -553,8 +501,8 @@ def run(context, p: Plan) -> Outcome:
     if p.joint:
         clip = joint_clip(p.obj, tracks, continuous=p.method.rotation == "euler")
         result = methods.run(clip.channels, schedule, p.method.id)
-        geo, mpjpe = joint_metrics(clip, result)
-        metrics["mpjpe_cm"] = mpjpe
+        geo, per_frame = dropped_errors(clip.skeleton, clip.channels, clip.truth, result)
+        metrics["mpjpe_cm"] = float(per_frame.mean()) if per_frame.size else 0.0
         result_tracks = joint_result_tracks(p.obj, clip, result, tracks)
         used = result.method
     else:

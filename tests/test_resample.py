@@ -277,8 +277,25 @@ def loop_continuous_euler(rot, quats, orders, dof_mask=None):
     return out
 
 
+def matrix_fk(kin, rot, skeleton, channels, quats):
+    """The 3×3-matrix reference of ``kinematics.forward_kinematics``: W_b = W_parent · C_b L_b C_bᵀ."""
+    names = channels.names
+    c = kin.joint_frames(skeleton, names)
+    m = np.einsum("bij,fbjk,blk->fbil", c, rot.quat_to_matrix(quats), c)
+    offsets, index = kin.rest_offsets(skeleton, names), {n: b for b, n in enumerate(names)}
+    world, pos = np.empty_like(m), np.empty(m.shape[:2] + (3,))
+    for b, name in enumerate(names):
+        if name == "root":
+            world[:, b], pos[:, b] = m[:, b], np.asarray(skeleton.root.position) + channels.translation
+            continue
+        p = index[skeleton.bones[name].parent]
+        world[:, b] = world[:, p] @ m[:, b]
+        pos[:, b] = pos[:, p] + world[:, b] @ offsets[b]
+    return pos
+
+
 def test_fast_helpers_equal_the_reference_ones(blender):
-    """Vectorised continuity = the per-frame loop; quaternion FK = interp FK;
+    """Vectorised continuity = the per-frame loop; interp FK (quaternions) = the matrix FK;
     the joint-space read = action.read_channels."""
     bpy, ext = blender
     rs = ext.sub("operators.resample")
@@ -303,7 +320,7 @@ def test_fast_helpers_equal_the_reference_ones(blender):
     assert np.abs(js.continuous_euler(noisy, orders) - loop_continuous_euler(rot, noisy, orders)).max() < 1e-9
     skel = clip.skeleton
     fk = kin.forward_kinematics(skel, clip.channels, rotations_q=q)
-    assert np.abs(rs.positions(skel, ch.names, q, clip.channels.translation) - fk).max() < 1e-9
+    assert np.abs(matrix_fk(kin, rot, skel, clip.channels, q) - fk).max() < 1e-9
 
 
 # --- names, re-runs, comparison ---------------------------------------------------------
