@@ -24,7 +24,7 @@ Kept keys are the source key values bit for bit; all curves are read with one
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import bpy
 import numpy as np
@@ -34,25 +34,14 @@ from .. import compat
 from ..interp import keyframes, methods, palette
 from ..interp import rotations as rot
 from ..interp.channels import Channels
-from ..interp.metrics import dropped_errors, geodesic_degrees
+from ..interp.metrics import dropped_errors
+from ..interp.tracks import EULER_MODES, Track, curve_of, interpolate_tracks
 from ..io_asf_amc.blender import armature as asf_armature
-from ..io_asf_amc.blender.joint_space import continuous_euler, euler_quats, principal_euler
+from ..io_asf_amc.blender.joint_space import continuous_euler, principal_euler
 
-EULER_MODES = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 SOURCE_TAG = "mocap_source"  # on a result action: the source action's name
 SOURCE_OBJECT_TAG = "mocap_source_object"  # on a comparison copy: the source armature's name
 _PIN_TOL = 1e-4  # a written key this close to the source key is the same value (float32 round trip)
-
-#: Each method's curve family (its rotation scheme and the Euclidean twin for locations).
-CURVES = {
-    "LINEAR_EULER": methods.linear_curve,
-    "BEZIER_EULER": methods.bezier_curve,
-    "SLERP": methods.linear_curve,
-    "BEZIER_SLERP": methods.bezier_curve,
-    "SQUAD": methods.squad_curve,
-    "CATMULL_ROM_QUAT": methods.catmull_rom_curve,
-    "CUBIC_QUAT": methods.natural_cubic_curve,
-}
 
 COMPARE_ITEMS = (
     ("NONE", "None", "Put the result on the active armature (the source action keeps a fake user)"),
@@ -99,23 +88,6 @@ def sample(fc, frames: np.ndarray, keys=None) -> np.ndarray:
     for i in np.flatnonzero(~exact):  # only sparse, hand-keyed curves get here
         out[i] = fc.evaluate(float(frames[i]))
     return out
-
-
-@dataclass
-class Track:
-    """One pose bone's rotation (and location) over the clip frames, in bone space."""
-
-    bone: str
-    mode: str  # "QUATERNION" or an Euler order
-    rotation: np.ndarray | None  # (F, 4) quaternion or (F, 3) Euler radians
-    location: np.ndarray | None = None  # (F, 3)
-    paths: set = field(default_factory=set)  # (data_path, index) of the source curves
-
-    @property
-    def quaternions(self) -> np.ndarray:
-        if self.mode == "QUATERNION":
-            return rot.quat_normalize(self.rotation)
-        return euler_quats(self.rotation[:, None], [self.mode])[:, 0]
 
 
 def pose_curves(action) -> dict:
@@ -171,85 +143,6 @@ def read_tracks(obj, curves: dict, frames: np.ndarray) -> list[Track]:
         track.paths = paths
         tracks.append(track)
     return tracks
-
-
-# --- interpolation in bone space ---------------------------------------------------------
-
-
-def _curve_of(method_id: str, n_keys: int):
-    method = methods.get_method(method_id)
-    if method.fallback is not None and n_keys < 3:
-        method = methods.get_method(method.fallback)
-    return method, CURVES[method.id]
-
-
-def refill(values, schedule, curve, space) -> np.ndarray:
-    """``values`` ``(F, ...)`` with the dropped frames rebuilt from the keys by ``curve`` in ``space``."""
-    out = np.array(values, dtype=np.float64, copy=True)
-    frames = np.flatnonzero(schedule.dropped)
-    if not len(frames):
-        return out
-    keys, seg, t = schedule.keys, schedule.segment[frames], schedule.t[frames]
-    if space is methods.SPHERE:
-        P = rot.quat_continuous(out[keys], axis=0)
-        out[frames] = curve(space, P, keys, frames, seg, t.reshape((-1,) + (1,) * (P.ndim - 2)))
-    else:
-        P = out[keys].reshape(len(keys), -1)
-        out[frames] = curve(space, P, keys, frames, seg, t).reshape((len(frames),) + out.shape[1:])
-    return out
-
-
-def interpolate_tracks(tracks: list[Track], schedule, method_id: str) -> tuple[list[Track], np.ndarray]:
-    """Bone-space result tracks (keys = source values bit for bit) and the geodesic errors (D, B)."""
-    method, curve = _curve_of(method_id, schedule.n_keys)
-    keys, dropped = schedule.keys, schedule.dropped
-    rotating = [t for t in tracks if t.rotation is not None]
-    out = []
-    src_q = np.stack([t.quaternions for t in rotating], axis=1) if rotating else None
-    if method.rotation == "euler":
-        euler = []
-        for t in rotating:
-            if t.mode == "QUATERNION":  # no order of its own: Blender's default XYZ, made continuous
-                euler.append(continuous_euler(t.quaternions[:, None], ["XYZ"])[:, 0])
-            else:
-                euler.append(np.unwrap(t.rotation, axis=0))
-        res_e = refill(np.stack(euler, axis=1), schedule, curve, methods.EUCLID) if euler else None
-    else:
-        res_q = refill(src_q, schedule, curve, methods.SPHERE) if rotating else None
-    res_qs = []
-    for i, t in enumerate(rotating):
-        if method.rotation == "euler":
-            e = res_e[:, i]
-            if t.mode == "QUATERNION":
-                value = rot.quat_align(euler_quats(e[:, None], ["XYZ"])[:, 0], t.rotation)
-            else:  # back to the source's own turns: shift each segment by its start key's unwrap
-                offset = (t.rotation - np.unwrap(t.rotation, axis=0))[keys][schedule.segment]
-                value = e + offset
-            res_qs.append(euler_quats(e[:, None], ["XYZ" if t.mode == "QUATERNION" else t.mode])[:, 0])
-        else:
-            q = res_q[:, i]
-            res_qs.append(q)
-            if t.mode == "QUATERNION":
-                value = rot.quat_align(q, t.rotation)  # the source's sign convention, frame by frame
-            else:  # the Euler branch and turns nearest the source's own angles
-                value = rot.quat_to_euler(q, t.mode, near=t.rotation)
-        value[~dropped] = t.rotation[~dropped]  # keys (and copied frames): the source values
-        out.append(Track(t.bone, t.mode, value, paths=t.paths))
-    located = [t for t in tracks if t.location is not None]
-    if located:
-        loc = refill(np.stack([t.location for t in located], axis=1), schedule, curve, methods.EUCLID)
-        by_name = {t.bone: t for t in out}
-        for i, t in enumerate(located):
-            value = loc[:, i]
-            value[~dropped] = t.location[~dropped]
-            if t.bone in by_name:
-                by_name[t.bone].location = value
-            else:
-                out.append(Track(t.bone, t.mode, None, value, paths=t.paths))
-    geo = np.zeros((int(dropped.sum()), 0))
-    if rotating:
-        geo = geodesic_degrees(src_q[dropped], np.stack(res_qs, axis=1)[dropped])
-    return out, geo
 
 
 # --- writing -----------------------------------------------------------------------------
@@ -507,7 +400,7 @@ def run(context, p: Plan) -> Outcome:
         used = result.method
     else:
         result_tracks, geo = interpolate_tracks(tracks, schedule, p.method.id)
-        used = _curve_of(p.method.id, schedule.n_keys)[0].id
+        used = curve_of(p.method.id, schedule.n_keys)[0].id
     # Everything is computed: from here on the file changes.
     action = p.existing or bpy.data.actions.new(p.name)
     if p.existing is not None:

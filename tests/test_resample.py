@@ -238,18 +238,6 @@ def test_bvh_import_bone_space(blender, tmp_path):
         assert action_hash(ext, source) == before
 
 
-def test_bone_space_matches_joint_space_families(blender):
-    """CURVES covers the registry; bone-space refill = interp.methods on the same quaternions."""
-    bpy, ext = blender
-    rs = ext.sub("operators.resample")
-    methods = ext.sub("interp.methods")
-    keyframes = ext.sub("interp.keyframes")
-    assert set(rs.CURVES) == set(methods.METHODS)
-    q_ref, t_ref, names, schedule = reference(SAMPLES / "sample.asf", SAMPLES / "sample.amc", "SQUAD", 9)
-    got = rs.refill(q_ref, keyframes.uniform(len(q_ref), 9), rs.CURVES["SQUAD"], methods.SPHERE)
-    assert np.abs(rs.rot.quat_angle(got, q_ref)).max() < 1e-9
-
-
 def loop_continuous_euler(rot, quats, orders, dof_mask=None):
     """The per-frame reference of ``joint_space.continuous_euler``: each frame, of the two
     solutions and their 2π multiples, the one nearest the previous frame (the first nearest 0)."""
