@@ -23,6 +23,9 @@ from . import rotations as rot
 from .channels import Channels, euler_to_quats
 from .keyframes import KeySchedule
 
+_TAU = 2.0 * np.pi
+_REPAIR_JUMP = np.radians(90.0)  # a 3-dof run jumping by more than this is repaired
+
 # --- the two spaces ---------------------------------------------------------------------
 
 
@@ -179,10 +182,17 @@ class Interpolation:
     def channels(self, *, full_3dof: bool = False) -> Channels:
         """As Euler channels (for AMC output).
 
-        Quaternion results go back per bone to the Euler branch nearest the
-        linear interpolation of the keys; a bone with fewer than 3 dofs keeps
-        its absent dofs at 0 unless ``full_3dof`` (mocapPlayer's
+        Quaternion results go back per bone to Euler angles continuous along
+        every channel, keys included: each dropped frame takes the
+        representation (branch and whole turns) nearest the frame before it,
+        a run starting from the key before; a run from the key after (nearest
+        the frame after) meets it, and each segment switches from the first
+        run to the second where they are closest (the whole first run when
+        it reaches the key after as well as any switch), so no segment
+        carries a false Euler jump at its far key.  A bone with fewer than 3
+        dofs keeps its absent dofs at 0 unless ``full_3dof`` (mocapPlayer's
         ``:FORCE-ALL-JOINTS-BE-3DOF`` output, where they may be written).
+        The rotations are not changed by any of this, nor the keys.
         """
         ch = self.source
         out = ch.copy()
@@ -193,37 +203,142 @@ class Interpolation:
         d = self.schedule.dropped
         if not d.any():
             return out
-        near = np.radians(_linear_euler_dropped(ch, self.schedule))
         groups: dict[tuple, list[int]] = {}
         for b, order in enumerate(ch.orders):
             mask = tuple(bool(m) for m in ch.dof_mask[b])
             if full_3dof and sum(mask) > 1:  # a 0/1-dof bone's result stays exactly on its axis
                 mask = (True, True, True)
             groups.setdefault((order, mask), []).append(b)
+        runs = _Runs(self.schedule)
+        key_a = np.radians(ch.euler[self.schedule.keys[runs.segment]]).transpose(2, 1, 0)  # (c, B, S)
+        key_b = np.radians(ch.euler[self.schedule.keys[runs.segment + 1]]).transpose(2, 1, 0)
         # Bone-major component blocks (c, B, D): each group is a contiguous slab.
         qT = np.ascontiguousarray(self._dropped_quats.transpose(2, 1, 0))
-        nT = np.ascontiguousarray(near.transpose(2, 1, 0))
-        eT = np.empty(nT.shape)
+        eT = np.zeros((3,) + qT.shape[1:])
         for (order, mask), idx in groups.items():
-            sel = np.asarray(idx)
-            qc, nc = tuple(qT[:, sel]), tuple(nT[:, sel])
-            e = rot.euler_components(qc, order, dof_mask=np.array(mask), near=nc)
-            for c in range(3):
-                eT[c, sel] = e[c]
-        euler_d = eT.transpose(2, 1, 0)
-        out.euler[d] = np.degrees(euler_d)
+            sel, axes = np.asarray(idx), np.flatnonzero(mask)  # the angles of the group's dofs only
+            if not len(axes):
+                continue
+            principal = rot.euler_components(tuple(qT[:, sel]), order, dof_mask=np.array(mask))
+            principal = np.array([principal[a] for a in axes])
+            ka, kb = key_a[axes[:, None], sel], key_b[axes[:, None], sel]
+            three = order if len(axes) == 3 else None
+            eT[axes[:, None], sel] = runs.continuous(principal, ka, kb, three)
+        out.euler[d] = np.degrees(eT.transpose(2, 1, 0))
         return out
+
+
+class _Runs:
+    """The dropped frames of a schedule as runs, one per segment with dropped frames."""
+
+    def __init__(self, schedule: KeySchedule):
+        seg = schedule.segment[schedule.dropped]  # (D,) non-decreasing
+        n = len(seg)
+        self.starts = np.flatnonzero(np.diff(seg, prepend=-1))  # (S,) first dropped frame of each run
+        self.ends = np.append(self.starts[1:], n) - 1  # (S,) last one
+        self.segment = seg[self.starts]  # (S,) schedule segment of each run
+        self.run = np.cumsum(np.isin(np.arange(n), self.starts)) - 1  # (D,) run of each dropped frame
+        self.position = np.arange(n) - self.starts[self.run]  # (D,) index inside its run
+
+    def continuous(self, principal, key_a, key_b, order):
+        """Continuous angles ``(A, B, D)`` from principal ones; ``key_a``/``key_b`` ``(A, B, S)`` radians.
+
+        ``order`` for 3-dof bones (``A = 3``, x y z); None when the ``A``
+        angles are independent (a bone's dofs when it has fewer than 3).
+        """
+        # Both runs in one pass: the frames, then the frames backwards (from the key after).
+        n = len(self.run)
+        both = rot.euler_continuous(
+            np.concatenate((principal, principal[..., ::-1]), axis=-1),
+            np.concatenate((self.starts, 2 * n - 1 - self.ends[::-1])),
+            np.concatenate((key_a, key_b[..., ::-1]), axis=-1),
+            order,
+        )
+        fwd, bwd = both[..., :n], both[..., n:][..., ::-1]
+        # Switch from fwd to bwd before frame f (cost: the jump there), or never (the jump into key b);
+        # per angle when the angles are independent (< 3 dofs: turns only), per bone otherwise.
+        left = np.empty_like(fwd)
+        left[..., 1:] = fwd[..., :-1]
+        left[..., self.starts] = key_a
+        before = np.abs(left - bwd)  # (3, B, D)
+        never = np.abs(fwd[..., self.ends] - key_b)  # (3, B, S)
+        if order is not None:
+            before = np.maximum(np.maximum(before[0], before[1]), before[2])
+            never = np.maximum(np.maximum(never[0], never[1]), never[2])
+        best = np.minimum.reduceat(before, self.starts, axis=-1)  # (…, S)
+        at = np.where(before <= best[..., self.run], self.position, -1)
+        switch = np.maximum.reduceat(at, self.starts, axis=-1)  # the last of the best switch points
+        lengths = self.ends - self.starts + 1
+        switch = np.where(never <= best, lengths, switch)  # (…, S): frames taken from fwd
+        out = np.where(self.position < switch[..., self.run], fwd, bwd)
+        if order is not None:
+            self._repair(out, key_a, key_b, order)
+        return out
+
+    def _repair(self, x, key_a, key_b, order, threshold=_REPAIR_JUMP):
+        """3-dof runs still jumping by more than ``threshold``: best representations by dynamic programming.
+
+        Near gimbal lock the two runs above can disagree by a branch (the
+        other branch costs ~180° in the outer angles there), and a jump is
+        then unavoidable; its size depends on where the branch and turn
+        changes go.  Each frame of such a run gets the candidates ``x`` and
+        its other branch, each with -1/0/+1 turns of the outer angles; the
+        path from key to key minimising the sum of the 4th powers of the
+        frame-to-frame jumps (max over the angles) wins (in place on ``x``).
+        """
+        left = np.empty_like(x)
+        left[..., 1:] = x[..., :-1]
+        left[..., self.starts] = key_a
+        bad = np.maximum.reduceat(np.abs(x - left), self.starts, axis=-1)  # (3, B, S)
+        bad = np.maximum(bad, np.abs(x[..., self.ends] - key_b))
+        bad = np.maximum(np.maximum(bad[0], bad[1]), bad[2])
+        bones, runs = np.nonzero(bad > threshold)
+        if not len(bones):
+            return
+        i, j, k = rot._axes(order)
+        turns = np.zeros((9, 3))
+        turns[:, [i, k]] = np.stack(np.meshgrid((-1, 0, 1), (-1, 0, 1), indexing="ij"), -1).reshape(-1, 2)
+        turns *= _TAU
+        lengths = self.ends[runs] - self.starts[runs] + 1
+        for n in np.unique(lengths).tolist():
+            sel = np.flatnonzero(lengths == n)
+            b, r = bones[sel], runs[sel]
+            frames = self.starts[r][:, None] + np.arange(n)  # (P, n)
+            base = x[:, b[:, None], frames]  # (3, P, n)
+            other = base.copy()
+            other[i] += np.pi
+            other[j] = base[j] + rot._wrap(np.pi - 2.0 * base[j])  # the middle angle's turn nearest base
+            other[k] += np.pi
+            cand = np.concatenate(
+                [c[..., None] + turns.T[:, None, None] for c in (base, other)], -1
+            )  # (3, P, n, C)
+            cost = _jump4(cand[:, :, 0], key_a[:, b, r][..., None])  # (P, C)
+            back = np.empty(cand.shape[1:], dtype=np.intp)
+            for f in range(1, n):
+                total = cost[:, :, None] + _jump4(
+                    cand[:, :, f, None, :], cand[:, :, f - 1, :, None]
+                )  # (P, C, C)
+                back[:, f] = np.argmin(total, axis=1)
+                cost = np.take_along_axis(total, back[:, f, None, :], axis=1)[:, 0]
+            cost = cost + _jump4(cand[:, :, -1], key_b[:, b, r][..., None])
+            pick = np.argmin(cost, axis=1)  # (P,)
+            rows = np.arange(len(sel))
+            for f in range(n - 1, -1, -1):
+                x[:, b, frames[:, f]] = cand[:, rows, f, pick]
+                if f:
+                    pick = back[rows, f, pick]
+
+
+def _jump4(a, b):
+    """Max over the angles (first axis) of ``|a - b|``, to the 4th power."""
+    d = np.maximum(np.maximum(np.abs(a[0] - b[0]), np.abs(a[1] - b[1])), np.abs(a[2] - b[2]))
+    d *= d
+    return d * d
 
 
 def _dropped(schedule: KeySchedule):
     frames = np.flatnonzero(schedule.dropped)
     return frames, schedule.segment[frames], schedule.t[frames]
-
-
-def _linear_euler_dropped(ch: Channels, schedule: KeySchedule) -> np.ndarray:
-    frames, seg, t = _dropped(schedule)
-    E = ch.euler[schedule.keys].reshape(schedule.n_keys, -1)  # (K, B*3): contiguous rows, fast lerp
-    return linear_curve(EUCLID, E, schedule.keys, frames, seg, t).reshape(len(frames), -1, 3)
 
 
 def _make(curve, rotation: str, translation_curve=None, *, min_keys: int = 3, fallback=None):

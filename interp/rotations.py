@@ -289,6 +289,51 @@ def euler_components(qc, order: str, *, dof_mask=None, near=None) -> tuple:
     return tuple(out)
 
 
+def euler_continuous(principal, starts, start_values, order: str | None = None) -> np.ndarray:
+    """Euler angles along the last axis, each the representation nearest the one before.
+
+    ``principal`` ``(3, ..., D)``: one Euler representation (x, y, z) per
+    sample (e.g. :func:`euler_components` without ``near``), radians.  The
+    samples form runs beginning at the indices ``starts`` (increasing, the
+    first 0); the sample before a run's first one is ``start_values``
+    ``(3, ..., S)``.  Every sample gets the representation of its rotation
+    nearest (sum of squared differences) the previous output: whole turns per
+    angle, and with ``order`` (3-dof bones) also the other branch
+    ``(α + π, π - β, γ + π)``.  The same result as a loop calling
+    :func:`euler_components` with ``near`` the previous output, without the
+    loop: branch and turn moves are isometries, so the move from one sample
+    to the next does not depend on the representation of the previous one —
+    the branch is a running parity, the turns a running sum.
+    """
+    P = np.asarray(principal, dtype=np.float64)
+    starts = np.asarray(starts, dtype=np.intp)
+
+    def previous(values):
+        prev = np.empty_like(values)
+        prev[..., 1:] = values[..., :-1]
+        prev[..., starts] = start_values
+        return prev
+
+    def run_sum(v):  # running sum restarting at every run (whole numbers: exact)
+        v = v.copy()
+        v[..., starts[1:]] -= np.add.reduceat(v, starts, axis=-1)[..., :-1]
+        return np.cumsum(v, axis=-1, out=v)
+
+    if order is not None:
+        i, j, k = _axes(order)
+        flip = P.copy()
+        flip[i] += np.pi
+        flip[j] = np.pi - P[j]
+        flip[k] += np.pi
+        prev = previous(P)
+        d1 = np.sum(_wrap(P - prev) ** 2, axis=0)
+        d2 = np.sum(_wrap(flip - prev) ** 2, axis=0)
+        parity = run_sum((d2 < d1).astype(np.int64)) % 2 == 1
+        P = np.where(parity, flip, P)
+    steps = -np.round((P - previous(P)) / _TAU)
+    return P + _TAU * run_sum(steps)
+
+
 def _entry(qc, r: int, c: int) -> np.ndarray:
     """One entry ``R[r, c]`` of the matrices of unit quaternions given as components ``(w, x, y, z)``."""
     if r == c:

@@ -1,11 +1,14 @@
-"""Properties of the interpolators on synthetic motion (no files)."""
+"""Properties of the interpolators on synthetic motion; Euler continuity on CMU clips."""
 
 import numpy as np
 import pytest
+from conftest import MOCAP, need_shared
 
 from mocap_interp.interp import keyframes, methods
 from mocap_interp.interp import rotations as R
 from mocap_interp.interp.channels import Channels
+from mocap_interp.io_asf_amc.amc import read_amc
+from mocap_interp.io_asf_amc.asf import read_asf
 
 ALL = list(methods.METHODS)
 QUAT = [m for m in ALL if methods.METHODS[m].rotation == "quaternion"]
@@ -178,3 +181,77 @@ def test_registry():
         methods.get_method("nope")
     for m in methods.METHODS.values():
         assert m.id and m.label and m.description and callable(m.function)
+
+
+# --- Euler continuity of quaternion results (AMC output) ------------------------------------
+
+SLACK = 30.0  # degrees beyond the capture's own largest frame-to-frame jump of the bone
+LOCK = np.sin(np.radians(5.0))  # |cos β| below this: within 5° of gimbal lock
+
+
+@pytest.fixture(scope="module", params=["131_04-dance", "135_06-martialArts"])
+def clip_channels(request):
+    asf = need_shared(
+        MOCAP / {"131_04-dance": "131-dance.asf", "135_06-martialArts": "135-martialArts.asf"}[request.param]
+    )
+    skeleton = read_asf(asf)
+    channels = Channels.from_motion(skeleton, read_amc(need_shared(MOCAP / f"{request.param}.amc"), skeleton))
+    return request.param, channels
+
+
+def euler_jump_violations(ch: Channels, s, out: Channels, *, full_3dof: bool) -> list[str]:
+    """Frame-to-frame jumps of ``out`` beyond what the motion forces (see the test)."""
+    bad = []
+    bound = np.abs(np.diff(ch.euler, axis=0)).max(axis=(0, 2)) + SLACK  # (B,) the capture's own, per bone
+    jumps = np.diff(out.euler, axis=0)  # (F-1, B, 3): into frame t + 1
+    seg = s.segment[:-1]
+    inside = (np.arange(s.n_frames - 1) >= s.keys[0]) & (np.arange(s.n_frames - 1) < s.keys[-1])
+    for b, name in enumerate(ch.names):
+        mask = ch.dof_mask[b]
+        j = jumps[:, b]
+        limit = np.full(len(j), bound[b])
+        if mask.all() or (full_3dof and mask.sum() > 1):
+            middle = "XYZ".index(ch.orders[b][1])
+            cos_beta = np.abs(np.cos(np.radians(out.euler[:, b, middle])))
+            # Within 5° of the lock the outer angles are ill-defined: passing it on the other side
+            # than the capture needs a branch change, ~180° there; never more.
+            limit[np.minimum(cos_beta[:-1], cos_beta[1:]) < LOCK] = 190.0
+        # Where the shortest arc leaves the capture's way round (spins, the capture's own jumps),
+        # the run from key to key must take whole turns: allowed, in one direction only.
+        turns = np.round(j / 360.0)
+        over = np.abs(j - 360.0 * turns).max(axis=1) > limit
+        for r in np.unique(seg[inside]):
+            t = turns[inside & (seg == r)]
+            if (np.abs(t).sum(axis=0) > np.abs(t.sum(axis=0))).any():
+                bad.append(f"{name}: back-and-forth whole turns in segment {r}")
+        for t in np.flatnonzero(over)[:3]:
+            bad.append(f"{name} frame {t}->{t + 1}: {out.euler[t, b]} -> {out.euler[t + 1, b]}")
+    return bad
+
+
+@pytest.mark.parametrize("full_3dof", [False, True])
+@pytest.mark.parametrize("n", [20, 40])
+@pytest.mark.parametrize("method", QUAT)
+def test_quaternion_results_are_euler_continuous(clip_channels, method, n, full_3dof):
+    """Every channel continuous, keys included: no false branch or turn jumps (131_04 root at frame 499)."""
+    name, ch = clip_channels
+    s = keyframes.uniform(ch.n_frames, n, keep_last=not full_3dof)
+    r = methods.run(ch, s, method)
+    out = r.channels(full_3dof=full_3dof)
+    bad = euler_jump_violations(ch, s, out, full_3dof=full_3dof)
+    assert not bad, f"{name} N={n}: " + "; ".join(bad[:6])
+    kept = ~s.dropped
+    assert np.array_equal(out.euler[kept], ch.euler[kept])
+    # The same rotations as computed (3-dof bones; all but 1-dof ones in full 3-dof output).
+    full = ch.dof_mask.all(axis=1) | (full_3dof & (ch.dof_mask.sum(axis=1) > 1))
+    err = np.degrees(R.quat_angle(out.quaternions()[:, full], r.rotations[:, full]))
+    assert err.max() < 1e-8
+
+
+def test_gimbal_lock_example_131_04(clip_channels):
+    """SLERP N = 20, 131_04 root at AMC frame 499 near (-10, 88, -17), not (-202, 92, -209)."""
+    name, ch = clip_channels
+    if name != "131_04-dance":
+        pytest.skip("131_04 only")
+    out = methods.interpolate(ch, keyframes.uniform(ch.n_frames, 20), "slerp")
+    assert np.abs(out.euler[498, 0] - ch.euler[498, 0]).max() < 30.0

@@ -193,3 +193,31 @@ def test_no_dof():
 def test_bad_order():
     with pytest.raises(ValueError):
         R.euler_to_matrix(np.zeros(3), "XXY")
+
+
+@pytest.mark.parametrize("order", R.ORDERS)
+@pytest.mark.parametrize("three", [True, False])
+def test_euler_continuous_is_the_nearest_previous_loop(order, three):
+    """The vectorised runs equal a loop taking, frame by frame, the branch and turns nearest the previous."""
+    rng = np.random.default_rng(7)
+    n = 200
+    # A smooth path that spins and passes close to gimbal lock, in three runs with their own start values.
+    t = np.linspace(0, 1, n)[:, None]
+    angles = np.radians(np.hstack([700 * t, 89.5 * np.sin(3 * np.pi * t), -500 * t + 40 * np.sin(9 * t)]))
+    mask = np.ones(3, bool) if three else np.array([True, False, True])
+    angles[:, ~mask] = 0.0
+    q = R.euler_to_quat(angles, order)
+    starts = np.array([0, 70, 150])
+    start_values = (
+        angles[starts] + rng.normal(scale=0.05, size=(3, 3)) + np.round(rng.normal(size=(3, 3))) * 2 * np.pi
+    )
+    start_values[:, ~mask] = 0.0
+    principal = np.array(R.euler_components(tuple(q.T), order, dof_mask=mask))
+    got = R.euler_continuous(principal, starts, start_values.T, order if three else None).T
+    want = np.empty_like(got)
+    for f in range(n):
+        prev = start_values[list(starts).index(f)] if f in starts else want[f - 1]
+        want[f] = R.quat_to_euler(q[f], order, dof_mask=mask, near=prev)
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    inside = np.setdiff1d(np.arange(1, n), starts)  # frames whose previous one is in the same run
+    assert np.abs(got[inside] - got[inside - 1]).max() < 0.5  # radians: no branch or turn jump
