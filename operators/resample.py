@@ -32,16 +32,13 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from .. import compat
 from ..interp import keyframes, methods, palette
-from ..interp import rotations as rot
-from ..interp.channels import Channels
 from ..interp.metrics import dropped_errors
-from ..interp.tracks import EULER_MODES, Track, curve_of, interpolate_tracks
+from ..interp.tracks import curve_of, interpolate_tracks
+from ..io_asf_amc.blender import action as fcurve_io
 from ..io_asf_amc.blender import armature as asf_armature
-from ..io_asf_amc.blender.joint_space import continuous_euler, principal_euler
 
 SOURCE_TAG = "mocap_source"  # on a result action: the source action's name
 SOURCE_OBJECT_TAG = "mocap_source_object"  # on a comparison copy: the source armature's name
-_PIN_TOL = 1e-4  # a written key this close to the source key is the same value (float32 round trip)
 
 COMPARE_ITEMS = (
     ("NONE", "None", "Put the result on the active armature (the source action keeps a fake user)"),
@@ -61,221 +58,6 @@ def method_items(_self=None, _context=None):
 
 class ResampleError(ValueError):
     """A case the operator refuses, with the message for the user."""
-
-
-# --- reading the source ------------------------------------------------------------------
-
-
-def _path(bone: str, prop: str) -> str:
-    return f'pose.bones["{bpy.utils.escape_identifier(bone)}"].{prop}'
-
-
-def _keys(fc) -> tuple[np.ndarray, np.ndarray]:
-    points = fc.keyframe_points
-    co = np.empty(2 * len(points), dtype=np.float32)
-    points.foreach_get("co", co)
-    return co[0::2], co[1::2]
-
-
-def sample(fc, frames: np.ndarray, keys=None) -> np.ndarray:
-    """Values of ``fc`` at ``frames``: the key values where keys sit exactly there, else evaluated."""
-    t, v = _keys(fc) if keys is None else keys
-    want = frames.astype(np.float32)
-    idx = np.clip(np.searchsorted(t, want), 0, max(len(t) - 1, 0))
-    out = np.empty(len(frames), dtype=np.float64)
-    exact = (t[idx] == want) if len(t) else np.zeros(len(frames), dtype=bool)
-    out[exact] = v[idx[exact]]
-    for i in np.flatnonzero(~exact):  # only sparse, hand-keyed curves get here
-        out[i] = fc.evaluate(float(frames[i]))
-    return out
-
-
-def pose_curves(action) -> dict:
-    """``{(bone, prop): {index: (fcurve, key times, key values)}}`` of the pose-bone rotation and
-    location curves (keys float32, fetched once)."""
-    out: dict = {}
-    for fc in compat.fcurves(action):
-        path = fc.data_path
-        if not path.startswith("pose.bones["):
-            continue
-        head, _, prop = path.rpartition(".")
-        if prop not in ("rotation_quaternion", "rotation_euler", "location"):
-            continue
-        bone = head[len('pose.bones["') : -2].replace('\\"', '"').replace("\\\\", "\\")
-        out.setdefault((bone, prop), {})[fc.array_index] = (fc, *_keys(fc))
-    return out
-
-
-def read_tracks(obj, curves: dict, frames: np.ndarray) -> list[Track]:
-    """Bone-space tracks of every pose bone with rotation curves (or a location).
-
-    A bone's rotation comes from the curves of its current mode when they
-    exist, else from whichever rotation curves it has (quaternion, then Euler
-    in the bone's mode or XYZ); missing components take the rest value.
-    """
-
-    def read(name, group, prop, n, default, paths):
-        values = np.empty((len(frames), n))
-        for i in range(n):
-            if i in group:
-                fc, t, v = group[i]
-                values[:, i] = sample(fc, frames, (t, v))
-                paths.add((_path(name, prop), i))
-            else:
-                values[:, i] = default[i]
-        return values
-
-    tracks = []
-    for pb in obj.pose.bones:
-        name, mode, paths = pb.name, pb.rotation_mode, set()
-        q, e, loc = (curves.get((name, p)) for p in ("rotation_quaternion", "rotation_euler", "location"))
-        if q and (mode == "QUATERNION" or not e):
-            track = Track(name, "QUATERNION", read(name, q, "rotation_quaternion", 4, (1, 0, 0, 0), paths))
-        elif e:
-            order = mode if mode in EULER_MODES else "XYZ"
-            track = Track(name, order, read(name, e, "rotation_euler", 3, (0, 0, 0), paths))
-        elif loc:
-            track = Track(name, "QUATERNION", None)
-        else:
-            continue
-        if loc:
-            track.location = read(name, loc, "location", 3, (0, 0, 0), paths)
-        track.paths = paths
-        tracks.append(track)
-    return tracks
-
-
-# --- writing -----------------------------------------------------------------------------
-
-_LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value
-
-
-def _key_curve(action, data_path, index, group, frames32, values) -> None:
-    bag = compat.channelbag(action)
-    old = bag.fcurves.find(data_path, index=index)
-    if old is not None:
-        bag.fcurves.remove(old)
-    fc = compat.new_fcurve(action, data_path, index, group)
-    points = fc.keyframe_points
-    points.add(len(frames32))
-    co = np.empty(2 * len(frames32), dtype=np.float32)
-    co[0::2] = frames32
-    co[1::2] = values
-    points.foreach_set("co", co)
-    points.foreach_set("interpolation", np.full(len(frames32), _LINEAR, dtype=np.int32))
-    # No fc.update(): the keys are in order and linear (nothing to sort, handles unused); it
-    # would recalculate 3261 handles per curve, 40 % of the write.  Blender recalculates the
-    # handles itself when the user edits keys or changes their interpolation.
-
-
-def write_tracks(action, tracks: list[Track], frames: np.ndarray) -> None:
-    """Key bone-space tracks on ``action`` (one curve per source curve, every frame, linear)."""
-    f32 = frames.astype(np.float32)
-    for t in tracks:
-        if t.rotation is not None:
-            prop = "rotation_quaternion" if t.mode == "QUATERNION" else "rotation_euler"
-            for i in range(t.rotation.shape[1]):
-                if (_path(t.bone, prop), i) in t.paths:
-                    _key_curve(action, _path(t.bone, prop), i, t.bone, f32, t.rotation[:, i])
-        if t.location is not None:
-            for i in range(3):
-                if (_path(t.bone, "location"), i) in t.paths:
-                    _key_curve(action, _path(t.bone, "location"), i, t.bone, f32, t.location[:, i])
-
-
-# --- joint space (our ASF armatures) -----------------------------------------------------
-
-
-@dataclass
-class JointClip:
-    """An ASF armature's tracks in joint space: what ``read_channels`` gives, plus the true rotations."""
-
-    skeleton: object
-    channels: Channels
-    truth: np.ndarray  # (F, B, 4) joint-space rotations as read (for the metrics)
-
-
-def joint_clip(obj, tracks: list[Track], *, continuous: bool = True) -> JointClip:
-    """Bone-space tracks of our ASF armature ``obj`` → ASF joint-space channels.
-
-    The same conversion as ``action.read_channels`` (bone → joint by the
-    stored axis frames; Euler bones whose frame is a signed axis permutation
-    give the ASF angles exactly; others continuous from the quaternions),
-    vectorised over frames.  ``continuous=False`` (enough for quaternion
-    methods, which only see rotations) skips the continuity of the angles.
-    """
-    skeleton = asf_armature.skeleton_from_armature(obj)
-    frames_of = asf_armature.joint_frames(obj, skeleton)
-    names = frames_of.names
-    by_name = {t.bone: t for t in tracks}
-    n_frames = len(next(t for t in tracks if t.rotation is not None).rotation)
-    maps = frames_of.euler_maps()
-    bone_q = np.zeros((n_frames, len(names), 4))
-    bone_q[..., 0] = 1.0
-    direct = {}
-    for b, name in enumerate(names):
-        t = by_name.get(name)
-        if t is None or t.rotation is None:
-            continue
-        if t.mode != "QUATERNION" and maps[b] is not None and maps[b].order == t.mode:
-            direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]
-        bone_q[:, b] = t.quaternions
-    joint = frames_of.to_joint(bone_q)
-    to_euler = continuous_euler if continuous else principal_euler
-    euler = to_euler(joint, frames_of.orders, frames_of.dof_mask)
-    for b, e in direct.items():
-        euler[:, b] = e
-    root = by_name.get(asf_armature.ROOT)
-    loc = root.location if root is not None and root.location is not None else np.zeros((n_frames, 3))
-    translation = frames_of.root_translation(loc)
-    mask, orders = frames_of.dof_mask.copy(), list(frames_of.orders)
-    return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
-
-
-def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> list[Track]:
-    """The joint-space ``result`` as bone-space tracks with the source's curves (and modes).
-
-    Quaternion bones: the method's rotations through the stored axis frames
-    (``JointFrames.to_bone``), in the source's sign convention frame by frame.
-    Euler bones whose frame is a signed axis permutation: the result's ASF
-    angles themselves (Euler methods as interpolated, quaternion methods on
-    all three slots, nearest the keys' linear interpolation, as ``cli.py
-    --force-3dof``); other Euler bones: the branch nearest the source angles.
-    Root location from the root translation.  Kept keys: the source values.
-    """
-    frames_of = asf_armature.joint_frames(obj, clip.skeleton)
-    names = frames_of.names
-    index = {n: b for b, n in enumerate(names)}
-    maps = frames_of.euler_maps()
-    euler = methods.get_method(result.method).rotation == "euler"
-    bone_q = frames_of.to_bone(result.rotations)
-    angles = None
-    keep = ~result.schedule.dropped
-    out = []
-    for t in tracks:
-        b = index.get(t.bone)
-        if b is None:
-            continue
-        value = None
-        if t.rotation is not None and t.mode == "QUATERNION":
-            value = rot.quat_align(bone_q[:, b], t.rotation)
-        elif t.rotation is not None:
-            if maps[b] is not None and maps[b].order == t.mode:
-                if angles is None:
-                    angles = np.radians(result.channels(full_3dof=not euler).euler)
-                value = maps[b].to_bone(angles[:, b])
-            else:
-                value = rot.quat_to_euler(bone_q[:, b], t.mode, near=t.rotation)
-        if value is not None:
-            value[keep] = t.rotation[keep]
-        location = None
-        if t.location is not None and t.bone == asf_armature.ROOT:
-            location = frames_of.root_location(result.translation)
-            location[keep] = t.location[keep]
-        elif t.location is not None:
-            location = t.location
-        out.append(Track(t.bone, t.mode, value, location, t.paths))
-    return out
 
 
 # --- the run -----------------------------------------------------------------------------
@@ -342,7 +124,7 @@ def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: 
     source = source_action(obj)
     if source.library is not None:
         raise ResampleError(f"{source.name} is linked from {source.library.filepath}: make it local first")
-    curves = pose_curves(source)
+    curves = fcurve_io.pose_curves(source)
     if not any(prop.startswith("rotation") for _, prop in curves):
         raise ResampleError(f"{source.name} has no pose-bone rotation curves")
     frames = clip_frames(source, curves, context.scene, frame_range)
@@ -388,15 +170,15 @@ class Outcome:
 def run(context, p: Plan) -> Outcome:
     """Interpolate, then write the result action and (for a comparison) the copy; returns the outcome."""
     start = time.perf_counter()
-    tracks = read_tracks(p.obj, p.curves, p.frames)
+    tracks = fcurve_io.read_tracks(p.obj, p.curves, p.frames)
     schedule = p.schedule
     metrics = {}
     if p.joint:
-        clip = joint_clip(p.obj, tracks, continuous=p.method.rotation == "euler")
+        clip = fcurve_io.joint_clip(p.obj, tracks, continuous=p.method.rotation == "euler")
         result = methods.run(clip.channels, schedule, p.method.id)
         geo, per_frame = dropped_errors(clip.skeleton, clip.channels, clip.truth, result)
         metrics["mpjpe_cm"] = float(per_frame.mean()) if per_frame.size else 0.0
-        result_tracks = joint_result_tracks(p.obj, clip, result, tracks)
+        result_tracks = fcurve_io.joint_result_tracks(p.obj, clip, result, tracks)
         used = result.method
     else:
         result_tracks, geo = interpolate_tracks(tracks, schedule, p.method.id)
@@ -408,7 +190,7 @@ def run(context, p: Plan) -> Outcome:
         for fc in list(bag.fcurves) if bag is not None else []:
             bag.fcurves.remove(fc)
     target = p.obj if p.compare == "NONE" else _copy(context, p)
-    write_tracks(action, result_tracks, p.frames)
+    fcurve_io.write_tracks(action, result_tracks, p.frames)
     compat.assign_action(target, action)
     if p.compare == "NONE":
         p.source.use_fake_user = True

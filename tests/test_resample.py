@@ -282,21 +282,44 @@ def matrix_fk(kin, rot, skeleton, channels, quats):
     return pos
 
 
+def evaluated_read(bpy, ext, obj, frames):
+    """The joint-space read the slow way: Blender evaluates every curve at every frame, per-frame
+    continuity (what ``action.read_channels`` did before it was vectorised); quaternion bones."""
+    arm, rot = ext.sub("io_asf_amc.blender.armature"), ext.sub("interp.rotations")
+    jf = arm.joint_frames(obj)
+    curves = {(fc.data_path, fc.array_index): fc for fc in ext.compat.fcurves(obj.animation_data.action)}
+
+    def values(name, prop, n, default):
+        out = np.empty((len(frames), n))
+        for i in range(n):
+            fc = curves.get((f'pose.bones["{name}"].{prop}', i))
+            out[:, i] = default[i] if fc is None else [fc.evaluate(float(f)) for f in frames]
+        return out
+
+    bone_q = np.stack([values(n, "rotation_quaternion", 4, (1, 0, 0, 0)) for n in jf.names], axis=1)
+    joint = jf.to_joint(rot.quat_normalize(bone_q))
+    euler = np.degrees(loop_continuous_euler(rot, joint, jf.orders, jf.dof_mask))
+    return euler, jf.root_translation(values("root", "location", 3, (0, 0, 0)))
+
+
 def test_fast_helpers_equal_the_reference_ones(blender):
     """Vectorised continuity = the per-frame loop; interp FK (quaternions) = the matrix FK;
-    the joint-space read = action.read_channels."""
+    the resampler's joint-space read = action.read_channels = Blender's evaluation, per frame."""
     bpy, ext = blender
     rs = ext.sub("operators.resample")
     js = ext.sub("io_asf_amc.blender.joint_space")
     act = ext.sub("io_asf_amc.blender.action")
     kin = ext.sub("interp.kinematics")
     obj = import_clip(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc")
-    curves = rs.pose_curves(obj.animation_data.action)
+    curves = act.pose_curves(obj.animation_data.action)
     frames = rs.clip_frames(obj.animation_data.action, curves, bpy.context.scene, "ACTION")
-    clip = rs.joint_clip(obj, rs.read_tracks(obj, curves, frames))
+    clip = act.joint_clip(obj, act.read_tracks(obj, curves, frames))
     ch = act.read_channels(obj)
     assert np.abs(clip.channels.euler - ch.euler).max() < 1e-9
     assert np.abs(clip.channels.translation - ch.translation).max() < 1e-9
+    euler, translation = evaluated_read(bpy, ext, obj, frames)
+    assert np.abs(ch.euler - euler).max() < 1e-9
+    assert np.abs(ch.translation - translation).max() < 1e-9
     q = clip.truth
     rot = ext.sub("interp.rotations")
     fast = js.continuous_euler(q, ch.orders, ch.dof_mask)

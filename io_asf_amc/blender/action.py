@@ -1,42 +1,62 @@
-"""Joint-space channels ↔ the action of one of our armatures.
+"""Pose-bone F-curves ↔ numpy arrays: the one reader and writer of armature actions.
 
-:func:`write_action` keys ASF joint-space rotations (``Channels`` Euler
-degrees, or quaternions) and the root translation as pose-bone curves;
-:func:`read_channels` reads such an action back into joint-space
-``Channels``.  The importer, the AMC exporter and "Resample & Interpolate"
-all go through these two.
+Any armature (bone space, :class:`~interp.tracks.Track` per pose bone):
+:func:`pose_curves` fetches every pose-bone rotation/location curve's keys
+(one ``foreach_get`` each), :func:`read_tracks` samples them at the clip
+frames (key values where keys sit, ``fcurve.evaluate`` elsewhere), and
+:func:`write_tracks` keys tracks back.  Our ASF armatures (joint space, the
+stored axis frames): :func:`joint_clip` / :func:`read_channels` bring tracks
+back to ASF joint-space ``Channels``, :func:`write_action` keys ``Channels``
+(or quaternions) and :func:`joint_result_tracks` a method's result.  The
+importer, the AMC exporter, Resample & Interpolate and the Blender baseline
+all go through here.
 
 Keys: one per sample, written with ``keyframe_points.add`` + ``foreach_set``
-(``co`` and ``interpolation``) + ``fcurve.update()``, never per-frame
-``keyframe_insert``.  Interpolation is LINEAR: a dense capture at its own rate
-needs none, and linear keeps every in-between (sub-frames, time stretch)
-inside the captured samples, where Bézier handles would overshoot.  Curves are
-grouped per bone; rotation curves only for bones with rotation dofs, location
-curves only for the root.
+(``co`` and ``interpolation``), never per-frame ``keyframe_insert``.
+Interpolation is LINEAR: a dense capture at its own rate needs none, and
+linear keeps every in-between (sub-frames, time stretch) inside the captured
+samples, where Bézier handles would overshoot.  Curves are grouped per bone;
+:func:`write_action` keys rotation curves only for bones with rotation dofs,
+location curves only for the root.
+
+``fcurve.update()`` (sort the keys, recalculate every handle: about 40 % of
+a write) runs only where it changes something (:func:`set_keys`): for keys
+out of order, a non-LINEAR interpolation or explicit handle types.  LINEAR
+keys in order evaluate without their handles, which are left as
+``keyframe_points.add`` makes them (``AUTO_CLAMPED``, not placed).  Blender
+places them itself whenever keys are edited or their interpolation or
+handle type is changed in an editor; code that switches keys to Bézier
+through the Python API must call ``fcurve.update()`` after, as the baseline
+(:func:`baseline.keep_keys`, through :func:`set_keys`) does.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import bpy
 import numpy as np
 
 from ... import compat
-from ...interp import rotations
+from ...interp import methods
+from ...interp import rotations as rot
 from ...interp.channels import Channels, euler_to_quats
+from ...interp.tracks import EULER_MODES, Track
 from .armature import ROOT, joint_frames, skeleton_from_armature
-from .joint_space import continuous_euler, euler_quats
+from .joint_space import continuous_euler, principal_euler
 
-_INTERPOLATION = {
-    item.identifier: item.value for item in bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items
-}
-_EULER = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}
+_PROPS = bpy.types.Keyframe.bl_rna.properties
+_INTERPOLATION = {item.identifier: item.value for item in _PROPS["interpolation"].enum_items}
+_HANDLE = {item.identifier: item.value for item in _PROPS["handle_left_type"].enum_items}
+_POSE_PROPS = ("rotation_quaternion", "rotation_euler", "location")
 
 
 class BoneMismatchError(ValueError):
     """A motion whose bones are not the armature's (the message names them)."""
 
 
-def _path(bone: str, prop: str) -> str:
+def fcurve_path(bone: str, prop: str) -> str:
+    """The F-curve data path of pose bone ``bone``'s property ``prop``."""
     return f'pose.bones["{bpy.utils.escape_identifier(bone)}"].{prop}'
 
 
@@ -55,6 +75,287 @@ def check_bones(armature_names, motion_names, *, what="motion", target="armature
         if extra:
             parts.append("extra bones: " + ", ".join(extra))
         raise BoneMismatchError(f"{what} does not match {target}: " + "; ".join(parts))
+
+
+# --- reading ----------------------------------------------------------------------------
+
+
+def fcurve_keys(fc) -> tuple[np.ndarray, np.ndarray]:
+    """Key times and values of ``fc`` (float32, as stored), one ``foreach_get``."""
+    points = fc.keyframe_points
+    co = np.empty(2 * len(points), dtype=np.float32)
+    points.foreach_get("co", co)
+    return co[0::2], co[1::2]
+
+
+def sample(fc, frames, keys=None, *, evaluate: bool = False) -> np.ndarray:
+    """Values of ``fc`` at ``frames``: the key values where keys sit exactly there, else evaluated.
+
+    ``keys``: ``fc``'s :func:`fcurve_keys` when already fetched; ``evaluate``: Blender's
+    evaluation (``fcurve.evaluate``) at every frame.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    out = np.empty(len(frames), dtype=np.float64)
+    exact = np.zeros(len(frames), dtype=bool)
+    if not evaluate:
+        t, v = fcurve_keys(fc) if keys is None else keys
+        want = frames.astype(np.float32)
+        idx = np.clip(np.searchsorted(t, want), 0, max(len(t) - 1, 0))
+        if len(t):
+            exact = t[idx] == want
+        out[exact] = v[idx[exact]]
+    for i in np.flatnonzero(~exact):  # only sparse, hand-keyed curves (or evaluate) get here
+        out[i] = fc.evaluate(float(frames[i]))
+    return out
+
+
+def action_key_times(action) -> np.ndarray:
+    """The sorted frames at which any F-curve of ``action`` has a key."""
+    times = [fcurve_keys(fc)[0] for fc in compat.fcurves(action)]
+    return np.unique(np.concatenate(times)).astype(np.float64) if times else np.zeros(0)
+
+
+def pose_curves(action) -> dict:
+    """``{(bone, prop): {index: (fcurve, key times, key values)}}`` of the pose-bone rotation and
+    location curves (keys float32, fetched once)."""
+    out: dict = {}
+    for fc in compat.fcurves(action):
+        path = fc.data_path
+        if not path.startswith("pose.bones["):
+            continue
+        head, _, prop = path.rpartition(".")
+        if prop not in _POSE_PROPS:
+            continue
+        bone = head[len('pose.bones["') : -2].replace('\\"', '"').replace("\\\\", "\\")
+        out.setdefault((bone, prop), {})[fc.array_index] = (fc, *fcurve_keys(fc))
+    return out
+
+
+def read_tracks(
+    obj, curves: dict, frames, *, quaternion_first: bool = False, euler_orders=None, evaluate: bool = False
+) -> list[Track]:
+    """Bone-space tracks of every pose bone of ``obj`` with rotation curves (or a location).
+
+    ``curves`` from :func:`pose_curves`; sampled at ``frames`` (:func:`sample`).
+    A bone's rotation comes from the curves of its current mode when they
+    exist, else from whichever rotation curves it has (quaternion, then Euler
+    in the bone's mode, else ``euler_orders[bone]``, else XYZ);
+    ``quaternion_first``: quaternion curves whenever there are some.  Missing
+    components take the rest value.  ``Track.paths``: the ``(data_path,
+    index)`` of the curves read.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    euler_orders = euler_orders or {}
+
+    def read(name, group, prop, n, default, paths):
+        values = np.empty((len(frames), n))
+        for i in range(n):
+            if i in group:
+                fc, t, v = group[i]
+                values[:, i] = sample(fc, frames, (t, v), evaluate=evaluate)
+                paths.add((fcurve_path(name, prop), i))
+            else:
+                values[:, i] = default[i]
+        return values
+
+    tracks = []
+    for pb in obj.pose.bones:
+        name, mode, paths = pb.name, pb.rotation_mode, set()
+        q, e, loc = (curves.get((name, p)) for p in _POSE_PROPS)
+        if q and (mode == "QUATERNION" or quaternion_first or not e):
+            track = Track(name, "QUATERNION", read(name, q, "rotation_quaternion", 4, (1, 0, 0, 0), paths))
+        elif e:
+            order = mode if mode in EULER_MODES else euler_orders.get(name, "XYZ")
+            track = Track(name, order, read(name, e, "rotation_euler", 3, (0, 0, 0), paths))
+        elif loc:
+            track = Track(name, "QUATERNION", None)
+        else:
+            continue
+        if loc:
+            track.location = read(name, loc, "location", 3, (0, 0, 0), paths)
+        track.paths = paths
+        tracks.append(track)
+    return tracks
+
+
+# --- writing ----------------------------------------------------------------------------
+
+
+def set_keys(fc, frames, values, *, interpolation: str = "LINEAR", handle_type=None, update=None) -> None:
+    """Make ``(frames, values)`` the keys of ``fc`` (its old keys removed), one ``foreach_set`` each.
+
+    ``handle_type`` (e.g. ``'AUTO_CLAMPED'``) on both sides when given.
+    ``update`` (default: only when it matters, see the module notes) calls
+    ``fcurve.update()``: keys sorted, handles placed by Blender.
+    """
+    f32 = np.asarray(frames, dtype=np.float32)
+    n = len(f32)
+    points = fc.keyframe_points
+    if len(points):
+        points.clear()
+    points.add(n)
+    co = np.empty(2 * n, dtype=np.float32)
+    co[0::2] = f32
+    co[1::2] = values
+    points.foreach_set("co", co)
+    points.foreach_set("interpolation", np.full(n, _INTERPOLATION[interpolation], dtype=np.int32))
+    if handle_type is not None:
+        handles = np.full(n, _HANDLE[handle_type], dtype=np.int32)
+        points.foreach_set("handle_left_type", handles)
+        points.foreach_set("handle_right_type", handles)
+    if update is None:
+        update = interpolation != "LINEAR" or handle_type is not None or bool(np.any(np.diff(f32) <= 0))
+    if update:
+        fc.update()
+
+
+def key_curve(action, data_path: str, index: int, group: str, frames, values, **options):
+    """A new F-curve ``data_path[index]`` on ``action`` (replacing one of that path) keyed by
+    :func:`set_keys`; returns it."""
+    bag = compat.channelbag(action)
+    old = bag.fcurves.find(data_path, index=index)
+    if old is not None:
+        bag.fcurves.remove(old)
+    fc = compat.new_fcurve(action, data_path, index, group)
+    set_keys(fc, frames, values, **options)
+    return fc
+
+
+def write_tracks(action, tracks: list[Track], frames) -> None:
+    """Key bone-space tracks on ``action`` (one curve per source curve in ``paths``, every frame, linear)."""
+    f32 = np.asarray(frames, dtype=np.float32)
+    for t in tracks:
+        props = []
+        if t.rotation is not None:
+            props.append(("rotation_quaternion" if t.mode == "QUATERNION" else "rotation_euler", t.rotation))
+        if t.location is not None:
+            props.append(("location", t.location))
+        for prop, values in props:
+            path = fcurve_path(t.bone, prop)
+            for i in range(values.shape[1]):
+                if (path, i) in t.paths:
+                    key_curve(action, path, i, t.bone, f32, values[:, i])
+
+
+# --- joint space (our ASF armatures) ----------------------------------------------------
+
+
+@dataclass
+class JointClip:
+    """An ASF armature's tracks in joint space: what ``read_channels`` gives, plus the true rotations."""
+
+    skeleton: object
+    channels: Channels
+    truth: np.ndarray  # (F, B, 4) joint-space rotations as read (not projected on the dofs)
+
+
+def joint_clip(
+    obj, tracks: list[Track], *, continuous: bool = True, n_frames=None, skeleton=None
+) -> JointClip:
+    """Bone-space tracks of our ASF armature ``obj`` → ASF joint-space channels.
+
+    Bone → joint by the stored axis frames; Euler bones whose frame is a
+    signed axis permutation give the ASF angles exactly, the others come out
+    continuous from the quaternions (nearest the previous frame, the first
+    frame nearest 0), restricted to each bone's dofs; vectorised over frames.
+    ``continuous=False`` (enough for quaternion methods, which only see
+    rotations) takes principal angles instead.  ``n_frames``: the clip length
+    when no track has a rotation.
+    """
+    skeleton = skeleton_from_armature(obj) if skeleton is None else skeleton
+    frames_of = joint_frames(obj, skeleton)
+    names = frames_of.names
+    by_name = {t.bone: t for t in tracks}
+    if n_frames is None:
+        n_frames = len(next(t.rotation if t.rotation is not None else t.location for t in tracks))
+    maps = frames_of.euler_maps()
+    bone_q = np.zeros((n_frames, len(names), 4))
+    bone_q[..., 0] = 1.0
+    direct = {}
+    for b, name in enumerate(names):
+        t = by_name.get(name)
+        if t is None or t.rotation is None:
+            continue
+        if t.mode != "QUATERNION" and maps[b] is not None and maps[b].order == t.mode:
+            direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]  # no decomposition: exact
+        bone_q[:, b] = t.quaternions
+    joint = frames_of.to_joint(bone_q)
+    to_euler = continuous_euler if continuous else principal_euler
+    euler = to_euler(joint, frames_of.orders, frames_of.dof_mask)
+    for b, e in direct.items():
+        euler[:, b] = e
+    root = by_name.get(ROOT)
+    loc = root.location if root is not None and root.location is not None else np.zeros((n_frames, 3))
+    translation = frames_of.root_translation(loc)
+    mask, orders = frames_of.dof_mask.copy(), list(frames_of.orders)
+    return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
+
+
+def read_channels(obj, action=None, *, frames=None) -> Channels:
+    """``action`` (default: ``obj``'s active action) as ASF joint-space ``Channels``.
+
+    Sampled at ``frames`` (default: every key of the action).  Euler angles
+    come out continuous frame to frame (nearest the previous frame, the first
+    frame nearest 0), restricted to each bone's dofs.  A bone's quaternion
+    curves win over its Euler ones; Euler curves are read in the pose bone's
+    Euler mode, else in the bone's ASF axis order.
+    """
+    if action is None:
+        action = obj.animation_data.action if obj.animation_data else None
+    if action is None:
+        raise ValueError(f"{obj.name} has no action")
+    skeleton = skeleton_from_armature(obj)
+    times = action_key_times(action) if frames is None else np.asarray(frames, dtype=np.float64)
+    orders = {ROOT: skeleton.root.axis.upper()}
+    orders.update((n, b.axis_order.upper()) for n, b in skeleton.bones.items())
+    tracks = read_tracks(obj, pose_curves(action), times, quaternion_first=True, euler_orders=orders)
+    return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton).channels
+
+
+def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> list[Track]:
+    """The joint-space ``result`` (an ``Interpolation`` of ``clip.channels``) as bone-space tracks
+    with the source's curves (and modes).
+
+    Quaternion bones: the method's rotations through the stored axis frames
+    (``JointFrames.to_bone``), in the source's sign convention frame by frame.
+    Euler bones whose frame is a signed axis permutation: the result's ASF
+    angles themselves (Euler methods as interpolated, quaternion methods on
+    all three slots, nearest the keys' linear interpolation, as ``cli.py
+    --force-3dof``); other Euler bones: the branch nearest the source angles.
+    Root location from the root translation.  Kept keys: the source values.
+    """
+    frames_of = joint_frames(obj, clip.skeleton)
+    index = {n: b for b, n in enumerate(frames_of.names)}
+    maps = frames_of.euler_maps()
+    euler = methods.get_method(result.method).rotation == "euler"
+    bone_q = frames_of.to_bone(result.rotations)
+    angles = None
+    keep = ~result.schedule.dropped
+    out = []
+    for t in tracks:
+        b = index.get(t.bone)
+        if b is None:
+            continue
+        value = None
+        if t.rotation is not None and t.mode == "QUATERNION":
+            value = rot.quat_align(bone_q[:, b], t.rotation)
+        elif t.rotation is not None:
+            if maps[b] is not None and maps[b].order == t.mode:
+                if angles is None:
+                    angles = np.radians(result.channels(full_3dof=not euler).euler)
+                value = maps[b].to_bone(angles[:, b])
+            else:
+                value = rot.quat_to_euler(bone_q[:, b], t.mode, near=t.rotation)
+        if value is not None:
+            value[keep] = t.rotation[keep]
+        location = None
+        if t.location is not None and t.bone == ROOT:
+            location = frames_of.root_location(result.translation)
+            location[keep] = t.location[keep]
+        elif t.location is not None:
+            location = t.location
+        out.append(Track(t.bone, t.mode, value, location, t.paths))
+    return out
 
 
 def write_action(
@@ -104,7 +405,7 @@ def write_action(
     keyed = [b for b in range(len(names)) if frames_of.dof_mask[b].any()]
     euler = {}
     decompose = []
-    for b in (b for b in keyed if modes[b] in _EULER):
+    for b in (b for b in keyed if modes[b] in EULER_MODES):
         if quaternions is None and maps[b] is not None and modes[b] == maps[b].order:
             euler[b] = maps[b].to_bone(np.radians(channels.euler[:, idx[b]]))  # the ASF angles themselves
         else:
@@ -113,107 +414,24 @@ def write_action(
         e = continuous_euler(bone_q[:, decompose], [modes[b] for b in decompose])
         euler.update({b: e[:, i] for i, b in enumerate(decompose)})
 
-    interp = np.full(n_frames, _INTERPOLATION[interpolation], dtype=np.int32)
-    co = np.empty(2 * n_frames, dtype=np.float32)
-    co[0::2] = times
-    bag = compat.channelbag(action)
-
     def key(data_path, index, group, values):
-        old = bag.fcurves.find(data_path, index=index)
-        if old is not None:
-            bag.fcurves.remove(old)
-        fc = compat.new_fcurve(action, data_path, index, group)
-        points = fc.keyframe_points
-        points.add(n_frames)
-        co[1::2] = values
-        points.foreach_set("co", co)
-        points.foreach_set("interpolation", interp)
-        fc.update()
+        key_curve(action, data_path, index, group, times, values, interpolation=interpolation)
 
     skeleton_root_dofs = [d.lower() for d in obj.data["asf_root_order"].split()]
     if any(d in skeleton_root_dofs for d in ("tx", "ty", "tz")):
         loc = frames_of.root_location(channels.translation)
         for i in range(3):
-            key(_path(ROOT, "location"), i, ROOT, loc[:, i])
+            key(fcurve_path(ROOT, "location"), i, ROOT, loc[:, i])
     for done, b in enumerate(keyed):
         name = names[b]
         if b in euler:
             for i in range(3):
-                key(_path(name, "rotation_euler"), i, name, euler[b][:, i])
+                key(fcurve_path(name, "rotation_euler"), i, name, euler[b][:, i])
         else:
             for i in range(4):
-                key(_path(name, "rotation_quaternion"), i, name, bone_q[:, b, i])
+                key(fcurve_path(name, "rotation_quaternion"), i, name, bone_q[:, b, i])
         if progress is not None:
             progress((done + 1) / len(keyed))
     if assign:
         compat.assign_action(obj, action)
     return action
-
-
-def action_key_times(action) -> np.ndarray:
-    """The sorted frames at which any F-curve of ``action`` has a key."""
-    times = [_keys(fc)[0] for fc in compat.fcurves(action)]
-    return np.unique(np.concatenate(times)) if times else np.zeros(0)
-
-
-def _keys(fc) -> tuple[np.ndarray, np.ndarray]:
-    points = fc.keyframe_points
-    co = np.empty(2 * len(points), dtype=np.float32)
-    points.foreach_get("co", co)
-    return co[0::2].astype(np.float64), co[1::2].astype(np.float64)
-
-
-def _sample(fc, times) -> np.ndarray:
-    """Values of ``fc`` at ``times``: its keys when they are exactly there, else evaluated."""
-    t, v = _keys(fc)
-    if len(t) == len(times) and np.array_equal(t, times.astype(np.float32).astype(np.float64)):
-        return v
-    return np.array([fc.evaluate(float(f)) for f in times])
-
-
-def read_channels(obj, action=None, *, frames=None) -> Channels:
-    """``action`` (default: ``obj``'s active action) as ASF joint-space ``Channels``.
-
-    Sampled at ``frames`` (default: every key of the action).  Euler angles
-    come out continuous frame to frame (nearest the previous frame, the first
-    frame nearest 0), restricted to each bone's dofs.
-    """
-    if action is None:
-        action = obj.animation_data.action if obj.animation_data else None
-    if action is None:
-        raise ValueError(f"{obj.name} has no action")
-    skeleton = skeleton_from_armature(obj)
-    frames_of = joint_frames(obj, skeleton)
-    names = frames_of.names
-    times = action_key_times(action) if frames is None else np.asarray(frames, dtype=np.float64)
-    n_frames = len(times)
-    curves = {(fc.data_path, fc.array_index): fc for fc in compat.fcurves(action)}
-
-    def channel(path, index, default):
-        fc = curves.get((path, index))
-        return np.full(n_frames, default) if fc is None else _sample(fc, times)
-
-    maps = frames_of.euler_maps()
-    bone_q = np.zeros((n_frames, len(names), 4))
-    bone_q[..., 0] = 1.0
-    direct = {}
-    for b, name in enumerate(names):
-        qpath, epath = _path(name, "rotation_quaternion"), _path(name, "rotation_euler")
-        if any((qpath, i) in curves for i in range(4)):
-            bone_q[:, b] = np.stack([channel(qpath, i, 1.0 if i == 0 else 0.0) for i in range(4)], -1)
-        elif any((epath, i) in curves for i in range(3)):
-            mode = obj.pose.bones[name].rotation_mode
-            order = mode if mode in _EULER else frames_of.orders[b]
-            e = np.stack([channel(epath, i, 0.0) for i in range(3)], -1)
-            if maps[b] is not None and maps[b].order == order:
-                direct[b] = maps[b].to_joint(e) * frames_of.dof_mask[b]  # no decomposition: exact
-            bone_q[:, b] = euler_quats(e[:, None], [order])[:, 0]
-    bone_q = rotations.quat_normalize(bone_q)
-    joint = frames_of.to_joint(bone_q)
-    euler = continuous_euler(joint, frames_of.orders, frames_of.dof_mask)
-    for b, e in direct.items():
-        euler[:, b] = e
-    euler = np.degrees(euler)
-    loc = np.stack([channel(_path(ROOT, "location"), i, 0.0) for i in range(3)], -1)
-    translation = frames_of.root_translation(loc)
-    return Channels(list(names), euler, frames_of.dof_mask.copy(), list(frames_of.orders), translation)

@@ -26,25 +26,15 @@ import bpy
 import numpy as np
 
 from ... import compat
-from ...interp import rotations
 from ...interp.channels import Channels
 from ...interp.keyframes import KeySchedule
 from ...interp.methods import Interpolation
+from ...interp.tracks import EULER_MODES
+from .action import joint_clip, pose_curves, read_tracks, sample, set_keys
 from .armature import ROOT, joint_frames
 
 METHOD = "BLENDER_FCURVE"
 LABEL = "Blender F-curves"
-
-_ENUM = bpy.types.Keyframe.bl_rna.properties
-_EULER = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}
-
-
-def _path(bone: str, prop: str) -> str:
-    return f'pose.bones["{bpy.utils.escape_identifier(bone)}"].{prop}'
-
-
-def _enum_value(prop: str, identifier: str) -> int:
-    return _ENUM[prop].enum_items[identifier].value
 
 
 def keep_keys(action, key_frames, *, interpolation: str = "BEZIER", handle_type: str = "AUTO_CLAMPED") -> int:
@@ -56,29 +46,10 @@ def keep_keys(action, key_frames, *, interpolation: str = "BEZIER", handle_type:
     has no key at gets the curve's value there (``fcurve.evaluate``).
     """
     frames = np.asarray(key_frames, dtype=np.float64)
-    n = len(frames)
-    interp = np.full(n, _enum_value("interpolation", interpolation), dtype=np.int32)
-    handles = np.full(n, _enum_value("handle_left_type", handle_type), dtype=np.int32)
-    co = np.empty(2 * n, dtype=np.float32)
-    co[0::2] = frames
     curves = compat.fcurves(action)
     for fc in curves:
-        points = fc.keyframe_points
-        old = np.empty(2 * len(points), dtype=np.float32)
-        points.foreach_get("co", old)
-        t, v = old[0::2], old[1::2]
-        at = np.searchsorted(t, co[0::2])
-        hit = (at < len(t)) & (t[np.minimum(at, len(t) - 1)] == co[0::2])
-        co[1::2] = np.where(hit, v[np.minimum(at, len(t) - 1)], 0.0)
-        for i in np.flatnonzero(~hit):
-            co[2 * i + 1] = fc.evaluate(float(frames[i]))
-        points.clear()
-        points.add(n)
-        points.foreach_set("co", co)
-        points.foreach_set("interpolation", interp)
-        points.foreach_set("handle_left_type", handles)
-        points.foreach_set("handle_right_type", handles)
-        fc.update()
+        values = sample(fc, frames)
+        set_keys(fc, frames, values, interpolation=interpolation, handle_type=handle_type, update=True)
     return len(curves)
 
 
@@ -93,36 +64,15 @@ def evaluate_pose(obj, action, times) -> tuple[np.ndarray, np.ndarray | None]:
     order) and the root ``tx ty tz`` ``(F, 3)`` (``None`` without location curves).
     """
     times = np.asarray(times, dtype=np.float64)
-    frames_of = joint_frames(obj)
-    curves = {(fc.data_path, fc.array_index): fc for fc in compat.fcurves(action)}
-
-    def values(path, index, default):
-        fc = curves.get((path, index))
-        if fc is None:
-            return np.full(len(times), default)
-        return np.fromiter((fc.evaluate(t) for t in times), dtype=np.float64, count=len(times))
-
-    bone_q = np.zeros((len(times), len(frames_of.names), 4))
-    bone_q[..., 0] = 1.0
-    for b, name in enumerate(frames_of.names):
-        mode = obj.pose.bones[name].rotation_mode
-        if mode == "QUATERNION":
-            path = _path(name, "rotation_quaternion")
-            if any((path, i) in curves for i in range(4)):
-                bone_q[:, b] = np.stack([values(path, i, 1.0 if i == 0 else 0.0) for i in range(4)], -1)
-        elif mode in _EULER:
-            path = _path(name, "rotation_euler")
-            if any((path, i) in curves for i in range(3)):
-                e = np.stack([values(path, i, 0.0) for i in range(3)], -1)
-                bone_q[:, b] = rotations.euler_to_quat(e, mode)
-        else:
-            raise ValueError(f"{name}: rotation mode {mode} is not supported (quaternion or Euler)")
-    joint = frames_of.to_joint(rotations.quat_normalize(bone_q))
-    path = _path(ROOT, "location")
-    if not any((path, i) in curves for i in range(3)):
-        return joint, None
-    location = np.stack([values(path, i, 0.0) for i in range(3)], -1)
-    return joint, frames_of.root_translation(location)
+    for pb in obj.pose.bones:
+        if pb.rotation_mode != "QUATERNION" and pb.rotation_mode not in EULER_MODES:
+            raise ValueError(
+                f"{pb.name}: rotation mode {pb.rotation_mode} is not supported (quaternion or Euler)"
+            )
+    tracks = read_tracks(obj, pose_curves(action), times, evaluate=True)
+    clip = joint_clip(obj, tracks, continuous=False, n_frames=len(times))
+    located = any(t.bone == ROOT and t.location is not None for t in tracks)
+    return clip.truth, clip.channels.translation if located else None
 
 
 def fcurve_interpolation(
