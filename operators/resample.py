@@ -9,16 +9,18 @@ linked duplicate of the armature placed by :func:`comparison.arrange`.
 Two spaces:
 
 * **joint space** for armatures of our ASF importer: the pose-bone curves go
-  back to ASF joint-space channels (the stored axis frames), ``interp.methods``
-  runs on them exactly as ``cli.py interpolate`` runs on the files, and the
-  importer's :func:`write_action` keys the result; MPJPE via ``interp`` FK;
-* **bone space** for any other armature (BVH, FBX, hand-made): each pose
-  bone's rotation curves in its own mode (Euler methods: Euler in the bone's
-  order, unwrapped; quaternion methods: quaternions, written back in the
-  bone's mode) and its location curves with the method's Euclidean twin.
+  back to ASF joint-space channels (:func:`action.joint_clip`, the stored axis
+  frames), ``interp.methods`` runs on them exactly as ``cli.py interpolate``
+  runs on the files, and :func:`action.joint_result_tracks` turns the result
+  back into the source's curves; geodesic and MPJPE by
+  :func:`interp.metrics.dropped_errors`;
+* **bone space** for any other armature (BVH, FBX, hand-made):
+  :func:`interp.tracks.interpolate_tracks` on each pose bone's rotation
+  curves in its own mode and its location curves.
 
-Kept keys are the source key values bit for bit; all curves are read with one
-``foreach_get`` and written with ``foreach_set`` per F-curve.
+Kept keys are the source key values bit for bit.  The curves are read and
+written by :mod:`io_asf_amc.blender.action` (one ``foreach_get`` /
+``foreach_set`` per F-curve); this module only plans, runs, tags and arranges.
 """
 
 from __future__ import annotations
