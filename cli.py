@@ -1,6 +1,7 @@
 """mocap_interp command line.
 
     python cli.py interpolate ASF AMC --method bezier_slerp -N 40 -o out.amc [--mocapplayer]
+        [--force-3dof | --project-dofs]
     python cli.py evaluate ASF AMC [ASF AMC ...] --methods all -N 5 10 20 40 [--csv FILE]
         [--blender-baseline]
     python cli.py render --asf A.asf --amc M.amc -N 40 --methods bezier_slerp [slerp ...]
@@ -143,23 +144,59 @@ def add_interpolate(sub) -> None:
         default=None,
         help="make the last frame a key (default: yes, except with --mocapplayer)",
     )
-    p.add_argument(
+    layout = p.add_mutually_exclusive_group()
+    layout.add_argument(
         "--force-3dof",
         action="store_true",
-        help="write all of rx ry rz (implied by --mocapplayer): a quaternion result on a 2-dof bone "
-        "is otherwise projected to the nearest rotation its dofs can express",
+        help="write all of rx ry rz on every bone (:FORCE-ALL-JOINTS-BE-3DOF; implied by --mocapplayer). "
+        "This is the default for a quaternion method on a skeleton with 2-dof bones: their result "
+        "generally leaves the bone's two dofs, and only the 3-dof layout holds it exactly",
+    )
+    layout.add_argument(
+        "--project-dofs",
+        action="store_true",
+        help="write each bone's ASF dofs only (the plain layout) even for a quaternion method: a 2-dof "
+        "bone's result is projected to the nearest rotation its dofs can express (off by up to ~20° "
+        "at large N); Euler methods always stay on the dofs",
     )
     p.set_defaults(func=run_interpolate)
+
+
+def _leaves_dofs(skeleton, method: str) -> list[str]:
+    """The bones whose ``method`` result can leave their dofs: 2-dof bones, for a quaternion method.
+
+    (A 1-dof bone's quaternion result stays on its axis, an Euler method on every bone's dofs.)
+    """
+    from mocap_interp.interp.methods import get_method
+    from mocap_interp.io_asf_amc.skeleton import ROTATION_DOFS
+
+    if get_method(method).rotation != "quaternion":
+        return []
+    names = [n for n in skeleton.bone_names if n != "root"]
+    return [n for n in names if sum(d.lower() in ROTATION_DOFS for d in skeleton.dofs_of(n)) == 2]
 
 
 def run_interpolate(args) -> int:
     from mocap_interp.interp import keyframes, methods
     from mocap_interp.io_asf_amc.amc import write_amc
 
+    if args.mocapplayer and args.project_dofs:
+        raise SystemExit("interpolate: --project-dofs contradicts --mocapplayer (:FORCE-ALL-JOINTS-BE-3DOF)")
     skeleton, motion, channels = _load_clip(args.asf, args.amc)
     keep_last = (not args.mocapplayer) if args.keep_last is None else args.keep_last
     schedule = keyframes.uniform(channels.n_frames, args.n_skip, keep_last=keep_last)
     three = args.mocapplayer or args.force_3dof
+    if not three and not args.project_dofs:
+        leaving = _leaves_dofs(skeleton, args.method)
+        if leaving:
+            three = True
+            shown = ", ".join(leaving[:4]) + (", …" if len(leaving) > 4 else "")
+            print(
+                f"interpolate: {args.method} leaves the dofs of the 2-dof bones ({shown}): writing "
+                ":FORCE-ALL-JOINTS-BE-3DOF so that the AMC holds the computed rotations "
+                "(--project-dofs: plain layout, projected)",
+                file=sys.stderr,
+            )
     result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
     out = result.to_motion(skeleton, motion, force_3dof=three)
     write_amc(args.output, out, skeleton, force_3dof=three)

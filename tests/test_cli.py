@@ -8,6 +8,7 @@ import pytest
 from conftest import MOCAP, ROOT, need_shared
 
 from mocap_interp.interp import keyframes, methods
+from mocap_interp.interp import rotations as R
 from mocap_interp.interp.channels import Channels
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
@@ -29,26 +30,63 @@ def run_clip():
 
 
 @pytest.mark.parametrize(
-    "method, mocapplayer", [("bezier_slerp", True), ("cubic_quat", False), ("linear_euler", False)]
+    "method, options, three",
+    [
+        ("bezier_slerp", ["--mocapplayer"], True),
+        ("cubic_quat", [], True),  # a quaternion method on 2-dof bones: the 3-dof layout by default
+        ("cubic_quat", ["--project-dofs"], False),
+        ("linear_euler", [], False),  # Euler methods never leave the dofs
+        ("linear_euler", ["--force-3dof"], True),
+    ],
 )
-def test_interpolate_writes_the_library_result(tmp_path, run_clip, method, mocapplayer):
+def test_interpolate_writes_the_library_result(tmp_path, run_clip, method, options, three):
     asf, amc = run_clip
     out = tmp_path / "out.amc"
-    args = ["interpolate", asf, amc, "--method", method, "-N", 9, "-o", out]
-    run_cli(*args, *(["--mocapplayer"] if mocapplayer else []))
+    mocapplayer = "--mocapplayer" in options
+    r = run_cli("interpolate", asf, amc, "--method", method, "-N", 9, "-o", out, *options)
+    told = ":FORCE-ALL-JOINTS-BE-3DOF" in r.stderr
+    assert told == (three and not options)  # one line, only when the layout is chosen for the user
+    assert len(r.stderr.strip().splitlines()) == told
     skeleton = read_asf(asf)
     motion = read_amc(amc, skeleton)
     written = read_amc(out, skeleton)
-    assert written.force_3dof == mocapplayer
+    assert written.force_3dof == three
     assert np.array_equal(written.frame_numbers, motion.frame_numbers)
     channels = Channels.from_motion(skeleton, motion)
     schedule = keyframes.uniform(channels.n_frames, 9, keep_last=not mocapplayer)
-    expected = methods.interpolate(channels, schedule, method, full_3dof=mocapplayer)
+    expected = methods.interpolate(channels, schedule, method, full_3dof=three)
     got = Channels.from_motion(skeleton, written)
-    assert np.array_equal(got.euler, expected.euler)  # repr: exact round trip
+    assert np.array_equal(got.euler, expected.euler)  # exact round trip
     assert np.array_equal(got.translation, expected.translation)
     kept = ~schedule.dropped
     assert np.array_equal(got.euler[kept], channels.euler[kept])
+
+
+@pytest.mark.parametrize("options", [[], ["--project-dofs"]])
+def test_interpolate_quaternion_layout_holds_the_computed_rotations(tmp_path, run_clip, options):
+    """By default the AMC of a quaternion method is what the method computed; projected only on request."""
+    asf, amc = run_clip
+    out = tmp_path / "q.amc"
+    run_cli("interpolate", asf, amc, "--method", "slerp", "-N", 20, "-o", out, *options)
+    skeleton = read_asf(asf)
+    channels = Channels.from_motion(skeleton, read_amc(amc, skeleton))
+    schedule = keyframes.uniform(channels.n_frames, 20)
+    computed = methods.run(channels, schedule, "slerp").rotations
+    got = Channels.from_motion(skeleton, read_amc(out, skeleton)).quaternions()
+    two = channels.dof_mask.sum(axis=1) == 2
+    assert two.any()
+    err = np.degrees(R.quat_angle(got, computed))
+    if options:
+        assert err[:, ~two].max() < 1e-6 and err[:, two].max() > 0.5  # the 2-dof bones projected
+    else:
+        assert err.max() < 1e-6
+
+
+def test_interpolate_layout_options_conflict(tmp_path, run_clip):
+    asf, amc = run_clip
+    base = ["interpolate", asf, amc, "-m", "slerp", "-o", tmp_path / "x.amc", "--project-dofs"]
+    assert run_cli(*base, "--force-3dof", check=False).returncode != 0
+    assert run_cli(*base, "--mocapplayer", check=False).returncode != 0
 
 
 def test_evaluate_prints_a_table(tmp_path, run_clip):
