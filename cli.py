@@ -136,7 +136,9 @@ def add_interpolate(sub) -> None:
     p.add_argument(
         "--mocapplayer",
         action="store_true",
-        help="mocapPlayer-compatible: tail after the last key copied, :FORCE-ALL-JOINTS-BE-3DOF output",
+        help="mocapPlayer-compatible: tail after the last key copied, :FORCE-ALL-JOINTS-BE-3DOF output, "
+        "values with 6 significant digits like mocapPlayer's %%g (keys still exact copies of the input; "
+        "if they need more digits, every value is written exactly)",
     )
     p.add_argument(
         "--keep-last",
@@ -178,7 +180,7 @@ def _leaves_dofs(skeleton, method: str) -> list[str]:
 
 def run_interpolate(args) -> int:
     from mocap_interp.interp import keyframes, methods
-    from mocap_interp.io_asf_amc.amc import write_amc
+    from mocap_interp.io_asf_amc.amc import fits_digits, write_amc
 
     if args.mocapplayer and args.project_dofs:
         raise SystemExit("interpolate: --project-dofs contradicts --mocapplayer (:FORCE-ALL-JOINTS-BE-3DOF)")
@@ -199,7 +201,12 @@ def run_interpolate(args) -> int:
             )
     result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
     out = result.to_motion(skeleton, motion, force_3dof=three)
-    write_amc(args.output, out, skeleton, force_3dof=three)
+    precision = None  # exact: every value reads back bit for bit
+    if args.mocapplayer:  # mocapPlayer writes %g: 6 digits, as long as the keys stay exact copies
+        kept = ~schedule.dropped
+        if all(fits_digits(v[kept]).all() for v in out.channels.values()):
+            precision = 6
+    write_amc(args.output, out, skeleton, force_3dof=three, precision=precision)
     return 0
 
 

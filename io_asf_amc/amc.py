@@ -504,13 +504,15 @@ def format_amc(
 
     Each bone of ``motion`` is written with its ASF dofs (with
     ``force_3dof``: then the missing rx, ry, rz, as mocapPlayer does), values
-    taken by dof name (absent ones are 0).  ``precision=None`` writes the
-    shortest text that reads back bit for bit (``repr``); an int writes that
+    taken by dof name (absent ones are 0).  ``precision=None`` writes text
+    that reads back bit for bit: the shortest (``repr``) text for whole
+    numbers and values of up to 6 significant digits (every value of a CMU
+    file), ``%.17g`` for the others (computed values: ~1.4x faster than
+    ``repr``'s shortest search, at most a digit longer); an int writes that
     many significant digits (``%.6g`` like mocapPlayer).
     """
     columns = _columns(skeleton, force_3dof)
-    number = "%r" if precision is None else f"%.{int(precision)}g"
-    blocks, template = [np.asarray(motion.frame_numbers, dtype=np.float64)[:, None]], ["%d\n"]
+    blocks, heads = [np.asarray(motion.frame_numbers, dtype=np.float64)[:, None]], []
     for name in motion.channels:
         if name not in columns:
             raise ValueError(f"bone {name!r} of the motion is not in the skeleton")
@@ -518,7 +520,7 @@ def format_amc(
         if not dofs:
             continue
         blocks.append(np.column_stack([motion.channel(name, d) for d in dofs]))
-        template.append(name + f" {number}" * len(dofs) + "\n")
+        heads.append((name, len(dofs)))
     lines = [h if h.startswith("#") else "# " + h for h in motion.header]
     if motion.fully_specified:
         lines.append(":FULLY-SPECIFIED")
@@ -526,8 +528,47 @@ def format_amc(
         lines.append(":FORCE-ALL-JOINTS-BE-3DOF")
     lines.append(":RADIANS" if motion.angle_unit == "rad" else ":DEGREES")
     table = np.column_stack(blocks)
-    body = ("".join(template) * len(table)) % tuple(table.ravel().tolist())
+
+    def template(codes) -> str:  # one frame: the frame number, then a line per bone
+        parts, it = ["%d\n"], iter(codes)
+        for name, n in heads:
+            parts.append(name + "".join(" " + next(it) for _ in range(n)) + "\n")
+        return "".join(parts)
+
+    if precision is not None:
+        frame = template([f"%.{int(precision)}g"] * (table.shape[1] - 1))
+        body = (frame * len(table)) % tuple(table.ravel().tolist())
+    else:
+        values = table[:, 1:]
+        whole = (np.abs(values) < 1e16) & (values == np.rint(values))  # "%.1f": 1.0, 0.0, -0.0 as repr
+        short = fits_digits(values, 6) & ~whole  # "%.6g": the repr text of these too
+        codes = np.where(whole, "%.1f", np.where(short, "%.6g", "%.17g"))
+        packed = np.packbits(np.concatenate((whole, short), axis=1), axis=1)
+        frames: dict[bytes, str] = {}  # one template per pattern of value kinds (few: keys, dropped)
+        for row, key in enumerate(map(bytes, packed)):
+            if key not in frames:
+                frames[key] = template(codes[row].tolist())
+        body = "".join([frames[k] for k in map(bytes, packed)]) % tuple(table.ravel().tolist())
     return "\n".join(lines) + "\n" + body
+
+
+def fits_digits(values, digits: int = 6) -> np.ndarray:
+    """Which values ``%.{digits}g`` writes as text that reads back exactly (bool, same shape); digits <= 15.
+
+    True when the value is the correctly rounded double of a decimal with at
+    most ``digits`` significant digits (then that decimal is its ``%g`` text):
+    ``rint(x / 10^k) / 10^-k`` with an exact power of ten rounds like ``float()``.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ax = np.abs(x)
+        e = np.floor(np.log10(np.where(ax > 0, ax, 1.0))).astype(np.int64) - (digits - 1)  # x ~ m·10^e
+        ok = (np.abs(e) <= 22) & np.isfinite(x)
+        e = np.where(ok, e, 0)
+        p = _POW10[np.abs(e)]
+        m = np.rint(np.where(e >= 0, x / p, x * p))
+        back = np.where(e >= 0, m * p, m / p)
+        return (ax == 0) | (ok & (np.abs(m) < 10.0**digits) & (back == x))
 
 
 def write_amc(

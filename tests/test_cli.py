@@ -33,6 +33,7 @@ def run_clip():
     "method, options, three",
     [
         ("bezier_slerp", ["--mocapplayer"], True),
+        ("linear_euler", ["--mocapplayer"], True),
         ("cubic_quat", [], True),  # a quaternion method on 2-dof bones: the 3-dof layout by default
         ("cubic_quat", ["--project-dofs"], False),
         ("linear_euler", [], False),  # Euler methods never leave the dofs
@@ -56,10 +57,15 @@ def test_interpolate_writes_the_library_result(tmp_path, run_clip, method, optio
     schedule = keyframes.uniform(channels.n_frames, 9, keep_last=not mocapplayer)
     expected = methods.interpolate(channels, schedule, method, full_3dof=three)
     got = Channels.from_motion(skeleton, written)
-    assert np.array_equal(got.euler, expected.euler)  # exact round trip
-    assert np.array_equal(got.translation, expected.translation)
-    kept = ~schedule.dropped
+    if mocapplayer:  # mocapPlayer's %g: 6 significant digits
+        np.testing.assert_allclose(got.euler, expected.euler, rtol=5e-6, atol=1e-12)
+        np.testing.assert_allclose(got.translation, expected.translation, rtol=5e-6, atol=1e-12)
+    else:
+        assert np.array_equal(got.euler, expected.euler)  # exact round trip
+        assert np.array_equal(got.translation, expected.translation)
+    kept = ~schedule.dropped  # keys (and the copied tail): exact copies of the input either way
     assert np.array_equal(got.euler[kept], channels.euler[kept])
+    assert np.array_equal(got.translation[kept], channels.translation[kept])
 
 
 @pytest.mark.parametrize("options", [[], ["--project-dofs"]])
