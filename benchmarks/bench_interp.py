@@ -1,28 +1,47 @@
 """Interpolation speed on 135_06 (3261 frames × 31 bones), N = 40.
 
-    python benchmarks/bench_interp.py [--repeat 7] [--process-repeat 3]
+    python benchmarks/bench_interp.py [--repeat 7] [--process-repeat 7] [-N 40]
 
-Per method: the interpolation step alone (Channels -> Channels, AMC-ready
-Euler, median of runs) in both modes, and the wall time of the whole
-``python cli.py interpolate`` process (start, parse, interpolate, write).
+Per method:
+
+* the interpolation step alone (Channels -> Channels, AMC-ready Euler,
+  median of ``--repeat`` runs) in both modes, and the rotations only;
+* the whole ``python cli.py interpolate`` process (python start, imports,
+  parse, interpolate, write), default options and ``--mocapplayer``: median
+  wall time of ``--process-repeat`` runs, and its CPU time (user + sys, less
+  sensitive to a loaded machine);
+* the split of one ``cli.py interpolate`` run: python start, imports (cli.py,
+  the package, numpy, the argument parser), read (ASF + AMC + channels),
+  interp (the library call), write (AMC text), the rest.
+
+Processes run with the environment as it is (``PYTHONDONTWRITEBYTECODE=1``
+means every module is compiled from source at every start) and, for the
+``cached`` column, with bytecode written to and read from a temporary
+``PYTHONPYCACHEPREFIX`` (a user's usual setting).
 Targets: ≤ 20 ms (linear), ≤ 60 ms (Bezier and other cubic) per method;
 whole process ≤ 0.3 s.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
-import statistics
-import subprocess
 import sys
-import tempfile
 import time
-from pathlib import Path
+
+_T0 = time.perf_counter()  # the split child times its imports from here
+
+import argparse  # noqa: E402
+import importlib.util  # noqa: E402
+import os  # noqa: E402
+import resource  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
 ASF, AMC = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"
+PHASES = ("start", "imports", "read", "interp", "write", "rest")
 
 
 def _load_source_package():
@@ -45,10 +64,59 @@ def median_ms(fn, repeat: int) -> float:
     return 1e3 * statistics.median(times)
 
 
+def _split_child(argv: list[str]) -> int:
+    """``cli.py interpolate argv`` in this process, its phases timed (printed as ``phase=seconds``)."""
+    spent = dict.fromkeys(PHASES[1:], 0.0)
+
+    def timed(fn, phase):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[phase] += time.perf_counter() - t0
+
+        return wrapper
+
+    spec = importlib.util.spec_from_file_location("mocap_interp_cli", ROOT / "cli.py")
+    cli = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cli)  # loads the package, as `python cli.py` does
+    args = cli.build_parser().parse_args(argv)  # imports interp.methods (the method choices)
+    from mocap_interp.interp import methods
+    from mocap_interp.io_asf_amc import amc
+
+    spent["imports"] = time.perf_counter() - _T0
+    cli._load_clip = timed(cli._load_clip, "read")
+    methods.interpolate = timed(methods.interpolate, "interp")
+    amc.write_amc = timed(amc.write_amc, "write")
+    t0 = time.perf_counter()
+    args.func(args)
+    spent["rest"] = time.perf_counter() - t0 - spent["read"] - spent["interp"] - spent["write"]
+    print(" ".join(f"{k}={v:.6f}" for k, v in spent.items()))
+    return 0
+
+
+def _cli_args(method: str, n: int, out: str, extra=()) -> list[str]:
+    return ["interpolate", str(ASF), str(AMC), "--method", method, "-N", str(n), "-o", out, *extra]
+
+
+def run_process(cmd, env=None) -> tuple[float, float, str]:
+    """Wall and CPU (user + sys) seconds of one child process, and its stdout."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, r.stdout
+
+
 def main() -> int:
+    if len(sys.argv) > 1 and sys.argv[1] == "--split-child":
+        return _split_child(sys.argv[2:])
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=7)
-    p.add_argument("--process-repeat", type=int, default=3)
+    p.add_argument("--process-repeat", type=int, default=7, help="runs per process median (>= 5)")
     p.add_argument("-N", type=int, default=40)
     args = p.parse_args()
     _load_source_package()
@@ -62,29 +130,59 @@ def main() -> int:
     channels = Channels.from_motion(skeleton, motion)
     default = keyframes.uniform(channels.n_frames, args.N)
     player = keyframes.uniform(channels.n_frames, args.N, keep_last=False)
-    print(f"135_06: {channels.n_frames} frames x {channels.n_bones} bones, N = {args.N}")
-    print("| method | interpolate ms | mocapPlayer mode ms | rotations only ms | whole process s |")
-    print("|---|---:|---:|---:|---:|")
+    env = os.environ.copy()
+    print(f"135_06: {channels.n_frames} frames x {channels.n_bones} bones, N = {args.N}; ", end="")
+    print(
+        f"PYTHONDONTWRITEBYTECODE={env.get('PYTHONDONTWRITEBYTECODE', '')!r}, load {os.getloadavg()[0]:.1f}"
+    )
+    rows, splits = [], []
     with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "out.amc")
+        cached = dict(env, PYTHONPYCACHEPREFIX=str(Path(tmp) / "pycache"))
+        cached.pop("PYTHONDONTWRITEBYTECODE", None)
         for mid in methods.METHODS:
+            name = mid.lower()
             t_default = median_ms(lambda: methods.interpolate(channels, default, mid), args.repeat)  # noqa: B023
             t_player = median_ms(
                 lambda: methods.interpolate(channels, player, mid, full_3dof=True),  # noqa: B023
                 args.repeat,
             )
             t_rot = median_ms(lambda: methods.interpolate_rotations(channels, default, mid), args.repeat)  # noqa: B023
-            cmd = [sys.executable, str(ROOT / "cli.py"), "interpolate", str(ASF), str(AMC)]
-            out = str(Path(tmp) / "out.amc")
-            cmd += ["--method", mid.lower(), "-N", str(args.N), "-o", out, "--mocapplayer"]
-            walls = []
-            for _ in range(args.process_repeat):
-                t0 = time.perf_counter()
-                subprocess.run(cmd, check=True)
-                walls.append(time.perf_counter() - t0)
-            print(
-                f"| {mid.lower()} | {t_default:.1f} | {t_player:.1f} | {t_rot:.1f} "
-                f"| {statistics.median(walls):.3f} |"
-            )
+            cli = [sys.executable, str(ROOT / "cli.py")]
+            runs = {"default": [], "mocapplayer": [], "cached": []}
+            run_process(cli + _cli_args(name, args.N, out), cached)  # fill the bytecode cache
+            for _ in range(args.process_repeat):  # interleaved: the same load for each variant
+                runs["default"].append(run_process(cli + _cli_args(name, args.N, out)))
+                runs["mocapplayer"].append(run_process(cli + _cli_args(name, args.N, out, ["--mocapplayer"])))
+                runs["cached"].append(run_process(cli + _cli_args(name, args.N, out), cached))
+            med = {
+                k: (statistics.median(r[0] for r in v), statistics.median(r[1] for r in v))
+                for k, v in runs.items()
+            }
+            rows.append((name, t_default, t_player, t_rot, med))
+            child = [
+                sys.executable,
+                str(Path(__file__).resolve()),
+                "--split-child",
+                *_cli_args(name, args.N, out),
+            ]
+            wall, _cpu, text = run_process(child)
+            phases = {k: float(v) for k, v in (item.split("=") for item in text.split())}
+            phases["start"] = wall - sum(phases.values())  # python start and exit, outside the child's clock
+            splits.append((name, wall, phases))
+    print()
+    head = "| method | interpolate ms | mocapPlayer mode ms | rotations only ms | process s (CPU s) "
+    print(head + "| --mocapplayer s (CPU s) | cached bytecode s (CPU s) |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, t_default, t_player, t_rot, med in rows:
+        cells = " | ".join(f"{med[k][0]:.3f} ({med[k][1]:.3f})" for k in ("default", "mocapplayer", "cached"))
+        print(f"| {name} | {t_default:.1f} | {t_player:.1f} | {t_rot:.1f} | {cells} |")
+    print()
+    print("One `cli.py interpolate` run (default options), seconds:")
+    print("| method | " + " | ".join(PHASES) + " | total |")
+    print("|---|" + "---:|" * (len(PHASES) + 1))
+    for name, wall, phases in splits:
+        print(f"| {name} | " + " | ".join(f"{phases[k]:.3f}" for k in PHASES) + f" | {wall:.3f} |")
     return 0
 
 

@@ -1,5 +1,7 @@
 """Properties of the interpolators on synthetic motion; Euler continuity on CMU clips."""
 
+import functools
+
 import numpy as np
 import pytest
 from conftest import MOCAP, need_shared
@@ -189,14 +191,16 @@ SLACK = 30.0  # degrees beyond the capture's own largest frame-to-frame jump of 
 LOCK = np.sin(np.radians(5.0))  # |cos β| below this: within 5° of gimbal lock
 
 
+@functools.cache
+def _cmu_channels(name: str) -> Channels:
+    asf = {"131_04-dance": "131-dance.asf", "135_06-martialArts": "135-martialArts.asf"}[name]
+    skeleton = read_asf(need_shared(MOCAP / asf))
+    return Channels.from_motion(skeleton, read_amc(need_shared(MOCAP / f"{name}.amc"), skeleton))
+
+
 @pytest.fixture(scope="module", params=["131_04-dance", "135_06-martialArts"])
 def clip_channels(request):
-    asf = need_shared(
-        MOCAP / {"131_04-dance": "131-dance.asf", "135_06-martialArts": "135-martialArts.asf"}[request.param]
-    )
-    skeleton = read_asf(asf)
-    channels = Channels.from_motion(skeleton, read_amc(need_shared(MOCAP / f"{request.param}.amc"), skeleton))
-    return request.param, channels
+    return request.param, _cmu_channels(request.param)
 
 
 def euler_jump_violations(ch: Channels, s, out: Channels, *, full_3dof: bool) -> list[str]:
@@ -248,10 +252,8 @@ def test_quaternion_results_are_euler_continuous(clip_channels, method, n, full_
     assert err.max() < 1e-8
 
 
-def test_gimbal_lock_example_131_04(clip_channels):
+def test_gimbal_lock_example_131_04():
     """SLERP N = 20, 131_04 root at AMC frame 499 near (-10, 88, -17), not (-202, 92, -209)."""
-    name, ch = clip_channels
-    if name != "131_04-dance":
-        pytest.skip("131_04 only")
+    ch = _cmu_channels("131_04-dance")
     out = methods.interpolate(ch, keyframes.uniform(ch.n_frames, 20), "slerp")
     assert np.abs(out.euler[498, 0] - ch.euler[498, 0]).max() < 30.0
