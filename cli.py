@@ -364,6 +364,10 @@ def add_render(sub) -> None:
     p.add_argument("--engine", default="workbench", type=str.lower, choices=["workbench", "eevee", "cycles"])
     p.add_argument("--no-ground", dest="ground", action="store_false", help="no ground plane and grid")
     p.add_argument("--no-shadows", dest="shadows", action="store_false")
+    p.add_argument(
+        "--aa", default="fxaa", type=str.lower, choices=["off", "fxaa", "5", "8", "11", "16", "32"],
+        help="Workbench anti-aliasing (off: ~3x faster on a CPU)",
+    )  # fmt: skip
     p.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(func=run_render)
 

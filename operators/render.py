@@ -485,6 +485,7 @@ def run_cli(args) -> int:
             video=args.out, png_dir=args.png, frames=parse_frames(args.frames),
             resolution=parse_resolution(args.resolution), every=args.every or None,
             engine=args.engine, ground=args.ground, shadows=args.shadows, progress=args.progress,
+            aa=getattr(args, "aa", "fxaa").upper(),
         )  # fmt: skip
     except RenderError as exc:
         print(f"render: error: {exc}", file=sys.stderr)
