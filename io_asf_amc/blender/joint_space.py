@@ -211,9 +211,11 @@ def continuous_euler(quats, orders, dof_mask=None, *, start=None) -> np.ndarray:
     for (order, m), idx in _groups(orders, mask).items():
         if all(m):  # the other solution: (α + π, π − β, γ + π) in application order
             i, j, k = ("XYZ".index(c) for c in order)
-            b[:, idx, i] += np.pi
-            b[:, idx, j] = np.pi - b[:, idx, j]
-            b[:, idx, k] += np.pi
+            alt = a[:, idx]
+            alt[..., i] += np.pi
+            alt[..., j] = np.pi - alt[..., j]
+            alt[..., k] += np.pi
+            b[:, idx] = alt
     prev0 = np.zeros((n_bones, 3)) if start is None else np.asarray(start, dtype=np.float64)
 
     def dist(x, y):
