@@ -421,3 +421,29 @@ def test_rebuilding_the_set_up_leaves_nothing_behind(blender):
     helpers = {o.name for o in bpy.data.collections[ext.sub("operators.figures").COLLECTION].objects}
     expected = {"Capture.proxy", "Method.proxy", "Comparison camera", "Ground", "Key mark 1", "Title"}
     assert helpers >= expected
+
+
+def test_operator_renders_the_resample_set_up(blender, tmp_path):
+    """Import → Resample & Interpolate (side by side, two methods) → Render Comparison Video."""
+    bpy, ext = blender
+    asf, amc = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
+    assert bpy.ops.import_anim.asf(filepath=str(asf), files=[{"name": asf.name}, {"name": amc.name}],
+                                   directory=str(SAMPLES)) == {"FINISHED"}  # fmt: skip
+    source = bpy.context.view_layer.objects.active
+    for method in ("SLERP", "BEZIER_SLERP"):
+        bpy.context.view_layer.objects.active = source
+        assert bpy.ops.anim.mocap_resample(n_skip=20, method=method, compare="SIDE_BY_SIDE") == {"FINISHED"}
+    cmp = ext.sub("operators.comparison")
+    figs, layout = cmp.figures_from_scene(bpy.context.scene)
+    assert layout == "SIDE" and [f.method for f in figs] == [None, "SLERP", "BEZIER_SLERP"]
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 100, 115
+    out = tmp_path / "resampled.mp4"
+    assert bpy.ops.anim.mocap_render_comparison(
+        filepath=str(out), every=4, resolution_x=160, resolution_y=90, png=True
+    ) == {"FINISHED"}  # fmt: skip
+    info = mp4_video_track(out)
+    assert info["codec"] == "avc1" and info["samples"] == 4
+    assert sorted(p.name for p in (tmp_path / "resampled").iterdir()) == [
+        f"frame_{f:04d}.png" for f in (100, 104, 108, 112)
+    ]
