@@ -24,7 +24,7 @@ from . import camera as camera_mod
 from . import figures as fig
 
 LAYOUTS = ("SUPERIMPOSED", "SIDE")
-MAX_SIDE = 5
+MAX_SIDE = 6  # the capture, the four classic methods and one more
 SPACING = 1.5  # × skeleton width, between neighbours of a side-by-side row
 TAG = "mocap_comparison"
 KEYS_TAG = "mocap_keys"

@@ -218,8 +218,8 @@ def test_arrange_side_by_side_and_superimposed(blender):
     figs = cmp.arrange(figs, "superimposed")
     assert tuple(figs[1].armature.delta_location) == (0, 0, 0)
     assert figs[0].alpha == 1.0 and 0 < figs[1].alpha < 1
-    with pytest.raises(ValueError, match="at most 5"):
-        cmp.arrange(figs * 3, "side")
+    with pytest.raises(ValueError, match="at most 6"):
+        cmp.arrange(figs * 4, "side")
     with pytest.raises(ValueError, match="unknown layout"):
         cmp.arrange(figs, "diagonal")
 
