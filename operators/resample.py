@@ -272,6 +272,14 @@ def _copy(context, p: Plan):
     return copy
 
 
+def _kept_keys(obj, act) -> frozenset:
+    """The kept-key frames of an earlier copy: its action's ``mocap_keys`` tag (else the figure's)."""
+    keys = act.get("mocap_keys") if act is not None else None
+    if keys is None:
+        keys = obj.get("mocap_keys", ())
+    return frozenset(int(k) for k in keys)
+
+
 def _arrange(context, p: Plan, copy) -> None:
     """Place the source and its copies (superimposed or side by side) and colour the copy's bones."""
     comparison, figures = _layout_module()
@@ -285,7 +293,8 @@ def _arrange(context, p: Plan, copy) -> None:
             method = act.get("mocap_method") if act is not None else None
             n = act.get("mocap_n_skip") if act is not None else None
             label = comparison.method_label(method, n) if method else o.name
-            figs.append(figures.Figure(o, label, method, keys if o == copy else frozenset()))
+            kept = keys if o == copy else _kept_keys(o, act)  # re-arranging must not erase earlier marks
+            figs.append(figures.Figure(o, label, method, kept))
         comparison.arrange(figs, layout)
         rgb = palette.color(p.method.id)  # sRGB, as bone colours take it
     else:

@@ -374,6 +374,26 @@ def test_comparison_copies(blender, compare):
     assert len([o for o in bpy.data.objects if o.get("mocap_source_object") == obj.name]) == 2
 
 
+@pytest.mark.parametrize("compare", ["SIDE_BY_SIDE", "SUPERIMPOSED"])
+def test_rerun_keeps_the_key_marks_of_earlier_copies(blender, compare):
+    """Each run re-arranges every copy: the earlier ones keep their kept-key marks."""
+    bpy, ext = blender
+    cmp = ext.sub("operators.comparison")
+    obj = import_clip(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc")
+    runs = {"SLERP": 10, "BEZIER_SLERP": 15}
+    for method, n_skip in runs.items():
+        bpy.context.view_layer.objects.active = obj
+        assert resample(bpy, n_skip=n_skip, method=method, compare=compare) == {"FINISHED"}
+    figs, _ = cmp.figures_from_scene(bpy.context.scene)
+    assert [f.method for f in figs] == [None, *runs]
+    assert figs[0].keys == frozenset()  # the capture: every frame is a key, none marked
+    for f in figs[1:]:
+        expected = frozenset(int(k) for k in f.armature.animation_data.action["mocap_keys"])
+        n_skip = runs[f.method]
+        assert len(expected) > 2 and sorted(expected)[1] - sorted(expected)[0] == n_skip + 1
+        assert f.keys == expected, f.method
+
+
 # --- bad cases: a clear error, nothing changed --------------------------------------------
 
 
