@@ -9,8 +9,10 @@ never leaves a half-written file under the final name; the scene's own
 settings are restored afterwards.  Progress goes to ``wm.progress_*`` when a
 window exists and to a console bar otherwise.
 
-:func:`render_files` is the ``cli.py render`` job: import an ASF/AMC, make
-one interpolated copy per method, arrange, build, render.  Operator:
+:func:`render_files` is the ``cli.py render`` job: import an ASF/AMC, one
+Resample & Interpolate run per method (:func:`resample.plan` +
+:func:`resample.run`, so the scene is the panel's: same actions, tags,
+copies, colours), :func:`comparison.build_scene`, render.  Operator:
 ``anim.mocap_render_comparison`` (:func:`draw_button` for a panel).
 """
 
@@ -25,7 +27,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import bpy
-import numpy as np
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from .. import compat
@@ -332,43 +333,6 @@ def parse_resolution(text: str) -> tuple[int, int]:
     return w, h
 
 
-def interpolated_copy(source, channels, schedule, method_id: str, *, frame_start: int = 1, frames=None):
-    """A linked duplicate of armature ``source`` with ``channels`` refilled by ``method_id``.
-
-    The action ``"<source action>.<method>.N<n>"`` is keyed (``foreach_set``,
-    through the importer's writer) only on the clip indices ``frames`` (a
-    range; default all) so that a short render does not pay for the whole
-    clip.  Stands in for the Resample & Interpolate operator (issue 6).
-    """
-    from ..interp import methods
-    from ..io_asf_amc.blender.action import write_action
-
-    method = methods.get_method(method_id)
-    n_skip = int(schedule.segment_lengths.max() - 1) if schedule.n_keys > 1 else 0
-    src_action = source.animation_data.action if source.animation_data else None
-    base = src_action.name if src_action else source.name
-    name = f"{base}.{method.id.lower()}.N{n_skip}"
-    copy = bpy.data.objects.get(name)
-    if copy is None:
-        copy = source.copy()
-        copy.name = name
-        for coll in source.users_collection:
-            coll.objects.link(copy)
-    result = methods.run(channels, schedule, method.id)
-    idx = np.arange(channels.n_frames) if frames is None else np.asarray(frames)
-    out = channels.copy()
-    out.euler, out.translation = channels.euler[idx], result.translation[idx]
-    quats = None
-    if method.rotation == "euler":
-        out.euler = result.channels().euler[idx]
-    else:
-        quats = result.rotations[idx]
-    action = bpy.data.actions.get(name) or bpy.data.actions.new(name)
-    action["mocap_method"], action["mocap_n_skip"] = method.id, n_skip
-    write_action(copy, action, out, quaternions=quats, frames=frame_start + idx)
-    return copy
-
-
 def _check_methods(methods, layout):
     """Method ids (upper case) and layout id, or a :class:`RenderError`."""
     from ..interp import methods as registry
@@ -393,49 +357,60 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
                 labels=True):  # fmt: skip
     """Import ``asf`` + ``amc`` and build the comparison set-up; returns ``(comparison, every, timings)``.
 
-    Scene frame = AMC frame (from 1); one interpolated copy per method
-    (N = ``n_skip``); ``frames`` is ``(first, last)`` (default: the whole clip).
+    Scene frame = AMC frame (from 1).  One Resample & Interpolate run per
+    method (N = ``n_skip``, the action's whole range, compare superimposed or
+    side by side), through the operator's own :func:`resample.plan` and
+    :func:`resample.run`: the scene has exactly the actions, tags, copies and
+    colours a user gets from the panel, and :func:`comparison.figures_from_scene`
+    finds the figures as the render operator does.  ``frames`` is the
+    rendered ``(first, last)`` (default: the whole clip).
     """
-    from ..interp import keyframes
-    from ..interp.channels import Channels
-    from ..io_asf_amc.amc import read_amc
-    from ..io_asf_amc.asf import read_asf
     from ..io_asf_amc.blender import import_asf_amc
+    from . import resample
 
     methods, layout = _check_methods(methods, layout)
-    scene = bpy.context.scene
+    context = bpy.context
+    scene = context.scene
     timings = {}
     t0 = time.perf_counter()
     messages = []
     result = import_asf_amc.load(
-        bpy.context, str(asf), files=[str(asf), str(amc)], frame_start=1,
+        context, str(asf), files=[str(asf), str(amc)], frame_start=1,
         update_scene_fps=True, update_scene_duration=True,
         report=lambda kind, msg: messages.append((kind, msg)),
     )  # fmt: skip
     if result != {"FINISHED"}:
         raise RenderError("; ".join(m for k, m in messages if "ERROR" in k) or f"could not import {amc}")
-    source = bpy.context.view_layer.objects.active
+    source = context.view_layer.objects.active
     timings["import"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
-    skeleton = read_asf(str(asf))
-    channels = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
-    n = channels.n_frames
-    first, last = frames if frames else (1, n)
-    if first < 1 or last > n:
-        raise RenderError(f"frame range {first}-{last} is outside the clip (frames 1-{n})")
-    schedule = keyframes.uniform(n, int(n_skip), keep_last=keep_last)
-    idx = np.arange(first - 1, last)
-    figures = [fig.Figure(source, "Input")]
-    keys = frozenset(int(k) + 1 for k in schedule.keys if first <= k + 1 <= last)
+    compare = "SIDE_BY_SIDE" if layout == "SIDE" else "SUPERIMPOSED"
+    first = last = None
     for m in methods:
-        copy = interpolated_copy(source, channels, schedule, m, frame_start=1, frames=idx)
-        figures.append(fig.Figure(copy, cmp.method_label(m, int(n_skip)), m, keys))
+        context.view_layer.objects.active = source  # a run starts from the capture, as in the panel
+        try:
+            p = resample.plan(
+                context, n_skip=int(n_skip), method_id=m, keep_last=keep_last, frame_range="ACTION",
+                compare=compare,
+            )  # fmt: skip
+        except resample.ResampleError as exc:
+            raise RenderError(str(exc)) from None
+        if first is None:
+            lo, hi = int(p.frames[0]), int(p.frames[-1])
+            first, last = frames if frames else (lo, hi)
+            if first < lo or last > hi:
+                raise RenderError(f"frame range {first}-{last} is outside the clip (frames {lo}-{hi})")
+        resample.run(context, p)
+    context.view_layer.objects.active = source
+    found, _ = cmp.figures_from_scene(scene)
+    figures = [
+        f for f in found if f.armature == source or f.armature.get(resample.SOURCE_OBJECT_TAG) == source.name
+    ]
     timings["interpolate"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
     every = every or default_every(scene)
-    figures = cmp.arrange(figures, layout)
     scene.frame_start, scene.frame_end = first, last
     scene.render.resolution_x, scene.render.resolution_y = resolution
     title = f"{Path(amc).stem}   N = {n_skip}"

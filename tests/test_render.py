@@ -332,6 +332,67 @@ def test_render_embedded_sample(blender, layout, tmp_path):
     )
 
 
+def _co(fcurve) -> np.ndarray:
+    co = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
+    fcurve.keyframe_points.foreach_get("co", co)
+    return co
+
+
+def _figure_state(bpy, ext):
+    """What a comparison set-up is made of, per armature: action, tags, copy, place, colours, keys."""
+    out = {}
+    for obj in sorted((o for o in bpy.context.scene.objects if o.type == "ARMATURE"), key=lambda o: o.name):
+        action = obj.animation_data.action
+        tags = {k: (v.to_dict() if hasattr(v, "to_dict") else v.to_list() if hasattr(v, "to_list") else v)
+                for k, v in action.items() if k.startswith("mocap_")}  # fmt: skip
+        pb = obj.pose.bones[-1]
+        curves = ext.compat.fcurves(action)
+        out[obj.name] = dict(
+            action=action.name, tags=tags, keys=sorted(obj.get("mocap_keys", [])),
+            source_object=obj.get("mocap_source_object"), data=obj.data.name,
+            figure=obj["mocap_comparison"].to_dict(), delta=tuple(round(v, 6) for v in obj.delta_location),
+            color=tuple(round(v, 6) for v in obj.color), in_front=obj.show_in_front,
+            bone_color=(pb.color.palette, tuple(round(v, 6) for v in pb.color.custom.normal)),
+            curves=sorted((c.data_path, c.array_index, _co(c).tobytes()) for c in curves),
+        )  # fmt: skip
+    return out
+
+
+@pytest.mark.parametrize("layout", ["superimposed", "side"])
+def test_setup_files_is_the_panel_set_up(blender, layout):
+    """``cli.py render``'s set-up is what Import + Resample & Interpolate (panel) make, for the render."""
+    bpy, ext = blender
+    render, cmp = ext.sub("operators.render"), ext.sub("operators.comparison")
+    asf, amc = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
+    methods = ["SLERP", "BEZIER_SLERP"]
+    comparison, _, _ = render.setup_files(
+        asf, amc, n_skip=20, methods=[m.lower() for m in methods], layout=layout, frames=(101, 140),
+        resolution=(160, 90), ground=False,
+    )  # fmt: skip
+    cli = _figure_state(bpy, ext)
+    cli_figures = [(f.armature.name, f.label, f.method, f.keys) for f in comparison.figures]
+    source = comparison.figures[0].armature.animation_data.action.name
+    assert [f.method for f in comparison.figures] == [None, *methods]
+    assert [f.armature.name for f in comparison.figures[1:]] == [f"{source}.{m}.N20" for m in methods]
+    for f in comparison.figures[1:]:
+        assert f.armature.animation_data.action.name == f.armature.name
+        assert f.keys and min(f.keys) == 1 and max(f.keys) > 140  # the whole clip's keys, tagged
+    assert not any(a.name.endswith(".bezier_slerp.N20") for a in bpy.data.actions)  # one naming scheme
+
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    assert bpy.ops.import_anim.asf(filepath=str(asf), files=[{"name": asf.name}, {"name": amc.name}],
+                                   directory=str(SAMPLES), frame_start=1) == {"FINISHED"}  # fmt: skip
+    capture = bpy.context.view_layer.objects.active
+    compare = "SIDE_BY_SIDE" if layout == "side" else "SUPERIMPOSED"
+    for method in methods:
+        bpy.context.view_layer.objects.active = capture
+        assert bpy.ops.anim.mocap_resample(n_skip=20, method=method, compare=compare) == {"FINISHED"}
+    assert _figure_state(bpy, ext) == cli
+    figs, found_layout = cmp.figures_from_scene(bpy.context.scene)
+    assert found_layout == cmp.normalize_layout(layout)
+    assert [(f.armature.name, f.label, f.method, f.keys) for f in figs] == cli_figures
+
+
 def test_render_martial_arts(blender, martial_arts, tmp_path):
     bpy, ext = blender
     asf, amc = martial_arts
