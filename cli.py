@@ -30,6 +30,9 @@ ROOT = Path(__file__).resolve().parent
 
 
 def _load_source_package():
+    # The twin of tools/extension.py's load_source_package, kept here on purpose: the entry point
+    # must find the package before anything else is importable, and tools/extension.py is the build
+    # tooling (subprocess, tomllib: ~20 ms more on every start, against bench_interp's 0.3 s budget).
     if "mocap_interp" in sys.modules:
         return sys.modules["mocap_interp"]
     spec = importlib.util.spec_from_file_location(

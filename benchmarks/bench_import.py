@@ -27,22 +27,10 @@ ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
 ASF, AMC = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"
 
+sys.path.insert(0, str(ROOT / "tools"))
+import extension  # noqa: E402
+
 os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_bench_")
-
-
-def install(bpy, tmp: Path) -> None:
-    sys.path.insert(0, str(ROOT / "tools"))
-    import extension
-
-    zip_path = extension.build(tmp)
-    result = bpy.ops.extensions.package_install_files(
-        filepath=str(zip_path), repo="user_default", enable_on_install=True
-    )
-    assert result == {"FINISHED"}, result
-
-
-def fresh(bpy) -> None:
-    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
 
 
 def ours(bpy) -> None:
@@ -61,9 +49,9 @@ def main() -> None:
     import bpy
 
     tmp = Path(tempfile.mkdtemp(prefix="mocap_interp_bench_out_"))
-    install(bpy, tmp)
+    extension.install(bpy, extension.build(tmp))
     bvh = tmp / "135_06.bvh"
-    fresh(bpy)  # memory first: max RSS only grows
+    extension.fresh_scene(bpy)  # memory first: max RSS only grows
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     tracemalloc.start()
     ours(bpy)
@@ -74,7 +62,7 @@ def main() -> None:
     bpy.ops.export_anim.bvh(filepath=str(bvh), frame_start=1, frame_end=n_frames)
 
     def timed(fn) -> float:
-        fresh(bpy)
+        extension.fresh_scene(bpy)
         t = time.perf_counter()
         fn()
         return time.perf_counter() - t

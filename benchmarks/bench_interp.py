@@ -44,16 +44,6 @@ ASF, AMC = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"
 PHASES = ("start", "imports", "read", "interp", "write", "rest")
 
 
-def _load_source_package():
-    if "mocap_interp" not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
-        )
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["mocap_interp"] = module
-        spec.loader.exec_module(module)
-
-
 def median_ms(fn, repeat: int) -> float:
     fn()  # warm up
     times = []
@@ -119,7 +109,10 @@ def main() -> int:
     p.add_argument("--process-repeat", type=int, default=7, help="runs per process median (>= 5)")
     p.add_argument("-N", type=int, default=40)
     args = p.parse_args()
-    _load_source_package()
+    sys.path.insert(0, str(ROOT / "tools"))  # not at module level: the split child times its imports
+    import extension
+
+    extension.load_source_package()
     from mocap_interp.interp import keyframes, methods
     from mocap_interp.interp.channels import Channels
     from mocap_interp.io_asf_amc.amc import read_amc

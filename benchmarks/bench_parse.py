@@ -10,7 +10,6 @@ and formatting and writing it back, with MB/s.  Target (issue 3): AMC parse
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import statistics
 import sys
 import tempfile
@@ -20,15 +19,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
 
-
-def load_package():
-    """The source tree as package ``mocap_interp`` (bpy-free), as the tests load it."""
-    spec = importlib.util.spec_from_file_location(
-        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["mocap_interp"] = module
-    spec.loader.exec_module(module)
+sys.path.insert(0, str(ROOT / "tools"))
+import extension  # noqa: E402
 
 
 def median_ms(fn, runs: int) -> float:
@@ -45,7 +37,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10)
     args = parser.parse_args()
-    load_package()
+    extension.load_source_package()
     from mocap_interp.io_asf_amc import amc, asf
 
     asf_path, amc_path = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"

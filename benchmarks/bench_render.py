@@ -14,7 +14,6 @@ tree with the bpy module.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import sys
 import tempfile
 import time
@@ -23,15 +22,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
 
-
-def _load_source_package():
-    spec = importlib.util.spec_from_file_location(
-        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["mocap_interp"] = module
-    spec.loader.exec_module(module)
-    return module
+sys.path.insert(0, str(ROOT / "tools"))
+import extension  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -42,7 +34,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if not args.amc.exists():
         args.asf, args.amc = ROOT / "samples" / "sample.asf", ROOT / "samples" / "sample.amc"
-    _load_source_package()
+    extension.load_source_package()
     import bpy
 
     from mocap_interp.operators import render
@@ -62,7 +54,7 @@ def main(argv=None) -> int:
 
     setups = []
     for _ in range(3):
-        bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+        extension.fresh_scene(bpy)
         _, _, t = render.setup_files(args.asf, args.amc, n_skip=40, methods=["bezier_slerp"], frames=frames)
         setups.append(t)
     best = min(setups, key=lambda t: t["setup"])
@@ -71,7 +63,7 @@ def main(argv=None) -> int:
         f"interpolated copy {best['interpolate']:.2f}, figures + camera + labels {best['build']:.2f}); "
         "target <= 2 s"
     )
-    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    extension.fresh_scene(bpy)
     _, _, t = render.setup_files(args.asf, args.amc, n_skip=40, methods=["bezier_slerp"])
     print(f"set-up, whole clip as in make videos (2 figures, camera over every frame): {t['setup']:.2f} s")
 
@@ -79,7 +71,7 @@ def main(argv=None) -> int:
     print("|---|---|---|---:|")
     for label, methods, layout in cases:
         for lean in (True, False):
-            bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+            extension.fresh_scene(bpy)
             render.setup_files(
                 args.asf, args.amc, methods=methods, layout=layout, frames=frames, shadows=not lean
             )

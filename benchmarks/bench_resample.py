@@ -25,22 +25,10 @@ MOCAP = ROOT.parent / "shared" / "mocap"
 ASF, AMC = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"
 TARGET_S, TARGET_RATIO = 0.2, 0.25
 
+sys.path.insert(0, str(ROOT / "tools"))
+import extension  # noqa: E402
+
 os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_bench_")
-
-
-def install(bpy, tmp: Path) -> None:
-    sys.path.insert(0, str(ROOT / "tools"))
-    import extension
-
-    zip_path = extension.build(tmp)
-    result = bpy.ops.extensions.package_install_files(
-        filepath=str(zip_path), repo="user_default", enable_on_install=True
-    )
-    assert result == {"FINISHED"}, result
-
-
-def fresh(bpy) -> None:
-    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
 
 
 def import_ours(bpy, rotate_mode: str):
@@ -63,17 +51,17 @@ def main() -> None:
     import bpy
 
     tmp = Path(tempfile.mkdtemp(prefix="mocap_interp_bench_out_"))
-    install(bpy, tmp)
+    extension.install(bpy, extension.build(tmp))
     from bl_ext.user_default.mocap_interp.interp.methods import METHODS
 
     bvh = tmp / "135_06.bvh"
-    fresh(bpy)
+    extension.fresh_scene(bpy)
     import_ours(bpy, args.rotate_mode)
     n_frames = 3261
     bpy.ops.export_anim.bvh(filepath=str(bvh), frame_start=1, frame_end=n_frames)
 
     def bvh_import() -> float:
-        fresh(bpy)
+        extension.fresh_scene(bpy)
         t = time.perf_counter()
         assert bpy.ops.import_anim.bvh(filepath=str(bvh)) == {"FINISHED"}
         return time.perf_counter() - t
@@ -92,7 +80,7 @@ def main() -> None:
     times = {m: [] for m in METHODS}
     for _ in range(args.repeat):  # interleaved: the same machine load for both
         bvh_t.append(bvh_import())
-        fresh(bpy)
+        extension.fresh_scene(bpy)
         obj = import_ours(bpy, args.rotate_mode)
         source = obj.animation_data.action
         resample(obj, source, "SLERP")  # warm-up in this scene

@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import os
 import sys
 import tempfile
@@ -28,19 +28,13 @@ IN_CI = os.environ.get("CI", "").lower() == "true"
 os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_blender_user_")
 
 
-def _load_source_package():
-    if "mocap_interp" in sys.modules:
-        return sys.modules["mocap_interp"]
-    spec = importlib.util.spec_from_file_location(
-        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["mocap_interp"] = module
-    spec.loader.exec_module(module)
-    return module
+sys.path.insert(0, str(ROOT / "tools"))
+try:
+    import extension  # the build / install / source-package helpers (no bpy at import)
+finally:
+    sys.path.pop(0)
 
-
-_load_source_package()
+extension.load_source_package()
 
 # The four CMU clips: (skeleton, motion, frames).
 CMU_CLIPS = [
@@ -93,11 +87,6 @@ def _import_bpy():
 def extension_zip(tmp_path_factory):
     """The extension zip, built and validated by Blender's own builder."""
     _import_bpy()
-    sys.path.insert(0, str(ROOT / "tools"))
-    try:
-        import extension
-    finally:
-        sys.path.pop(0)
     return extension.build(tmp_path_factory.mktemp("dist"))
 
 
@@ -105,10 +94,7 @@ def extension_zip(tmp_path_factory):
 def installed_extension(extension_zip):
     """The extension installed from its zip and enabled, as a user gets it."""
     bpy = _import_bpy()
-    result = bpy.ops.extensions.package_install_files(
-        filepath=str(extension_zip), repo="user_default", enable_on_install=True
-    )
-    assert result == {"FINISHED"}, result
+    extension.install(bpy, extension_zip)
     module = importlib.import_module(EXTENSION_MODULE)
     assert module.__file__.startswith(os.environ["BLENDER_USER_RESOURCES"]), module.__file__
     return module
@@ -136,7 +122,7 @@ class InstalledExtension:
 def blender(installed_extension):
     """``(bpy, ext)`` on an empty factory scene, with the installed extension enabled."""
     bpy = _import_bpy()
-    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    extension.fresh_scene(bpy)
     import addon_utils
 
     enabled = {mod.__name__ for mod in addon_utils.modules() if addon_utils.check(mod.__name__)[1]}

@@ -27,6 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import extension  # tools/extension.py (this folder is on sys.path when run as a script)
+
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE_ASF = ROOT / "samples" / "sample.asf"
 SAMPLE_AMC = ROOT / "samples" / "sample.amc"
@@ -46,20 +48,14 @@ def cli(*args: str) -> None:
 
 def blender_scene(out: Path, started: float) -> Path:
     """Install the zip, import the sample, resample it five ways; save the .blend."""
-    sys.path.insert(0, str(ROOT / "tools"))
-    import extension
-
     zip_path = extension.build(out)
     os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_demo_")
     import bpy
 
-    if bpy.ops.extensions.package_install_files(
-        filepath=str(zip_path), repo="user_default", enable_on_install=True
-    ) != {"FINISHED"}:
-        raise SystemExit(f"installing {zip_path} failed")
+    extension.install(bpy, zip_path)
     step(f"Blender {bpy.app.version_string}: installed and enabled {zip_path.name}", started)
 
-    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    extension.fresh_scene(bpy)
     bpy.ops.import_anim.asf(
         filepath=str(SAMPLE_ASF),
         directory=str(SAMPLE_ASF.parent),

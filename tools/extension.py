@@ -5,6 +5,11 @@
 Runs ``blender_ext.py`` shipped inside the ``bpy`` module (the same builder and
 validator Blender uses), with Blender's list of valid tags.  Found without
 importing bpy, so it is quick.
+
+Also the set-up shared by the tests, benchmarks and demo: the source tree as
+the package ``mocap_interp`` (:func:`load_source_package`), the zip installed
+into Blender (:func:`install`), an empty factory scene (:func:`fresh_scene`).
+Nothing here imports bpy at module level: the functions that need it take it.
 """
 
 from __future__ import annotations
@@ -53,6 +58,33 @@ def build(out: Path) -> Path:
     blender_ext("build", "--source-dir", str(ROOT), "--output-dir", str(out))
     blender_ext("validate", str(target))
     return target
+
+
+def load_source_package():
+    """The source tree as the package ``mocap_interp`` (no install needed); once per process."""
+    if "mocap_interp" in sys.modules:
+        return sys.modules["mocap_interp"]
+    spec = importlib.util.spec_from_file_location(
+        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["mocap_interp"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def install(bpy, zip_path: Path) -> None:
+    """Install the zip into Blender's ``user_default`` repository and enable it, as a user does."""
+    result = bpy.ops.extensions.package_install_files(
+        filepath=str(zip_path), repo="user_default", enable_on_install=True
+    )
+    if result != {"FINISHED"}:
+        raise RuntimeError(f"installing {zip_path} failed: {result}")
+
+
+def fresh_scene(bpy) -> None:
+    """An empty factory scene (installed extensions stay enabled)."""
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
 
 
 def main(argv=None) -> None:
