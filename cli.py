@@ -215,19 +215,6 @@ def run_interpolate(args) -> int:
 
 # --- evaluate --------------------------------------------------------------------------
 
-COLUMNS = (
-    "clip",
-    "N",
-    "method",
-    "geo_mean_deg",
-    "geo_p95_deg",
-    "geo_max_deg",
-    "mpjpe_mean_cm",
-    "mpjpe_p95_cm",
-    "mpjpe_max_cm",
-    "mpjpe_vs_slerp",
-)
-
 
 def add_evaluate(sub) -> None:
     p = sub.add_parser("evaluate", help="error of each method on dropped frames (Markdown table, CSV)")
@@ -267,19 +254,7 @@ def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, 
                     method = e.method.lower()
                 else:
                     e = evaluator.evaluate(schedule, method)
-                group.append(
-                    {
-                        "clip": name,
-                        "N": n,
-                        "method": method,
-                        "geo_mean_deg": e.geodesic.mean,
-                        "geo_p95_deg": e.geodesic.p95,
-                        "geo_max_deg": e.geodesic.max,
-                        "mpjpe_mean_cm": e.mpjpe.mean,
-                        "mpjpe_p95_cm": e.mpjpe.p95,
-                        "mpjpe_max_cm": e.mpjpe.max,
-                    }
-                )
+                group.append(e.row(name, n, method))
                 if progress is not None:
                     progress.step(f"{name} N={n} {method}")
             slerp = next((r["mpjpe_mean_cm"] for r in group if r["method"] == "slerp"), None)
@@ -306,8 +281,10 @@ def markdown_table(rows: list[dict]) -> str:
 def write_csv(path: str, rows: list[dict]) -> None:
     import csv
 
+    from mocap_interp.interp.metrics import ROW_COLUMNS
+
     with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w = csv.DictWriter(f, fieldnames=(*ROW_COLUMNS, "mpjpe_vs_slerp"))
         w.writeheader()
         w.writerows(rows)
 

@@ -80,6 +80,20 @@ class Summary:
         return cls(float(v.mean()), float(np.percentile(v, 95)), float(v.max()))
 
 
+#: The names of an :class:`Evaluation`'s summary numbers: the error columns of the tables and CSVs.
+SUMMARY_COLUMNS = (
+    "geo_mean_deg",
+    "geo_p95_deg",
+    "geo_max_deg",
+    "mpjpe_mean_cm",
+    "mpjpe_p95_cm",
+    "mpjpe_max_cm",
+)
+#: One table row (:meth:`Evaluation.row`): which clip, N (frames dropped between keys) and method, then
+#: :data:`SUMMARY_COLUMNS`.
+ROW_COLUMNS = ("clip", "N", "method", *SUMMARY_COLUMNS)
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """Metrics of one method on one clip and schedule."""
@@ -88,6 +102,15 @@ class Evaluation:
     n_dropped: int
     geodesic: Summary  # degrees, over (dropped frame, bone with rotation dofs)
     mpjpe: Summary  # cm, over dropped frames (each the mean over joints)
+
+    def summary(self) -> dict[str, float]:
+        """:data:`SUMMARY_COLUMNS` → value."""
+        g, p = self.geodesic, self.mpjpe
+        return dict(zip(SUMMARY_COLUMNS, (g.mean, g.p95, g.max, p.mean, p.p95, p.max), strict=True))
+
+    def row(self, clip: str, n: int, method: str) -> dict:
+        """The table row of :data:`ROW_COLUMNS` (``method`` as the table names it)."""
+        return {"clip": clip, "N": n, "method": method, **self.summary()}
 
 
 class Evaluator:

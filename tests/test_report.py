@@ -27,7 +27,7 @@ from conftest import ROOT, SAMPLES
 from mocap_interp.interp import keyframes, methods, rotations, study
 from mocap_interp.interp.channels import Channels
 from mocap_interp.interp.kinematics import forward_kinematics
-from mocap_interp.interp.metrics import Summary, geodesic_degrees, joint_errors_cm
+from mocap_interp.interp.metrics import SUMMARY_COLUMNS, Summary, geodesic_degrees, joint_errors_cm
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
 
@@ -130,14 +130,7 @@ def test_table_has_one_row_per_method_and_n(rows, report_dir):
     assert sorted((r["method"], int(r["N"])) for r in rows) == sorted((m, n) for m in ALL for n in NS)
     for r in rows:
         assert r["clip"] == CLIP
-        for col in (
-            "geo_mean_deg",
-            "geo_p95_deg",
-            "geo_max_deg",
-            "mpjpe_mean_cm",
-            "mpjpe_p95_cm",
-            "mpjpe_max_cm",
-        ):
+        for col in SUMMARY_COLUMNS:
             assert math.isfinite(float(r[col])) and float(r[col]) >= 0, (r["method"], r["N"], col)
         assert float(r["geo_mean_deg"]) <= float(r["geo_p95_deg"]) + 1e-9 <= float(r["geo_max_deg"]) + 2e-9
     md = (report_dir / "report.md").read_text()

@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mocap_interp.interp import keyframes, methods, palette, study  # noqa: E402
-from mocap_interp.interp.metrics import Evaluator  # noqa: E402
+from mocap_interp.interp.metrics import ROW_COLUMNS, SUMMARY_COLUMNS, Evaluator  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
 BLENDER_LABEL = "Blender F-curves"
@@ -34,19 +34,7 @@ DPI = 100
 CHANNEL_SIZE = (10.0, 4.5)
 ERROR_SIZE = (8.0, 5.0)
 JOINT_SIZE = (14.0, 5.0)
-CSV_COLUMNS = (
-    "clip",
-    "N",
-    "method",
-    "geo_mean_deg",
-    "geo_p95_deg",
-    "geo_max_deg",
-    "mpjpe_mean_cm",
-    "mpjpe_p95_cm",
-    "mpjpe_max_cm",
-    "mpjpe_vs_slerp",
-    "mpjpe_vs_blender",
-)
+CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp", "mpjpe_vs_blender")
 
 
 def png_size(size) -> tuple[int, int]:
@@ -74,20 +62,6 @@ class ClipStudy:
     joint_errors: dict[str, np.ndarray] = field(default_factory=dict)  # method → (J,) cm at N = n_graph
 
 
-def _row(clip: str, n: int, method: str, e) -> dict:
-    return {
-        "clip": clip,
-        "N": n,
-        "method": method.lower(),
-        "geo_mean_deg": e.geodesic.mean,
-        "geo_p95_deg": e.geodesic.p95,
-        "geo_max_deg": e.geodesic.max,
-        "mpjpe_mean_cm": e.mpjpe.mean,
-        "mpjpe_p95_cm": e.mpjpe.p95,
-        "mpjpe_max_cm": e.mpjpe.max,
-    }
-
-
 def _ratios(group: list[dict]) -> None:
     ref = {r["method"]: r["mpjpe_mean_cm"] for r in group}
     for r in group:
@@ -112,7 +86,7 @@ def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=No
             results[BLENDER] = baseline(schedule)
             if progress:
                 progress.step(f"{name} N={n} blender")
-        group = [_row(name, n, m, evaluator.score(r)) for m, r in results.items()]
+        group = [evaluator.score(r).row(name, n, m.lower()) for m, r in results.items()]
         _ratios(group)
         if n in ns:
             out.rows.extend(group)
@@ -212,7 +186,7 @@ _MD_COLUMNS = (
     ("mpjpe_vs_slerp", "vs SLERP", "{:.3f}"),
     ("mpjpe_vs_blender", "vs Blender", "{:.3f}"),
 )
-_LOWER_IS_BETTER = {c for c, _, _ in _MD_COLUMNS[:6]}
+_LOWER_IS_BETTER = set(SUMMARY_COLUMNS)
 
 
 def markdown_table(rows: list[dict], *, with_clip: bool = True) -> str:
@@ -247,7 +221,7 @@ def summary_rows(rows: list[dict]) -> list[dict]:
     out = []
     for (n, m), group in sorted(acc.items(), key=lambda kv: kv[0][0]):
         row = {"clip": "mean of clips", "N": n, "method": m}
-        for c, _, _ in _MD_COLUMNS[:6]:
+        for c in SUMMARY_COLUMNS:
             row[c] = float(np.mean([g[c] for g in group]))
         out.append(row)
     groups: dict[int, list[dict]] = {}
