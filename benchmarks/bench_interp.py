@@ -38,20 +38,12 @@ import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from _timing import median_ms  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
 ASF, AMC = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"
 PHASES = ("start", "imports", "read", "interp", "write", "rest")
-
-
-def median_ms(fn, repeat: int) -> float:
-    fn()  # warm up
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def _split_child(argv: list[str]) -> int:
