@@ -43,7 +43,7 @@ from ...interp import rotations as rot
 from ...interp.channels import Channels, euler_to_quats
 from ...interp.tracks import EULER_MODES, Track
 from .armature import ROOT, joint_frames, skeleton_from_armature
-from .joint_space import continuous_euler, principal_euler
+from .joint_space import continuous_euler, principal_euler, smooth_euler
 
 _PROPS = bpy.types.Keyframe.bl_rna.properties
 _INTERPOLATION = {item.identifier: item.value for item in _PROPS["interpolation"].enum_items}
@@ -250,7 +250,7 @@ class JointClip:
 
 
 def joint_clip(
-    obj, tracks: list[Track], *, continuous: bool = True, n_frames=None, skeleton=None
+    obj, tracks: list[Track], *, continuous: bool = True, n_frames=None, skeleton=None, smooth: bool = False
 ) -> JointClip:
     """Bone-space tracks of our ASF armature ``obj`` → ASF joint-space channels.
 
@@ -259,8 +259,10 @@ def joint_clip(
     continuous from the quaternions (nearest the previous frame, the first
     frame nearest 0), restricted to each bone's dofs; vectorised over frames.
     ``continuous=False`` (enough for quaternion methods, which only see
-    rotations) takes principal angles instead.  ``n_frames``: the clip length
-    when no track has a rotation.
+    rotations) takes principal angles instead; ``smooth=True`` follows the
+    angles' smooth path through gimbal lock (``joint_space.smooth_euler``:
+    what the AMC exporter reads).  ``n_frames``: the clip length when no
+    track has a rotation.
     """
     skeleton = skeleton_from_armature(obj) if skeleton is None else skeleton
     frames_of = joint_frames(obj, skeleton)
@@ -280,7 +282,7 @@ def joint_clip(
             direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]  # no decomposition: exact
         bone_q[:, b] = t.quaternions
     joint = frames_of.to_joint(bone_q)
-    to_euler = continuous_euler if continuous else principal_euler
+    to_euler = (smooth_euler if smooth else continuous_euler) if continuous else principal_euler
     euler = to_euler(joint, frames_of.orders, frames_of.dof_mask)
     for b, e in direct.items():
         euler[:, b] = e
@@ -291,14 +293,15 @@ def joint_clip(
     return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
 
 
-def read_channels(obj, action=None, *, frames=None) -> Channels:
+def read_channels(obj, action=None, *, frames=None, smooth: bool = False) -> Channels:
     """``action`` (default: ``obj``'s active action) as ASF joint-space ``Channels``.
 
     Sampled at ``frames`` (default: every key of the action).  Euler angles
     come out continuous frame to frame (nearest the previous frame, the first
     frame nearest 0), restricted to each bone's dofs.  A bone's quaternion
     curves win over its Euler ones; Euler curves are read in the pose bone's
-    Euler mode, else in the bone's ASF axis order.
+    Euler mode, else in the bone's ASF axis order.  ``smooth``: through gimbal
+    lock on the angles' smooth path (:func:`joint_clip`), as the AMC exporter reads.
     """
     if action is None:
         action = obj.animation_data.action if obj.animation_data else None
@@ -309,7 +312,7 @@ def read_channels(obj, action=None, *, frames=None) -> Channels:
     orders = {ROOT: skeleton.root.axis.upper()}
     orders.update((n, b.axis_order.upper()) for n, b in skeleton.bones.items())
     tracks = read_tracks(obj, pose_curves(action), times, quaternion_first=True, euler_orders=orders)
-    return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton).channels
+    return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=smooth).channels
 
 
 def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> list[Track]:

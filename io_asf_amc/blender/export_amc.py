@@ -1,7 +1,8 @@
 """Export the action of one of our armatures as AMC: ``save(context, filepath, *, …)``.
 
 The action is read back into ASF joint space (:func:`action.read_channels`:
-raw, continuous Euler angles in each bone's axis order and dofs) and written
+raw, continuous Euler angles in each bone's axis order and dofs, on their
+smooth path through gimbal lock) and written
 with the format layer's writer, with the skeleton rebuilt from the
 armature's custom properties, so the file opens with the original .asf.
 """
@@ -53,7 +54,7 @@ def save(
         report({"ERROR"}, f"{action.name} has no keys in the frame range")
         return {"CANCELLED"}
     skeleton = skeleton_from_armature(obj)
-    channels = read_channels(obj, action, frames=times)
+    channels = read_channels(obj, action, frames=times, smooth=True)
     motion = channels.to_motion(skeleton, force_3dof=force_3dof)
     first = int(action.get("amc_first_frame_number", 1))
     step = int(action.get("amc_frame_step", 1))

@@ -209,26 +209,39 @@ def continuous_euler(quats, orders, dof_mask=None, *, start=None) -> np.ndarray:
     a = principal_euler(q, orders, mask)
     b = a.copy()
     for (order, m), idx in _groups(orders, mask).items():
-        if all(m):  # the other solution: (α + π, π − β, γ + π) in application order
-            i, j, k = ("XYZ".index(c) for c in order)
-            alt = a[:, idx]
-            alt[..., i] += np.pi
-            alt[..., j] = np.pi - alt[..., j]
-            alt[..., k] += np.pi
-            b[:, idx] = alt
+        if all(m):
+            b[:, idx] = other_branch(a[:, idx], order)
     prev0 = np.zeros((n_bones, 3)) if start is None else np.asarray(start, dtype=np.float64)
+    return _chain(a, b, prev0)
 
-    def dist(x, y):
-        d = x - y
-        return np.sum((d - _TAU * np.round(d / _TAU)) ** 2, axis=-1)
 
-    pick = np.empty((n_frames, n_bones), dtype=bool)  # True: the second solution
+def other_branch(euler, order: str) -> np.ndarray:
+    """The other three-angle solution ``(α + π, π − β, γ + π)`` (application order) of Euler
+    angles ``(..., 3)`` (radians, x y z slots) in ``order``: the same rotations."""
+    i, j, k = ("XYZ".index(c) for c in order.upper())
+    out = np.array(euler, dtype=np.float64)
+    out[..., i] += np.pi
+    out[..., j] = np.pi - out[..., j]
+    out[..., k] += np.pi
+    return out
+
+
+def _dist(x, y):
+    d = x - y
+    return np.sum((d - _TAU * np.round(d / _TAU)) ** 2, axis=-1)
+
+
+def _chain(a, b, prev0) -> np.ndarray:
+    """Of ``a`` or ``b`` ``(F, N, 3)`` (two representations of each rotation) and their ``2π``
+    multiples, per frame the one nearest the previous frame's choice (``prev0`` before the first)."""
+    n_frames, n_bones = a.shape[:2]
     if n_frames == 0:
         return a
-    pick[0] = dist(b[0], prev0) < dist(a[0], prev0)
+    pick = np.empty((n_frames, n_bones), dtype=bool)  # True: the second solution
+    pick[0] = _dist(b[0], prev0) < _dist(a[0], prev0)
     if n_frames > 1:
-        from_a = dist(b[1:], a[:-1]) < dist(a[1:], a[:-1])
-        from_b = dist(b[1:], b[:-1]) < dist(a[1:], b[:-1])
+        from_a = _dist(b[1:], a[:-1]) < _dist(a[1:], a[:-1])
+        from_b = _dist(b[1:], b[:-1]) < _dist(a[1:], b[:-1])
         reset = np.ones((n_frames, n_bones), dtype=bool)
         reset[1:] = from_a == from_b
         value = np.empty_like(pick)
@@ -245,6 +258,120 @@ def continuous_euler(quats, orders, dof_mask=None, *, start=None) -> np.ndarray:
     turns[0] = np.round((prev0 - chosen[0]) / _TAU)
     turns[1:] = np.round(-np.diff(chosen, axis=0) / _TAU)
     return chosen + _TAU * np.cumsum(turns, axis=0)
+
+
+#: ``|cos β|`` (middle angle) below which a frame is "near gimbal lock" for :func:`through_gimbal_lock`.
+LOCK = 0.05
+
+#: Rotation noise (radians) of the rotations decomposed: float32 F-curve quaternions.
+FLOAT32_NOISE = 3e-8
+
+
+def smooth_euler(quats, orders, dof_mask=None, *, start=None, noise=FLOAT32_NOISE) -> np.ndarray:
+    """:func:`continuous_euler`, then the 3-dof bones through gimbal lock by :func:`through_gimbal_lock`.
+
+    What the AMC exporter reads: captured Euler angles that pass close to (or
+    through) gimbal lock come back on their own smooth path, where the
+    nearest-previous choice alone splits the first and third angles as the
+    (ill-conditioned) decomposition happens to.
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    n_bones = q.shape[1]
+    mask = np.ones((n_bones, 3), dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
+    out = continuous_euler(q, orders, mask, start=start)
+    prev0 = np.zeros((n_bones, 3)) if start is None else np.asarray(start, dtype=np.float64)
+    for (order, m), idx in _groups(orders, mask).items():
+        if all(m):
+            out[:, idx] = through_gimbal_lock(out[:, idx], order, start=prev0[idx], noise=noise)
+    return out
+
+
+def through_gimbal_lock(euler, order: str, *, start=None, noise=FLOAT32_NOISE, lock=LOCK) -> np.ndarray:
+    """Continuous Euler angles ``(F, N, 3)`` (radians, x y z slots, one ``order``) kept smooth
+    through gimbal lock; the same rotations.
+
+    Near lock (``|cos β| < lock``) a rotation fixes only one combination of the
+    first and third angles (``γ ∓ α``, the sign that of ``sin β`` and the
+    order's parity); the other, ``d``, is known only to about ``noise / |cos β|``
+    and not at all at the lock.  Those frames are taken in order, each as the
+    representation (branch and turns) nearest the constant-velocity
+    prediction ``2·e[f−1] − e[f−2]`` (so that the middle angle passes through
+    90° rather than bouncing off it), with ``d`` moved from the
+    decomposition's towards the prediction's in proportion to their
+    precisions: ``(|cos β| / noise)²`` for the decomposition, and for the
+    prediction the inverse square of the last second difference of ``d``
+    (how far constant velocity was off one frame before).  The frames after
+    each such frame are re-chained from it (nearest previous, vectorised).
+    Frames away from gimbal lock are not changed, except by whole turns and
+    branches when a repaired frame moves them.  ``start`` ``(N, 3)``: the
+    angles before the first frame (default 0).
+
+    Independent of how ``euler`` was made (any continuous representations,
+    e.g. ``interp.rotations.euler_continuous`` with frames last, transposed).
+    """
+    e = np.array(euler, dtype=np.float64)
+    n_frames = e.shape[0]
+    i, j, k = ("XYZ".index(c) for c in order.upper())
+    parity = 1.0 if (j - i) % 3 == 1 else -1.0
+    near = np.abs(np.cos(e[..., j])) < lock  # (F, N)
+    near[0] = False  # no velocity before the first frame
+    if not near.any():
+        return e
+    prev0 = np.zeros(e.shape[1:]) if start is None else np.asarray(start, dtype=np.float64)
+    for n in np.flatnonzero(near.any(axis=0)):
+        x = e[:, n]
+        frames = np.flatnonzero(near[:, n])
+        for at, f in enumerate(frames):
+            free = np.zeros(3)  # the direction of d (the same for both branches and all turns)
+            free[i] = parity * np.sign(np.sin(x[f, j])) or 1.0
+            free[k] = 1.0
+            free /= np.sqrt(2.0)
+            p, miss = _predict(x, f, prev0[n], free)
+            precision_p = 0.0 if miss is None else 1.0 / max(miss, noise) ** 2
+            precision_q = (np.cos(x[f, j]) / noise) ** 2
+            total = precision_p + precision_q
+            w = precision_p / total if total > 0 else 1.0  # how much of d comes from the prediction
+            # Branch and turns: nearest constant velocity, d counting as far as it is known.
+            p1 = 2.0 * x[f - 1] - (x[f - 2] if f >= 2 else prev0[n])
+            r = np.stack((x[f], other_branch(x[f], order))) - p1
+            r -= _TAU * np.round(r / _TAU)
+            y = p1 + r[np.argmin(np.sum(r * r, axis=-1) - w * (r @ free) ** 2)]
+            x[f] = y + float((p - y) @ free) * w * free
+            end = frames[at + 1] if at + 1 < len(frames) else n_frames
+            if end > f + 1:
+                seg = x[f + 1 : end, None]
+                x[f + 1 : end] = _chain(seg, other_branch(seg, order), x[f][None])[:, 0]
+        e[:, n] = x
+    return e
+
+
+#: Extrapolation from the frames before (newest first): constant velocity, acceleration, jerk.
+_EXTRAPOLATE = (np.array([2.0, -1.0]), np.array([3.0, -3.0, 1.0]), np.array([4.0, -6.0, 4.0, -1.0]))
+_BACKTEST = 3  # frames on which each extrapolation is tried before frame f
+_SAFETY = 10.0  # the prediction error assumed: this many times its worst on those frames
+
+
+def _predict(x, f, before, along):
+    """Frame ``f`` of ``x`` ``(F, 3)`` predicted from the frames before it, and how far off (along
+    the unit vector ``along``) that prediction was on the last :data:`_BACKTEST` frames: twice
+    the worst miss, None without the history to tell.
+
+    Of constant velocity (``2·e[f−1] − e[f−2]``), acceleration and jerk, the one
+    that predicted those frames best (smooth motion: a higher order; noisy
+    capture: constant velocity).  ``before``: the angles before frame 0.
+    """
+    if f < 2:
+        return 2.0 * x[f - 1] - before if f == 1 else before, None
+    best, miss = _EXTRAPOLATE[0], None
+    for c in _EXTRAPOLATE:
+        if f < len(c) + _BACKTEST:
+            break
+        g = np.arange(f - _BACKTEST, f)
+        past = sum(ci * x[g - 1 - m] for m, ci in enumerate(c))
+        err = _SAFETY * float(np.abs((x[g] - past) @ along).max())
+        if miss is None or err < miss:
+            best, miss = c, err
+    return sum(ci * x[f - 1 - m] for m, ci in enumerate(best)), miss
 
 
 def euler_quats(euler_rad, orders) -> np.ndarray:
