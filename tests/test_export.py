@@ -46,9 +46,10 @@ MODES = ["NATIVE", "QUATERNION"]
 def test_sample_round_trip(blender, tmp_path, mode):
     """Euler mode stores the ASF angles themselves: exact to float32, gimbal lock and 450° spin included.
 
-    Quaternion mode keeps every rotation, but near gimbal lock (the root's
-    middle angle crosses 90° in the spin) no rotation representation tells
-    how the first and third angles were split: the numbers differ there.
+    Quaternion mode: the root's middle angle crosses 90° and 270° and ends at
+    exactly 450°, where a rotation does not tell how the first and third
+    angles were split; the exporter follows their smooth path through the
+    lock (``joint_space.smooth_euler``): within 1e-4° too (2.5° before).
     """
     bpy, ext = blender
     a, g, t, where = round_trip(
@@ -56,8 +57,12 @@ def test_sample_round_trip(blender, tmp_path, mode):
     )
     print(f"round trip sample ({mode}): angles {a:.2e}° at {where}, rotation {g:.2e}°, root {t:.1e}")
     assert g < ANGLE_TOL and t < TRANSLATION_TOL
-    if mode == "NATIVE":
-        assert a < ANGLE_TOL
+    assert a < ANGLE_TOL
+
+
+#: Quaternion mode, float32 F-curves: 131_04-dance's root passes |cos β| = 0.0165 (β = 89.05°),
+#: where the first/third split amplifies the float32 quaternion error ~60×: 1.6e-4° there.
+QUATERNION_TOL = {"131_04-dance": 2e-4}
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -67,7 +72,7 @@ def test_cmu_round_trip(blender, cmu_clip, tmp_path, mode):
     a, g, t, where = round_trip(bpy, ext, asf, amc, tmp_path, rotate_mode=mode)
     print(f"round trip {amc.stem} ({mode}): angles {a:.2e}° at {where}, rotation {g:.2e}°, root {t:.1e}")
     assert g < ANGLE_TOL and t < TRANSLATION_TOL
-    assert a < (ANGLE_TOL if mode == "NATIVE" else 1e-3)
+    assert a < (ANGLE_TOL if mode == "NATIVE" else QUATERNION_TOL.get(amc.stem, ANGLE_TOL))
 
 
 def test_export_3dof_and_header(blender, tmp_path):
