@@ -175,8 +175,11 @@ class Interpolation:
         ch = self.source
         if self._euler is not None:
             return rot.quat_continuous(euler_to_quats(self._euler, ch.orders), axis=0)
-        q = euler_to_quats(ch.euler, ch.orders)
-        q[self.schedule.dropped] = self._dropped_quats
+        d = self.schedule.dropped
+        q = np.empty(ch.euler.shape[:-1] + (4,))
+        kept = ~d
+        q[kept] = euler_to_quats(ch.euler[kept], ch.orders)  # the keys and copied frames only
+        q[d] = self._dropped_quats
         return rot.quat_continuous(q, axis=0)
 
     def channels(self, *, full_3dof: bool = False) -> Channels:

@@ -18,7 +18,7 @@ from ..io_asf_amc.skeleton import Skeleton
 from . import rotations
 from .channels import Channels
 from .keyframes import KeySchedule
-from .kinematics import cm_per_unit, forward_kinematics
+from .kinematics import cm_per_unit, forward_kinematics, joint_frames, rest_offsets
 from .methods import Interpolation, run
 
 
@@ -64,6 +64,48 @@ def dropped_errors(
         true_pos = truth_positions[d]
     new_pos = forward_kinematics(skeleton, channels, rotations_q=rebuilt, translation=result.translation[d])
     return geo, joint_errors_cm(true_pos, new_pos, skeleton).mean(axis=1)
+
+
+class TruthCache:
+    """The true forward kinematics of the last clip seen, reused while its content stays the same.
+
+    Resample & Interpolate reads its source action afresh at every run; the
+    runs of several methods (or Ns) on one source share the truth's FK of
+    every frame (the slice of the dropped frames is the same bits as FK on
+    those frames alone: the computation is per frame).  The key is the
+    content itself: the true rotations, root translation and skeleton
+    geometry (joint frames, rest offsets, root position), compared exactly.
+    """
+
+    def __init__(self):
+        self._key = None
+        self._positions = None
+
+    @staticmethod
+    def _key_of(skeleton: Skeleton, channels: Channels, truth_q) -> tuple:
+        names = channels.names
+        return (
+            tuple(names),
+            np.asarray(truth_q, dtype=np.float64),
+            np.asarray(channels.translation, dtype=np.float64),
+            joint_frames(skeleton, names),
+            rest_offsets(skeleton, names),
+            np.asarray(skeleton.root.position, dtype=np.float64),
+        )
+
+    def positions(self, skeleton: Skeleton, channels: Channels, truth_q) -> np.ndarray:
+        """FK ``(F, J, 3)`` of ``truth_q`` with ``channels.translation`` (cached; do not modify)."""
+        key = self._key_of(skeleton, channels, truth_q)
+        old = self._key
+        same = old is not None and key[0] == old[0]
+        same = same and all(
+            a.shape == b.shape and np.array_equal(a, b) for a, b in zip(key[1:], old[1:], strict=True)
+        )
+        if not same:
+            positions = forward_kinematics(skeleton, channels, rotations_q=key[1])
+            self._key = (key[0], *(a.copy() for a in key[1:]))
+            self._positions = positions
+        return self._positions
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from .. import compat
 from ..interp import keyframes, methods, palette
-from ..interp.metrics import dropped_errors
+from ..interp.metrics import TruthCache, dropped_errors
 from ..interp.tracks import curve_of, interpolate_tracks
 from ..io_asf_amc.blender import action as fcurve_io
 from ..io_asf_amc.blender import armature as asf_armature
@@ -47,6 +47,7 @@ COMPARE_ITEMS = (
     ("SUPERIMPOSED", "Superimposed", "A linked duplicate at the same place, drawn in the method's colour"),
     ("SIDE_BY_SIDE", "Side by Side", "A linked duplicate beside the capture (1.5 × skeleton width)"),
 )
+_TRUTH = TruthCache()  # the true FK of the last source clip (re-used by runs on the same content)
 RANGE_ITEMS = (
     ("ACTION", "Action", "The action's frame range (its manual range when set, else its keys)"),
     ("SCENE", "Scene", "The scene's start and end frames"),
@@ -178,7 +179,10 @@ def run(context, p: Plan) -> Outcome:
     if p.joint:
         clip = fcurve_io.joint_clip(p.obj, tracks, continuous=p.method.rotation == "euler")
         result = methods.run(clip.channels, schedule, p.method.id)
-        geo, per_frame = dropped_errors(clip.skeleton, clip.channels, clip.truth, result)
+        true_pos = _TRUTH.positions(clip.skeleton, clip.channels, clip.truth)  # shared by runs on one source
+        geo, per_frame = dropped_errors(
+            clip.skeleton, clip.channels, clip.truth, result, truth_positions=true_pos
+        )
         metrics["mpjpe_cm"] = float(per_frame.mean()) if per_frame.size else 0.0
         result_tracks = fcurve_io.joint_result_tracks(p.obj, clip, result, tracks)
         used = result.method
