@@ -133,3 +133,22 @@ def test_quality_cubic_quat_beats_slerp_and_bezier_slerp(quality, n):
     assert ratio <= 0.70, f"N={n}: CUBIC_QUAT / SLERP = {ratio:.3f}"
     for c in clips:
         assert quality[c, n, "CUBIC_QUAT"] < quality[c, n, "BEZIER_SLERP"], (c, n)
+
+
+def test_truth_cache_reuses_fk_of_equal_content(martial):
+    sk, ch = martial[0], martial[1]
+    truth = ch.quaternions()
+    cache = metrics.TruthCache()
+    first = cache.positions(sk, ch, truth)
+    assert np.array_equal(first, kinematics.forward_kinematics(sk, ch, rotations_q=truth))
+    assert cache.positions(sk, ch, truth.copy()) is first  # same content, new arrays: reused
+    moved = ch.copy()
+    moved.translation = ch.translation + 1.0
+    second = cache.positions(sk, moved, truth)
+    assert second is not first
+    assert np.allclose(second[:, 0], first[:, 0] + 1.0)
+    schedule = keyframes.uniform(ch.n_frames, 40)
+    result = methods.run(ch, schedule, "SLERP")
+    cached = metrics.dropped_errors(sk, ch, truth, result, truth_positions=cache.positions(sk, ch, truth))
+    plain = metrics.dropped_errors(sk, ch, truth, result)
+    assert np.array_equal(cached[0], plain[0]) and np.allclose(cached[1], plain[1], rtol=0, atol=1e-12)
