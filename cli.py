@@ -140,8 +140,15 @@ def add_interpolate(sub) -> None:
         "--mocapplayer",
         action="store_true",
         help="mocapPlayer-compatible: tail after the last key copied, :FORCE-ALL-JOINTS-BE-3DOF output, "
-        "values with 6 significant digits like mocapPlayer's %%g (keys still exact copies of the input; "
-        "if they need more digits, every value is written exactly)",
+        "values with 6 significant digits like mocapPlayer's %%g",
+    )
+    p.add_argument(
+        "--digits",
+        type=int,
+        default=None,
+        help="significant digits of the written values (default 10, 6 with --mocapplayer; 0: the shortest "
+        "text that reads back bit for bit). Keys are always exact copies of the input: if they need more "
+        "digits, every value is written exactly",
     )
     p.add_argument(
         "--keep-last",
@@ -181,9 +188,18 @@ def _leaves_dofs(skeleton, method: str) -> list[str]:
     return [n for n in names if sum(d.lower() in ROTATION_DOFS for d in skeleton.dofs_of(n)) == 2]
 
 
+def _reads_back(motion, frames, digits: int) -> bool:
+    """Whether every value of ``motion`` on ``frames`` (the keys) reads back exactly from ``%.{digits}g``."""
+    import numpy as np
+
+    fmt = f"%.{digits}g"
+    values = np.concatenate([v[frames].ravel() for v in motion.channels.values()]).tolist()
+    return all(float(fmt % x) == x for x in values)
+
+
 def run_interpolate(args) -> int:
     from mocap_interp.interp import keyframes, methods
-    from mocap_interp.io_asf_amc.amc import fits_digits, write_amc
+    from mocap_interp.io_asf_amc.amc import write_amc
 
     if args.mocapplayer and args.project_dofs:
         raise SystemExit("interpolate: --project-dofs contradicts --mocapplayer (:FORCE-ALL-JOINTS-BE-3DOF)")
@@ -204,11 +220,12 @@ def run_interpolate(args) -> int:
             )
     result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
     out = result.to_motion(skeleton, motion, force_3dof=three)
+    # 10 digits (6 for mocapPlayer's %g) are far below any visible or float32 F-curve difference and
+    # write twice as fast as the exact text; the keys must stay exact copies, or all goes out exact.
+    digits = args.digits if args.digits is not None else (6 if args.mocapplayer else 10)
     precision = None  # exact: every value reads back bit for bit
-    if args.mocapplayer:  # mocapPlayer writes %g: 6 digits, as long as the keys stay exact copies
-        kept = ~schedule.dropped
-        if all(fits_digits(v[kept]).all() for v in out.channels.values()):
-            precision = 6
+    if 0 < digits < 17 and _reads_back(out, ~schedule.dropped, digits):
+        precision = digits
     write_amc(args.output, out, skeleton, force_3dof=three, precision=precision)
     return 0
 

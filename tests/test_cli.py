@@ -38,6 +38,7 @@ def run_clip():
         ("cubic_quat", ["--project-dofs"], False),
         ("linear_euler", [], False),  # Euler methods never leave the dofs
         ("linear_euler", ["--force-3dof"], True),
+        ("cubic_quat", ["--digits", "0"], True),  # the shortest exact text
     ],
 )
 def test_interpolate_writes_the_library_result(tmp_path, run_clip, method, options, three):
@@ -46,7 +47,9 @@ def test_interpolate_writes_the_library_result(tmp_path, run_clip, method, optio
     mocapplayer = "--mocapplayer" in options
     r = run_cli("interpolate", asf, amc, "--method", method, "-N", 9, "-o", out, *options)
     told = ":FORCE-ALL-JOINTS-BE-3DOF" in r.stderr
-    assert told == (three and not options)  # one line, only when the layout is chosen for the user
+    assert told == (
+        three and not options or options == ["--digits", "0"]
+    )  # one line, only when the layout is chosen for the user
     assert len(r.stderr.strip().splitlines()) == told
     skeleton = read_asf(asf)
     motion = read_amc(amc, skeleton)
@@ -60,6 +63,10 @@ def test_interpolate_writes_the_library_result(tmp_path, run_clip, method, optio
     if mocapplayer:  # mocapPlayer's %g: 6 significant digits
         np.testing.assert_allclose(got.euler, expected.euler, rtol=5e-6, atol=1e-12)
         np.testing.assert_allclose(got.translation, expected.translation, rtol=5e-6, atol=1e-12)
+    elif "--digits" not in options:  # the default: 10 significant digits
+        np.testing.assert_allclose(got.euler, expected.euler, rtol=5e-10, atol=1e-12)
+        np.testing.assert_allclose(got.translation, expected.translation, rtol=5e-10, atol=1e-12)
+        assert not np.array_equal(got.euler, expected.euler)  # (the test would not tell otherwise)
     else:
         assert np.array_equal(got.euler, expected.euler)  # exact round trip
         assert np.array_equal(got.translation, expected.translation)

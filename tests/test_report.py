@@ -160,7 +160,7 @@ def test_rows_match_the_library(rows, clip):
 def test_graph_data_is_what_cli_interpolate_writes(tmp_path, clip, method):
     skeleton, _motion, channels = clip
     out = tmp_path / f"{method}.amc"
-    run_cli("interpolate", ASF, AMC, "--method", method, "-N", N_GRAPH, "-o", out)
+    run_cli("interpolate", ASF, AMC, "--method", method, "-N", N_GRAPH, "-o", out, "--digits", "0")
     written = Channels.from_motion(skeleton, read_amc(out, skeleton))
     schedule = keyframes.uniform(channels.n_frames, N_GRAPH)  # cli interpolate's default: last frame a key
     result = methods.run(channels, schedule, method)
