@@ -35,6 +35,7 @@ class _Space:
     log_at: Callable  # (p, q) -> tangent at p pointing to q
     exp_at: Callable  # (p, v) -> point
     is_sphere: bool
+    lerp_segments: Callable  # (a, b, seg, t): lerp(a[seg], b[seg], t), a/b per segment
 
 
 def _lerp(a, b, t):
@@ -46,22 +47,34 @@ def _sphere_log_at(p, q):
     return rot.quat_log(rot.quat_multiply(rot.quat_conjugate(p), rot.quat_align(q, p)))
 
 
-EUCLID = _Space(_lerp, lambda p, q: q - p, lambda p, v: p + v, False)
-SPHERE = _Space(rot.slerp, _sphere_log_at, lambda p, v: rot.quat_multiply(p, rot.quat_exp(v)), True)
+def _slerp_segments(a, b, seg, t):
+    """``slerp(a[seg], b[seg], t)``: the angles once per segment (arccos, sqrt), gathered per frame."""
+    angles = rot.slerp_angles(rot._dot4(a, b))
+    gathered = [None if x is None else x[seg] for x in angles]
+    return rot.slerp_combine(a[seg], b[seg], *rot.slerp_weights(*gathered, t))
+
+
+EUCLID = _Space(
+    _lerp, lambda p, q: q - p, lambda p, v: p + v, False, lambda a, b, seg, t: _lerp(a[seg], b[seg], t)
+)
+SPHERE = _Space(
+    rot.slerp, _sphere_log_at, lambda p, v: rot.quat_multiply(p, rot.quat_exp(v)), True, _slerp_segments
+)
 
 
 # --- curves on keys: P (K, ...) keys, x (K,) key frames; out at frames with (seg, t) -------
 
 
-def _de_casteljau(lerp, p0, p1, p2, p3, t):
-    """Cubic Bezier by three levels of ``lerp`` (slerp on the sphere)."""
-    a, b, c = lerp(p0, p1, t), lerp(p1, p2, t), lerp(p2, p3, t)
-    d, e = lerp(a, b, t), lerp(b, c, t)
-    return lerp(d, e, t)
+def _de_casteljau(sp: _Space, p0, p1, p2, p3, seg, t):
+    """Cubic Bezier by three levels of ``lerp`` (slerp on the sphere); ``p0..p3`` per segment."""
+    L = sp.lerp_segments  # the first level: pairs of per-segment points
+    a, b, c = L(p0, p1, seg, t), L(p1, p2, seg, t), L(p2, p3, seg, t)
+    d, e = sp.lerp(a, b, t), sp.lerp(b, c, t)
+    return sp.lerp(d, e, t)
 
 
 def linear_curve(sp: _Space, P, x, frames, seg, t):
-    return sp.lerp(P[seg], P[seg + 1], t)
+    return sp.lerp_segments(P[:-1], P[1:], seg, t)
 
 
 def bezier_controls(sp: _Space, P):
@@ -82,7 +95,7 @@ def bezier_controls(sp: _Space, P):
 
 def bezier_curve(sp: _Space, P, x, frames, seg, t):
     a, b = bezier_controls(sp, P)
-    return _de_casteljau(sp.lerp, P[seg], a[seg], b[seg + 1], P[seg + 1], t)
+    return _de_casteljau(sp, P[:-1], a[:-1], b[1:], P[1:], seg, t)
 
 
 def squad_curve(sp: _Space, P, x, frames, seg, t):
@@ -107,7 +120,7 @@ def catmull_rom_curve(sp: _Space, P, x, frames, seg, t):
     tangent[-1] = -back[-1] / h[-1]
     a = sp.exp_at(P[:-1], tangent[:-1] * (h / 3.0).reshape(shape))  # after key n
     b = sp.exp_at(P[1:], -tangent[1:] * (h / 3.0).reshape(shape))  # before key n+1
-    return _de_casteljau(sp.lerp, P[seg], a[seg], b[seg], P[seg + 1], t)
+    return _de_casteljau(sp, P[:-1], a, b, P[1:], seg, t)
 
 
 def natural_cubic_curve(sp: _Space, P, x, frames, seg, t):

@@ -117,6 +117,59 @@ def quat_exp(v) -> np.ndarray:
     return np.concatenate((np.cos(theta)[..., None], v * sinc[..., None]), axis=-1)
 
 
+def _dot4(a, b) -> np.ndarray:
+    """``a · b`` over the last axis of length 4, summed as ``(a0 b0 + a2 b2) + (a1 b1 + a3 b3)``.
+
+    The order of numpy's ``einsum("...i,...i->...")`` on contiguous (…, 4)
+    blocks (two-lane SIMD), written out: the same values, without einsum.
+    """
+    return (a[..., 0] * b[..., 0] + a[..., 2] * b[..., 2]) + (a[..., 1] * b[..., 1] + a[..., 3] * b[..., 3])
+
+
+def slerp_angles(d, *, shortest: bool = True) -> tuple:
+    """The ``t``-independent part of :func:`slerp` from the dot products ``d = q0 · q1``.
+
+    Returns ``(theta, sin_theta, small, negative)``: ``sin_theta`` is 1 where
+    ``small`` (the lerp fallback), ``negative`` the ``d < 0`` mask (None when
+    not ``shortest``).  Computed once per key pair, gathered per frame.
+    """
+    ad = np.minimum(np.abs(d), 1.0) if shortest else np.clip(d, -1.0, 1.0)
+    theta = np.arccos(ad)
+    s = np.sqrt((1.0 - ad) * (1.0 + ad))  # sin θ, consistent with θ also for tiny angles
+    small = s < 1e-10
+    if small.any():
+        s = np.where(small, 1.0, s)
+    return theta, s, small, (d < 0.0) if shortest else None
+
+
+def slerp_weights(theta, sin_theta, small, negative, t) -> tuple:
+    """Weights ``(w0, w1)`` of :func:`slerp` (``out = w0 q0 + w1 q1``) from :func:`slerp_angles`."""
+    t = np.asarray(t, dtype=np.float64)
+    w0 = np.sin((1.0 - t) * theta)
+    w0 /= sin_theta
+    w1 = np.sin(t * theta)
+    w1 /= sin_theta
+    if small.any():
+        # Inside the fallback the two inputs agree to ~1e-10: lerp is unit to ~1e-20.
+        w0 = np.where(small, 1.0 - t, w0)
+        w1 = np.where(small, t, w1)
+    if negative is not None:
+        if isinstance(w1, np.ndarray) and w1.shape == negative.shape:
+            np.negative(w1, out=w1, where=negative)
+        else:  # scalars, or w1 broadcast beyond the angles
+            w1 = np.where(negative, -w1, w1)
+    return w0, w1
+
+
+def slerp_combine(q0, q1, w0, w1) -> np.ndarray:
+    """``w0 q0 + w1 q1`` per component (``w`` broadcast over the last axis of the quaternions)."""
+    shape = np.broadcast_shapes(q0.shape, q1.shape, w0.shape + (4,), w1.shape + (4,))
+    out = np.empty(shape)
+    for c in range(4):  # per component: much faster than broadcasting over a length-4 axis
+        out[..., c] = w0 * q0[..., c] + w1 * q1[..., c]
+    return out
+
+
 def slerp(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
     """Shortest-arc spherical interpolation, broadcasting ``t`` over the leading axes.
 
@@ -127,23 +180,8 @@ def slerp(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
     """
     q0 = np.asarray(q0, dtype=np.float64)
     q1 = np.asarray(q1, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)
-    d = np.einsum("...i,...i->...", q0, q1)
-    ad = np.minimum(np.abs(d), 1.0) if shortest else np.clip(d, -1.0, 1.0)
-    theta = np.arccos(ad)
-    s = np.sqrt((1.0 - ad) * (1.0 + ad))  # sin θ, consistent with θ also for tiny angles
-    small = s < 1e-10
-    safe = np.where(small, 1.0, s)
-    # Inside the fallback the two inputs agree to ~1e-10: lerp is unit to ~1e-20.
-    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
-    w1 = np.where(small, t, np.sin(t * theta) / safe)
-    if shortest:
-        w1 = np.where(d < 0.0, -w1, w1)
-    shape = np.broadcast_shapes(q0.shape, q1.shape, w0.shape + (4,))
-    out = np.empty(shape)
-    for c in range(4):  # per component: much faster than broadcasting over a length-4 axis
-        out[..., c] = w0 * q0[..., c] + w1 * q1[..., c]
-    return out
+    angles = slerp_angles(_dot4(q0, q1), shortest=shortest)
+    return slerp_combine(q0, q1, *slerp_weights(*angles, t))
 
 
 # --- conversions ----------------------------------------------------------------------
