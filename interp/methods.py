@@ -236,7 +236,7 @@ class Interpolation:
             if not len(axes):
                 continue
             principal = rot.euler_components(tuple(qT[:, sel]), order, dof_mask=np.array(mask))
-            principal = np.array([principal[a] for a in axes])
+            principal = [principal[a] for a in axes]
             ka, kb = key_a[axes[:, None], sel], key_b[axes[:, None], sel]
             three = order if len(axes) == 3 else None
             eT[axes[:, None], sel] = runs.continuous(principal, ka, kb, three)
@@ -264,8 +264,12 @@ class _Runs:
         """
         # Both runs in one pass: the frames, then the frames backwards (from the key after).
         n = len(self.run)
+        doubled = np.empty((len(principal),) + principal[0].shape[:-1] + (2 * n,))
+        for a, angle in enumerate(principal):
+            doubled[a, ..., :n] = angle
+            doubled[a, ..., n:] = angle[..., ::-1]
         both = rot.euler_continuous(
-            np.concatenate((principal, principal[..., ::-1]), axis=-1),
+            doubled,
             np.concatenate((self.starts, 2 * n - 1 - self.ends[::-1])),
             np.concatenate((key_a, key_b[..., ::-1]), axis=-1),
             order,
@@ -273,23 +277,28 @@ class _Runs:
         fwd, bwd = both[..., :n], both[..., n:][..., ::-1]
         # Switch from fwd to bwd before frame f (cost: the jump there), or never (the jump into key b);
         # per angle when the angles are independent (< 3 dofs: turns only), per bone otherwise.
-        left = np.empty_like(fwd)
-        left[..., 1:] = fwd[..., :-1]
-        left[..., self.starts] = key_a
-        before = np.abs(left - bwd)  # (3, B, D)
+        before = self._jumps(fwd, bwd, key_a)  # |previous fwd (key a at a start) - bwd|, (3, B, D)
         never = np.abs(fwd[..., self.ends] - key_b)  # (3, B, S)
         if order is not None:
-            before = np.maximum(np.maximum(before[0], before[1]), before[2])
-            never = np.maximum(np.maximum(never[0], never[1]), never[2])
+            before = _max3(before)
+            never = _max3(never)
         best = np.minimum.reduceat(before, self.starts, axis=-1)  # (…, S)
         at = np.where(before <= best[..., self.run], self.position, -1)
         switch = np.maximum.reduceat(at, self.starts, axis=-1)  # the last of the best switch points
         lengths = self.ends - self.starts + 1
         switch = np.where(never <= best, lengths, switch)  # (…, S): frames taken from fwd
-        out = np.where(self.position < switch[..., self.run], fwd, bwd)
+        out = fwd  # fwd, bwd from the switch on (in place: fwd is not used after this)
+        np.copyto(out, bwd, where=self.position >= switch[..., self.run])
         if order is not None:
             self._repair(out, key_a, key_b, order)
         return out
+
+    def _jumps(self, prev, x, key_a):
+        """``|left - x|`` with ``left`` the frame before in ``prev`` (``key_a`` at the run starts)."""
+        out = np.empty(x.shape)
+        np.subtract(prev[..., :-1], x[..., 1:], out=out[..., 1:])
+        out[..., self.starts] = key_a - x[..., self.starts]
+        return np.abs(out, out=out)
 
     def _repair(self, x, key_a, key_b, order, threshold=_REPAIR_JUMP):
         """3-dof runs still jumping by more than ``threshold``: best representations by dynamic programming.
@@ -302,10 +311,7 @@ class _Runs:
         path from key to key minimising the sum of the 4th powers of the
         frame-to-frame jumps (max over the angles) wins (in place on ``x``).
         """
-        left = np.empty_like(x)
-        left[..., 1:] = x[..., :-1]
-        left[..., self.starts] = key_a
-        bad = np.maximum.reduceat(np.abs(x - left), self.starts, axis=-1)  # (3, B, S)
+        bad = np.maximum.reduceat(self._jumps(x, x, key_a), self.starts, axis=-1)  # (3, B, S)
         bad = np.maximum(bad, np.abs(x[..., self.ends] - key_b))
         bad = np.maximum(np.maximum(bad[0], bad[1]), bad[2])
         bones, runs = np.nonzero(bad > threshold)
@@ -343,6 +349,11 @@ class _Runs:
                 x[:, b, frames[:, f]] = cand[:, rows, f, pick]
                 if f:
                     pick = back[rows, f, pick]
+
+
+def _max3(a):
+    """``max(a[0], a[1], a[2])`` (the first axis)."""
+    return np.maximum(np.maximum(a[0], a[1]), a[2])
 
 
 def _jump4(a, b):

@@ -346,30 +346,46 @@ def euler_continuous(principal, starts, start_values, order: str | None = None) 
     P = np.asarray(principal, dtype=np.float64)
     starts = np.asarray(starts, dtype=np.intp)
 
-    def previous(values):
-        prev = np.empty_like(values)
-        prev[..., 1:] = values[..., :-1]
-        prev[..., starts] = start_values
-        return prev
+    def minus_previous(values, base):  # values - (base shifted by one, start_values at the starts)
+        out = np.empty(values.shape)
+        np.subtract(values[..., 1:], base[..., :-1], out=out[..., 1:])
+        out[..., starts] = values[..., starts] - start_values
+        return out
 
-    def run_sum(v):  # running sum restarting at every run (whole numbers: exact)
-        v = v.copy()
+    def run_sum(v):  # in place: running sum restarting at every run (whole numbers: exact)
         v[..., starts[1:]] -= np.add.reduceat(v, starts, axis=-1)[..., :-1]
         return np.cumsum(v, axis=-1, out=v)
+
+    def wrapped_square_sum(x):  # sum over the angles of _wrap(x) ** 2 (x is consumed)
+        turns = x / _TAU
+        np.round(turns, out=turns)
+        turns *= _TAU
+        np.subtract(x, turns, out=x)
+        x *= x
+        return x[0] + x[1] + x[2]
 
     if order is not None:
         i, j, k = _axes(order)
         flip = P.copy()
         flip[i] += np.pi
-        flip[j] = np.pi - P[j]
+        np.subtract(np.pi, P[j], out=flip[j])
         flip[k] += np.pi
-        prev = previous(P)
-        d1 = np.sum(_wrap(P - prev) ** 2, axis=0)
-        d2 = np.sum(_wrap(flip - prev) ** 2, axis=0)
-        parity = run_sum((d2 < d1).astype(np.int64)) % 2 == 1
-        P = np.where(parity, flip, P)
-    steps = -np.round((P - previous(P)) / _TAU)
-    return P + _TAU * run_sum(steps)
+        d1 = wrapped_square_sum(minus_previous(P, P))
+        d2 = wrapped_square_sum(minus_previous(flip, P))
+        change = d2 < d1
+        if change.any():
+            parity = run_sum(change.astype(np.int64))
+            parity &= 1
+            np.copyto(flip, P, where=~parity.astype(bool))  # flip where the parity is odd, else P
+            P = flip
+    steps = minus_previous(P, P)
+    steps /= _TAU
+    np.round(steps, out=steps)
+    np.negative(steps, out=steps)
+    steps = run_sum(steps)
+    steps *= _TAU
+    steps += P
+    return steps
 
 
 def _entry(qc, r: int, c: int) -> np.ndarray:
