@@ -51,7 +51,9 @@ def _slerp_segments(a, b, seg, t):
     """``slerp(a[seg], b[seg], t)``: the angles once per segment (arccos, sqrt), gathered per frame."""
     angles = rot.slerp_angles(rot._dot4(a, b))
     gathered = [None if x is None else x[seg] for x in angles]
-    return rot.slerp_combine(a[seg], b[seg], *rot.slerp_weights(*gathered, t))
+    pa = [a[..., c][seg] for c in range(4)]  # component planes, contiguous
+    pb = [b[..., c][seg] for c in range(4)]
+    return rot.slerp_combine(pa, pb, *rot.slerp_weights(*gathered, t))
 
 
 EUCLID = _Space(

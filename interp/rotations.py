@@ -161,13 +161,26 @@ def slerp_weights(theta, sin_theta, small, negative, t) -> tuple:
     return w0, w1
 
 
+def _planes(q) -> list:
+    """The four components of quaternions ``(..., 4)``, or ``q`` itself when given as four planes."""
+    return list(q) if isinstance(q, (list, tuple)) else [q[..., c] for c in range(4)]
+
+
 def slerp_combine(q0, q1, w0, w1) -> np.ndarray:
-    """``w0 q0 + w1 q1`` per component (``w`` broadcast over the last axis of the quaternions)."""
-    shape = np.broadcast_shapes(q0.shape, q1.shape, w0.shape + (4,), w1.shape + (4,))
-    out = np.empty(shape)
+    """``w0 q0 + w1 q1`` per component (``w`` broadcast over the last axis of the quaternions).
+
+    ``q0``/``q1`` are ``(..., 4)`` arrays or sequences of their four component
+    planes.  The result is ``(..., 4)``, stored component-major (a view of a
+    ``(4, ...)`` block): every plane is written contiguously, and the next
+    slerp reads its components contiguously.
+    """
+    a, b = _planes(q0), _planes(q1)
+    shape = np.broadcast_shapes(np.shape(a[0]), np.shape(b[0]), np.shape(w0), np.shape(w1))
+    out = np.empty((4,) + shape)
     for c in range(4):  # per component: much faster than broadcasting over a length-4 axis
-        out[..., c] = w0 * q0[..., c] + w1 * q1[..., c]
-    return out
+        np.multiply(w0, a[c], out=out[c])
+        out[c] += w1 * b[c]
+    return np.moveaxis(out, 0, -1)
 
 
 def slerp(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
