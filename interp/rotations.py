@@ -178,8 +178,9 @@ def slerp_combine(q0, q1, w0, w1) -> np.ndarray:
     shape = np.broadcast_shapes(np.shape(a[0]), np.shape(b[0]), np.shape(w0), np.shape(w1))
     out = np.empty((4,) + shape)
     for c in range(4):  # per component: much faster than broadcasting over a length-4 axis
-        np.multiply(w0, a[c], out=out[c])
-        out[c] += w1 * b[c]
+        plane = out[c, ...]  # an array view also for scalar quaternions
+        np.multiply(w0, a[c], out=plane)
+        plane += w1 * b[c]
     return np.moveaxis(out, 0, -1)
 
 
