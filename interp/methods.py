@@ -50,10 +50,13 @@ def _sphere_log_at(p, q):
 def _slerp_segments(a, b, seg, t):
     """``slerp(a[seg], b[seg], t)``: the angles once per segment (arccos, sqrt), gathered per frame."""
     angles = rot.slerp_angles(rot._dot4(a, b))
-    gathered = [None if x is None else x[seg] for x in angles]
-    pa = [a[..., c][seg] for c in range(4)]  # component planes, contiguous
-    pb = [b[..., c][seg] for c in range(4)]
-    return rot.slerp_combine(pa, pb, *rot.slerp_weights(*gathered, t))
+    if a.ndim == 3:  # (S, B, 4): planes (D, B) stored frames-last, as channels() reads them
+        gather = lambda x: None if x is None else np.ascontiguousarray(x.T)[:, seg].T  # noqa: E731
+    else:
+        gather = lambda x: None if x is None else x[seg]  # noqa: E731
+    pa = [gather(a[..., c]) for c in range(4)]  # component planes, contiguous
+    pb = [gather(b[..., c]) for c in range(4)]
+    return rot.slerp_combine(pa, pb, *rot.slerp_weights(*map(gather, angles), t))
 
 
 EUCLID = _Space(

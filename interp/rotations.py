@@ -171,12 +171,17 @@ def slerp_combine(q0, q1, w0, w1) -> np.ndarray:
 
     ``q0``/``q1`` are ``(..., 4)`` arrays or sequences of their four component
     planes.  The result is ``(..., 4)``, stored component-major (a view of a
-    ``(4, ...)`` block): every plane is written contiguously, and the next
-    slerp reads its components contiguously.
+    ``(4, ...)`` block, each plane in the memory order of 2-D weights):
+    every plane is written contiguously, and the next slerp reads its
+    components contiguously.
     """
     a, b = _planes(q0), _planes(q1)
     shape = np.broadcast_shapes(np.shape(a[0]), np.shape(b[0]), np.shape(w0), np.shape(w1))
-    out = np.empty((4,) + shape)
+    w = np.asarray(w0)
+    if len(shape) == 2 and w.shape == shape and w.flags.f_contiguous and not w.flags.c_contiguous:
+        out = np.empty((4,) + shape[::-1]).transpose(0, 2, 1)  # planes in the weights' (frames-last) order
+    else:
+        out = np.empty((4,) + shape)
     for c in range(4):  # per component: much faster than broadcasting over a length-4 axis
         plane = out[c, ...]  # an array view also for scalar quaternions
         np.multiply(w0, a[c], out=plane)
