@@ -50,7 +50,7 @@ def _sphere_log_at(p, q):
 def _slerp_segments(a, b, seg, t):
     """``slerp(a[seg], b[seg], t)``: the angles once per segment (arccos, sqrt), gathered per frame."""
     angles = rot.slerp_angles(rot._dot4(a, b))
-    if a.ndim == 3:  # (S, B, 4): planes (D, B) stored frames-last, as channels() reads them
+    if a.ndim == 3:  # (S, B, 4): gathered along the last axis of (B, S) copies (C-contiguous (D, B) planes)
         gather = lambda x: None if x is None else np.ascontiguousarray(x.T)[:, seg].T  # noqa: E731
     else:
         gather = lambda x: None if x is None else x[seg]  # noqa: E731
