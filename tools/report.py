@@ -37,10 +37,6 @@ JOINT_SIZE = (14.0, 5.0)
 CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp", "mpjpe_vs_blender")
 
 
-def png_size(size) -> tuple[int, int]:
-    return round(size[0] * DPI), round(size[1] * DPI)
-
-
 def label(method: str) -> str:
     if method.upper() == BLENDER:
         return BLENDER_LABEL

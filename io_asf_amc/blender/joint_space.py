@@ -372,15 +372,3 @@ def _predict(x, f, before, along):
         if miss is None or err < miss:
             best, miss = c, err
     return sum(ci * x[f - 1 - m] for m, ci in enumerate(best)), miss
-
-
-def euler_quats(euler_rad, orders) -> np.ndarray:
-    """Euler angles ``(F, B, 3)`` radians, bone ``b`` in ``orders[b]`` → quaternions ``(F, B, 4)``."""
-    e = np.asarray(euler_rad, dtype=np.float64)
-    out = np.empty(e.shape[:-1] + (4,))
-    groups: dict[str, list[int]] = {}
-    for b, order in enumerate(orders):
-        groups.setdefault(order.upper(), []).append(b)
-    for order, idx in groups.items():
-        out[..., idx, :] = rotations.euler_to_quat(e[..., idx, :], order)
-    return out
