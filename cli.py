@@ -22,11 +22,18 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
+
+# OpenBLAS starts a thread pool when numpy is imported: ~30 ms wall and ~0.1 s of system time at every
+# start on a 2-core machine, for nothing, since no subcommand does a large matrix product (numpy's
+# elementwise work is single-threaded anyway).  One thread, unless the user chose a number.
+if not {"OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS"} & os.environ.keys():
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 
 def _load_source_package():
@@ -87,7 +94,6 @@ def _bpy_available() -> bool:
 def _open_blender():
     """``bpy`` on an empty factory scene; outside Blender the user folder is a temp dir (no user config)."""
     if "bpy" not in sys.modules:
-        import os
         import tempfile
 
         os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="mocap_interp_cli_"))
@@ -192,9 +198,13 @@ def _reads_back(motion, frames, digits: int) -> bool:
     """Whether every value of ``motion`` on ``frames`` (the keys) reads back exactly from ``%.{digits}g``."""
     import numpy as np
 
+    from mocap_interp.io_asf_amc.amc import fits_digits
+
+    values = np.concatenate([v[frames].ravel() for v in motion.channels.values()])
+    if digits <= 15:  # the vectorised check is sure where it says yes (tiny values: not decided)
+        values = values[~fits_digits(values, digits)]
     fmt = f"%.{digits}g"
-    values = np.concatenate([v[frames].ravel() for v in motion.channels.values()]).tolist()
-    return all(float(fmt % x) == x for x in values)
+    return all(float(fmt % x) == x for x in values.tolist())
 
 
 def run_interpolate(args) -> int:

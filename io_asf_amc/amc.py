@@ -407,84 +407,113 @@ def _parse_tokens(blob: bytes) -> tuple[np.ndarray, int]:
 
 
 # -- the vectorised decimal parser -----------------------------------------------------
-# A DFA over the characters of all tokens at once (one column of the character matrix
-# per step) validates [+-]?(d+.?d*|.d+)([eE][+-]?d+)?; the digits are accumulated into an
-# integer mantissa m (exact below 2**53) and a decimal exponent e.  For |e| <= 22 the
-# powers of ten are exact, so m * 10**e or m / 10**-e is the correctly rounded value,
-# bit for bit what float() gives.  Other tokens (rare: > 15 significant digits, huge
-# exponents, > 24 characters) go through float() one by one.
+# Each token is read as 64-bit words (little-endian: the token's first byte is the word's
+# lowest byte) and parsed with SWAR arithmetic, all tokens at once: find the sign, the '.' and
+# the 'e' by byte comparison, check that the integer and fraction parts are ASCII digits (up to
+# 8 each), turn each part's 8 digits into an integer with three multiply-add steps.  The
+# integer mantissa m (exact below 2**53) and a decimal exponent e give m * 10**e or
+# m / 10**-e: for |e| <= 22 the power of ten is exact, so this is the correctly rounded
+# value, bit for bit what float() gives.  Other tokens (longer than 16 bytes, more than 8
+# digits on a side, 4-digit exponents, anything invalid) go through float() one by one.
 
-_END, _DIG, _DOT, _EXP, _PLUS, _MINUS, _OTHER = range(7)
-_CLASS = np.full(256, _OTHER, np.uint8)
-_CLASS[:33] = _END
-_CLASS[48:58] = _DIG
-_CLASS[ord(".")] = _DOT
-_CLASS[[ord("e"), ord("E")]] = _EXP
-_CLASS[ord("+")] = _PLUS
-_CLASS[ord("-")] = _MINUS
-(_DEAD, _START, _SIGN, _NEG, _INT, _DOT_INT, _DOT_BARE, _FRAC, _E, _E_SIGN, _E_NEG, _E_DIG, _ACCEPT) = range(
-    13
-)
-_STEP = np.full((16, 8), _DEAD, np.uint8)
-_STEP[_START, [_DIG, _DOT, _PLUS, _MINUS]] = [_INT, _DOT_BARE, _SIGN, _NEG]
-_STEP[[_SIGN, _NEG], _DIG] = _INT
-_STEP[[_SIGN, _NEG], _DOT] = _DOT_BARE
-_STEP[_INT, [_DIG, _DOT, _EXP, _END]] = [_INT, _DOT_INT, _E, _ACCEPT]
-_STEP[_DOT_INT, [_DIG, _EXP, _END]] = [_FRAC, _E, _ACCEPT]
-_STEP[_DOT_BARE, _DIG] = _FRAC
-_STEP[_FRAC, [_DIG, _EXP, _END]] = [_FRAC, _E, _ACCEPT]
-_STEP[_E, [_DIG, _PLUS, _MINUS]] = [_E_DIG, _E_SIGN, _E_NEG]
-_STEP[[_E_SIGN, _E_NEG], _DIG] = _E_DIG
-_STEP[_E_DIG, [_DIG, _END]] = [_E_DIG, _ACCEPT]
-_STEP[_ACCEPT, :] = _ACCEPT  # whatever follows the token's end
-_STEP_BY_BYTE = _STEP[:, _CLASS].ravel().astype(np.uint16)  # index: state << 8 | byte
-_IN_MANTISSA = np.zeros(256, bool)
-_IN_MANTISSA[[_INT, _FRAC]] = True
+_U64 = np.uint64
+_ONES = _U64(0x0101010101010101)
+_LOW7 = _U64(0x7F7F7F7F7F7F7F7F)
+_HIGH_NIBBLES = _U64(0xF0F0F0F0F0F0F0F0)
+_ASCII_ZEROS = _U64(0x3030303030303030)
+_BYTE_MASK = np.array([(1 << (8 * k)) - 1 for k in range(9)], np.uint64)  # the k lowest bytes
+_SHIFT_UP = np.array([1 << (8 * k) for k in range(8)] + [0], np.uint64)  # * 256**k: k bytes up
+_BYTE_INDEX = _U64(0x0001020304050607)  # (256**k * this) >> 56 == k
 _POW10 = 10.0 ** np.arange(23)
-_MAX_WIDTH = 24
+_POW10_INT = 10 ** np.arange(9, dtype=np.uint64)
+_MAX_TOKEN = 16
+
+
+def _bytes_equal(words: np.ndarray, byte: int) -> np.ndarray:
+    """0x80 in each byte of ``words`` equal to ``byte``, 0 elsewhere (exact: no carry between bytes)."""
+    x = words ^ (_ONES * _U64(byte))
+    return ~(((x & _LOW7) + _LOW7) | x | _LOW7)
+
+
+def _first_byte(flags0: np.ndarray, flags1: np.ndarray, default: np.ndarray) -> np.ndarray:
+    """Index of the first flagged byte of the 16-byte windows (``flags0`` bytes 0-7, ``flags1`` 8-15)."""
+
+    def lowest(flags):  # the lowest flag alone is 0x80 * 256**k; its k
+        alone = flags & (~flags + _U64(1))
+        return (((alone >> _U64(7)) * _BYTE_INDEX) >> _U64(56)).astype(np.int64)
+
+    return np.where(flags0 != 0, lowest(flags0), np.where(flags1 != 0, lowest(flags1) + 8, default))
+
+
+def _all_digits(words: np.ndarray) -> np.ndarray:
+    """Whether every byte of ``words`` is an ASCII digit."""
+    low = words & ~_HIGH_NIBBLES
+    return ((words & _HIGH_NIBBLES) == _ASCII_ZEROS) & (((low + _ONES * _U64(6)) & _HIGH_NIBBLES) == 0)
+
+
+def _eight_digits(words: np.ndarray) -> np.ndarray:
+    """The integer written by 8 ASCII digits (first digit in the lowest byte)."""
+    x = words - _ASCII_ZEROS
+    x = ((x * _U64(10)) + (x >> _U64(8))) & _U64(0x00FF00FF00FF00FF)
+    x = ((x * _U64(100)) + (x >> _U64(16))) & _U64(0x0000FFFF0000FFFF)
+    return ((x * _U64(10000)) + (x >> _U64(32))) & _U64(0xFFFFFFFF)
 
 
 def _numbers(text: bytes, pad: np.ndarray, st: np.ndarray, en: np.ndarray) -> tuple[np.ndarray, int]:
-    """Values of the tokens ``text[st:en]`` (``pad``: the bytes plus >= 25 zeros), first bad index or -1."""
+    """Values of the tokens ``text[st:en]`` (``pad``: the bytes plus >= 32 zeros), first bad index or -1."""
     n = len(st)
     if n == 0:
         return np.zeros(0), -1
-    lengths = en - st
-    width = int(min(lengths.max(), _MAX_WIDTH))
-    chars = np.empty((width + 1, n), np.uint8)
-    states = np.empty((width + 1, n), np.uint8)
-    s = np.full(n, _START, np.uint16)
-    idx = np.empty(n, np.uint16)
-    for k in range(width + 1):
-        pad.take(st + k, out=chars[k])
-        np.left_shift(s, 8, out=idx)
-        idx |= chars[k]
-        _STEP_BY_BYTE.take(idx, out=s)
-        states[k] = s
-    ok = s == _ACCEPT
-    mantissa = np.zeros(n)
-    frac = np.zeros(n, np.int64)
-    for k in range(width):
-        sk = states[k]
-        m = _IN_MANTISSA.take(sk)
-        if m.any():
-            mantissa = np.where(m, mantissa * 10 + (chars[k] - np.uint8(48)), mantissa)
-            frac += sk == _FRAC
-    e10 = -frac
-    last = states.ravel().take(np.minimum(lengths - 1, width) * n + np.arange(n))
-    with_e = np.flatnonzero(last == _E_DIG)
+    words = np.ndarray((len(pad) - 7,), np.uint64, pad, 0, (1,))  # words[i]: bytes i .. i+7
+    length = en - st
+    w0 = words[st] & _BYTE_MASK[np.minimum(length, 8)]
+    w1 = words[st + 8] & _BYTE_MASK[np.clip(length - 8, 0, 8)]
+    first = w0 & _U64(0xFF)
+    negative = first == ord("-")
+    signed = (negative | (first == ord("+"))).astype(np.int64)
+    exp_at = _first_byte(
+        _bytes_equal(w0 | _ONES * _U64(0x20), ord("e")),
+        _bytes_equal(w1 | _ONES * _U64(0x20), ord("e")),
+        length,
+    )
+    dot_at = _first_byte(_bytes_equal(w0, ord(".")), _bytes_equal(w1, ord(".")), exp_at)
+    dot_at = np.minimum(dot_at, exp_at)  # a '.' after the 'e' fails the exponent's digits
+    n_int = dot_at - signed
+    n_frac = np.maximum(exp_at - dot_at - 1, 0)
+    fast = (length <= _MAX_TOKEN) & (n_int <= 8) & (n_frac <= 8) & (n_int + n_frac >= 1)
+    n_int = np.clip(n_int, 0, 8)
+    n_frac = np.minimum(n_frac, 8)
+    whole = (words[st + signed] & _BYTE_MASK[n_int]) * _SHIFT_UP[8 - n_int] | (
+        _ASCII_ZEROS & _BYTE_MASK[8 - n_int]
+    )
+    part = (words[st + dot_at + 1] & _BYTE_MASK[n_frac]) * _SHIFT_UP[8 - n_frac] | (
+        _ASCII_ZEROS & _BYTE_MASK[8 - n_frac]
+    )
+    fast &= _all_digits(whole) & _all_digits(part)
+    digits = _eight_digits(whole) * _POW10_INT[n_frac] + _eight_digits(part)
+    fast &= digits <= _U64(2**53)  # exact as a double
+    mantissa = digits.astype(np.float64)
+    e10 = -n_frac
+    with_e = np.flatnonzero(exp_at < length)
     if len(with_e):
-        sub_states, sub_chars = states[:width, with_e], chars[:width, with_e]
+        at = st[with_e] + exp_at[with_e] + 1  # the exponent: [+-]?d{1,3}
+        rest = length[with_e] - exp_at[with_e] - 1
+        sign = pad[at]
+        e_signed = (sign == ord("-")) | (sign == ord("+"))
+        n_digits = rest - e_signed
+        ok = (n_digits >= 1) & (n_digits <= 3)
         exponent = np.zeros(len(with_e), np.int64)
-        for k in np.flatnonzero((sub_states == _E_DIG).any(axis=1)).tolist():
-            d = sub_states[k] == _E_DIG
-            exponent = np.where(d, np.minimum(exponent * 10 + (sub_chars[k] - np.uint8(48)), 10**6), exponent)
-        exponent[(sub_states == _E_NEG).any(axis=0)] *= -1
-        e10[with_e] += exponent
-    fast = ok & (mantissa <= 2.0**53) & (np.abs(e10) <= 22)
+        for k in range(3):
+            digit = pad[at + e_signed + k].astype(np.int64) - 48
+            inside = k < n_digits
+            ok &= ~inside | ((digit >= 0) & (digit <= 9))
+            exponent = np.where(inside, exponent * 10 + digit, exponent)
+        e10[with_e] += np.where(sign == ord("-"), -exponent, exponent)
+        fast[with_e] &= ok
+    fast &= np.abs(e10) <= 22
     e = np.clip(e10, -22, 22)
     values = np.where(e >= 0, mantissa * _POW10[np.maximum(e, 0)], mantissa / _POW10[np.maximum(-e, 0)])
-    values = np.where(states[0] == _NEG, -values, values)
+    values = np.where(negative, -values, values)
     for k in np.flatnonzero(~fast).tolist():
         token = text[st[k] : en[k]]
         value = float(token) if _NUMBER_BYTES.fullmatch(token) else float("nan")

@@ -124,6 +124,67 @@ def test_numbers_as_float_parses_them():
     assert np.array_equal(np.signbit(got), np.signbit([float(v) for v in spellings]))
 
 
+NUMBER_SPELLINGS = [
+    *(
+        "0",
+        "-0",
+        "+0",
+        "7",
+        "-7",
+        ".5",
+        "-.5",
+        "+.5",
+        "5.",
+        "-5.",
+        "0.000",
+        "00012.5000",
+        "12345678.12345678",
+    ),
+    *("-12345678.12345678", "123456789.5", "1.123456789", "99999999.99999999", "9007199254740993"),
+    *("9007199254740992", "1e5", "1E-05", "-4.15846e-05", "1e+022", "1e22", "1e-22", "1e23", "1e-23"),
+    *("2.5e-3", "1e0", "1e000", "1e0001", "7.62852e-016", "-0.0e-0", "1234567890123456", "0.1", "0.3"),
+    *("-17.8071", "89.6453", "1.91563e-15", "2.2250738585072014e-308", "1e-320", "123456.7e-10"),
+]
+BAD_SPELLINGS = [
+    "e5",
+    "-",
+    "+",
+    ".",
+    "-.",
+    "1e",
+    "1e+",
+    "1-2",
+    "1.2.3",
+    "--1",
+    "1e5.0",
+    "nan",
+    "inf",
+    "1e999",
+]
+BAD_SPELLINGS += ["0x10", "1,5", "1.5e-", "12345678901234567890e", ".e1", "1ee5", "1e5e5"]
+
+
+def test_decimal_parser_matches_float():
+    """The vectorised parser reads each spelling bit for bit like float(), flags the first bad token."""
+    tokens = NUMBER_SPELLINGS + [t.upper() for t in NUMBER_SPELLINGS]
+    rng = random.Random(5)
+    for _ in range(3000):  # digit strings of every length around the 8-digit word boundaries
+        whole = "".join(rng.choices("0123456789", k=rng.randrange(0, 10)))
+        frac = "".join(rng.choices("0123456789", k=rng.randrange(0, 10)))
+        if not whole + frac:
+            continue
+        text = rng.choice(["", "-", "+"]) + whole + rng.choice(["."] if frac else ["", "."]) + frac
+        tokens.append(text + rng.choice(["", "", f"e{rng.randrange(-30, 30)}", f"E+0{rng.randrange(10)}"]))
+    blob = " ".join(tokens).encode()
+    values, bad = amc._parse_tokens(blob)
+    assert bad == -1
+    expected = np.array([float(t) for t in tokens])
+    assert np.array_equal(values, expected)
+    assert np.array_equal(np.signbit(values), np.signbit(expected))
+    for spelling in BAD_SPELLINGS:
+        assert amc._parse_tokens(f"1 -2.5 {spelling} 3".encode())[1] == 2, spelling
+
+
 @pytest.fixture(scope="module")
 def martial_motion():
     asf_path = need_shared(MOCAP / "135-martialArts.asf")
@@ -244,3 +305,17 @@ def test_sparse_zeros_rejected_as_binary_after_one_chunk(tmp_path):
     with pytest.raises(AcclaimFormatError, match="binary data") as err:
         amc.read_amc(path, mini())
     assert err.value.line == 1
+
+
+@pytest.mark.parametrize("digits", [1, 6, 10, 15])
+def test_fits_digits_agrees_with_the_text(digits):
+    """fits_digits: yes exactly when %.{digits}g reads back, for usual magnitudes (never a wrong yes)."""
+    rng = np.random.default_rng(digits)
+    x = rng.uniform(-1, 1, 4000) * 10.0 ** rng.integers(-12, 12, 4000)
+    x = np.concatenate((x, [float(f"%.{digits}g" % v) for v in x], [0.0, -0.0, 1e-30, 5e-324, 1e300]))
+    fits = amc.fits_digits(x, digits)
+    reads_back = np.array([float(f"%.{digits}g" % v) == v for v in x])
+    assert not (fits & ~reads_back).any()
+    usual = (np.abs(x) >= 10.0 ** (digits - 22)) & (np.abs(x) < 1e12)  # exact powers of ten suffice
+    assert np.array_equal(fits[usual], reads_back[usual])
+    assert fits[4000:8000][usual[4000:8000]].all() and usual[4000:8000].sum() > 2000  # the rounded half
