@@ -28,6 +28,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from .asf import _CONTROL_BYTES, _CONTROL_SET, _NUMBER, MAX_LINE_BYTES, check_bytes, decode
+from .decimal_text import format_g_cells
 from .errors import AcclaimFormatError, warn_format
 from .motion import DEFAULT_FRAME_RATE, Motion
 from .skeleton import ROTATION_DOFS, Skeleton
@@ -49,7 +50,7 @@ def read_amc(path, skeleton: Skeleton, *, frame_rate: float = DEFAULT_FRAME_RATE
     grows past ``MAX_LINE_BYTES`` (a 1 GB file of one line costs one chunk).
     """
     path = os.fspath(path)
-    return parse_amc(_read_bounded(path), skeleton, path, frame_rate=frame_rate)
+    return _parse(_read_bounded(path), skeleton, path, frame_rate, checked=True)
 
 
 def _read_bounded(path: str) -> bytes:
@@ -107,8 +108,16 @@ def parse_amc(
     """Parse the bytes (or text) of an AMC file; ``path`` only names the file in messages."""
     if isinstance(data, str):
         data = data.encode("utf-8", "surrogatepass")
+    return _parse(data, skeleton, path, frame_rate, checked=False)
+
+
+def _parse(data: bytes, skeleton: Skeleton, path: str | None, frame_rate: float, *, checked: bool) -> Motion:
+    """:func:`parse_amc`; ``checked``: the bytes hold no control byte (:func:`_read_bounded` looked)."""
     data = data.removeprefix(b"\xef\xbb\xbf")
-    check_bytes(data, path, kind="AMC")
+    if checked and not data.strip():
+        raise AcclaimFormatError("empty file", path=path, line=1, expected="AMC text")
+    if not checked:
+        check_bytes(data, path, kind="AMC")
     if b"\r" in data:
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
     newlines = np.flatnonzero(np.frombuffer(data, np.uint8) == 10)
@@ -318,7 +327,7 @@ def _parse_regular(body: bytes, newlines: np.ndarray, columns: dict[str, tuple[s
     if starts[0] != 0 or len(starts) < 2 or starts[1] != 1 or not body[st[0] : en[0]].isdigit():
         return None
     per_frame = len(st)
-    for j in starts[1:].tolist():
+    for j in starts[1 : len(columns) + 2].tolist():  # a frame: its number, at most a line per bone
         if body[st[j] : en[j]].isdigit():
             per_frame = j
             break
@@ -427,6 +436,7 @@ _BYTE_INDEX = _U64(0x0001020304050607)  # (256**k * this) >> 56 == k
 _POW10 = 10.0 ** np.arange(23)
 _POW10_INT = 10 ** np.arange(9, dtype=np.uint64)
 _MAX_TOKEN = 16
+_BLOCK = 1 << 14  # tokens per pass of the parser: its ~20 temporaries of 128 KiB stay in cache
 
 
 def _bytes_equal(words: np.ndarray, byte: int) -> np.ndarray:
@@ -460,17 +470,31 @@ def _eight_digits(words: np.ndarray) -> np.ndarray:
 
 
 def _numbers(text: bytes, pad: np.ndarray, st: np.ndarray, en: np.ndarray) -> tuple[np.ndarray, int]:
-    """Values of the tokens ``text[st:en]`` (``pad``: the bytes plus >= 32 zeros), first bad index or -1."""
+    """Values of the tokens ``text[st:en]`` (``pad``: the bytes plus >= 32 zeros), first bad index or -1.
+
+    In blocks of ``_BLOCK`` tokens, so that the temporaries stay in cache and their memory is
+    reused from block to block (whole-clip temporaries would be fresh pages every time).
+    """
     n = len(st)
-    if n == 0:
-        return np.zeros(0), -1
+    values = np.empty(n)
     words = np.ndarray((len(pad) - 7,), np.uint64, pad, 0, (1,))  # words[i]: bytes i .. i+7
+    for lo in range(0, n, _BLOCK):
+        bad = _number_block(
+            text, pad, words, st[lo : lo + _BLOCK], en[lo : lo + _BLOCK], values[lo : lo + _BLOCK]
+        )
+        if bad >= 0:
+            return values, lo + bad
+    return values, -1
+
+
+def _number_block(text, pad, words, st, en, out) -> int:
+    """:func:`_numbers` on one block, written to ``out``; the first bad index or -1."""
     length = en - st
     w0 = words[st] & _BYTE_MASK[np.minimum(length, 8)]
     w1 = words[st + 8] & _BYTE_MASK[np.clip(length - 8, 0, 8)]
     first = w0 & _U64(0xFF)
     negative = first == ord("-")
-    signed = (negative | (first == ord("+"))).astype(np.int64)
+    signed = (negative | (first == ord("+"))).astype(np.intp)
     exp_at = _first_byte(
         _bytes_equal(w0 | _ONES * _U64(0x20), ord("e")),
         _bytes_equal(w1 | _ONES * _U64(0x20), ord("e")),
@@ -502,9 +526,9 @@ def _numbers(text: bytes, pad: np.ndarray, st: np.ndarray, en: np.ndarray) -> tu
         e_signed = (sign == ord("-")) | (sign == ord("+"))
         n_digits = rest - e_signed
         ok = (n_digits >= 1) & (n_digits <= 3)
-        exponent = np.zeros(len(with_e), np.int64)
+        exponent = np.zeros(len(with_e), np.intp)
         for k in range(3):
-            digit = pad[at + e_signed + k].astype(np.int64) - 48
+            digit = pad[at + e_signed + k].astype(np.intp) - 48
             inside = k < n_digits
             ok &= ~inside | ((digit >= 0) & (digit <= 9))
             exponent = np.where(inside, exponent * 10 + digit, exponent)
@@ -512,15 +536,17 @@ def _numbers(text: bytes, pad: np.ndarray, st: np.ndarray, en: np.ndarray) -> tu
         fast[with_e] &= ok
     fast &= np.abs(e10) <= 22
     e = np.clip(e10, -22, 22)
-    values = np.where(e >= 0, mantissa * _POW10[np.maximum(e, 0)], mantissa / _POW10[np.maximum(-e, 0)])
-    values = np.where(negative, -values, values)
+    np.copyto(
+        out, np.where(e >= 0, mantissa * _POW10[np.maximum(e, 0)], mantissa / _POW10[np.maximum(-e, 0)])
+    )
+    np.negative(out, out=out, where=negative)
     for k in np.flatnonzero(~fast).tolist():
         token = text[st[k] : en[k]]
         value = float(token) if _NUMBER_BYTES.fullmatch(token) else float("nan")
         if not np.isfinite(value):
-            return values, k
-        values[k] = value
-    return values, -1
+            return k
+        out[k] = value
+    return -1
 
 
 # -- writing ---------------------------------------------------------------------------
@@ -538,10 +564,18 @@ def format_amc(
     numbers and values of up to 6 significant digits (every value of a CMU
     file), ``%.17g`` for the others (computed values: ~1.4x faster than
     ``repr``'s shortest search, at most a digit longer); an int writes that
-    many significant digits (``%.6g`` like mocapPlayer).
+    many significant digits (``%.6g`` like mocapPlayer), exactly the text of
+    ``%g``, formatted for all values at once (:mod:`.decimal_text`).
     """
+    return amc_bytes(motion, skeleton, force_3dof=force_3dof, precision=precision).decode("utf-8")
+
+
+def amc_bytes(
+    motion: Motion, skeleton: Skeleton, *, force_3dof: bool = False, precision: int | None = None
+) -> bytes:
+    """:func:`format_amc` as UTF-8 bytes (what :func:`write_amc` writes)."""
     columns = _columns(skeleton, force_3dof)
-    blocks, heads = [np.asarray(motion.frame_numbers, dtype=np.float64)[:, None]], []
+    blocks, heads = [], []
     for name in motion.channels:
         if name not in columns:
             raise ValueError(f"bone {name!r} of the motion is not in the skeleton")
@@ -556,7 +590,45 @@ def format_amc(
     if force_3dof:
         lines.append(":FORCE-ALL-JOINTS-BE-3DOF")
     lines.append(":RADIANS" if motion.angle_unit == "rad" else ":DEGREES")
-    table = np.column_stack(blocks)
+    header = "\n".join(lines).encode("utf-8")
+    frames = np.asarray(motion.frame_numbers, dtype=np.int64)
+    values = np.column_stack(blocks) if blocks else np.zeros((len(frames), 0))
+    if precision is not None and 1 <= precision <= 15:
+        return header + _frame_blocks(frames, values, heads, int(precision)) + b"\n"
+    return header + b"\n" + _frame_blocks_exact(frames, values, heads, precision).encode("utf-8")
+
+
+def _frame_blocks(
+    frames: np.ndarray, values: np.ndarray, heads: list[tuple[str, int]], precision: int
+) -> bytes:
+    """Every frame block, each line led by its newline, with ``%.{precision}g`` numbers.
+
+    Laid out as a (frames, cells, width) byte array, one cell per frame
+    number, bone name and value (a space, then the number's cell from
+    :func:`decimal_text.format_g_cells`), NUL-padded; the text is that array
+    with its NULs removed.
+    """
+    n_frames, n_values = values.shape
+    numbers = format_g_cells(values.ravel(), precision)
+    labels = [b"\n" + name.encode("utf-8") for name, _ in heads]
+    frame_labels = [b"\n%d" % f for f in frames.tolist()]
+    width = max(numbers.shape[1] + 1, *map(len, labels), *map(len, frame_labels))
+    kinds = [0]  # 0: the frame number, 1: a bone name, 2: a value
+    for _, n in heads:
+        kinds += [1] + [2] * n
+    kinds = np.array(kinds)
+    cells = np.zeros((n_frames, len(kinds), width), np.uint8)
+    cells[:, 0] = np.array(frame_labels, dtype=f"S{width}").view(np.uint8).reshape(n_frames, width)
+    cells[:, kinds == 1] = np.array(labels, dtype=f"S{width}").view(np.uint8).reshape(len(labels), width)
+    value_cells = np.flatnonzero(kinds == 2)
+    cells[:, value_cells, 0] = ord(" ")
+    cells[:, value_cells, 1 : numbers.shape[1] + 1] = numbers.reshape(n_frames, n_values, numbers.shape[1])
+    return cells[cells != 0].tobytes()
+
+
+def _frame_blocks_exact(frames, values, heads, precision) -> str:
+    """The frame blocks as text with Python's formatting: exact (``precision=None``) or ``%.{precision}g``."""
+    table = np.column_stack((frames.astype(np.float64), values))
 
     def template(codes) -> str:  # one frame: the frame number, then a line per bone
         parts, it = ["%d\n"], iter(codes)
@@ -565,20 +637,17 @@ def format_amc(
         return "".join(parts)
 
     if precision is not None:
-        frame = template([f"%.{int(precision)}g"] * (table.shape[1] - 1))
-        body = (frame * len(table)) % tuple(table.ravel().tolist())
-    else:
-        values = table[:, 1:]
-        whole = (np.abs(values) < 1e16) & (values == np.rint(values))  # "%.1f": 1.0, 0.0, -0.0 as repr
-        short = fits_digits(values, 6) & ~whole  # "%.6g": the repr text of these too
-        codes = np.where(whole, "%.1f", np.where(short, "%.6g", "%.17g"))
-        packed = np.packbits(np.concatenate((whole, short), axis=1), axis=1)
-        frames: dict[bytes, str] = {}  # one template per pattern of value kinds (few: keys, dropped)
-        for row, key in enumerate(map(bytes, packed)):
-            if key not in frames:
-                frames[key] = template(codes[row].tolist())
-        body = "".join([frames[k] for k in map(bytes, packed)]) % tuple(table.ravel().tolist())
-    return "\n".join(lines) + "\n" + body
+        frame = template([f"%.{int(precision)}g"] * values.shape[1])
+        return (frame * len(table)) % tuple(table.ravel().tolist())
+    whole = (np.abs(values) < 1e16) & (values == np.rint(values))  # "%.1f": 1.0, 0.0, -0.0 as repr
+    short = fits_digits(values, 6) & ~whole  # "%.6g": the repr text of these too
+    codes = np.where(whole, "%.1f", np.where(short, "%.6g", "%.17g"))
+    packed = np.packbits(np.concatenate((whole, short), axis=1), axis=1)
+    blocks: dict[bytes, str] = {}  # one template per pattern of value kinds (few: keys, dropped)
+    for row, key in enumerate(map(bytes, packed)):
+        if key not in blocks:
+            blocks[key] = template(codes[row].tolist())
+    return "".join([blocks[k] for k in map(bytes, packed)]) % tuple(table.ravel().tolist())
 
 
 def fits_digits(values, digits: int = 6) -> np.ndarray:
@@ -609,12 +678,12 @@ def write_amc(
     precision: int | None = None,
 ) -> None:
     """Write ``motion`` as AMC to a path or an open (text or binary) file; see :func:`format_amc`."""
-    text = format_amc(motion, skeleton, force_3dof=force_3dof, precision=precision)
+    data = amc_bytes(motion, skeleton, force_3dof=force_3dof, precision=precision)
     if hasattr(path_or_file, "write"):
         if isinstance(path_or_file, io.TextIOBase):
-            path_or_file.write(text)
+            path_or_file.write(data.decode("utf-8"))
         else:
-            path_or_file.write(text.encode("utf-8"))
+            path_or_file.write(data)
         return
-    with open(path_or_file, "w", encoding="utf-8", newline="\n") as f:
-        f.write(text)
+    with open(path_or_file, "wb") as f:
+        f.write(data)
