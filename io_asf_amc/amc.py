@@ -603,27 +603,32 @@ def _frame_blocks(
 ) -> bytes:
     """Every frame block, each line led by its newline, with ``%.{precision}g`` numbers.
 
-    Laid out as a (frames, cells, width) byte array, one cell per frame
-    number, bone name and value (a space, then the number's cell from
-    :func:`decimal_text.format_g_cells`), NUL-padded; the text is that array
-    with its NULs removed.
+    Laid out as a (frames, cells, width) byte array, one NUL-padded cell per
+    frame number, bone name (then a space) and value (then a space, but the
+    line's last: the cells of :func:`decimal_text.format_g_cells` keep their
+    last byte free); the text is that array with its NULs removed.
     """
     n_frames, n_values = values.shape
     numbers = format_g_cells(values.ravel(), precision)
-    labels = [b"\n" + name.encode("utf-8") for name, _ in heads]
+    labels = [b"\n" + name.encode("utf-8") + b" " for name, _ in heads]
     frame_labels = [b"\n%d" % f for f in frames.tolist()]
-    width = max(numbers.shape[1] + 1, *map(len, labels), *map(len, frame_labels))
-    kinds = [0]  # 0: the frame number, 1: a bone name, 2: a value
-    for _, n in heads:
-        kinds += [1] + [2] * n
-    kinds = np.array(kinds)
-    cells = np.zeros((n_frames, len(kinds), width), np.uint8)
-    cells[:, 0] = np.array(frame_labels, dtype=f"S{width}").view(np.uint8).reshape(n_frames, width)
-    cells[:, kinds == 1] = np.array(labels, dtype=f"S{width}").view(np.uint8).reshape(len(labels), width)
-    value_cells = np.flatnonzero(kinds == 2)
-    cells[:, value_cells, 0] = ord(" ")
-    cells[:, value_cells, 1 : numbers.shape[1] + 1] = numbers.reshape(n_frames, n_values, numbers.shape[1])
-    return cells[cells != 0].tobytes()
+    width = max(numbers.shape[1], *map(len, labels), *map(len, frame_labels))
+    if width > numbers.shape[1]:  # a long bone name
+        numbers = np.pad(numbers, ((0, 0), (0, width - numbers.shape[1])))
+    numbers = numbers.reshape(n_frames, n_values, width)
+    separators = np.full(n_values, ord(" "), np.uint8)
+    separators[np.cumsum([n for _, n in heads]) - 1] = 0  # a line's last value: the next cell's newline
+    numbers[:, :, -1] = separators
+
+    def cells(texts):  # NUL-padded cells, one per text
+        return np.array(texts, dtype=f"S{width}").view(np.uint8).reshape(len(texts), 1, width)
+
+    parts, col = [cells(frame_labels)], 0
+    for label, (_, n) in zip(cells(labels), heads, strict=True):
+        parts += [np.broadcast_to(label, (n_frames, 1, width)), numbers[:, col : col + n]]
+        col += n
+    table = np.concatenate(parts, axis=1)
+    return table[table != 0].tobytes()
 
 
 def _frame_blocks_exact(frames, values, heads, precision) -> str:
