@@ -135,10 +135,15 @@ def slerp_angles(d, *, shortest: bool = True) -> tuple:
     """
     ad = np.minimum(np.abs(d), 1.0) if shortest else np.clip(d, -1.0, 1.0)
     theta = np.arccos(ad)
-    s = np.sqrt((1.0 - ad) * (1.0 + ad))  # sin θ, consistent with θ also for tiny angles
+    s = np.subtract(1.0, ad)
+    s *= np.add(1.0, ad)
+    s = np.sqrt(s)  # sin θ = sqrt((1 - ad)(1 + ad)), consistent with θ also for tiny angles
     small = s < 1e-10
     if small.any():
-        s = np.where(small, 1.0, s)
+        if np.ndim(s):
+            np.copyto(s, 1.0, where=small)  # s is fresh: in place, faster than np.where
+        else:
+            s = np.where(small, 1.0, s)
     return theta, s, small, (d < 0.0) if shortest else None
 
 
@@ -149,44 +154,42 @@ def slerp_weights(theta, sin_theta, small, negative, t) -> tuple:
     w0 /= sin_theta
     w1 = np.sin(t * theta)
     w1 /= sin_theta
+    # Masked copies into the fresh weights where they have the shape of the result (much faster than
+    # np.where, or a masked ufunc); np.where for scalars and weights broadcast beyond the angles.
+    in_place = isinstance(w1, np.ndarray) and w1.shape == np.shape(small)
     if small.any():
         # Inside the fallback the two inputs agree to ~1e-10: lerp is unit to ~1e-20.
-        w0 = np.where(small, 1.0 - t, w0)
-        w1 = np.where(small, t, w1)
-    if negative is not None:
-        if isinstance(w1, np.ndarray) and w1.shape == negative.shape:
-            np.negative(w1, out=w1, where=negative)
-        else:  # scalars, or w1 broadcast beyond the angles
+        if in_place:
+            np.copyto(w0, 1.0 - t, where=small)
+            np.copyto(w1, t, where=small)
+        else:
+            w0 = np.where(small, 1.0 - t, w0)
+            w1 = np.where(small, t, w1)
+    if negative is not None and negative.any():
+        if in_place:
+            np.copyto(w1, -w1, where=negative)
+        else:
             w1 = np.where(negative, -w1, w1)
     return w0, w1
 
 
-def _planes(q) -> list:
-    """The four components of quaternions ``(..., 4)``, or ``q`` itself when given as four planes."""
-    return list(q) if isinstance(q, (list, tuple)) else [q[..., c] for c in range(4)]
+def dot_planes(a, b) -> np.ndarray:
+    """:func:`_dot4` of quaternions given as component planes ``(4, ...)`` (the same sum order)."""
+    p = np.multiply(a, b)
+    return (p[0] + p[2]) + (p[1] + p[3])
 
 
-def slerp_combine(q0, q1, w0, w1) -> np.ndarray:
-    """``w0 q0 + w1 q1`` per component (``w`` broadcast over the last axis of the quaternions).
+def combine_planes(q0, q1, w0, w1) -> np.ndarray:
+    """``w0 q0 + w1 q1`` on component planes: ``q0``/``q1`` ``(4, ...)`` arrays, the result ``(4, ...)``."""
+    out = np.multiply(q0, w0)
+    out += np.multiply(q1, w1)
+    return out
 
-    ``q0``/``q1`` are ``(..., 4)`` arrays or sequences of their four component
-    planes.  The result is ``(..., 4)``, stored component-major (a view of a
-    ``(4, ...)`` block, each plane in the memory order of 2-D weights):
-    every plane is written contiguously, and the next slerp reads its
-    components contiguously.
-    """
-    a, b = _planes(q0), _planes(q1)
-    shape = np.broadcast_shapes(np.shape(a[0]), np.shape(b[0]), np.shape(w0), np.shape(w1))
-    w = np.asarray(w0)
-    if len(shape) == 2 and w.shape == shape and w.flags.f_contiguous and not w.flags.c_contiguous:
-        out = np.empty((4,) + shape[::-1]).transpose(0, 2, 1)  # planes in the weights' (frames-last) order
-    else:
-        out = np.empty((4,) + shape)
-    for c in range(4):  # per component: much faster than broadcasting over a length-4 axis
-        plane = out[c, ...]  # an array view also for scalar quaternions
-        np.multiply(w0, a[c], out=plane)
-        plane += w1 * b[c]
-    return np.moveaxis(out, 0, -1)
+
+def slerp_planes(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
+    """:func:`slerp` of quaternions given as component planes ``(4, ...)``; the result ``(4, ...)``."""
+    angles = slerp_angles(dot_planes(q0, q1), shortest=shortest)
+    return combine_planes(q0, q1, *slerp_weights(*angles, t))
 
 
 def slerp(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
@@ -200,7 +203,8 @@ def slerp(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
     q0 = np.asarray(q0, dtype=np.float64)
     q1 = np.asarray(q1, dtype=np.float64)
     angles = slerp_angles(_dot4(q0, q1), shortest=shortest)
-    return slerp_combine(q0, q1, *slerp_weights(*angles, t))
+    planes = combine_planes(np.moveaxis(q0, -1, 0), np.moveaxis(q1, -1, 0), *slerp_weights(*angles, t))
+    return np.moveaxis(planes, 0, -1)
 
 
 # --- conversions ----------------------------------------------------------------------
@@ -324,9 +328,9 @@ def euler_components(qc, order: str, *, dof_mask=None, near=None) -> tuple:
     """
     mask = np.ones(3, dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
     axes = [a for a in _axes(order) if mask[a]]
-    out = [np.zeros(qc[0].shape) for _ in range(3)]
     if len(axes) == 3:
         return _euler3(qc, order, near)
+    out = [np.zeros(qc[0].shape) for _ in range(3)]
     if len(axes) == 1:
         (a,) = axes
         angle = _wrap(2.0 * np.arctan2(qc[1 + a], qc[0]))
@@ -412,8 +416,9 @@ def _entry(qc, r: int, c: int) -> np.ndarray:
     if r == c:
         a, b = (r + 1) % 3, (r + 2) % 3
         return 1.0 - 2.0 * (qc[1 + a] * qc[1 + a] + qc[1 + b] * qc[1 + b])
-    sign = -1.0 if (c - r) % 3 == 1 else 1.0
-    return 2.0 * (qc[1 + r] * qc[1 + c] + sign * qc[0] * qc[1 + (3 - r - c)])
+    rc, wq = qc[1 + r] * qc[1 + c], qc[0] * qc[1 + (3 - r - c)]
+    # 2 (rc + sign w q), sign = ±1 by a subtraction or an addition: the same values, one product less.
+    return 2.0 * (rc - wq if (c - r) % 3 == 1 else rc + wq)
 
 
 def _half_turn(r):
@@ -425,14 +430,18 @@ def _half_turn(r):
 def _euler3(qc, order: str, near) -> tuple:
     i, j, k = _axes(order)
     s = _parity(i, j, k)
+
+    def times_s(x):  # s · x (s = ±1), exactly
+        return x if s > 0 else -x
+
     m_ii, m_ji = _entry(qc, i, i), _entry(qc, j, i)
     cy = np.hypot(m_ii, m_ji)
-    beta = np.arctan2(-s * _entry(qc, k, i), cy)
-    alpha = np.arctan2(s * _entry(qc, k, j), _entry(qc, k, k))
-    gamma = np.arctan2(s * m_ji, m_ii)
+    beta = np.arctan2(-times_s(_entry(qc, k, i)), cy)
+    alpha = np.arctan2(times_s(_entry(qc, k, j)), _entry(qc, k, k))
+    gamma = np.arctan2(times_s(m_ji), m_ii)
     locked = cy < 1e-9
     if np.any(locked):  # gimbal lock: only alpha ± gamma is defined, put it all in alpha
-        alpha = np.where(locked, np.arctan2(-s * _entry(qc, j, k), _entry(qc, j, j)), alpha)
+        alpha = np.where(locked, np.arctan2(-times_s(_entry(qc, j, k)), _entry(qc, j, j)), alpha)
         gamma = np.where(locked, 0.0, gamma)
     out = [None, None, None]
     if near is None:

@@ -257,3 +257,56 @@ def test_gimbal_lock_example_131_04():
     ch = _cmu_channels("131_04-dance")
     out = methods.interpolate(ch, keyframes.uniform(ch.n_frames, 20), "slerp")
     assert np.abs(out.euler[498, 0] - ch.euler[498, 0]).max() < 30.0
+
+
+# --- the fast paths equal the whole computation, bit for bit --------------------------------------
+
+
+def _same_bits(a, b):
+    return a.shape == b.shape and np.array_equal(np.asarray(a).view(np.uint64), np.asarray(b).view(np.uint64))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_continuous_equals_both_ways_everywhere(seed):
+    """_Runs.continuous (the run from the key before, both runs only where they can differ) = _both_ways."""
+    rng = np.random.default_rng(seed)
+    for trial in range(60):
+        lengths = rng.integers(1, 12, size=rng.integers(1, 7))
+        runs = methods._Runs(lengths)
+        D, S, B = int(lengths.sum()), len(lengths), int(rng.integers(1, 5))
+        order = [None, "XYZ", "ZXY", "YXZ"][trial % 4]
+        A = 3 if order else int(rng.integers(1, 4))
+        if trial % 3 == 0:  # smooth, wrapping at ±180°
+            P = np.cumsum(rng.normal(0, 0.4, (A, B, D)), axis=-1)
+            P = (P + np.pi) % (2 * np.pi) - np.pi
+        else:
+            P = rng.uniform(-np.pi, np.pi, (A, B, D))
+            if order and trial % 3 == 1:  # near gimbal lock: branch changes
+                j = R._axes(order)[1]
+                P[j] = np.sign(rng.normal(size=(B, D))) * (np.pi / 2 - np.abs(rng.normal(0, 0.05, (B, D))))
+        m = rng.random(P.shape)
+        P[m < 0.05], P[(m > 0.05) & (m < 0.1)], P[(m > 0.1) & (m < 0.12)] = 0.0, -0.0, np.pi  # signed zeros
+        key_a, key_b = (rng.uniform(-10, 10, (A, B, S)) for _ in range(2))
+        if trial % 5 == 0:
+            key_a[..., 0] = -0.0
+        if trial % 7 == 0:
+            key_a *= 1e7  # beyond the bound's margin: the whole way
+        got = runs.continuous(list(P), key_a, key_b, order)
+        if order:
+            want = runs._both_ways(P.copy(), key_a, key_b, order)
+        else:
+            rows = (a.reshape(1, -1, a.shape[-1]) for a in (P.copy(), key_a, key_b))
+            want = runs._both_ways(*rows, None).reshape(P.shape)
+        assert _same_bits(got, want), (seed, trial)
+
+
+@pytest.mark.parametrize("method", QUAT)
+def test_curves_in_blocks_of_bones_equal_the_whole(method, monkeypatch):
+    """The dropped rotations computed in blocks of bones = the curve on all bones at once, bit for bit."""
+    ch = _cmu_channels("135_06-martialArts") if MOCAP.exists() else synthetic(n_frames=400, spin=True)
+    s = keyframes.uniform(ch.n_frames, 20)
+    frames = np.flatnonzero(s.dropped)
+    Q = R.quat_continuous(ch.quaternions()[s.keys], axis=0)
+    whole = _curve(method)(methods.SPHERE, Q, s.keys, frames, s.segment[frames], s.t[frames][:, None])
+    monkeypatch.setattr(methods, "_CURVE_BLOCK", 3 * len(frames))  # blocks of 3 bones
+    assert _same_bits(methods.run(ch, s, method)._dropped_quats, whole)

@@ -221,3 +221,16 @@ def test_euler_continuous_is_the_nearest_previous_loop(order, three):
     np.testing.assert_allclose(got, want, atol=1e-9)
     inside = np.setdiff1d(np.arange(1, n), starts)  # frames whose previous one is in the same run
     assert np.abs(got[inside] - got[inside - 1]).max() < 0.5  # radians: no branch or turn jump
+
+
+def test_slerp_on_component_planes_equals_slerp():
+    """slerp_planes (planes (4, ...)) = slerp ((..., 4)), bit for bit; dot_planes = _dot4."""
+    a, b = random_quats(200).reshape(20, 10, 4), random_quats(200).reshape(20, 10, 4)
+    b[0] = a[0]  # the lerp fallback
+    t = RNG.uniform(-0.5, 1.5, size=(20, 10))
+    for shortest in (True, False):
+        want = R.slerp(a, b, t, shortest=shortest)
+        got = R.slerp_planes(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0), t, shortest=shortest)
+        assert np.array_equal(np.moveaxis(got, 0, -1).view(np.uint64), want.view(np.uint64))
+    d = R.dot_planes(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0))
+    assert np.array_equal(d.view(np.uint64), R._dot4(a, b).view(np.uint64))
