@@ -437,6 +437,7 @@ _POW10 = 10.0 ** np.arange(23)
 _POW10_INT = 10 ** np.arange(9, dtype=np.uint64)
 _MAX_TOKEN = 16
 _BLOCK = 1 << 14  # tokens per pass of the parser: its ~20 temporaries of 128 KiB stay in cache
+_WRITE_BLOCK = 1 << 16  # values per pass of the %g writer
 
 
 def _bytes_equal(words: np.ndarray, byte: int) -> np.ndarray:
@@ -604,31 +605,41 @@ def _frame_blocks(
     """Every frame block, each line led by its newline, with ``%.{precision}g`` numbers.
 
     Laid out as a (frames, cells, width) byte array, one NUL-padded cell per
-    frame number, bone name (then a space) and value (then a space, but the
-    line's last: the cells of :func:`decimal_text.format_g_cells` keep their
-    last byte free); the text is that array with its NULs removed.
+    frame number, bone name (then a space) and value (its text from
+    :func:`decimal_text.format_g_cells`, at most ``precision + 7`` bytes, then
+    a space, but for the line's last value); the text is that array with its
+    NULs removed.  In blocks of frames of ~64k values, so that the arrays
+    reuse their memory instead of asking the system for fresh pages.
     """
     n_frames, n_values = values.shape
-    numbers = format_g_cells(values.ravel(), precision)
+    text = precision + 7  # the longest %g text, -d.ddde-308: the cell's bytes that can be set
     labels = [b"\n" + name.encode("utf-8") + b" " for name, _ in heads]
-    frame_labels = [b"\n%d" % f for f in frames.tolist()]
-    width = max(numbers.shape[1], *map(len, labels), *map(len, frame_labels))
-    if width > numbers.shape[1]:  # a long bone name
-        numbers = np.pad(numbers, ((0, 0), (0, width - numbers.shape[1])))
-    numbers = numbers.reshape(n_frames, n_values, width)
-    separators = np.full(n_values, ord(" "), np.uint8)
-    separators[np.cumsum([n for _, n in heads]) - 1] = 0  # a line's last value: the next cell's newline
-    numbers[:, :, -1] = separators
+    frame_labels = np.array([b"\n%d" % f for f in frames.tolist()])
+    width = max(text + 1, frame_labels.dtype.itemsize, *map(len, labels))
 
     def cells(texts):  # NUL-padded cells, one per text
-        return np.array(texts, dtype=f"S{width}").view(np.uint8).reshape(len(texts), 1, width)
+        return np.asarray(texts, dtype=f"S{width}").view(np.uint8).reshape(len(texts), 1, width)
 
-    parts, col = [cells(frame_labels)], 0
-    for label, (_, n) in zip(cells(labels), heads, strict=True):
-        parts += [np.broadcast_to(label, (n_frames, 1, width)), numbers[:, col : col + n]]
-        col += n
-    table = np.concatenate(parts, axis=1)
-    return table[table != 0].tobytes()
+    separators = np.full(n_values, ord(" "), np.uint8)
+    separators[np.cumsum([n for _, n in heads]) - 1] = 0  # a line's last value: the next cell's newline
+    step = max(1, _WRITE_BLOCK // max(n_values, 1))
+    label_cells = [np.broadcast_to(label, (step, 1, width)) for label in cells(labels)]
+    table = np.zeros((step, 1 + len(heads) + n_values, width), np.uint8)
+    out = []
+    for f0 in range(0, n_frames, step):
+        block = values[f0 : f0 + step]
+        rows = len(block)
+        numbers = format_g_cells(block.ravel(), precision).reshape(rows, n_values, -1)
+        numbers[:, :, text] = separators
+        if width > numbers.shape[2]:  # a long bone name
+            numbers = np.pad(numbers, ((0, 0), (0, 0), (0, width - numbers.shape[2])))
+        parts, col = [cells(frame_labels[f0 : f0 + step])], 0
+        for label, (_, n) in zip(label_cells, heads, strict=True):
+            parts += [label[:rows], numbers[:, col : col + n, :width]]
+            col += n
+        t = np.concatenate(parts, axis=1, out=table[:rows])
+        out.append(t[t != 0].tobytes())
+    return b"".join(out)
 
 
 def _frame_blocks_exact(frames, values, heads, precision) -> str:
