@@ -10,6 +10,8 @@ Per method:
   parse, interpolate, write), default options and ``--mocapplayer``: median
   wall time of ``--process-repeat`` runs, and its CPU time (user + sys, less
   sensitive to a loaded machine);
+* the floor, ``python -c 'import numpy'``, run between them (this machine's speed varies by
+  ~1.5x over minutes: the process time less the floor is the share of this project's code);
 * the split of one ``cli.py interpolate`` run: python start, imports (cli.py,
   the package, numpy, the argument parser), read (ASF + AMC + channels),
   interp (the library call), write (AMC text), the rest.
@@ -44,6 +46,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
 ASF, AMC = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"
 PHASES = ("start", "imports", "read", "interp", "write", "rest")
+FLOOR = [sys.executable, "-c", "import numpy"]  # what any numpy command line costs on this machine
 
 
 def _split_child(argv: list[str]) -> int:
@@ -125,6 +128,7 @@ def main() -> int:
         out = str(Path(tmp) / "out.amc")
         cached = dict(env, PYTHONPYCACHEPREFIX=str(Path(tmp) / "pycache"))
         cached.pop("PYTHONDONTWRITEBYTECODE", None)
+        floor_env = dict(env, OPENBLAS_NUM_THREADS=env.get("OPENBLAS_NUM_THREADS", "1"))  # as cli.py sets it
         for mid in methods.METHODS:
             name = mid.lower()
             t_default = median_ms(lambda: methods.interpolate(channels, default, mid), args.repeat)  # noqa: B023
@@ -134,9 +138,10 @@ def main() -> int:
             )
             t_rot = median_ms(lambda: methods.interpolate_rotations(channels, default, mid), args.repeat)  # noqa: B023
             cli = [sys.executable, str(ROOT / "cli.py")]
-            runs = {"default": [], "mocapplayer": [], "cached": []}
+            runs = {"default": [], "mocapplayer": [], "cached": [], "floor": []}
             run_process(cli + _cli_args(name, args.N, out), cached)  # fill the bytecode cache
             for _ in range(args.process_repeat):  # interleaved: the same load for each variant
+                runs["floor"].append(run_process(FLOOR, floor_env))
                 runs["default"].append(run_process(cli + _cli_args(name, args.N, out)))
                 runs["mocapplayer"].append(run_process(cli + _cli_args(name, args.N, out, ["--mocapplayer"])))
                 runs["cached"].append(run_process(cli + _cli_args(name, args.N, out), cached))
@@ -157,11 +162,14 @@ def main() -> int:
             splits.append((name, wall, phases))
     print()
     head = "| method | interpolate ms | mocapPlayer mode ms | rotations only ms | process s (CPU s) "
-    print(head + "| --mocapplayer s (CPU s) | cached bytecode s (CPU s) |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print(head + "| --mocapplayer s (CPU s) | cached bytecode s (CPU s) | floor s | process − floor s |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, t_default, t_player, t_rot, med in rows:
         cells = " | ".join(f"{med[k][0]:.3f} ({med[k][1]:.3f})" for k in ("default", "mocapplayer", "cached"))
-        print(f"| {name} | {t_default:.1f} | {t_player:.1f} | {t_rot:.1f} | {cells} |")
+        floor = med["floor"][0]
+        share = f"{floor:.3f} | {med['default'][0] - floor:.3f}"
+        print(f"| {name} | {t_default:.1f} | {t_player:.1f} | {t_rot:.1f} | {cells} | {share} |")
+    print("floor: `python -c 'import numpy'` (python start, numpy import, exit), run between the others")
     print()
     print("One `cli.py interpolate` run (default options), seconds:")
     print("| method | " + " | ".join(PHASES) + " | total |")

@@ -314,7 +314,46 @@ class _AmcReader:
 
 
 def _parse_regular(body: bytes, newlines: np.ndarray, columns: dict[str, tuple[str, ...]]):
-    """Every frame the same lines in the same order: all numbers at once, or None to fall back."""
+    """Every frame the same lines in the same order: all numbers at once, or None to fall back.
+
+    In chunks of whole frames of ~``_CHUNK_BYTES``, whose arrays stay in cache
+    and reuse their memory; every chunk must have the first one's layout.
+    """
+    cuts = _frame_cuts(body, newlines)
+    layout, frames, blocks = None, [], []
+    for a, b in zip(cuts, cuts[1:], strict=False):
+        lines = newlines[np.searchsorted(newlines, a) : np.searchsorted(newlines, b)] - a
+        part = _parse_frames(body[a:b], lines, columns)
+        if part is None or (layout is not None and part[0] != layout):
+            return None
+        layout = part[0]
+        frames.append(part[1])
+        blocks.append(part[2])
+    frame_numbers = np.concatenate(frames)
+    if not np.array_equal(frame_numbers, frame_numbers[0] + np.arange(len(frame_numbers), dtype=np.int64)):
+        return None
+    values = np.concatenate(blocks)
+    channels, col = {}, 0
+    for name, n in layout:
+        channels[name] = np.ascontiguousarray(values[:, col : col + n])
+        col += n
+    return frame_numbers, channels
+
+
+def _frame_cuts(body: bytes, newlines: np.ndarray) -> list[int]:
+    """0, the offsets of frame-number lines about every ``_CHUNK_BYTES``, and ``len(body)``."""
+    cuts = [0]
+    for target in range(_CHUNK_BYTES, len(body) - _CHUNK_BYTES // 4, _CHUNK_BYTES):
+        near = int(np.searchsorted(newlines, max(target, cuts[-1])))
+        for k in range(near, min(near + 1000, len(newlines) - 1)):  # a frame is a few dozen lines
+            if body[newlines[k] + 1 : newlines[k + 1]].strip().isdigit():
+                cuts.append(int(newlines[k]) + 1)
+                break
+    return [*cuts, len(body)]
+
+
+def _parse_frames(body: bytes, newlines: np.ndarray, columns: dict[str, tuple[str, ...]]):
+    """Whole frames of one layout: ``((name, n values) per line, frame numbers, values)``, or None."""
     buf = np.frombuffer(body, np.uint8)
     st, en = _token_bounds(buf)
     if len(st) < 2:
@@ -340,20 +379,17 @@ def _parse_regular(body: bytes, newlines: np.ndarray, columns: dict[str, tuple[s
 
     heads = np.flatnonzero(layout)  # token index of each line head in a frame
     line_ends = np.append(heads[1:], per_frame)
-    names, widths = [], []
+    lines = []
     for j, end in zip(heads[1:].tolist(), line_ends[1:].tolist(), strict=True):
         name = body[st[j] : en[j]].decode("latin-1")
-        if name not in columns or name in names or end - j - 1 != len(columns[name]):
+        if name not in columns or name in dict(lines) or end - j - 1 != len(columns[name]):
             return None
-        names.append(name)
-        widths.append(end - j - 1)
+        lines.append((name, end - j - 1))
 
     pad = np.concatenate((buf, np.zeros(64, np.uint8)))
     frame_heads = st[::per_frame]
     frame_numbers = _whole_numbers(pad, frame_heads, en[::per_frame] - frame_heads)
-    if frame_numbers is None or not np.array_equal(
-        frame_numbers, frame_numbers[0] + np.arange(n_frames, dtype=np.int64)
-    ):
+    if frame_numbers is None:
         return None
 
     name_tokens = (np.arange(n_frames)[:, None] * per_frame + heads[1:]).ravel()
@@ -364,7 +400,7 @@ def _parse_regular(body: bytes, newlines: np.ndarray, columns: dict[str, tuple[s
     width = int(lengths.max(initial=1))
     if width > 60:
         return None
-    chars = sliding_window_view(pad, width)[ns].reshape(n_frames, len(names), width)
+    chars = sliding_window_view(pad, width)[ns].reshape(n_frames, len(lines), width)
     inside = np.arange(width) < lengths[0][:, None]
     if not ((chars == chars[0]) | ~inside).all():
         return None
@@ -373,12 +409,7 @@ def _parse_regular(body: bytes, newlines: np.ndarray, columns: dict[str, tuple[s
     values, bad = _numbers(body, pad, st[is_value], en[is_value])
     if bad >= 0:
         return None
-    values = values.reshape(n_frames, -1)
-    channels, col = {}, 0
-    for name, n in zip(names, widths, strict=True):
-        channels[name] = np.ascontiguousarray(values[:, col : col + n])
-        col += n
-    return frame_numbers, channels
+    return lines, frame_numbers, values.reshape(n_frames, -1)
 
 
 def _token_bounds(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -438,6 +469,7 @@ _POW10_INT = 10 ** np.arange(9, dtype=np.uint64)
 _MAX_TOKEN = 16
 _BLOCK = 1 << 14  # tokens per pass of the parser: its ~20 temporaries of 128 KiB stay in cache
 _WRITE_BLOCK = 1 << 16  # values per pass of the %g writer
+_CHUNK_BYTES = 1 << 18  # text per pass of the regular reader: whole frames, ~30k tokens
 
 
 def _bytes_equal(words: np.ndarray, byte: int) -> np.ndarray:

@@ -84,6 +84,19 @@ def test_shuffled_bone_lines_read_the_same(martial_arts):
         assert np.array_equal(shuffled.channels[bone], regular.channels[bone])
 
 
+def test_late_irregular_frame_reads_the_same(martial_arts):
+    """A frame far into the file (another chunk of the regular reader) with its lines swapped."""
+    asf_path, amc_path = martial_arts
+    sk = asf.read_asf(asf_path)
+    lines = amc_path.read_text().split("\n")
+    at = lines.index("3000")
+    lines[at + 1], lines[at + 2] = lines[at + 2], lines[at + 1]
+    swapped = amc.parse_amc("\n".join(lines), sk)
+    regular = amc.read_amc(amc_path, sk)
+    for bone in regular.channels:
+        assert np.array_equal(swapped.channels[bone], regular.channels[bone])
+
+
 def test_frame_omitting_a_bone_holds_previous_values():
     text = MINI_AMC.replace(
         "2\nroot 1.5 2.5 3.5 4.5 5.5 6.5\nhip 11 21 31\n", "2\nroot 1.5 2.5 3.5 4.5 5.5 6.5\n"
