@@ -630,7 +630,11 @@ def _make(curve, rotation: str, translation_curve=None, *, min_keys: int = 3, fa
             euler = ch.euler.copy()
             if len(frames):
                 E = ch.euler[keys].reshape(len(keys), -1)  # (K, B*3): contiguous rows, fast lerp
-                euler[frames] = curve(EUCLID, E, keys, frames, seg, t).reshape(len(frames), -1, 3)
+                controls, rows = curve.controls(EUCLID, E, keys), euler.reshape(len(euler), -1)
+                step = max(1, _CURVE_BLOCK // E.shape[1])  # frames per block: small temporaries
+                for a in range(0, len(frames), step):
+                    b = slice(a, a + step)
+                    rows[frames[b]] = curve.evaluate(EUCLID, controls, keys, frames[b], seg[b], t[b])
             return Interpolation("", ch, schedule, trans, _euler=euler)
         Q = euler_to_quats(ch.euler[keys], ch.orders)
         Q = rot.quat_continuous(Q, axis=0)
