@@ -2,8 +2,9 @@
 
 Reading keeps every value exactly as written (float64, correctly rounded,
 angles not wrapped).  A regular file (every frame lists the same bones in the
-same order, the CMU case) is parsed as a whole with numpy: one tokenisation
-of the bytes and a vectorised decimal parser, no Python call per number.
+same order, the CMU case) is parsed with numpy in chunks of whole frames: a
+tokenisation of the bytes and a vectorised decimal parser, no Python call per
+number.  Written numbers are formatted the same way (:mod:`.decimal_text`).
 Anything else goes through a line-by-line reader that accepts what the
 grammar allows (bones in any order, frames that omit a bone, comments) and
 raises :class:`AcclaimFormatError` with file, line, text and expectation for
