@@ -129,7 +129,7 @@ def _open_blender():
 def blender_baseline_factory():
     """``(asf, amc) -> BlenderClip`` (Blender's own F-curves, the ``blender_fcurve`` row); starts bpy."""
     _open_blender()
-    from mocap_interp.io_asf_amc.blender.baseline import BlenderClip
+    from mocap_interp.scene.baseline import BlenderClip
 
     return BlenderClip
 
@@ -405,7 +405,7 @@ def add_render(sub) -> None:
 
 
 def run_render(args) -> int:
-    from mocap_interp.operators.render import run_cli
+    from mocap_interp.scene.render import run_cli
 
     return run_cli(args)
 
@@ -461,9 +461,8 @@ def run_report(args) -> int:
     use_blender = _bpy_available() if args.blender_baseline is None else args.blender_baseline
     if use_blender and not _bpy_available():
         raise SystemExit("report: --blender-baseline needs the bpy module (Blender as a Python module)")
-    spec = importlib.util.spec_from_file_location("mocap_interp_report", ROOT / "tools" / "report.py")
-    report = sys.modules.setdefault(spec.name, importlib.util.module_from_spec(spec))
-    spec.loader.exec_module(report)  # matplotlib: imported here only
+    from mocap_interp.report import document as report  # matplotlib: imported here only
+
     pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
     clips = []
     for asf_path, amc_path in pairs:

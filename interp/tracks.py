@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..io_asf_amc.blender.joint_space import continuous_euler
 from . import methods
 from . import rotations as rot
+from .joint_space import continuous_euler
 from .metrics import geodesic_degrees
 
 EULER_MODES = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")

@@ -1,8 +1,10 @@
 """Blender registration: operators, menus, the File Handler and the N-panel.
 
-Each module lists its classes in ``CLASSES`` and may define ``register_menus``
-/ ``unregister_menus``; this module registers them in order and removes them
-in reverse, so register → unregister → register leaves Blender clean.
+Each module lists its classes in ``CLASSES`` and may define
+``register_properties`` (data properties such as the panel's scene settings)
+and ``register_menus`` with their ``unregister_*`` twins; this module
+registers them in order and removes them in reverse, so register →
+unregister → register leaves Blender clean.
 """
 
 import bpy
@@ -16,13 +18,15 @@ def register():
     for module in MODULES:
         for cls in module.CLASSES:
             bpy.utils.register_class(cls)
-        if hasattr(module, "register_menus"):
-            module.register_menus()
+        for hook in ("register_properties", "register_menus"):
+            if hasattr(module, hook):
+                getattr(module, hook)()
 
 
 def unregister():
     for module in reversed(MODULES):
-        if hasattr(module, "unregister_menus"):
-            module.unregister_menus()
+        for hook in ("unregister_menus", "unregister_properties"):
+            if hasattr(module, hook):
+                getattr(module, hook)()
         for cls in reversed(module.CLASSES):
             bpy.utils.unregister_class(cls)

@@ -11,7 +11,8 @@ other operations of the extension that are registered.
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
 
-from . import resample
+from ..scene import resample
+from .resample import ANIM_OT_mocap_resample
 
 MAX_LISTED = 6  # results of one source listed in the panel
 
@@ -85,7 +86,7 @@ class VIEW3D_PT_mocap_resample(bpy.types.Panel):
         row = layout.row()
         row.scale_y = 1.4
         row.enabled = action is not None
-        op = row.operator(resample.ANIM_OT_mocap_resample.bl_idname, icon="IPO_BEZIER")
+        op = row.operator(ANIM_OT_mocap_resample.bl_idname, icon="IPO_BEZIER")
         for name in OPTIONS:
             setattr(op, name, getattr(settings, name))
 
@@ -114,10 +115,10 @@ class VIEW3D_PT_mocap_resample(bpy.types.Panel):
 CLASSES = (MocapResampleSettings, VIEW3D_PT_mocap_resample)
 
 
-def register_menus():
+def register_properties():
     """(Called after the classes are registered) the scene's settings pointer."""
     bpy.types.Scene.mocap_resample = PointerProperty(type=MocapResampleSettings)
 
 
-def unregister_menus():
+def unregister_properties():
     del bpy.types.Scene.mocap_resample

@@ -4,8 +4,8 @@ their smooth path through gimbal lock (what the AMC exporter reads), bpy-free.""
 import numpy as np
 import pytest
 
+from mocap_interp.interp import joint_space as js
 from mocap_interp.interp import rotations as R
-from mocap_interp.io_asf_amc.blender import joint_space as js
 
 ORDERS = R.ORDERS
 

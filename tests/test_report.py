@@ -24,12 +24,13 @@ import numpy as np
 import pytest
 from conftest import ROOT, SAMPLES
 
-from mocap_interp.interp import keyframes, methods, rotations, study
+from mocap_interp.interp import keyframes, methods, rotations
 from mocap_interp.interp.channels import Channels
 from mocap_interp.interp.kinematics import forward_kinematics
 from mocap_interp.interp.metrics import SUMMARY_COLUMNS, Summary, geodesic_degrees, joint_errors_cm
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
+from mocap_interp.report import study
 
 ASF, AMC = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
 CLIP = "sample"
@@ -294,7 +295,7 @@ def test_blender_row_equals_the_evaluated_fcurves(blender, rows, clip, n):
 def test_installed_baseline_module(blender, clip):
     """The extension's own module (from the zip) gives the same curves; the clip leaves nothing behind."""
     bpy, ext = blender
-    baseline = ext.sub("io_asf_amc.blender.baseline")
+    baseline = ext.sub("scene.baseline")
     _skeleton, _motion, channels = clip
     schedule = keyframes.uniform(channels.n_frames, N_GRAPH)
     with baseline.BlenderClip(ASF, AMC) as bc:

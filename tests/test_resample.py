@@ -306,8 +306,8 @@ def test_fast_helpers_equal_the_reference_ones(blender):
     """Vectorised continuity = the per-frame loop; interp FK (quaternions) = the matrix FK;
     the resampler's joint-space read = action.read_channels = Blender's evaluation, per frame."""
     bpy, ext = blender
-    rs = ext.sub("operators.resample")
-    js = ext.sub("io_asf_amc.blender.joint_space")
+    rs = ext.sub("scene.resample")
+    js = ext.sub("interp.joint_space")
     act = ext.sub("io_asf_amc.blender.action")
     kin = ext.sub("interp.kinematics")
     obj = import_clip(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc")
@@ -378,7 +378,7 @@ def test_comparison_copies(blender, compare):
 def test_rerun_keeps_the_key_marks_of_earlier_copies(blender, compare):
     """Each run re-arranges every copy: the earlier ones keep their kept-key marks."""
     bpy, ext = blender
-    cmp = ext.sub("operators.comparison")
+    cmp = ext.sub("scene.comparison")
     obj = import_clip(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc")
     runs = {"SLERP": 10, "BEZIER_SLERP": 15}
     for method, n_skip in runs.items():

@@ -41,9 +41,9 @@ from ... import compat
 from ...interp import methods
 from ...interp import rotations as rot
 from ...interp.channels import Channels, euler_to_quats
+from ...interp.joint_space import continuous_euler, principal_euler, smooth_euler
 from ...interp.tracks import EULER_MODES, Track
 from .armature import ROOT, joint_frames, skeleton_from_armature
-from .joint_space import continuous_euler, principal_euler, smooth_euler
 
 _PROPS = bpy.types.Keyframe.bl_rna.properties
 _INTERPOLATION = {item.identifier: item.value for item in _PROPS["interpolation"].enum_items}

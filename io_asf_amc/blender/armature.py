@@ -35,8 +35,8 @@ import bpy
 import numpy as np
 
 from ...interp import rotations
+from ...interp.joint_space import JointFrames, axis_frame, rest_frame
 from ..skeleton import ROTATION_DOFS, Bone, Root, Skeleton
-from .joint_space import JointFrames, axis_frame, rest_frame
 
 ROOT = "root"
 TINY = 0.01  # zero-length bones: this fraction of the median bone length

@@ -18,6 +18,7 @@ import bpy
 import numpy as np
 
 from ...interp.channels import Channels
+from ...interp.joint_space import ASF_TO_BLENDER, metres_per_unit
 from ..amc import read_amc
 from ..asf import read_asf
 from ..errors import AcclaimFormatError
@@ -25,7 +26,6 @@ from ..motion import DEFAULT_FRAME_RATE
 from ..skeleton import Skeleton
 from .action import BoneMismatchError, check_bones, write_action
 from .armature import build_armature, is_acclaim_armature, skeleton_from_armature
-from .joint_space import ASF_TO_BLENDER, metres_per_unit
 
 
 class _Progress:

@@ -24,8 +24,9 @@ import matplotlib.patheffects as path_effects  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mocap_interp.interp import keyframes, methods, palette, study  # noqa: E402
-from mocap_interp.interp.metrics import ROW_COLUMNS, SUMMARY_COLUMNS, Evaluator  # noqa: E402
+from ..interp import keyframes, methods, palette  # noqa: E402
+from ..interp.metrics import ROW_COLUMNS, SUMMARY_COLUMNS, Evaluator  # noqa: E402
+from . import study  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
 BLENDER_LABEL = "Blender F-curves"

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...interp import rotations
+from . import rotations
 
 #: ASF (x, y, z) → Blender (x, −z, y): ASF Y-up, forward −Z → Blender Z-up, forward Y.
 ASF_TO_BLENDER = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])

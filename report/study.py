@@ -22,13 +22,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..interp import rotations as rot
+from ..interp.channels import Channels
+from ..interp.keyframes import KeySchedule
+from ..interp.kinematics import forward_kinematics
+from ..interp.methods import Interpolation
+from ..interp.metrics import Evaluator, joint_errors_cm
 from ..io_asf_amc.skeleton import Skeleton
-from . import rotations as rot
-from .channels import Channels
-from .keyframes import KeySchedule
-from .kinematics import forward_kinematics
-from .methods import Interpolation
-from .metrics import Evaluator, joint_errors_cm
 
 AXES = {"x": 0, "y": 1, "z": 2}
 

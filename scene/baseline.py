@@ -25,13 +25,13 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ... import compat
-from ...interp.channels import Channels
-from ...interp.keyframes import KeySchedule
-from ...interp.methods import Interpolation
-from ...interp.tracks import EULER_MODES
-from .action import joint_clip, pose_curves, read_tracks, sample, set_keys
-from .armature import ROOT, joint_frames
+from .. import compat
+from ..interp.channels import Channels
+from ..interp.keyframes import KeySchedule
+from ..interp.methods import Interpolation
+from ..interp.tracks import EULER_MODES
+from ..io_asf_amc.blender.action import joint_clip, pose_curves, read_tracks, sample, set_keys
+from ..io_asf_amc.blender.armature import ROOT, joint_frames
 
 METHOD = "BLENDER_FCURVE"
 LABEL = "Blender F-curves"
@@ -111,7 +111,7 @@ class BlenderClip:
     """
 
     def __init__(self, asf, amc, *, context=None, frame_start: int = 1):
-        from .import_asf_amc import load
+        from ..io_asf_amc.blender.import_asf_amc import load
 
         context = context or bpy.context
         messages: list[str] = []
