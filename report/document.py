@@ -327,7 +327,8 @@ def make_report(
 
     ``baseline_factory(asf, amc)`` opens Blender's baseline for one clip: a
     context manager with ``interpolate(channels, schedule)``
-    (:class:`io_asf_amc.blender.baseline.BlenderClip`); ``None``: no baseline.
+    and ``describe()``, the report's note on it (:class:`scene.baseline.BlenderClip`); ``None``: no
+    baseline.
     """
     started = time.perf_counter()
     out = Path(out)
@@ -351,16 +352,7 @@ def make_report(
                 study_clip(name, skeleton, channels, method_ids, ns, n_graph, baseline=baseline, **options)
             )
     if baseline_factory is not None:
-        import bpy
-
-        smoothing = bpy.context.preferences.edit.fcurve_new_auto_smoothing
-        notes += [
-            f"*Blender F-curves*: Blender {bpy.app.version_string}'s own answer — the clip imported with "
-            "Euler bones (ASF axis order), only the keys kept on every rotation and root location F-curve, "
-            f"Bezier with auto-clamped handles (auto smoothing `{smoothing}`), evaluated by Blender at "
-            "every frame.",
-            "",
-        ]
+        notes += [baseline_factory.describe(), ""]
     else:
         notes += [
             "*Blender F-curves*: not included (no `bpy` in this Python, or `--no-blender-baseline`).",

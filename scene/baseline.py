@@ -131,6 +131,17 @@ class BlenderClip:
         self.actions = [a for a in bpy.data.actions if a not in before]
         self.frame_start = float(frame_start)
 
+    @staticmethod
+    def describe() -> str:
+        """What the baseline is, for the report's notes (Markdown, one paragraph)."""
+        smoothing = bpy.context.preferences.edit.fcurve_new_auto_smoothing
+        return (
+            f"*Blender F-curves*: Blender {bpy.app.version_string}'s own answer — the clip imported with "
+            "Euler bones (ASF axis order), only the keys kept on every rotation and root location F-curve, "
+            f"Bezier with auto-clamped handles (auto smoothing `{smoothing}`), evaluated by Blender at "
+            "every frame."
+        )
+
     def interpolate(self, channels: Channels, schedule: KeySchedule) -> Interpolation:
         return fcurve_interpolation(self.obj, self.action, channels, schedule, frame_start=self.frame_start)
 
