@@ -120,22 +120,19 @@ def frame_figures(
     margin: float = 0.1,
     top: float = 0.28,
     collection=None,
-    points=None,
 ):
     """The comparison camera, keyed to keep ``armatures`` in frame on ``[frame_start, frame_end]``.
 
     Samples every ``every``-th frame (default: ~1/15 s, at most ~400
     samples); ``aspect`` defaults to the render resolution's.  Makes it the
-    scene camera; returns a :class:`Framing`.  ``points`` ``(S, P, 3)`` at
-    :func:`sample_frames` may be passed when already sampled.
+    scene camera; returns a :class:`Framing`.
     """
     fps = scene.render.fps / scene.render.fps_base
     span = frame_end - frame_start + 1
     if every is None:
         every = max(1, round(fps / 15), math.ceil(span / 400))
     frames = sample_frames(frame_start, frame_end, every)
-    if points is None:
-        points = sample_points(scene, armatures, frames)
+    points = sample_points(scene, armatures, frames)
     if aspect is None:
         r = scene.render
         aspect = (r.resolution_x * r.pixel_aspect_x) / (r.resolution_y * r.pixel_aspect_y)

@@ -198,8 +198,6 @@ class Comparison:
     ground: list = field(default_factory=list)
     frame_start: int = 0
     frame_end: int = 0
-    points: np.ndarray | None = None  # sampled bone positions (S, P, 3)
-    sample_frames: np.ndarray | None = None
 
 
 def _screen_x(points, track, rotation, tan_x) -> float:
@@ -220,7 +218,6 @@ def build_scene(
     labels: bool = True,
     shadows: bool = True,
     title: str = "",
-    camera_every: int | None = None,
 ) -> Comparison:
     """Everything a comparison render needs, for ``figures`` already :func:`arrange`-d.
 
@@ -238,13 +235,12 @@ def build_scene(
     fig.setup_workbench(scene, shadows=shadows)
     fig.figure_material()
     framing = camera_mod.frame_figures(  # before the proxies: sampling frames then skips their modifiers
-        scene, [f.armature for f in figures], frame_start, frame_end, every=camera_every, collection=coll
+        scene, [f.armature for f in figures], frame_start, frame_end, collection=coll
     )
     proxies = [fig.build_proxy(f, coll) for f in figures]
     comparison = Comparison(
         list(figures), layout, framing.camera, proxies, frame_start=frame_start, frame_end=frame_end
     )
-    comparison.points, comparison.sample_frames = framing.points, framing.frames
     if ground:
         p = framing.points.reshape(-1, 3)
         lo, hi = p.min(0), p.max(0)
@@ -331,8 +327,8 @@ def _title(comparison: Comparison, framing, coll, title: str) -> None:
     comparison.labels.append(text)
 
 
-def stamp(scene, note: str = "") -> None:
-    """The frame counter (and an optional note) burnt into every rendered frame."""
+def stamp(scene) -> None:
+    """The frame counter burnt into every rendered frame."""
     r = scene.render
     for name in r.bl_rna.properties.keys():
         if name.startswith("use_stamp_"):
@@ -340,9 +336,6 @@ def stamp(scene, note: str = "") -> None:
     r.use_stamp = True
     r.use_stamp_frame = True
     r.use_stamp_labels = True
-    if note:
-        r.use_stamp_note = True
-        r.stamp_note_text = note
     r.stamp_font_size = max(12, r.resolution_y * r.resolution_percentage // 100 // 28)
     r.stamp_foreground = (1.0, 1.0, 1.0, 1.0)
     r.stamp_background = (0.0, 0.0, 0.0, 0.45)

@@ -247,7 +247,7 @@ def figure_material():
     return mat
 
 
-def setup_workbench(scene, *, shadows: bool = True, outline: bool = False, aa: str = "FXAA") -> None:
+def setup_workbench(scene, *, shadows: bool = True, aa: str = "FXAA") -> None:
     """Workbench shading for figures: object colours, studio light, optional soft shadows.
 
     Standard view transform, so that rendered colours are the palette's.
@@ -261,8 +261,7 @@ def setup_workbench(scene, *, shadows: bool = True, outline: bool = False, aa: s
         pass
     shading.color_type = "OBJECT"
     shading.show_cavity = False
-    shading.show_object_outline = outline
-    shading.object_outline_color = (0.1, 0.1, 0.1)
+    shading.show_object_outline = False
     shading.show_shadows = shadows
     shading.shadow_intensity = 0.35
     shading.show_specular_highlight = True
