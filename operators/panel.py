@@ -9,29 +9,19 @@ other operations of the extension that are registered.
 """
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
+from bpy.props import PointerProperty
 
 from ..scene import resample
-from .resample import ANIM_OT_mocap_resample
+from .resample import ANIM_OT_mocap_resample, ResampleOptions
 
 MAX_LISTED = 6  # results of one source listed in the panel
 
 
-class MocapResampleSettings(bpy.types.PropertyGroup):
+class MocapResampleSettings(bpy.types.PropertyGroup, ResampleOptions):
     """The panel's values for the next Resample & Interpolate run."""
 
-    n_skip: IntProperty(
-        name="N", description="Frames dropped between two kept keys", min=0, soft_max=120, default=40
-    )
-    method: EnumProperty(name="Method", description="Interpolation method", items=resample.method_items())
-    keep_last_key: BoolProperty(
-        name="Keep Last Key", description="Make the last frame a key too", default=True
-    )
-    frame_range: EnumProperty(name="Frame Range", items=resample.RANGE_ITEMS, default="ACTION")
-    compare: EnumProperty(name="Compare", items=resample.COMPARE_ITEMS, default="SIDE_BY_SIDE")
 
-
-OPTIONS = ("n_skip", "method", "keep_last_key", "frame_range", "compare")
+OPTIONS = ResampleOptions.OPTIONS
 
 
 def _registered(idname: str) -> bool:

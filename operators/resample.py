@@ -6,13 +6,8 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty
 from ..scene.resample import COMPARE_ITEMS, RANGE_ITEMS, ResampleError, method_items, plan, run
 
 
-class ANIM_OT_mocap_resample(bpy.types.Operator):
-    """Keep every (N+1)-th frame of the active armature's action and refill the others with an \
-interpolation method, into a new action (the source is never changed)"""
-
-    bl_idname = "anim.mocap_resample"
-    bl_label = "Resample & Interpolate"
-    bl_options = {"REGISTER", "UNDO"}
+class ResampleOptions:
+    """The options of a run: the operator's properties and the panel's scene settings (one definition)."""
 
     n_skip: IntProperty(
         name="N", description="Frames dropped between two kept keys", min=0, soft_max=120, default=40
@@ -26,6 +21,17 @@ interpolation method, into a new action (the source is never changed)"""
     )
     frame_range: EnumProperty(name="Frame Range", items=RANGE_ITEMS, default="ACTION")
     compare: EnumProperty(name="Compare", items=COMPARE_ITEMS, default="SIDE_BY_SIDE")
+
+    OPTIONS = ("n_skip", "method", "keep_last_key", "frame_range", "compare")
+
+
+class ANIM_OT_mocap_resample(bpy.types.Operator, ResampleOptions):
+    """Keep every (N+1)-th frame of the active armature's action and refill the others with an \
+interpolation method, into a new action (the source is never changed)"""
+
+    bl_idname = "anim.mocap_resample"
+    bl_label = "Resample & Interpolate"
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
