@@ -15,106 +15,44 @@ naming file and line, and skipped.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 
 import numpy as np
 
+from . import text_file
+from ._numbers import NUMBER
 from .errors import AcclaimFormatError, warn_format
 from .skeleton import ALL_DOFS, AXIS_ORDERS, Bone, Root, Skeleton
 
-MAX_LINE_BYTES = 64 * 1024  # no real ASF/AMC line comes near; longer means not a text file of ours
-MAX_ASF_BYTES = 16 * 1024 * 1024
+MAX_ASF_BYTES = 16 * 1024 * 1024  # a CMU skeleton is 10 KB; 16 MiB holds tens of thousands of bones
 
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_NUMBER = re.compile(NUMBER.pattern.decode())
 _INTEGER = re.compile(r"[0-9]+")
-_LIMIT = re.compile(r"[+-]?inf", re.IGNORECASE)
-_CONTROL = re.compile(r"[\x00-\x08\x0e-\x1f\x7f]")
-_CONTROL_BYTES = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
-_CONTROL_SET = bytes([*range(9), *range(14, 32), 127])
+_LIMIT = re.compile(r"[+-]?inf", re.IGNORECASE)  # a limit may be infinite: no limit that way
 _SECTIONS = ("version", "name", "units", "documentation", "root", "bonedata", "hierarchy")
 
 
-def read_text(path, *, limit: int, kind: str) -> str:
-    """The text of an ASF/AMC file, rejecting before decoding what is not one.
-
-    Too big, empty and binary files (NUL or other control bytes) raise
-    :class:`AcclaimFormatError`; UTF-8 is tried first, then Latin-1.
-    """
-    path = os.fspath(path)
-    try:
-        size = os.path.getsize(path)
-        if size > limit:
-            raise AcclaimFormatError(
-                f"file is {size} bytes, too big for {kind}", path=path, expected=f"at most {limit} bytes"
-            )
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as e:
-        raise AcclaimFormatError(f"cannot read file: {e.strerror or e}", path=path) from e
-    check_bytes(data, path, kind=kind)
-    return decode(data)
-
-
-def check_bytes(data: bytes, path: str | None, *, kind: str) -> None:
-    """Reject empty and binary data, with the line of the first control byte."""
-    if not data.strip():
-        raise AcclaimFormatError("empty file", path=path, line=1, expected=f"{kind} text")
-    if len(data.translate(None, _CONTROL_SET)) != len(data):
-        m = _CONTROL_BYTES.search(data)
-        line = data.count(b"\n", 0, m.start()) + 1
-        raise AcclaimFormatError(
-            f"binary data (byte 0x{data[m.start()]:02x}), not a text file",
-            path=path,
-            line=line,
-            expected=f"{kind} text",
-        )
-
-
-def decode(data: bytes) -> str:
-    """UTF-8 (BOM dropped) or, failing that, Latin-1: every byte is a character."""
-    data = data.removeprefix(b"\xef\xbb\xbf")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
-
-
-def split_lines(text: str, path: str | None, *, kind: str) -> list[str]:
-    """Lines without their ends (LF, CRLF or CR), after the text checks of :func:`check_bytes`."""
-    text = text.removeprefix("\ufeff")
-    if not text.strip():
-        raise AcclaimFormatError("empty file", path=path, line=1, expected=f"{kind} text")
-    m = _CONTROL.search(text)
-    if m:
-        raise AcclaimFormatError(
-            f"binary data (character 0x{ord(m.group()):02x}), not a text file",
-            path=path,
-            line=text.count("\n", 0, m.start()) + 1,
-            expected=f"{kind} text",
-        )
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    for i, line in enumerate(lines):
-        if len(line) > MAX_LINE_BYTES:
-            raise AcclaimFormatError(
-                f"line of {len(line)} characters",
-                path=path,
-                line=i + 1,
-                text=line[:40],
-                expected=f"lines shorter than {MAX_LINE_BYTES} characters",
-            )
-    return lines
-
-
 def read_asf(path) -> Skeleton:
-    """Read an ASF file (see :func:`parse_asf`)."""
+    """Read an ASF file (see :func:`parse_asf`); anything but a regular file is refused unread."""
     path = os.fspath(path)
-    return parse_asf(read_text(path, limit=MAX_ASF_BYTES, kind="ASF"), path)
+    with text_file.open_input(path, limit=MAX_ASF_BYTES, kind="ASF") as f:
+        return _AsfParser(_lines(text_file.read_chunks(f, path), path), path).parse()
 
 
-def parse_asf(text: str, path: str | None = None) -> Skeleton:
+def parse_asf(text: str | bytes, path: str | None = None) -> Skeleton:
     """Parse the text of an ASF file; ``path`` only names the file in messages."""
-    return _AsfParser(split_lines(text, path, kind="ASF"), path).parse()
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
+    return _AsfParser(_lines(text_file.memory_chunks(data), path), path).parse()
+
+
+def _lines(raw, path: str | None) -> list[str]:
+    """The lines of the file, without their ends; empty, binary and over-long-line files refused."""
+    data = b"".join(text_file.line_chunks(raw, path, kind="ASF"))
+    if not data.strip():
+        raise AcclaimFormatError("empty file", path=path, line=1, expected="ASF text")
+    return text_file.decode(data).split("\n")[:-1]
 
 
 class _Entry:
@@ -210,15 +148,21 @@ class _AsfParser:
     # -- values -------------------------------------------------------------------
 
     def floats(self, entry: _Entry, values: list[str], n: int, what: str, *, inf: bool = False) -> np.ndarray:
+        """``n`` finite numbers (``inf``: or the words inf, -inf, as limits may be)."""
         if len(values) != n:
             raise self.error(
                 f"wrong number of values for {what}: {len(values)}", entry, f"{n} number{'s' * (n > 1)}"
             )
         out = np.empty(n)
         for k, v in enumerate(values):
-            if not (_NUMBER.fullmatch(v) or (inf and _LIMIT.fullmatch(v))):
-                raise self.error(f"non-numeric value {v!r} for {what}", entry, "a number")
-            out[k] = float(v)
+            if inf and _LIMIT.fullmatch(v):
+                out[k] = float(v)
+                continue
+            value = float(v) if _NUMBER.fullmatch(v) else math.nan
+            if not math.isfinite(value):
+                expected = "a finite number" + (" or inf, -inf" if inf else "")
+                raise self.error(f"non-numeric value {v!r} for {what}", entry, expected)
+            out[k] = value
         return out
 
     def dof_names(self, entry: _Entry, names: list[str], *, allow_length: bool) -> tuple[str, ...]:
@@ -246,6 +190,8 @@ class _AsfParser:
             value = e.tokens[1]
             if key in ("mass", "length"):
                 units[key] = float(self.floats(e, [value], 1, f"units {key}")[0])
+                if units[key] <= 0:
+                    raise self.error(f"units {key} is not positive", e, "a number above 0")
             elif key == "angle":
                 unit = value.lower()
                 if unit not in ("deg", "degree", "degrees", "rad", "radian", "radians"):
@@ -314,6 +260,8 @@ class _AsfParser:
                 fields[key], name_entry = values[0], e
             elif key == "direction":
                 fields[key] = self.floats(e, values, 3, "direction")
+                if not fields[key].any():
+                    raise self.error("direction is the zero vector", e, "a nonzero direction")
             elif key in ("length", "bodymass", "cofmass"):
                 fields[key] = float(self.floats(e, values, 1, key)[0])
             elif key == "axis":
@@ -420,10 +368,12 @@ class _AsfParser:
                     f"a :hierarchy line '<parent> {name}'",
                 )
             chain, node = [name], bones[name].parent
-            while node in parent_line and node not in chain:
+            on_chain = {name}
+            while node in parent_line and node not in on_chain:
                 chain.append(node)
+                on_chain.add(node)
                 node = bones[node].parent
-            if node in chain:
+            if node in on_chain:
                 cycle = chain[chain.index(node) :]
                 raise self.error(
                     "cyclic hierarchy: " + " -> ".join([*reversed(cycle), cycle[-1]]),

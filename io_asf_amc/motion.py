@@ -43,8 +43,3 @@ class Motion:
         if dof in names:
             return self.channels[bone][:, names.index(dof)]
         return np.zeros(self.n_frames)
-
-    def degrees(self, bone: str, dof: str) -> np.ndarray:
-        """A rotation channel in degrees whatever the file's unit."""
-        c = self.channel(bone, dof)
-        return np.degrees(c) if self.angle_unit == "rad" else c

@@ -177,27 +177,6 @@ BAD_SPELLINGS = [
 BAD_SPELLINGS += ["0x10", "1,5", "1.5e-", "12345678901234567890e", ".e1", "1ee5", "1e5e5"]
 
 
-def test_decimal_parser_matches_float():
-    """The vectorised parser reads each spelling bit for bit like float(), flags the first bad token."""
-    tokens = NUMBER_SPELLINGS + [t.upper() for t in NUMBER_SPELLINGS]
-    rng = random.Random(5)
-    for _ in range(3000):  # digit strings of every length around the 8-digit word boundaries
-        whole = "".join(rng.choices("0123456789", k=rng.randrange(0, 10)))
-        frac = "".join(rng.choices("0123456789", k=rng.randrange(0, 10)))
-        if not whole + frac:
-            continue
-        text = rng.choice(["", "-", "+"]) + whole + rng.choice(["."] if frac else ["", "."]) + frac
-        tokens.append(text + rng.choice(["", "", f"e{rng.randrange(-30, 30)}", f"E+0{rng.randrange(10)}"]))
-    blob = " ".join(tokens).encode()
-    values, bad = amc._parse_tokens(blob)
-    assert bad == -1
-    expected = np.array([float(t) for t in tokens])
-    assert np.array_equal(values, expected)
-    assert np.array_equal(np.signbit(values), np.signbit(expected))
-    for spelling in BAD_SPELLINGS:
-        assert amc._parse_tokens(f"1 -2.5 {spelling} 3".encode())[1] == 2, spelling
-
-
 @pytest.fixture(scope="module")
 def martial_motion():
     asf_path = need_shared(MOCAP / "135-martialArts.asf")

@@ -48,7 +48,7 @@ def test_missing_section(section):
     text = drop_section(MINI_ASF, section)
     if section == "bonedata":
         text = text.replace("    root hip\n    hip knee\n    knee toe\n", "")
-    check(asf_error(text), "bad.asf", len(text.split("\n")), f"a :{section} section", f"missing :{section}")
+    check(asf_error(text), "bad.asf", len(text.splitlines()), f"a :{section} section", f"missing :{section}")
 
 
 def test_hierarchy_bone_not_defined():
@@ -73,7 +73,7 @@ def test_wrong_number_of_limits():
 
 def test_non_numeric_value_asf():
     text = MINI_ASF.replace("length 3", "length three")
-    check(asf_error(text), "bad.asf", line_of(text, "length three"), "a number", "'three'")
+    check(asf_error(text), "bad.asf", line_of(text, "length three"), "a finite number", "'three'")
 
 
 def test_cyclic_hierarchy():

@@ -1,0 +1,149 @@
+"""Reading ASF/AMC text safely: regular files only, size caps, binary refused, any line ending.
+
+:func:`open_input` looks at the path with ``os.stat`` before opening it (a FIFO
+would block ``open`` forever, a device could stream without end), and
+:func:`line_chunks` streams the bytes as chunks of whole lines ending in
+``b"\\n"`` (LF, CRLF and CR alike), refusing control bytes and over-long lines
+as they come, so that a reader never holds more than one chunk of raw text.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from collections.abc import Iterable, Iterator
+
+import numpy as np
+
+from .errors import AcclaimFormatError
+
+MAX_LINE_BYTES = 64 * 1024  # no real ASF/AMC line comes near; longer means not a text file of ours
+CHUNK_BYTES = 1 << 20
+
+CONTROL_BYTES = bytes([*range(9), *range(14, 32), 127])  # tab, LF, VT, FF, CR are text
+_UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
+
+
+def open_input(path: str, *, limit: int, kind: str, why: str = ""):
+    """``path`` opened for binary reading once ``os.stat`` shows a regular file of at most ``limit`` bytes.
+
+    ``why`` explains the limit in the message.
+    """
+    try:
+        info = os.stat(path)
+    except OSError as e:
+        raise AcclaimFormatError(f"cannot read file: {e.strerror or e}", path=path) from e
+    if stat.S_ISDIR(info.st_mode):
+        raise AcclaimFormatError("is a directory", path=path, expected=f"an {kind} file")
+    if not stat.S_ISREG(info.st_mode):
+        raise AcclaimFormatError(
+            "is not a regular file (a FIFO, device or socket)", path=path, expected=f"an {kind} file"
+        )
+    if info.st_size > limit:
+        raise AcclaimFormatError(
+            f"file is {info.st_size} bytes, too big for {kind}{why}",
+            path=path,
+            expected=f"at most {limit} bytes",
+        )
+    try:
+        return open(path, "rb")
+    except OSError as e:
+        raise AcclaimFormatError(f"cannot read file: {e.strerror or e}", path=path) from e
+
+
+def read_chunks(f, path: str | None, size: int = CHUNK_BYTES) -> Iterator[bytes]:
+    """The raw bytes of an open file, ``size`` at a time; read errors as :class:`AcclaimFormatError`."""
+    while True:
+        try:
+            chunk = f.read(size)
+        except OSError as e:
+            raise AcclaimFormatError(f"cannot read file: {e.strerror or e}", path=path) from e
+        if not chunk:
+            return
+        yield chunk
+
+
+def memory_chunks(data: bytes, size: int = CHUNK_BYTES) -> Iterator[bytes]:
+    """Bytes already in memory, as :func:`read_chunks` gives a file's."""
+    for i in range(0, len(data), size):
+        yield data[i : i + size]
+
+
+def line_chunks(raw: Iterable[bytes], path: str | None, *, kind: str) -> Iterator[bytes]:
+    """Chunks of whole lines, each line ending in ``b"\\n"`` (the last one added if missing).
+
+    A UTF-8 BOM is dropped; UTF-16 text, control bytes (binary data) and lines
+    longer than ``MAX_LINE_BYTES`` raise :class:`AcclaimFormatError` with the line.
+    """
+    carry = b""  # the start of a line continued in the next raw chunk (a CR there may start a CRLF)
+    lines = 0  # lines given so far
+    first = True
+    for chunk in raw:
+        if first:
+            if chunk.startswith(_UTF16_BOMS):
+                raise AcclaimFormatError(
+                    "UTF-16 text", path=path, line=1, expected=f"{kind} text in ASCII or UTF-8"
+                )
+            chunk = chunk.removeprefix(b"\xef\xbb\xbf")
+            first = False
+        if len(chunk.translate(None, CONTROL_BYTES)) != len(chunk):
+            at = next(i for i, b in enumerate(chunk) if b in CONTROL_BYTES)
+            line = lines + _ends(carry + chunk[:at]) + 1
+            raise AcclaimFormatError(
+                f"binary data (byte 0x{chunk[at]:02x}), not a text file",
+                path=path,
+                line=line,
+                expected=f"{kind} text",
+            )
+        text = carry + chunk
+        end = max(text.rfind(b"\n"), text.rfind(b"\r", 0, len(text) - 1))
+        carry = text[end + 1 :]
+        if len(carry) > MAX_LINE_BYTES:
+            raise _long_line(path, lines + _ends(text[: end + 1]) + 1, kind)
+        if end >= 0:
+            whole = _to_lf(text[: end + 1])
+            _check_line_lengths(whole, path, lines, kind)
+            lines += whole.count(b"\n")
+            yield whole
+    if carry:
+        whole = _to_lf(carry)
+        if not whole.endswith(b"\n"):
+            whole += b"\n"
+        yield whole
+
+
+def _to_lf(text: bytes) -> bytes:
+    if b"\r" in text:
+        text = text.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    return text
+
+
+def _ends(text: bytes) -> int:
+    """Line ends in ``text`` (LF, CRLF or CR)."""
+    return _to_lf(text).count(b"\n")
+
+
+def _check_line_lengths(text: bytes, path: str | None, lines: int, kind: str) -> None:
+    if len(text) <= MAX_LINE_BYTES:
+        return
+    ends = np.flatnonzero(np.frombuffer(text, np.uint8) == 10)
+    long = np.flatnonzero(np.diff(ends, prepend=-1) > MAX_LINE_BYTES + 1)
+    if len(long):
+        raise _long_line(path, lines + int(long[0]) + 1, kind)
+
+
+def _long_line(path: str | None, line: int, kind: str) -> AcclaimFormatError:
+    return AcclaimFormatError(
+        f"line longer than {MAX_LINE_BYTES} bytes: not an {kind} file",
+        path=path,
+        line=line,
+        expected=f"lines shorter than {MAX_LINE_BYTES} bytes",
+    )
+
+
+def decode(data: bytes) -> str:
+    """UTF-8 or, failing that, Latin-1: every byte is a character."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
