@@ -1,4 +1,4 @@
-"""_numbers: the tuned decimal parser gives parse_floats_plain's values bit for bit and its first bad token."""
+"""_numbers: the tuned parser gives parse_floats_plain's values bit for bit and the same first bad token."""
 
 from __future__ import annotations
 
@@ -60,7 +60,7 @@ def test_random_doubles_round_trip():
     """repr text of random doubles over the whole exponent range, and %.6g / %.10g text."""
     rng = np.random.default_rng(7)
     x = rng.standard_normal(20000) * 10.0 ** rng.integers(-30, 30, 20000)
-    texts = [repr(v) for v in x] + ["%.6g" % v for v in x] + ["%.10g" % v for v in x]
+    texts = [repr(v) for v in x] + [f"{v:.6g}" for v in x] + [f"{v:.10g}" for v in x]
     values, bad = both(" ".join(texts).encode())
     assert bad == -1 and np.array_equal(values[:20000], x)
 
