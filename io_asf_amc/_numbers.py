@@ -31,10 +31,18 @@ NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 
 
 def parse_floats_plain(text: bytes, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
-    """Values of the tokens ``text[starts[k]:ends[k]]`` by ``float()``, and the first bad index (or -1)."""
-    values = np.empty(len(starts))
-    for k, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
-        token = text[a:b]
+    """Values of the tokens ``text[starts[k]:ends[k]]`` by ``float()``, and the first bad index (or -1).
+
+    ``float()`` also reads NaN, infinities and digits with underscores: those are bad here.
+    """
+    tokens = [text[a:b] for a, b in zip(starts.tolist(), ends.tolist(), strict=True)]
+    try:
+        values = np.array(list(map(float, tokens)), np.float64).reshape(len(tokens))
+        if np.isfinite(values).all() and b"_" not in b"".join(tokens):
+            return values, -1
+    except ValueError:
+        values = np.empty(len(tokens))
+    for k, token in enumerate(tokens):  # find the first bad token
         value = float(token) if NUMBER.fullmatch(token) else float("nan")
         if value - value != 0:  # nan or inf
             return values, k
