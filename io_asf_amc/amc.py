@@ -260,6 +260,14 @@ class _FrameReader:
                 path=self.path,
                 line=int(self.frame_lines[frame]),
             )
+        absent = [b for b in self.columns if self.skeleton.dofs_of(b) and b not in channels]
+        if absent:
+            shown = ", ".join(absent[:5]) + (f" and {len(absent) - 5} more" if len(absent) > 5 else "")
+            warn_format(
+                f"bone{'s' * (len(absent) > 1)} with dofs in no frame: {shown} (held at zero)",
+                path=self.path,
+                line=int(self.frame_lines[0]),
+            )
         return self.numbers[:n].copy(), channels
 
     # -- storage ------------------------------------------------------------------

@@ -375,8 +375,11 @@ class _AsfParser:
                 node = bones[node].parent
             if node in on_chain:
                 cycle = chain[chain.index(node) :]
+                shown = [*reversed(cycle), cycle[-1]]
+                if len(shown) > 10:
+                    shown = [*shown[:4], f"… ({len(cycle)} bones)", *shown[-3:]]
                 raise self.error(
-                    "cyclic hierarchy: " + " -> ".join([*reversed(cycle), cycle[-1]]),
+                    "cyclic hierarchy: " + " -> ".join(shown),
                     parent_line[node],
                     "a tree rooted at root",
                 )
