@@ -76,7 +76,8 @@ def parse_amc(
 
 def _read(raw, size: int, skeleton: Skeleton, path: str | None, frame_rate: float) -> Motion:
     columns = _columns(skeleton, False)
-    chunks = text_file.line_chunks(raw, path, kind="AMC")
+    lines = text_file.LineChunks(raw, path, kind="AMC")
+    chunks = iter(lines)
     header = _Header(path)
     body, line = b"", 1
     for chunk in chunks:
@@ -95,7 +96,7 @@ def _read(raw, size: int, skeleton: Skeleton, path: str | None, frame_rate: floa
     frames.feed(body)
     for chunk in chunks:
         frames.feed(chunk)
-    numbers, channels = frames.finish()
+    numbers, channels = frames.finish(lines.unterminated)
     order = {name: k for k, name in enumerate(["root", *skeleton.bones])}
     names = sorted(channels, key=order.__getitem__)
     return Motion(
@@ -109,6 +110,33 @@ def _read(raw, size: int, skeleton: Skeleton, path: str | None, frame_rate: floa
         header=header.comments,
         source=path,
     )
+
+
+def first_frame_bones(path, limit: int = 1 << 16) -> list[str] | None:
+    """The bone names of an AMC's first frame (read from its first ``limit`` bytes), or None.
+
+    For messages that name every bone that does not match at once; None for
+    anything but a regular file (never opened: a FIFO would block), an
+    unreadable file, or no frame with bones in ``limit`` bytes.
+    """
+    try:
+        with text_file.open_input(os.fspath(path), limit=1 << 62, kind="AMC") as f:
+            text = decode(f.read(limit))
+    except (AcclaimFormatError, OSError):
+        return None
+    names: list[str] = []
+    in_frame = False
+    for line in text.splitlines():
+        tokens = line.split("#")[0].split()
+        if not tokens or tokens[0].startswith(":"):
+            continue
+        if len(tokens) == 1 and tokens[0].isdigit():
+            if in_frame:
+                return names
+            in_frame = True
+        elif in_frame:
+            names.append(tokens[0])
+    return names if in_frame and names else None
 
 
 def _columns(skeleton: Skeleton, force_3dof: bool) -> dict[str, tuple[str, ...]]:
@@ -209,12 +237,14 @@ class _FrameReader:
             self.block(self.pending[:cut])
             self.pending = self.pending[cut:]
 
-    def block(self, text: bytes, *, final: bool = False) -> None:
+    def block(self, text: bytes, *, cut_short: bool = False) -> None:
+        """Read a block; ``cut_short``: it ends the file, whose last line has no end (an error there
+        is reported as a file cut in the middle of its last frame)."""
         if not self.regular(text):
             try:
                 self.lines(text)
             except AcclaimFormatError as e:
-                if final and e.line == self.line + text.count(b"\n") - 1 and self.n:
+                if cut_short and e.line == self.line + text.count(b"\n") - 1 and self.n:
                     e = AcclaimFormatError(
                         f"file ends in the middle of frame {self.numbers[self.n - 1]} ({e.message})",
                         path=e.path,
@@ -225,9 +255,10 @@ class _FrameReader:
                 raise e from None
         self.line += text.count(b"\n")
 
-    def finish(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def finish(self, unterminated: bool) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Frame numbers and per-bone arrays; ``unterminated``: the file's last line has no end."""
         if self.pending:
-            self.block(self.pending, final=True)
+            self.block(self.pending, cut_short=unterminated)
         if not self.n:
             raise _error(self.path, "no frames", self.line - 1, None, "a frame number line")
         missing = [b for b in self.previous if b not in self.seen] if self.n > 1 else []
@@ -247,8 +278,8 @@ class _FrameReader:
                 have = np.where(present, np.arange(n), -1)
                 omitted.append((int(np.argmax(~present)), name))
                 have = np.maximum.accumulate(have)
-                block[n] = 0.0  # the row read by -1: zeros before the first appearance
-                block[:n] = block[have]
+                block[n] = 0.0  # zeros before the first appearance
+                block[:n] = block[np.where(have < 0, n, have)]
             channels[name] = block[:n].copy()  # one bone at a time: the spare rows freed
         if omitted:
             frame, name = min(omitted)

@@ -49,7 +49,7 @@ def parse_asf(text: str | bytes, path: str | None = None) -> Skeleton:
 
 def _lines(raw, path: str | None) -> list[str]:
     """The lines of the file, without their ends; empty, binary and over-long-line files refused."""
-    data = b"".join(text_file.line_chunks(raw, path, kind="ASF"))
+    data = b"".join(text_file.LineChunks(raw, path, kind="ASF"))
     if not data.strip():
         raise AcclaimFormatError("empty file", path=path, line=1, expected="ASF text")
     return text_file.decode(data).split("\n")[:-1]

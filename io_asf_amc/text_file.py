@@ -2,7 +2,7 @@
 
 :func:`open_input` looks at the path with ``os.stat`` before opening it (a FIFO
 would block ``open`` forever, a device could stream without end), and
-:func:`line_chunks` streams the bytes as chunks of whole lines ending in
+:class:`LineChunks` streams the bytes as chunks of whole lines ending in
 ``b"\\n"`` (LF, CRLF and CR alike), refusing control bytes and over-long lines
 as they come, so that a reader never holds more than one chunk of raw text.
 """
@@ -69,47 +69,56 @@ def memory_chunks(data: bytes, size: int = CHUNK_BYTES) -> Iterator[bytes]:
         yield data[i : i + size]
 
 
-def line_chunks(raw: Iterable[bytes], path: str | None, *, kind: str) -> Iterator[bytes]:
-    """Chunks of whole lines, each line ending in ``b"\\n"`` (the last one added if missing).
+class LineChunks:
+    """Chunks of whole lines of ``raw`` (an iterable of bytes), each line ending in ``b"\\n"``.
 
     A UTF-8 BOM is dropped; UTF-16 text, control bytes (binary data) and lines
-    longer than ``MAX_LINE_BYTES`` raise :class:`AcclaimFormatError` with the line.
+    longer than ``MAX_LINE_BYTES`` raise :class:`AcclaimFormatError` with the
+    line.  A last line without its end gets one; ``unterminated`` says so once
+    the chunks are all read (a file cut short usually ends that way).
     """
-    carry = b""  # the start of a line continued in the next raw chunk (a CR there may start a CRLF)
-    lines = 0  # lines given so far
-    first = True
-    for chunk in raw:
-        if first:
-            if chunk.startswith(_UTF16_BOMS):
+
+    def __init__(self, raw: Iterable[bytes], path: str | None, *, kind: str):
+        self.raw, self.path, self.kind = raw, path, kind
+        self.unterminated = False
+
+    def __iter__(self) -> Iterator[bytes]:
+        path, kind = self.path, self.kind
+        carry = b""  # the start of a line continued in the next raw chunk (a CR there may start a CRLF)
+        lines = 0  # lines given so far
+        first = True
+        for chunk in self.raw:
+            if first:
+                if chunk.startswith(_UTF16_BOMS):
+                    raise AcclaimFormatError(
+                        "UTF-16 text", path=path, line=1, expected=f"{kind} text in ASCII or UTF-8"
+                    )
+                chunk = chunk.removeprefix(b"\xef\xbb\xbf")
+                first = False
+            if len(chunk.translate(None, CONTROL_BYTES)) != len(chunk):
+                at = next(i for i, b in enumerate(chunk) if b in CONTROL_BYTES)
                 raise AcclaimFormatError(
-                    "UTF-16 text", path=path, line=1, expected=f"{kind} text in ASCII or UTF-8"
+                    f"binary data (byte 0x{chunk[at]:02x}), not a text file",
+                    path=path,
+                    line=lines + _ends(carry + chunk[:at]) + 1,
+                    expected=f"{kind} text",
                 )
-            chunk = chunk.removeprefix(b"\xef\xbb\xbf")
-            first = False
-        if len(chunk.translate(None, CONTROL_BYTES)) != len(chunk):
-            at = next(i for i, b in enumerate(chunk) if b in CONTROL_BYTES)
-            line = lines + _ends(carry + chunk[:at]) + 1
-            raise AcclaimFormatError(
-                f"binary data (byte 0x{chunk[at]:02x}), not a text file",
-                path=path,
-                line=line,
-                expected=f"{kind} text",
-            )
-        text = carry + chunk
-        end = max(text.rfind(b"\n"), text.rfind(b"\r", 0, len(text) - 1))
-        carry = text[end + 1 :]
-        if len(carry) > MAX_LINE_BYTES:
-            raise _long_line(path, lines + _ends(text[: end + 1]) + 1, kind)
-        if end >= 0:
-            whole = _to_lf(text[: end + 1])
-            _check_line_lengths(whole, path, lines, kind)
-            lines += whole.count(b"\n")
+            text = carry + chunk
+            end = max(text.rfind(b"\n"), text.rfind(b"\r", 0, len(text) - 1))
+            carry = text[end + 1 :]
+            if len(carry) > MAX_LINE_BYTES:
+                raise _long_line(path, lines + _ends(text[: end + 1]) + 1, kind)
+            if end >= 0:
+                whole = _to_lf(text[: end + 1])
+                _check_line_lengths(whole, path, lines, kind)
+                lines += whole.count(b"\n")
+                yield whole
+        if carry:
+            whole = _to_lf(carry)
+            if not whole.endswith(b"\n"):
+                whole += b"\n"
+                self.unterminated = True
             yield whole
-    if carry:
-        whole = _to_lf(carry)
-        if not whole.endswith(b"\n"):
-            whole += b"\n"
-        yield whole
 
 
 def _to_lf(text: bytes) -> bytes:

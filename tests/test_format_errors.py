@@ -513,3 +513,13 @@ def test_cr_file_errors_count_cr_lines(tmp_path):
     text = SAMPLE_AMC.replace("\nrtibia 7.038827\n", "\nrtibia seven\n")
     e = amc_file_error(tmp_path, text.replace("\n", "\r"))
     assert e.line == line_of(text, "rtibia seven")
+
+
+def test_first_frame_bones(tmp_path):
+    path = tmp_path / "m.amc"
+    path.write_bytes(SAMPLE_AMC.replace("\n", "\r").encode())
+    assert amc.first_frame_bones(path)[:3] == ["root", "lfemur", "ltibia"]
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    assert amc.first_frame_bones(fifo) is None and amc.first_frame_bones(tmp_path) is None  # never opened
+    assert amc.first_frame_bones(tmp_path / "missing") is None
