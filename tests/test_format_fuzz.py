@@ -133,3 +133,34 @@ def test_shuffled_bone_lines_give_the_same_motion(data):
 def test_random_bytes_parse_or_raise(blob):
     parse_or_error(amc.parse_amc, blob, skeleton(), "fuzz.amc")
     parse_or_error(asf.parse_asf, blob.decode("latin-1"), "fuzz.asf")
+
+
+@FUZZ
+@given(
+    size=st.integers(1, 64),
+    endings=st.lists(st.sampled_from([b"\n", b"\r", b"\r\n"]), min_size=1, max_size=40),
+)
+def test_line_chunks_any_cut_any_ending(size, endings):
+    """Whole lines ending in LF, whatever the line endings and wherever the raw chunks are cut."""
+    from mocap_interp.io_asf_amc import text_file
+
+    lines = [b"root 1 2 3", b"", b"lfemur -4.5 6 7", b"1"] * 10
+    data = b"".join(line + endings[k % len(endings)] for k, line in enumerate(lines))
+    chunks = list(text_file.LineChunks(text_file.memory_chunks(data, size), "x.amc", kind="AMC"))
+    assert all(c.endswith(b"\n") for c in chunks)
+    whole = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")  # (a CR line then an empty LF line is a CRLF)
+    assert b"".join(chunks) == whole
+
+
+def test_small_blocks_read_the_same(monkeypatch):
+    """The whole of 135_06 in blocks of a few frames, a shuffled frame among them: the same arrays."""
+    sk = skeleton()
+    lines = need_shared(MOCAP / "135_06-martialArts.amc").read_text().split("\n")
+    regular = amc.parse_amc("\n".join(lines), sk)
+    at = lines.index("1500")
+    lines[at + 1], lines[at + 5] = lines[at + 5], lines[at + 1]
+    monkeypatch.setattr(amc, "_BLOCK_BYTES", 3000)
+    small = amc.parse_amc("\n".join(lines), sk)
+    assert np.array_equal(small.frame_numbers, regular.frame_numbers)
+    for bone, block in regular.channels.items():
+        assert np.array_equal(small.channels[bone], block), bone
