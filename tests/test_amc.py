@@ -131,7 +131,8 @@ def test_numbers_as_float_parses_them():
     spellings = ["0", "-0", "+1", ".5", "-.5e-3", "1.", "1E5", "7.62852e-016", "123456789012345678", "1e-300"]
     spellings += ["0.1", "2.2250738585072014e-308", "9007199254740993", "1e22", "1e23", "-12.5e+02"]
     body = "".join(f"{i + 1}\nroot {v} 0 0 0 0 0\n" for i, v in enumerate(spellings))
-    motion = amc.parse_amc(body, mini())
+    with pytest.warns(AcclaimFormatWarning, match="bones with dofs in no frame: hip, knee"):
+        motion = amc.parse_amc(body, mini())
     got = motion.channels["root"][:, 0]
     assert np.array_equal(got, [float(v) for v in spellings])
     assert np.array_equal(np.signbit(got), np.signbit([float(v) for v in spellings]))
