@@ -1,0 +1,355 @@
+"""Blender Bezier F-curves: keys with handles, evaluated as Blender does, and least-squares handle fits.
+
+A curve is a list of keys ``co = (frame, value)`` with ``handle_left`` and
+``handle_right`` points ``(frame, value)``, exactly as Blender stores a
+``BezTriple``.  Between keys ``k0`` and ``k1`` the curve is the 2-D cubic
+Bezier ``(co[k0], handle_right[k0], handle_left[k1], co[k1])``; Blender
+(``fcurve_eval_keyframes``) evaluates a frame ``x`` by
+
+* a frame on or before the first key / on or after the last: that key's value
+  (constant extrapolation, Blender's default);
+* a frame within 1e-4 of a key: the key's value;
+* all four values equal (within FLT_EPSILON): that value;
+* otherwise each inner handle's x is clamped to the segment
+  (``BKE_fcurve_correct_bezpart``: a handle longer in x than the segment is
+  shrunk along itself), ``x(t) = x`` is solved for ``t`` in [0, 1] and ``y(t)``
+  returned.  After the clamp ``x(t)`` is monotone, so the root is unique.
+
+The fits put the inner handles at 1/3 and 2/3 of each segment in x, which
+makes ``x(t)`` linear (``t = (x - x0) / (x1 - x0)``) and every value linear in
+the unknowns: FREE (two independent handle values per segment) or ALIGNED
+(one slope per key, its two handles collinear with it: C1), with the key
+values given or fitted too.  All are one banded least-squares problem per
+channel, solved for all channels at once (:func:`solve_banded_spd`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FLT_EPSILON = 1.1920929e-07
+KEY_THRESHOLD = 1e-4  # BKE_fcurve_bezt_binarysearch_index_ex's threshold in fcurve_eval_keyframes
+HANDLE_TYPES = ("FREE", "ALIGNED")
+
+
+@dataclass
+class BezierCurve:
+    """One F-curve of Bezier keys, as Blender stores them (frames increasing)."""
+
+    co: np.ndarray  # (K, 2) key (frame, value)
+    handle_left: np.ndarray  # (K, 2)
+    handle_right: np.ndarray  # (K, 2)
+    handle_type: str = "FREE"  # Blender's handle type of every key: FREE or ALIGNED
+
+    @property
+    def n_keys(self) -> int:
+        return int(len(self.co))
+
+    @property
+    def frames(self) -> np.ndarray:
+        return self.co[:, 0]
+
+    def evaluate(self, frames) -> np.ndarray:
+        """The curve's values at ``frames`` (any floats), by Blender's rules."""
+        return evaluate(self.co, self.handle_left, self.handle_right, frames)
+
+    def to_dict(self, frame_offset: float = 0.0) -> dict:
+        """Plain lists (JSON), frames shifted by ``frame_offset``."""
+        shift = np.array([frame_offset, 0.0])
+        return {
+            "handle_type": self.handle_type,
+            "co": (self.co + shift).tolist(),
+            "handle_left": (self.handle_left + shift).tolist(),
+            "handle_right": (self.handle_right + shift).tolist(),
+        }
+
+
+def correct_handles(p0, p1, p2, p3) -> tuple[np.ndarray, np.ndarray]:
+    """``BKE_fcurve_correct_bezpart``: inner handles ``p1``, ``p2`` ``(..., 2)`` shortened to the segment."""
+    p1 = np.array(p1, dtype=np.float64)
+    p2 = np.array(p2, dtype=np.float64)
+    length = p3[..., 0] - p0[..., 0]
+    h1 = p0 - p1
+    h2 = p3 - p2
+    len1, len2 = np.abs(h1[..., 0]), np.abs(h2[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        over1 = len1 > length
+        fac1 = np.where(over1, length / np.where(over1, len1, 1.0), 1.0)
+        over2 = len2 > length
+        fac2 = np.where(over2, length / np.where(over2, len2, 1.0), 1.0)
+    p1 = np.where(over1[..., None], p0 - fac1[..., None] * h1, p1)
+    p2 = np.where(over2[..., None], p3 - fac2[..., None] * h2, p2)
+    return p1, p2
+
+
+def solve_t(x, x0, x1, x2, x3, *, iterations: int = 60) -> np.ndarray:
+    """The ``t`` in [0, 1] with ``x(t) = x`` on monotone cubics ``(x0, x1, x2, x3)`` (bisection)."""
+    c1 = 3.0 * (x1 - x0)
+    c2 = 3.0 * (x0 - 2.0 * x1 + x2)
+    c3 = x3 - x0 + 3.0 * (x1 - x2)
+    target = x - x0
+    lo = np.zeros(np.broadcast(x, x0).shape)
+    hi = np.ones_like(lo)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        below = ((c3 * mid + c2) * mid + c1) * mid < target
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _thirds(p0x, p1x, p2x, p3x) -> np.ndarray:
+    """Whether the inner handles sit at 1/3 and 2/3 of the segment in x (then ``x(t)`` is linear)."""
+    length = p3x - p0x
+    tol = 1e-9 * np.maximum(np.abs(length), 1.0)
+    return (np.abs(p1x - (p0x + length / 3.0)) <= tol) & (np.abs(p2x - (p3x - length / 3.0)) <= tol)
+
+
+def evaluate(co, handle_left, handle_right, frames) -> np.ndarray:
+    """Values of the F-curve ``(co, handle_left, handle_right)`` ``(K, 2)`` at ``frames``, as Blender does."""
+    co = np.asarray(co, dtype=np.float64)
+    hl = np.asarray(handle_left, dtype=np.float64)
+    hr = np.asarray(handle_right, dtype=np.float64)
+    x = np.asarray(frames, dtype=np.float64)
+    out = np.empty(x.shape)
+    if len(co) == 0:
+        out[...] = 0.0
+        return out
+    kx = co[:, 0]
+    before = x <= kx[0]
+    after = x >= kx[-1]
+    out[before] = co[0, 1]
+    out[after & ~before] = co[-1, 1]
+    inside = ~(before | after)
+    if not inside.any():
+        return out
+    xi = x[inside]
+    seg = np.clip(np.searchsorted(kx, xi, side="right") - 1, 0, len(co) - 2)
+    p0, p3 = co[seg], co[seg + 1]
+    p1, p2 = hr[seg], hl[seg + 1]
+    flat = (
+        (np.abs(p0[:, 1] - p3[:, 1]) < FLT_EPSILON)
+        & (np.abs(p1[:, 1] - p2[:, 1]) < FLT_EPSILON)
+        & (np.abs(p2[:, 1] - p3[:, 1]) < FLT_EPSILON)
+    )
+    p1, p2 = correct_handles(p0, p1, p2, p3)
+    linear = _thirds(p0[:, 0], p1[:, 0], p2[:, 0], p3[:, 0])
+    t = np.empty(len(xi))
+    t[linear] = (xi[linear] - p0[linear, 0]) / (p3[linear, 0] - p0[linear, 0])
+    general = ~linear
+    if general.any():
+        t[general] = solve_t(xi[general], p0[general, 0], p1[general, 0], p2[general, 0], p3[general, 0])
+    y = _bernstein(t, p0[:, 1], p1[:, 1], p2[:, 1], p3[:, 1])
+    y = np.where(flat, p0[:, 1], y)
+    on_key = np.abs(kx[seg + 1] - xi) < KEY_THRESHOLD
+    y = np.where(on_key, p3[:, 1], y)
+    on_key = np.abs(kx[seg] - xi) < KEY_THRESHOLD
+    out[inside] = np.where(on_key, p0[:, 1], y)
+    return out
+
+
+def _bernstein(t, y0, y1, y2, y3):
+    s = 1.0 - t
+    return s * s * s * y0 + 3.0 * s * s * t * y1 + 3.0 * s * t * t * y2 + t * t * t * y3
+
+
+def basis(t) -> np.ndarray:
+    """The cubic Bernstein basis ``(..., 4)`` at ``t``."""
+    t = np.asarray(t, dtype=np.float64)
+    s = 1.0 - t
+    return np.stack((s * s * s, 3.0 * s * s * t, 3.0 * s * t * t, t * t * t), axis=-1)
+
+
+# --- least-squares fits ------------------------------------------------------------------
+
+
+def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve ``A x = rhs`` for a batch of symmetric positive definite banded matrices.
+
+    ``band[b, i, d] = A[b, i, i - d]`` (lower band, ``d = 0..w``), ``rhs`` ``(B, n)``.
+    Cholesky ``A = L Lᵀ`` in band storage: a loop over the ``n`` rows, each a
+    whole-batch operation.
+    """
+    batch, n, w1 = band.shape
+    w = w1 - 1
+    low = np.zeros_like(band)
+    for i in range(n):
+        for d in range(min(i, w), -1, -1):  # j = i - d, from the farthest to the diagonal
+            j = i - d
+            s = band[:, i, d].copy()
+            for k in range(1, w + 1 - d):  # columns j - k shared by rows i and j
+                if j - k < 0:
+                    break
+                s -= low[:, i, d + k] * low[:, j, k]
+            if d == 0:
+                low[:, i, 0] = np.sqrt(np.maximum(s, 1e-300))
+            else:
+                low[:, i, d] = s / low[:, j, 0]
+    y = np.array(rhs, dtype=np.float64)
+    for i in range(n):
+        for d in range(1, min(i, w) + 1):
+            y[:, i] -= low[:, i, d] * y[:, i - d]
+        y[:, i] /= low[:, i, 0]
+    for i in range(n - 1, -1, -1):
+        for d in range(1, min(n - 1 - i, w) + 1):
+            y[:, i] -= low[:, i + d, d] * y[:, i + d]
+        y[:, i] /= low[:, i, 0]
+    return y
+
+
+@dataclass
+class Fit:
+    """Fitted key values and inner handle values of curves sharing the channel axis."""
+
+    values: list[np.ndarray]  # per channel (K_c,) key values
+    right: list[np.ndarray]  # per channel (K_c - 1,) right handle value of each key but the last
+    left: list[np.ndarray]  # per channel (K_c - 1,) left handle value of each key but the first
+
+
+def _segments_of(keys: np.ndarray, n_frames: int):
+    """Per frame of [keys[0], keys[-1]]: its segment, ``t`` and the segment's length."""
+    frames = np.arange(keys[0], keys[-1] + 1)
+    seg = np.clip(np.searchsorted(keys, frames, side="right") - 1, 0, len(keys) - 2)
+    length = (keys[seg + 1] - keys[seg]).astype(np.float64)
+    t = (frames - keys[seg]) / length
+    return frames, seg, t, length
+
+
+def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = "FREE",
+        fit_values: bool = True, ridge: float = 1e-9) -> Fit:  # fmt: skip
+    """Least-squares key values and handle values of every channel, handle x at 1/3 and 2/3.
+
+    ``data`` ``(F, C)``: the values at frames ``0..F-1``; ``keys_per_channel[c]``:
+    increasing key frames of channel ``c`` (first 0, last F-1, at least two).
+    Minimises the sum of squared differences over every frame, per channel.
+    FREE: unknowns ``[v0, r0, l1, v1, r1, l2, …]`` (key values, right/left
+    handle values); ALIGNED: ``[v0, m0, v1, m1, …]`` (values and slopes per
+    frame).  Without ``fit_values`` the key values are the data's.  A tiny
+    ``ridge`` pulls unknowns no frame determines (segments of 1-2 frames)
+    towards the straight line between their keys.
+    """
+    handles = handles.upper()
+    if handles not in HANDLE_TYPES:
+        raise ValueError(f"handles must be one of {HANDLE_TYPES}, not {handles!r}")
+    data = np.asarray(data, dtype=np.float64)
+    n_frames, n_ch = data.shape
+    n_unknown = []
+    for keys in keys_per_channel:
+        k = len(keys)
+        if handles == "FREE":
+            n_unknown.append(3 * k - 2 if fit_values else 2 * (k - 1))
+        else:
+            n_unknown.append(2 * k if fit_values else k)
+    n_max = max(n_unknown)
+    w = 3 if fit_values else 1
+    band = np.zeros((n_ch, n_max, w + 1))
+    rhs = np.zeros((n_ch, n_max))
+    prior = np.zeros((n_ch, n_max))  # the straight-line value of each unknown (the ridge's target)
+    for c, keys in enumerate(keys_per_channel):
+        keys = np.asarray(keys, dtype=np.int64)
+        frames, seg, t, length = _segments_of(keys, n_frames)
+        b = basis(t)  # (n, 4)
+        y = data[frames, c]
+        va, vb = data[keys[seg], c], data[keys[seg + 1], c]
+        if handles == "FREE" and fit_values:
+            cols, start = b, 3 * seg
+        elif handles == "FREE":
+            cols, start = b[:, 1:3], 2 * seg
+            y = y - b[:, 0] * va - b[:, 3] * vb
+        elif fit_values:
+            third = length / 3.0
+            cols = np.stack((b[:, 0] + b[:, 1], b[:, 1] * third, b[:, 2] + b[:, 3], -b[:, 2] * third), -1)
+            start = 2 * seg
+        else:
+            third = length / 3.0
+            cols = np.stack((b[:, 1] * third, -b[:, 2] * third), -1)
+            start = seg
+            y = y - (b[:, 0] + b[:, 1]) * va - (b[:, 2] + b[:, 3]) * vb
+        m = cols.shape[1]
+        n = n_unknown[c]
+        for p in range(m):
+            idx = start + p
+            rhs[c, :n] += np.bincount(idx, cols[:, p] * y, minlength=n)[:n]
+            for q in range(p + 1):
+                d = p - q
+                band[c, :n, d] += np.bincount(idx, cols[:, p] * cols[:, q], minlength=n)[:n]
+        prior[c, :n] = _straight_line(data[keys, c], keys, handles, fit_values)
+        if n < n_max:  # padding: identity rows
+            band[c, n:, 0] = 1.0
+    scale = np.maximum(band[:, :, 0].max(axis=1, keepdims=True), 1.0)
+    band[:, :, 0] += ridge * scale
+    rhs += ridge * scale * prior
+    x = solve_banded_spd(band, rhs)
+    values, right, left = [], [], []
+    for c, keys in enumerate(keys_per_channel):
+        keys = np.asarray(keys, dtype=np.int64)
+        seg_len = np.diff(keys).astype(np.float64)
+        u = x[c, : n_unknown[c]]
+        if handles == "FREE" and fit_values:
+            v = u[0::3]
+            r, lft = u[1::3], u[2::3]
+        elif handles == "FREE":
+            v = data[keys, c].copy()
+            r, lft = u[0::2], u[1::2]
+        else:
+            if fit_values:
+                v, slope = u[0::2], u[1::2]
+            else:
+                v, slope = data[keys, c].copy(), u
+            r = v[:-1] + slope[:-1] * seg_len / 3.0
+            lft = v[1:] - slope[1:] * seg_len / 3.0
+        values.append(v)
+        right.append(r)
+        left.append(lft)
+    return Fit(values, right, left)
+
+
+def _straight_line(v: np.ndarray, keys: np.ndarray, handles: str, fit_values: bool) -> np.ndarray:
+    """The unknowns of the piecewise-linear curve through the key values (the ridge's target)."""
+    r = v[:-1] + (v[1:] - v[:-1]) / 3.0
+    lft = v[1:] - (v[1:] - v[:-1]) / 3.0
+    if handles == "FREE":
+        if not fit_values:
+            return np.stack((r, lft), -1).ravel()
+        out = np.empty(3 * len(v) - 2)
+        out[0::3], out[1::3], out[2::3] = v, r, lft
+        return out
+    slope = np.gradient(v, keys) if len(v) > 1 else np.zeros(1)
+    if not fit_values:
+        return slope
+    return np.stack((v, slope), -1).ravel()
+
+
+def curves_from_fit(
+    keys_per_channel: list[np.ndarray], fitted: Fit, handles: str = "FREE"
+) -> list[BezierCurve]:
+    """Blender keys (frame, value) with handles at 1/3 and 2/3 of their segments; outer handles mirrored."""
+    handles = handles.upper()
+    out = []
+    for keys, v, r, lft in zip(keys_per_channel, fitted.values, fitted.right, fitted.left, strict=True):
+        x = np.asarray(keys, dtype=np.float64)
+        third = np.diff(x) / 3.0
+        co = np.stack((x, v), -1)
+        hr = np.empty_like(co)
+        hl = np.empty_like(co)
+        hr[:-1, 0], hr[:-1, 1] = x[:-1] + third, r
+        hl[1:, 0], hl[1:, 1] = x[1:] - third, lft
+        hl[0] = 2.0 * co[0] - hr[0]  # the outer handles (unused inside the range): mirrored, collinear
+        hr[-1] = 2.0 * co[-1] - hl[-1]
+        out.append(BezierCurve(co, hl, hr, handles))
+    return out
+
+
+def evaluate_fit(keys_per_channel: list[np.ndarray], fitted: Fit, n_frames: int) -> np.ndarray:
+    """The fitted curves ``(F, C)`` at frames ``0..F-1`` (handles at thirds: ``t`` linear, exact)."""
+    out = np.empty((n_frames, len(keys_per_channel)))
+    for c, keys in enumerate(keys_per_channel):
+        keys = np.asarray(keys, dtype=np.int64)
+        frames, seg, t, _ = _segments_of(keys, n_frames)
+        v, r, lft = fitted.values[c], fitted.right[c], fitted.left[c]
+        out[frames, c] = _bernstein(t, v[seg], r[seg], lft[seg], v[seg + 1])
+        out[: keys[0], c] = v[0]
+        out[keys[-1] :, c] = v[-1]
+    return out

@@ -1,0 +1,117 @@
+"""interp.bezier: Blender's Bezier F-curve evaluation and the least-squares handle fits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mocap_interp.interp import bezier
+
+
+def _sampled_reference(p0, p1, p2, p3, x, samples=200_001):
+    """y at x of the 2-D cubic Bezier, from a dense sampling of t (x(t) monotone) — no root solving."""
+    t = np.linspace(0.0, 1.0, samples)[:, None]
+    pts = (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
+    return np.interp(x, pts[:, 0], pts[:, 1])
+
+
+def test_evaluation_matches_a_sampled_cubic_with_general_handles():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x0, x3 = 10.0, 10.0 + rng.uniform(2, 40)
+        length = x3 - x0
+        p0 = np.array([x0, rng.normal()])
+        p3 = np.array([x3, rng.normal()])
+        p1 = np.array([x0 + rng.uniform(0, 1) * length, rng.normal()])
+        p2 = np.array([x3 - rng.uniform(0, 1) * length, rng.normal()])
+        co = np.array([p0, p3])
+        hl = np.array([2 * p0 - p1, p2])
+        hr = np.array([p1, 2 * p3 - p2])
+        x = np.linspace(x0 + 0.01, x3 - 0.01, 97)
+        got = bezier.evaluate(co, hl, hr, x)
+        np.testing.assert_allclose(got, _sampled_reference(p0, p1, p2, p3, x), atol=2e-5)
+
+
+def test_overlong_handles_are_shrunk_like_blender():
+    """A right handle reaching past the next key in x: Blender shrinks it along itself to the segment."""
+    p0, p3 = np.array([0.0, 0.0]), np.array([10.0, 1.0])
+    p1 = np.array([25.0, 5.0])  # 2.5 segment lengths: shrunk to (10, 2)
+    p2 = np.array([7.0, 1.0])
+    shrunk = p0 + (p1 - p0) * (10.0 / 25.0)
+    x = np.linspace(0.5, 9.5, 19)
+    got = bezier.evaluate([p0, p3], [p0, p2], [p1, p3], x)
+    np.testing.assert_allclose(got, _sampled_reference(p0, shrunk, p2, p3, x), atol=2e-5)
+
+
+def test_outside_on_keys_and_flat():
+    co = np.array([[0.0, 1.0], [10.0, 3.0], [20.0, 3.0]])
+    hl = np.array([[-3.0, 0.0], [7.0, 5.0], [17.0, 3.0]])
+    hr = np.array([[3.0, 2.0], [13.0, 3.0], [23.0, 3.0]])
+    got = bezier.evaluate(co, hl, hr, [-5.0, 0.0, 10.0, 10.00005, 15.0, 20.0, 30.0])
+    np.testing.assert_array_equal(got, [1.0, 1.0, 3.0, 3.0, 3.0, 3.0, 3.0])
+
+
+def test_thirds_are_linear_in_t():
+    """Handles at 1/3, 2/3: y(frame) is the Bernstein polynomial at t = (frame - x0) / length."""
+    co = np.array([[0.0, 0.0], [9.0, 2.0]])
+    hr = np.array([[3.0, 4.0], [12.0, 2.0]])
+    hl = np.array([[-3.0, -4.0], [6.0, -1.0]])
+    x = np.arange(10.0)
+    t = x / 9.0
+    want = 3 * (1 - t) ** 2 * t * 4.0 + 3 * (1 - t) * t**2 * -1.0 + t**3 * 2.0
+    np.testing.assert_allclose(bezier.evaluate(co, hl, hr, x), want, atol=1e-12)
+
+
+@pytest.mark.parametrize("handles", ["FREE", "ALIGNED"])
+@pytest.mark.parametrize("fit_values", [True, False])
+def test_fit_recovers_an_exact_cubic(handles, fit_values):
+    """One cubic polynomial over the clip: any key set reproduces it exactly (it is C1 at every key)."""
+    f = np.arange(120.0)
+    data = np.stack([0.002 * (f - 40) ** 3 / 30 - 0.3 * f + 5, 1e-4 * f**3 - 0.01 * f**2], -1)
+    keys = [np.array([0, 17, 60, 119]), np.array([0, 50, 51, 119])]
+    fitted = bezier.fit(data, keys, handles=handles, fit_values=fit_values)
+    curves = bezier.curves_from_fit(keys, fitted, handles)
+    for c, curve in enumerate(curves):
+        np.testing.assert_allclose(curve.evaluate(f), data[:, c], atol=1e-6)
+    np.testing.assert_allclose(bezier.evaluate_fit(keys, fitted, len(f)), data, atol=1e-6)
+
+
+def test_aligned_handles_are_collinear_with_their_key():
+    rng = np.random.default_rng(0)
+    data = np.cumsum(rng.normal(size=(200, 2)), axis=0)
+    keys = [np.array([0, 30, 90, 150, 199])] * 2
+    curves = bezier.curves_from_fit(keys, bezier.fit(data, keys, handles="ALIGNED"), "ALIGNED")
+    for curve in curves:
+        d_left = curve.co - curve.handle_left
+        d_right = curve.handle_right - curve.co
+        cross = d_left[:, 0] * d_right[:, 1] - d_left[:, 1] * d_right[:, 0]
+        np.testing.assert_allclose(cross, 0.0, atol=1e-9)
+
+
+def test_free_fit_is_the_least_squares_optimum():
+    """No perturbation of the fitted unknowns lowers the squared error (dense lstsq on one segment)."""
+    rng = np.random.default_rng(1)
+    data = np.cumsum(rng.normal(size=(41, 1)), axis=0)
+    keys = [np.array([0, 40])]
+    fitted = bezier.fit(data, keys, handles="FREE", fit_values=False)
+    t = np.arange(41) / 40.0
+    b = bezier.basis(t)
+    y = data[:, 0] - b[:, 0] * data[0, 0] - b[:, 3] * data[40, 0]
+    want, *_ = np.linalg.lstsq(b[:, 1:3], y, rcond=None)
+    np.testing.assert_allclose([fitted.right[0][0], fitted.left[0][0]], want, rtol=1e-7)
+
+
+def test_banded_solver_matches_dense():
+    rng = np.random.default_rng(2)
+    n, w = 30, 3
+    band_mask = np.abs(np.subtract.outer(np.arange(n), np.arange(n))) <= w
+    a = np.where(band_mask, rng.normal(size=(2, n, n)), 0.0)
+    a = a + a.transpose(0, 2, 1)
+    a[:, np.arange(n), np.arange(n)] = np.abs(a).sum(axis=2) + 1.0  # diagonally dominant: SPD
+    band = np.zeros((2, n, w + 1))
+    for d in range(w + 1):
+        band[:, d:, d] = np.diagonal(a, offset=-d, axis1=1, axis2=2)
+    rhs = rng.normal(size=(2, n))
+    got = bezier.solve_banded_spd(band, rhs)
+    want = np.linalg.solve(a, rhs[..., None])[..., 0]
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
