@@ -1,0 +1,587 @@
+"""Key reduction: the fewest Bezier keys that keep a clip's joints where the capture has them.
+
+Input: an error model (:mod:`interp.error_model`): the channel values
+``(F, C)`` at consecutive frames and ``positions(values)`` in cm.  Output: a
+:class:`Reduction`, per channel the kept key frames with their values and
+fitted handles (ordinary Blender Bezier keys, :mod:`interp.bezier`).
+
+* ``POSES``: the same key frames on every channel (every key an editable
+  pose); ``CURVES``: keys chosen per channel, as Blender's Decimate does.
+* Targets: a budget (``ratio`` of frames × channels, or ``count`` keyframe
+  points, hit exactly) or a tolerance (``max_cm``: every frame's mean joint
+  error; ``mean_cm``: the clip's; ``max_deg``: every joint angle on every
+  frame), checked with the exact error model after fitting, keys inserted
+  where it does not hold, until it does.
+
+Placement is a dynamic programme over segments (Salient Poses, Roberts et
+al. 2019: optimal key sets from an error table).  Joint errors come from the
+channel errors through per-channel sensitivities (cm of joint displacement
+per unit of channel, finite differences of the error model on a subsample of
+frames), so a segment's cost is the weighted squared error of its best FREE
+Bezier with the key values on the data — independent of the other segments.
+The cost of every segment ``(start, length)`` for a set of lengths comes from
+running moments ``Σ s^i v[a + s]`` (one whole-array update per length).
+POSES: exactly ``K`` keys by a DP over the number of segments; CURVES: one
+Lagrangian DP per channel (cost + λ per key) with one common λ for every
+channel, which allocates the budget where it buys the most.  The chosen keys
+are then refitted globally (key values and handles, :func:`bezier.fit`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import bezier
+
+MODES = ("POSES", "CURVES")
+TOLERANCE_KINDS = ("max_cm", "mean_cm", "max_deg")
+
+
+# --- the result -------------------------------------------------------------------------
+
+
+@dataclass
+class Reduction:
+    """Kept keys per channel, their fitted values and handles, and the reconstruction."""
+
+    mode: str
+    handles: str
+    n_frames: int
+    names: list[str]
+    keys: list[np.ndarray]  # per channel: increasing key frames (0-based)
+    fitted: bezier.Fit
+    errors: dict = field(default_factory=dict)  # exact errors of the result (see :func:`frame_errors`)
+
+    @property
+    def n_keys(self) -> int:
+        """Keyframe points over every channel."""
+        return int(sum(len(k) for k in self.keys))
+
+    @property
+    def n_channels(self) -> int:
+        return len(self.keys)
+
+    @property
+    def ratio(self) -> float:
+        return self.n_keys / (self.n_frames * self.n_channels)
+
+    def curves(self) -> list[bezier.BezierCurve]:
+        """One Blender Bezier F-curve per channel."""
+        return bezier.curves_from_fit(self.keys, self.fitted, self.handles)
+
+    def evaluate(self, frames=None) -> np.ndarray:
+        """The curves' values ``(F', C)``: at every frame, or at ``frames`` by Blender's evaluation."""
+        if frames is None:
+            return bezier.evaluate_fit(self.keys, self.fitted, self.n_frames)
+        frames = np.asarray(frames, dtype=np.float64)
+        return np.stack([curve.evaluate(frames) for curve in self.curves()], axis=-1)
+
+
+# --- sensitivities and exact errors ----------------------------------------------------------
+
+
+@dataclass
+class Sensitivity:
+    """Squared cm of mean joint displacement per squared unit of each channel (``(C,)``)."""
+
+    weights: np.ndarray  # (C,) (1/J) Σ_j |∂p_j/∂v_c|², averaged over the sampled frames
+    degrees: np.ndarray | None  # (C, B) joint angle (degrees) per unit of channel c, per bone
+
+
+def sensitivities(model, *, samples: int = 24, degrees: bool = False) -> Sensitivity:
+    """Central finite differences of ``model.positions`` (and ``rotations``) on ``samples`` frames."""
+    values = np.asarray(model.values, dtype=np.float64)
+    n_frames, n_ch = values.shape
+    frames = np.unique(np.linspace(0, n_frames - 1, min(samples, n_frames)).round().astype(int))
+    base = values[frames]
+    span = values.max(axis=0) - values.min(axis=0)
+    step = 1e-4 * np.maximum(span, 1.0)  # linear regime, far above rounding
+    eye = np.eye(n_ch) * step
+    probe = np.concatenate([base[:, None, :] + eye, base[:, None, :] - eye], axis=0)  # (2S, C, C)
+    probe = probe.reshape(-1, n_ch)
+    pos = model.positions(probe).reshape(2, len(frames), n_ch, -1, 3)
+    d = (pos[0] - pos[1]) / (2.0 * step[None, :, None, None])  # (S, C, J, 3) cm per unit
+    weights = (d**2).sum(-1).mean(-1).mean(0)
+    angle = None
+    if degrees:
+        rot = model.rotations(probe).reshape(2, len(frames), n_ch, -1, 4)
+        dot = np.abs((rot[0] * rot[1]).sum(-1)).clip(0.0, 1.0)
+        angle = (np.degrees(2.0 * np.arccos(dot)) / (2.0 * step[None, :, None])).mean(0)  # (C, B)
+    return Sensitivity(weights, angle)
+
+
+def frame_errors(model, values: np.ndarray, *, truth_positions=None, truth_rotations=None,
+                 degrees: bool = True) -> dict:  # fmt: skip
+    """Exact errors of ``values`` against ``model.values``, per frame.
+
+    ``mpjpe`` ``(F,)``: mean over joints of the joint distance (cm);
+    ``deg`` ``(F,)`` (with ``degrees``): the largest joint angle error of the frame (degrees).
+    """
+    if truth_positions is None:
+        truth_positions = model.positions(model.values)
+    out = {"mpjpe": np.linalg.norm(model.positions(values) - truth_positions, axis=-1).mean(-1)}
+    if degrees:
+        qa = model.rotations(model.values) if truth_rotations is None else truth_rotations
+        dot = np.abs((qa * model.rotations(values)).sum(-1)).clip(0.0, 1.0)
+        out["deg"] = np.degrees(2.0 * np.arccos(dot)).max(-1)
+    return out
+
+
+# --- segment costs ------------------------------------------------------------------------
+
+
+def candidate_lengths(max_length: int, *, dense: int = 16, growth: float = 1.1) -> np.ndarray:
+    """Segment lengths the DP may use: all up to ``dense``, then geometrically up to ``max_length``."""
+    lengths = list(range(1, min(dense, max_length) + 1))
+    x = float(dense)
+    while lengths[-1] < max_length:
+        x *= growth
+        lengths.append(min(max(int(round(x)), lengths[-1] + 1), max_length))
+    return np.asarray(lengths, dtype=np.int64)
+
+
+def _gram(length: int) -> np.ndarray:
+    """``Σ_s B_k(s/L) B_l(s/L)`` over ``s = 0..L`` ``(4, 4)``."""
+    b = bezier.basis(np.arange(length + 1) / length)
+    return b.T @ b
+
+
+def segment_form(length: int) -> np.ndarray:
+    """``H`` ``(6, 6)`` with ``SS = Σ v² + zᵀ H z`` for ``z = (M_0..M_3, v_a, v_b)``.
+
+    ``SS`` is the residual sum of squares over the segment's frames of the
+    Bezier from key value ``v_a`` to ``v_b`` (frames ``a .. a + L``) whose two
+    inner handle values are fitted by least squares; ``M_i = Σ_s s^i v[a+s]``.
+    With ``t = s/L`` the basis sums are ``S_k = Σ_s B_k(t) v = (C M)_k``; the
+    residual of the key-only curve is ``Σ v² - 2 v_a S_0 - 2 v_b S_3 + …`` and
+    the handles remove ``gᵀ G⁻¹ g``, ``g = (S_1, S_2) - G[1:3, (0, 3)] (v_a, v_b)``.
+    """
+    g = _gram(length)
+    inv = 1.0 / length
+    # Bernstein coefficients in powers of t, then of s (t^i = s^i / L^i)
+    power = np.array([[1, -3, 3, -1], [0, 3, -6, 3], [0, 0, 3, -3], [0, 0, 0, 1]], dtype=np.float64)
+    c = power * inv ** np.arange(4)
+    e = np.zeros((6, 6))
+    e[4, :4] = e[:4, 4] = -c[0]
+    e[5, :4] = e[:4, 5] = -c[3]
+    e[4, 4], e[5, 5] = g[0, 0], g[3, 3]
+    e[4, 5] = e[5, 4] = g[0, 3]
+    if length < 4:  # at most two inner frames: the two handles fit them exactly
+        return None
+    d = np.zeros((2, 6))
+    d[:, :4] = c[1:3]
+    d[:, 4] = -g[1:3, 0]
+    d[:, 5] = -g[1:3, 3]
+    return e - d.T @ np.linalg.inv(g[1:3, 1:3]) @ d
+
+
+def segment_costs(values: np.ndarray, lengths: np.ndarray, weights=None, *, block: int = 192) -> np.ndarray:
+    """Squared error of the best FREE Bezier segment from every start frame, for every length.
+
+    ``values`` ``(F, C)``; returns ``cost[a, l, c]`` (``(F, L, C)``, float32) for
+    the segment from key ``a`` to key ``a + lengths[l]`` with the key values on
+    the data and the two inner handles fitted, or — with ``weights`` ``(C,)`` —
+    the weighted sum over channels ``(F, L)`` (POSES).  Infinite where the
+    segment leaves the clip.  The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]``
+    grow by one term per length, for blocks of start frames whose arrays stay
+    in cache, and each length's costs are one quadratic form (:func:`segment_form`).
+    """
+    v = np.asarray(values, dtype=np.float64)
+    v = v - v.mean(axis=0)  # the Bernstein basis sums to 1: residuals do not change, numbers shrink
+    n_frames, n_ch = v.shape
+    lengths = np.asarray(lengths, dtype=np.int64)
+    shape = (n_frames, len(lengths)) if weights is not None else (n_frames, len(lengths), n_ch)
+    out = np.full(shape, np.inf, dtype=np.float64 if weights is not None else np.float32)
+    wanted = {int(L): i for i, L in enumerate(lengths)}
+    forms = {L: segment_form(L) for L in wanted}
+    longest = int(lengths.max())
+    v2 = v * v
+    z = np.empty((6, block, n_ch))  # M_0..M_3, v_a, v_b
+    q = np.empty((block, n_ch))
+    hz = np.empty((6, block * n_ch))
+    for a0 in range(0, n_frames - 1, block):
+        nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
+        z[:4, :nb] = 0.0
+        z[0, :nb] = v[a0 : a0 + nb]
+        z[4, :nb] = v[a0 : a0 + nb]
+        q[:nb] = v2[a0 : a0 + nb]
+        for length in range(1, min(longest, n_frames - 1 - a0) + 1):
+            n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
+            x = v[a0 + length : a0 + length + n]
+            z[:4, :n] += np.array([1.0, length, length**2, length**3])[:, None, None] * x
+            q[:n] += v2[a0 + length : a0 + length + n]
+            i = wanted.get(length)
+            if i is None:
+                continue
+            form = forms[length]
+            if form is None:
+                out[a0 : a0 + n, i] = 0.0
+                continue
+            z[5, :n] = x
+            zn = z[:, :n].reshape(6, n * n_ch)
+            np.matmul(form, zn, out=hz[:, : n * n_ch])
+            ss = np.einsum("ij,ij->j", zn, hz[:, : n * n_ch]).reshape(n, n_ch)
+            ss += q[:n]
+            np.maximum(ss, 0.0, out=ss)
+            out[a0 : a0 + n, i] = ss @ weights if weights is not None else ss
+    return out
+
+
+# --- dynamic programmes -------------------------------------------------------------------
+
+
+class PosesDP:
+    """Exactly-K keys on every channel: ``best[k][b]`` the least cost of ``k`` segments from 0 to ``b``."""
+
+    def __init__(self, cost: np.ndarray, lengths: np.ndarray):
+        self.cost, self.lengths = cost, np.asarray(lengths)
+        self.n_frames = cost.shape[0]
+        self.best = [np.where(np.arange(self.n_frames) == 0, 0.0, np.inf)]
+
+    def extend(self, n_segments: int) -> None:
+        """Run the stages up to ``n_segments`` segments (each stage: whole arrays, one per length)."""
+        n = self.n_frames
+        tmp = np.empty(n)
+        while len(self.best) <= n_segments:
+            prev = self.best[-1]
+            best = np.full(n, np.inf)
+            for i, length in enumerate(self.lengths):
+                if length >= n:
+                    break
+                t = tmp[: n - length]
+                np.add(prev[: n - length], self.cost[: n - length, i], out=t)
+                np.minimum(best[length:], t, out=best[length:])
+            self.best.append(best)
+
+    def total(self, n_keys: int) -> float:
+        self.extend(n_keys - 1)
+        return float(self.best[n_keys - 1][-1])
+
+    def keys(self, n_keys: int) -> np.ndarray:
+        """The optimal ``n_keys`` key frames (first and last frame included)."""
+        self.extend(n_keys - 1)
+        if not np.isfinite(self.best[n_keys - 1][-1]):
+            raise ValueError(f"{n_keys} keys cannot cover {self.n_frames} frames with these lengths")
+        out = [self.n_frames - 1]
+        b = self.n_frames - 1
+        for k in range(n_keys - 1, 0, -1):  # the segment into b that achieves best[k][b]
+            starts = b - self.lengths
+            ok = starts >= 0
+            cand = np.full(len(self.lengths), np.inf)
+            cand[ok] = self.best[k - 1][starts[ok]] + self.cost[starts[ok], np.flatnonzero(ok)]
+            b = int(starts[int(np.argmin(cand))])
+            out.append(b)
+        return np.asarray(out[::-1], dtype=np.int64)
+
+
+def curves_dp(cost: np.ndarray, lengths: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, list]:
+    """Per channel and per ``λ``: the key frames minimising cost + λ · keys (Lagrangian DP).
+
+    ``cost`` ``(F, L, C)``; returns counts ``(C, Λ)`` and the key frames
+    ``keys[c][j]`` of channel ``c`` at ``lam[j]``.  A loop over end frames,
+    each step whole ``(lengths, channels, λ)`` arrays.
+    """
+    n_frames, _, n_ch = cost.shape
+    lam = np.asarray(lam, dtype=np.float64)
+    best = np.full((n_frames, n_ch, len(lam)), np.inf)
+    best[0] = 0.0
+    arg = np.zeros((n_frames, n_ch, len(lam)), dtype=np.int16)
+    lengths = np.asarray(lengths)
+    idx = np.arange(len(lengths))
+    for b in range(1, n_frames):
+        nv = int(np.searchsorted(lengths, b, side="right"))
+        a = b - lengths[:nv]
+        cand = best[a] + cost[a, idx[:nv]][:, :, None]
+        j = cand.argmin(axis=0)
+        best[b] = np.take_along_axis(cand, j[None], axis=0)[0] + lam
+        arg[b] = j
+    # backtrack every (channel, λ) at once
+    pos = np.full((n_ch, len(lam)), n_frames - 1)
+    trail = [pos.copy()]
+    ci, li = np.meshgrid(np.arange(n_ch), np.arange(len(lam)), indexing="ij")
+    while (pos > 0).any():
+        step = lengths[arg[pos, ci, li]]
+        pos = np.where(pos > 0, pos - step, 0)
+        trail.append(pos.copy())
+    trail = np.stack(trail[::-1])  # (T, C, Λ): 0 ... 0, keys..., F-1
+    keys = [[np.unique(trail[:, c, j]) for j in range(len(lam))] for c in range(n_ch)]
+    counts = np.array([[len(k) for k in row] for row in keys])
+    return counts, keys
+
+
+# --- the reduction ------------------------------------------------------------------------
+
+
+@dataclass
+class _Problem:
+    model: object
+    values: np.ndarray
+    sens: Sensitivity
+    handles: str
+    fit_values: bool
+    truth: np.ndarray  # (F, J, 3) cm
+    truth_rotations: np.ndarray | None  # (F, B, 4), for a joint angle tolerance
+
+    def build(self, mode: str, keys: list[np.ndarray]) -> Reduction:
+        fitted = bezier.fit(self.values, keys, handles=self.handles, fit_values=self.fit_values)
+        red = Reduction(mode, self.handles, len(self.values), list(self.model.names), keys, fitted)
+        red.errors = frame_errors(
+            self.model,
+            red.evaluate(),
+            truth_positions=self.truth,
+            truth_rotations=self.truth_rotations,
+            degrees=self.truth_rotations is not None,
+        )
+        return red
+
+
+def _check_target(n_frames, n_ch, mode, ratio, count, tolerance) -> int | None:
+    given = [x is not None for x in (ratio, count, tolerance)]
+    if sum(given) != 1:
+        raise ValueError("give exactly one of ratio, count, tolerance")
+    if n_frames < 3:
+        raise ValueError(f"key reduction needs at least 3 frames, not {n_frames}")
+    if tolerance is not None:
+        kind, value = tolerance
+        if kind not in TOLERANCE_KINDS:
+            raise ValueError(f"tolerance kind must be one of {TOLERANCE_KINDS}, not {kind!r}")
+        if not value > 0:
+            raise ValueError(f"tolerance must be > 0, not {value}")
+        return None
+    if ratio is not None:
+        if not 0 < ratio < 1:
+            raise ValueError(f"ratio must be in (0, 1), not {ratio}")
+        count = int(round(ratio * n_frames * n_ch))
+    per = n_ch if mode == "POSES" else 1
+    lowest = 2 * n_ch
+    if count < lowest or count > n_frames * n_ch:
+        raise ValueError(f"count must be in [{lowest}, {n_frames * n_ch}] keyframe points, not {count}")
+    return max(int(round(count / per)), 2) if mode == "POSES" else count
+
+
+def reduce(
+    model,
+    *,
+    mode: str = "POSES",
+    handles: str = "FREE",
+    ratio: float | None = None,
+    count: int | None = None,
+    tolerance: tuple[str, float] | None = None,
+    fit_values: bool = True,
+    max_length: int | None = None,
+) -> Reduction:
+    """Reduce ``model.values`` to Bezier keys: a budget (``ratio``/``count``) or a ``tolerance``.
+
+    ``tolerance = (kind, value)``, kind ``max_cm`` / ``mean_cm`` / ``max_deg``.
+    POSES counts keys per pose: ``count`` keyframe points are ``count // C``
+    poses.  ``max_length``: the longest segment the DP considers (default
+    grows with the budget).
+    """
+    mode, handles = mode.upper(), handles.upper()
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
+    values = np.asarray(model.values, dtype=np.float64)
+    n_frames, n_ch = values.shape
+    target = _check_target(n_frames, n_ch, mode, ratio, count, tolerance)
+    degrees = tolerance is not None and tolerance[0] == "max_deg"
+    problem = _Problem(
+        model,
+        values,
+        sensitivities(model, degrees=degrees),
+        handles,
+        fit_values,
+        model.positions(values),
+        model.rotations(values) if degrees else None,
+    )
+    if max_length is None:
+        expected = n_frames * n_ch / target if target else 40.0
+        if mode == "POSES" and target:
+            expected = n_frames / target
+        max_length = int(min(n_frames - 1, max(48, 4 * expected)))
+    lengths = candidate_lengths(max_length)
+    if mode == "POSES":
+        if target is not None and (target - 1) * max_length < n_frames - 1:
+            lengths = candidate_lengths(int(np.ceil((n_frames - 1) / (target - 1))) + 1)
+        dp = PosesDP(segment_costs(values, lengths, problem.sens.weights), lengths)
+        if target is not None:
+            return problem.build(mode, [dp.keys(target)] * n_ch)
+        return _poses_tolerance(problem, dp, tolerance)
+    cost = segment_costs(values, lengths) * problem.sens.weights.astype(np.float32)
+    if target is not None:
+        return _curves_budget(problem, cost, lengths, target)
+    return _curves_tolerance(problem, cost, lengths, tolerance)
+
+
+# --- budgets and tolerances -----------------------------------------------------------------
+
+
+def _curves_search(cost, lengths, target: int, rounds: int = 3, per_round: int = 8):
+    """λ bracketing ``target`` total keys; returns the (counts, keys) just at or under it, and just over."""
+    lo, hi = -8.0, 8.0  # log10 λ, relative to the mean cost per frame
+    scale = float(np.nanmean(np.where(np.isfinite(cost[:, 0]), cost[:, 0], np.nan))) + 1e-30
+    under = over = None
+    for _ in range(rounds):
+        lams = np.logspace(lo, hi, per_round) * scale
+        counts, keys = curves_dp(cost, lengths, lams)
+        totals = counts.sum(axis=0)  # decreasing with λ
+        ok = np.flatnonzero(totals <= target)
+        if len(ok):
+            j = ok[0]
+            under = (totals[j], [k[j] for k in keys], counts[:, j])
+            hi = np.log10(lams[j] / scale)
+        if len(ok) < per_round and (len(ok) == 0 or ok[0] > 0):
+            j = (ok[0] if len(ok) else per_round) - 1
+            over = (totals[j], [k[j] for k in keys], counts[:, j])
+            lo = np.log10(lams[j] / scale)
+        if under is not None and under[0] == target:
+            break
+    return under, over
+
+
+def _curves_budget(problem: _Problem, cost, lengths, target: int) -> Reduction:
+    under, over = _curves_search(cost, lengths, target)
+    keys = [np.asarray(k) for k in under[1]]
+    if over is not None:  # channels that the next λ keys more: take the best of them while they fit
+        gain = []
+        for c in range(len(keys)):
+            extra = len(over[1][c]) - len(keys[c])
+            if extra > 0:
+                d = _keys_cost(cost, lengths, keys[c], c) - _keys_cost(cost, lengths, over[1][c], c)
+                gain.append((d / extra, c, extra))
+        room = target - sum(len(k) for k in keys)
+        for _, c, extra in sorted(gain, reverse=True):
+            if extra <= room:
+                keys[c] = np.asarray(over[1][c])
+                room -= extra
+    red = problem.build("CURVES", keys)
+    while red.n_keys < target:  # the last few keys: where the weighted error is largest
+        red = problem.build("CURVES", _insert_worst(problem, red, target - red.n_keys))
+    return red
+
+
+def _keys_cost(cost, lengths, keys, c) -> float:
+    keys = np.asarray(keys)
+    li = np.searchsorted(lengths, np.diff(keys))
+    return float(cost[keys[:-1], li, c].sum())
+
+
+def _weighted_residual(problem: _Problem, red: Reduction) -> np.ndarray:
+    return (red.evaluate() - problem.values) ** 2 * problem.sens.weights
+
+
+def _insert_worst(problem: _Problem, red: Reduction, n: int) -> list[np.ndarray]:
+    """``red``'s keys plus ``n`` keys at the (frame, channel) of largest weighted error, one per segment."""
+    r = _weighted_residual(problem, red)
+    keys = [k.copy() for k in red.keys]
+    order = np.argsort(r, axis=None)[::-1]
+    taken: set = set()
+    added = 0
+    for flat in order:
+        if added >= n:
+            break
+        f, c = divmod(int(flat), r.shape[1])
+        if r[f, c] <= 0:
+            break
+        seg = int(np.searchsorted(keys[c], f))
+        if keys[c][min(seg, len(keys[c]) - 1)] == f or (c, seg) in taken:
+            continue
+        taken.add((c, seg))
+        keys[c] = np.insert(keys[c], seg, f)
+        added += 1
+    return keys
+
+
+def _violations(red: Reduction, tolerance) -> np.ndarray:
+    """Frames whose error exceeds the tolerance (``mean_cm``: the worst frames while the mean does)."""
+    kind, value = tolerance
+    if kind == "max_cm":
+        return red.errors["mpjpe"] > value
+    if kind == "max_deg":
+        return red.errors["deg"] > value
+    e = red.errors["mpjpe"]
+    if e.mean() <= value:
+        return np.zeros(len(e), dtype=bool)
+    return e >= np.quantile(e, 0.98)
+
+
+def _holds(red: Reduction, tolerance) -> bool:
+    return not _violations(red, tolerance).any()
+
+
+def _error_of(red: Reduction, kind: str) -> np.ndarray:
+    return red.errors["deg"] if kind == "max_deg" else red.errors["mpjpe"]
+
+
+def _poses_tolerance(problem: _Problem, dp: PosesDP, tolerance) -> Reduction:
+    n_frames, n_ch = problem.values.shape
+    lo, hi = 2, None
+    k = 8
+    while hi is None:  # grow the key count geometrically until the tolerance holds
+        k = min(k, n_frames)
+        red = problem.build("POSES", [dp.keys(k)] * n_ch)
+        if _holds(red, tolerance) or k == n_frames:
+            hi, best = k, red
+        else:
+            lo, k = k, 2 * k
+    while hi - lo > 1:  # then bisect (the DP's optimum is near monotone in K)
+        mid = (lo + hi) // 2
+        red = problem.build("POSES", [dp.keys(mid)] * n_ch)
+        if _holds(red, tolerance):
+            hi, best = mid, red
+        else:
+            lo = mid
+    return best
+
+
+def _curves_tolerance(problem: _Problem, cost, lengths, tolerance) -> Reduction:
+    kind, value = tolerance
+    n_frames = len(problem.values)
+    scale = float(np.nanmean(np.where(np.isfinite(cost[:, 0]), cost[:, 0], np.nan))) + 1e-30
+    lams = np.logspace(-6, 4, 12) * scale
+    counts, keys = curves_dp(cost, lengths, lams)
+    best = None
+    lo, hi = 0, len(lams) - 1  # λ index: small λ keeps more keys
+    red = problem.build("CURVES", [k[lo] for k in keys])
+    if not _holds(red, tolerance):
+        best = red
+    else:
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            cand = problem.build("CURVES", [k[mid] for k in keys])
+            if _holds(cand, tolerance):
+                lo, red = mid, cand
+            else:
+                hi = mid
+        best = red
+    for _ in range(4 * n_frames):  # insert keys where frames exceed the tolerance
+        bad = _violations(best, tolerance)
+        if not bad.any():
+            return best
+        best = problem.build("CURVES", _insert_at(problem, best, bad, kind))
+    return best
+
+
+def _insert_at(problem: _Problem, red: Reduction, bad: np.ndarray, kind: str) -> list[np.ndarray]:
+    """Keys at the worst exceeding frame of each segment run, on the channel that errs most there."""
+    keys = [k.copy() for k in red.keys]
+    err = _error_of(red, kind)
+    frames = np.flatnonzero(bad)
+    resid = red.evaluate() - problem.values
+    if kind == "max_deg":
+        contrib = np.abs(resid) * problem.sens.degrees.max(axis=1)
+    else:
+        contrib = resid**2 * problem.sens.weights
+    # one frame per run of consecutive bad frames: its worst
+    runs = np.split(frames, np.flatnonzero(np.diff(frames) > 1) + 1)
+    for run in runs:
+        f = int(run[np.argmax(err[run])])
+        order = np.argsort(contrib[f])[::-1]
+        top = contrib[f, order[0]]
+        for c in order:
+            if contrib[f, c] < 0.25 * top:
+                break
+            if f not in keys[c]:
+                keys[c] = np.insert(keys[c], np.searchsorted(keys[c], f), f)
+    return keys
