@@ -132,7 +132,7 @@ def frame_errors(model, values: np.ndarray, *, truth_positions=None, truth_rotat
 # --- segment costs ------------------------------------------------------------------------
 
 
-def candidate_lengths(max_length: int, *, dense: int = 16, growth: float = 1.1) -> np.ndarray:
+def candidate_lengths(max_length: int, *, dense: int = 12, growth: float = 1.12) -> np.ndarray:
     """Segment lengths the DP may use: all up to ``dense``, then geometrically up to ``max_length``."""
     lengths = list(range(1, min(dense, max_length) + 1))
     x = float(dense)
@@ -177,14 +177,18 @@ def segment_form(length: int) -> np.ndarray:
     return e - d.T @ np.linalg.inv(g[1:3, 1:3]) @ d
 
 
-def segment_costs(values: np.ndarray, lengths: np.ndarray, weights=None, *, block: int = 192) -> np.ndarray:
+def segment_costs(
+    values: np.ndarray, lengths: np.ndarray, weights=None, *, per_channel: bool = False, by_end: bool = False,
+    block: int = 192,
+) -> np.ndarray:  # fmt: skip
     """Squared error of the best FREE Bezier segment from every start frame, for every length.
 
-    ``values`` ``(F, C)``; returns ``cost[a, l, c]`` (``(F, L, C)``, float32) for
-    the segment from key ``a`` to key ``a + lengths[l]`` with the key values on
-    the data and the two inner handles fitted, or — with ``weights`` ``(C,)`` —
-    the weighted sum over channels ``(F, L)`` (POSES).  Infinite where the
-    segment leaves the clip.  The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]``
+    ``values`` ``(F, C)``; returns ``cost[a, l]`` ``(F, L)``: the sum over channels
+    (weighted by ``weights`` ``(C,)``) for the segment from key ``a`` to key
+    ``a + lengths[l]`` with the key values on the data and the two inner
+    handles fitted (POSES), or with ``per_channel`` ``cost[a, l, c]`` ``(F, L, C)``
+    float32 (CURVES); ``by_end``: indexed by the segment's last frame instead
+    of its first.  Infinite where the segment leaves the clip.  The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]``
     grow by one term per length, for blocks of start frames whose arrays stay
     in cache, and each length's costs are one quadratic form (:func:`segment_form`).
     """
@@ -192,14 +196,16 @@ def segment_costs(values: np.ndarray, lengths: np.ndarray, weights=None, *, bloc
     v = v - v.mean(axis=0)  # the Bernstein basis sums to 1: residuals do not change, numbers shrink
     n_frames, n_ch = v.shape
     lengths = np.asarray(lengths, dtype=np.int64)
-    shape = (n_frames, len(lengths)) if weights is not None else (n_frames, len(lengths), n_ch)
-    out = np.full(shape, np.inf, dtype=np.float64 if weights is not None else np.float32)
+    weights = np.ones(n_ch) if weights is None else np.asarray(weights, dtype=np.float64)
+    shape = (n_frames, len(lengths), n_ch) if per_channel else (n_frames, len(lengths))
+    out = np.full(shape, np.inf, dtype=np.float32 if per_channel else np.float64)
     wanted = {int(L): i for i, L in enumerate(lengths)}
     forms = {L: segment_form(L) for L in wanted}
     longest = int(lengths.max())
     v2 = v * v
     z = np.empty((6, block, n_ch))  # M_0..M_3, v_a, v_b
     q = np.empty((block, n_ch))
+    t = np.empty((block, n_ch))
     hz = np.empty((6, block * n_ch))
     for a0 in range(0, n_frames - 1, block):
         nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
@@ -210,14 +216,22 @@ def segment_costs(values: np.ndarray, lengths: np.ndarray, weights=None, *, bloc
         for length in range(1, min(longest, n_frames - 1 - a0) + 1):
             n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
             x = v[a0 + length : a0 + length + n]
-            z[:4, :n] += np.array([1.0, length, length**2, length**3])[:, None, None] * x
+            tn = t[:n]  # s^i · v[a + s] into M_i, in place (no temporaries)
+            z[0, :n] += x
+            np.multiply(x, float(length), out=tn)
+            z[1, :n] += tn
+            tn *= float(length)
+            z[2, :n] += tn
+            tn *= float(length)
+            z[3, :n] += tn
             q[:n] += v2[a0 + length : a0 + length + n]
             i = wanted.get(length)
             if i is None:
                 continue
             form = forms[length]
+            at = a0 + length if by_end else a0  # where the n segments go in the table
             if form is None:
-                out[a0 : a0 + n, i] = 0.0
+                out[at : at + n, i] = 0.0
                 continue
             z[5, :n] = x
             zn = z[:, :n].reshape(6, n * n_ch)
@@ -225,7 +239,11 @@ def segment_costs(values: np.ndarray, lengths: np.ndarray, weights=None, *, bloc
             ss = np.einsum("ij,ij->j", zn, hz[:, : n * n_ch]).reshape(n, n_ch)
             ss += q[:n]
             np.maximum(ss, 0.0, out=ss)
-            out[a0 : a0 + n, i] = ss @ weights if weights is not None else ss
+            if per_channel:
+                ss *= weights
+                out[at : at + n, i] = ss
+            else:
+                out[at : at + n, i] = ss @ weights
     return out
 
 
@@ -276,39 +294,67 @@ class PosesDP:
         return np.asarray(out[::-1], dtype=np.int64)
 
 
-def curves_dp(cost: np.ndarray, lengths: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, list]:
-    """Per channel and per ``λ``: the key frames minimising cost + λ · keys (Lagrangian DP).
+class CurvesDP:
+    """Per channel: the key frames minimising cost + λ · keys (Lagrangian DP), for a batch of ``λ``.
 
-    ``cost`` ``(F, L, C)``; returns counts ``(C, Λ)`` and the key frames
-    ``keys[c][j]`` of channel ``c`` at ``lam[j]``.  A loop over end frames,
-    each step whole ``(lengths, channels, λ)`` arrays.
+    ``cost_by_end`` ``(F, L, C)``: the cost of the segment of each length ending at
+    each frame (:func:`segment_costs` with ``by_end``).  The forward pass is a loop over end frames, each
+    step whole ``(lengths, λ, channels)`` arrays; the key count of every
+    channel comes from the envelope theorem (``count = ∂ total / ∂λ``, a twin
+    ``λ (1 + ε)`` beside each ``λ``), and keys from a backtrack of one ``λ``.
     """
-    n_frames, _, n_ch = cost.shape
-    lam = np.asarray(lam, dtype=np.float64)
-    best = np.full((n_frames, n_ch, len(lam)), np.inf)
-    best[0] = 0.0
-    arg = np.zeros((n_frames, n_ch, len(lam)), dtype=np.int16)
-    lengths = np.asarray(lengths)
-    idx = np.arange(len(lengths))
-    for b in range(1, n_frames):
-        nv = int(np.searchsorted(lengths, b, side="right"))
-        a = b - lengths[:nv]
-        cand = best[a] + cost[a, idx[:nv]][:, :, None]
-        j = cand.argmin(axis=0)
-        best[b] = np.take_along_axis(cand, j[None], axis=0)[0] + lam
-        arg[b] = j
-    # backtrack every (channel, λ) at once
-    pos = np.full((n_ch, len(lam)), n_frames - 1)
-    trail = [pos.copy()]
-    ci, li = np.meshgrid(np.arange(n_ch), np.arange(len(lam)), indexing="ij")
-    while (pos > 0).any():
-        step = lengths[arg[pos, ci, li]]
-        pos = np.where(pos > 0, pos - step, 0)
-        trail.append(pos.copy())
-    trail = np.stack(trail[::-1])  # (T, C, Λ): 0 ... 0, keys..., F-1
-    keys = [[np.unique(trail[:, c, j]) for j in range(len(lam))] for c in range(n_ch)]
-    counts = np.array([[len(k) for k in row] for row in keys])
-    return counts, keys
+
+    EPS = 1e-7
+
+    def __init__(self, cost_by_end: np.ndarray, lengths: np.ndarray):
+        n_frames, _, n_ch = cost_by_end.shape
+        self.lengths = np.asarray(lengths)
+        self.n_frames, self.n_ch = n_frames, n_ch
+        self.by_end = cost_by_end
+        self.nvs = np.searchsorted(self.lengths, np.arange(n_frames), side="right")
+
+    def run(self, lam: np.ndarray) -> np.ndarray:
+        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)``."""
+        lam = np.asarray(lam, dtype=np.float64)
+        best = np.full((self.n_frames, len(lam), self.n_ch), np.inf)
+        best[0] = 0.0
+        lam_col = lam[:, None]
+        lengths, by_end, nvs = self.lengths, self.by_end[:, :, None, :], self.nvs
+        for b in range(1, self.n_frames):
+            nv = nvs[b]
+            cand = best[b - lengths[:nv]]
+            cand += by_end[b, :nv]
+            np.add(cand.min(axis=0), lam_col, out=best[b])
+        return best
+
+    def counts(self, lam: np.ndarray) -> np.ndarray:
+        """Key counts ``(Λ, C)`` of the optimum at each ``λ`` (first and last frame included)."""
+        lam = np.asarray(lam, dtype=np.float64)
+        best = self.run(np.concatenate([lam, lam * (1.0 + self.EPS)]))[-1]
+        n = len(lam)
+        segments = (best[n:] - best[:n]) / (lam * self.EPS)[:, None]
+        return np.rint(segments).astype(np.int64) + 1
+
+    def keys(self, lams) -> list[list[np.ndarray]]:
+        """The optimal key frames of every channel at each of ``lams``: ``keys[j][c]``."""
+        run = self.run(np.atleast_1d(np.asarray(lams, dtype=np.float64)))
+        return [self._backtrack(run[:, j]) for j in range(run.shape[1])]
+
+    def _backtrack(self, best: np.ndarray) -> list[np.ndarray]:
+        n_len = len(self.lengths)
+        pos = np.full(self.n_ch, self.n_frames - 1)
+        ch = np.arange(self.n_ch)
+        trail = [pos.copy()]
+        while (pos > 0).any():
+            a = pos[None] - self.lengths[:, None]  # (L, C)
+            ok = a >= 0
+            cand = best[np.where(ok, a, 0), ch] + self.by_end[pos[None], np.arange(n_len)[:, None], ch]
+
+            cand[~ok] = np.inf
+            pos = np.where(pos > 0, pos - self.lengths[cand.argmin(axis=0)], 0)
+            trail.append(pos.copy())
+        trail = np.stack(trail)
+        return [np.unique(trail[:, c]) for c in range(self.n_ch)]
 
 
 # --- the reduction ------------------------------------------------------------------------
@@ -399,7 +445,9 @@ def reduce(
         expected = n_frames * n_ch / target if target else 40.0
         if mode == "POSES" and target:
             expected = n_frames / target
-        max_length = int(min(n_frames - 1, max(48, 4 * expected)))
+        max_length = int(
+            min(n_frames - 1, max(48, 4 * expected) if mode == "POSES" else max(128, 8 * expected))
+        )
     lengths = candidate_lengths(max_length)
     if mode == "POSES":
         if target is not None and (target - 1) * max_length < n_frames - 1:
@@ -408,7 +456,7 @@ def reduce(
         if target is not None:
             return problem.build(mode, [dp.keys(target)] * n_ch)
         return _poses_tolerance(problem, dp, tolerance)
-    cost = segment_costs(values, lengths) * problem.sens.weights.astype(np.float32)
+    cost = segment_costs(values, lengths, problem.sens.weights, per_channel=True, by_end=True)
     if target is not None:
         return _curves_budget(problem, cost, lengths, target)
     return _curves_tolerance(problem, cost, lengths, tolerance)
@@ -417,54 +465,91 @@ def reduce(
 # --- budgets and tolerances -----------------------------------------------------------------
 
 
-def _curves_search(cost, lengths, target: int, rounds: int = 3, per_round: int = 8):
-    """λ bracketing ``target`` total keys; returns the (counts, keys) just at or under it, and just over."""
-    lo, hi = -8.0, 8.0  # log10 λ, relative to the mean cost per frame
-    scale = float(np.nanmean(np.where(np.isfinite(cost[:, 0]), cost[:, 0], np.nan))) + 1e-30
+def _curves_search(dp: CurvesDP, scale: float, target: int, per_round: int = 5, rounds: int = 2):
+    """λ just at or under ``target`` total keys and just over it: ``((λ, counts), (λ, counts) | None)``."""
+    lo, hi = -7.0, 5.0  # log10 λ / scale
     under = over = None
     for _ in range(rounds):
         lams = np.logspace(lo, hi, per_round) * scale
-        counts, keys = curves_dp(cost, lengths, lams)
-        totals = counts.sum(axis=0)  # decreasing with λ
+        counts = dp.counts(lams)  # (Λ, C), decreasing with λ
+        totals = counts.sum(axis=1)
         ok = np.flatnonzero(totals <= target)
         if len(ok):
-            j = ok[0]
-            under = (totals[j], [k[j] for k in keys], counts[:, j])
-            hi = np.log10(lams[j] / scale)
-        if len(ok) < per_round and (len(ok) == 0 or ok[0] > 0):
+            under = (lams[ok[0]], counts[ok[0]])
+            hi = np.log10(lams[ok[0]] / scale)
+        if len(ok) == 0 or ok[0] > 0:
             j = (ok[0] if len(ok) else per_round) - 1
-            over = (totals[j], [k[j] for k in keys], counts[:, j])
+            over = (lams[j], counts[j])
             lo = np.log10(lams[j] / scale)
-        if under is not None and under[0] == target:
+        if under is not None and totals[ok[0]] == target:
             break
+    if under is None:
+        raise ValueError(f"{target} keys are too few for segments of at most {dp.lengths[-1]} frames")
     return under, over
 
 
+def _lambda_scale(cost) -> float:
+    """A typical segment cost: the mean over channels and starts of the longest segments' costs."""
+    longest = cost[:, -1]
+    return float(longest[np.isfinite(longest)].mean()) + 1e-30
+
+
 def _curves_budget(problem: _Problem, cost, lengths, target: int) -> Reduction:
-    under, over = _curves_search(cost, lengths, target)
-    keys = [np.asarray(k) for k in under[1]]
-    if over is not None:  # channels that the next λ keys more: take the best of them while they fit
+    dp = CurvesDP(cost, lengths)
+    under, over = _curves_search(dp, _lambda_scale(cost), target)
+    if over is None:
+        keys = dp.keys(under[0])[0]
+    else:  # channels that the next λ keys more: take the best of them while they fit
+        keys, over_keys = dp.keys([under[0], over[0]])
         gain = []
         for c in range(len(keys)):
-            extra = len(over[1][c]) - len(keys[c])
+            extra = len(over_keys[c]) - len(keys[c])
             if extra > 0:
-                d = _keys_cost(cost, lengths, keys[c], c) - _keys_cost(cost, lengths, over[1][c], c)
+                d = _keys_cost(cost, lengths, keys[c], c) - _keys_cost(cost, lengths, over_keys[c], c)
                 gain.append((d / extra, c, extra))
         room = target - sum(len(k) for k in keys)
         for _, c, extra in sorted(gain, reverse=True):
             if extra <= room:
-                keys[c] = np.asarray(over[1][c])
+                keys[c] = over_keys[c]
                 room -= extra
+    keys = _split_costliest(cost, lengths, keys, target - sum(len(k) for k in keys))
     red = problem.build("CURVES", keys)
-    while red.n_keys < target:  # the last few keys: where the weighted error is largest
+    while red.n_keys < target:  # splits the table could not place (lengths outside it)
         red = problem.build("CURVES", _insert_worst(problem, red, target - red.n_keys))
     return red
 
 
+def _split_costliest(cost, lengths, keys: list[np.ndarray], n: int) -> list[np.ndarray]:
+    """``n`` more keys: each splits one of the costliest segments where the table says it gains most."""
+    if n <= 0:
+        return keys
+    keys = [k.copy() for k in keys]
+    where = {int(L): i for i, L in enumerate(lengths)}
+    segs = []
+    for c, k in enumerate(keys):
+        li = np.searchsorted(lengths, np.diff(k))
+        segs.append(np.stack([np.full(len(k) - 1, c), k[:-1], k[1:], cost[k[1:], li, c]], -1))
+    segs = np.concatenate(segs)
+    added = 0
+    for c, a, b, seg_cost in segs[np.argsort(segs[:, 3])[::-1]]:
+        c, a, b = int(c), int(a), int(b)
+        if added >= n or seg_cost <= 0:
+            break
+        splits = [s for s in range(a + 1, b) if (s - a) in where and (b - s) in where]
+        if not splits:
+            continue
+        both = [cost[s, where[s - a], c] + cost[b, where[b - s], c] for s in splits]
+        best = splits[int(np.argmin(both))]
+        keys[c] = np.insert(keys[c], np.searchsorted(keys[c], best), best)
+        added += 1
+    return keys
+
+
 def _keys_cost(cost, lengths, keys, c) -> float:
+    """The table's cost of channel ``c``'s segments between ``keys`` (``cost`` indexed by segment end)."""
     keys = np.asarray(keys)
     li = np.searchsorted(lengths, np.diff(keys))
-    return float(cost[keys[:-1], li, c].sum())
+    return float(cost[keys[1:], li, c].sum())
 
 
 def _weighted_residual(problem: _Problem, red: Reduction) -> np.ndarray:
@@ -536,25 +621,20 @@ def _poses_tolerance(problem: _Problem, dp: PosesDP, tolerance) -> Reduction:
 
 
 def _curves_tolerance(problem: _Problem, cost, lengths, tolerance) -> Reduction:
-    kind, value = tolerance
+    kind, _ = tolerance
     n_frames = len(problem.values)
-    scale = float(np.nanmean(np.where(np.isfinite(cost[:, 0]), cost[:, 0], np.nan))) + 1e-30
-    lams = np.logspace(-6, 4, 12) * scale
-    counts, keys = curves_dp(cost, lengths, lams)
-    best = None
-    lo, hi = 0, len(lams) - 1  # λ index: small λ keeps more keys
-    red = problem.build("CURVES", [k[lo] for k in keys])
-    if not _holds(red, tolerance):
-        best = red
-    else:
-        while hi - lo > 1:
+    dp = CurvesDP(cost, lengths)
+    lams = np.logspace(-7, 5, 9) * _lambda_scale(cost)
+    lo, hi = 0, len(lams) - 1  # λ index: a small λ keeps more keys
+    best = problem.build("CURVES", dp.keys(lams[lo])[0])
+    if _holds(best, tolerance):
+        while hi - lo > 1:  # the largest λ of the grid whose keys hold (near monotone)
             mid = (lo + hi) // 2
-            cand = problem.build("CURVES", [k[mid] for k in keys])
+            cand = problem.build("CURVES", dp.keys(lams[mid])[0])
             if _holds(cand, tolerance):
-                lo, red = mid, cand
+                lo, best = mid, cand
             else:
                 hi = mid
-        best = red
     for _ in range(4 * n_frames):  # insert keys where frames exceed the tolerance
         bad = _violations(best, tolerance)
         if not bad.any():
