@@ -10,6 +10,8 @@
     python cli.py report ASF AMC [ASF AMC ...] -N 20 [--methods ...] [--ns 5 10 20 40 60]
         [--joint lfemur --axis x --frames 600-800] [--root-axis z --root-frames 200-500]
         [--no-blender-baseline] --out report/
+    python cli.py reduce ASF AMC (--ratio 0.048 | --count K | --tolerance-cm 0.5 [--tolerance-kind max|mean]
+        | --tolerance-deg D) [--mode poses|curves] [--handles aligned|free] -o out.amc [--keys-out keys.json]
     blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
 
 The source tree is loaded as the package ``mocap_interp`` (no install
@@ -494,9 +496,132 @@ def run_report(args) -> int:
     return 0
 
 
+# --- reduce ----------------------------------------------------------------------------
+
+
+def add_reduce(sub) -> None:
+    p = sub.add_parser(
+        "reduce", help="keep the fewest Bezier keys (poses or per curve) that hold a budget or tolerance"
+    )
+    p.add_argument("asf")
+    p.add_argument("amc")
+    target = p.add_mutually_exclusive_group(required=True)
+    target.add_argument("--ratio", type=float, help="keyframe points kept / (frames × channels), in (0, 1)")
+    target.add_argument("--count", type=int, help="keyframe points kept, over every channel")
+    target.add_argument("--tolerance-cm", type=float, help="joint error bound (cm), see --tolerance-kind")
+    target.add_argument(
+        "--tolerance-deg", type=float, help="joint angle error bound on every frame (degrees)"
+    )
+    p.add_argument(
+        "--tolerance-kind",
+        choices=["max", "mean"],
+        default="max",
+        help="--tolerance-cm bounds every frame's mean joint error (max, default) or the clip's (mean)",
+    )
+    p.add_argument("--mode", type=str.lower, choices=["poses", "curves"], default="poses",
+                   help="poses: the same key frames on every channel; curves: keys per channel")  # fmt: skip
+    p.add_argument("--handles", type=str.lower, choices=["aligned", "free"], default="free")
+    p.add_argument("-o", "--output", required=True, help="the dense reconstruction (AMC)")
+    p.add_argument("--keys-out", help="the kept keys and handles per channel (JSON, AMC frame numbers)")
+    p.set_defaults(func=run_reduce)
+
+
+def _refuse_overwrite(output: str, inputs: list[str], command: str) -> None:
+    for path in inputs:
+        if os.path.exists(output) and os.path.samefile(output, path):
+            raise SystemExit(f"{command}: -o {output} is an input file; choose another output path")
+
+
+def _write_replacing(path: str, write) -> None:
+    """``write(tmp_path)`` into a temporary file beside ``path``, then ``os.replace`` it."""
+    import tempfile
+
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".reduce-", suffix=".tmp", dir=folder)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def _reduce_target(args, n_frames: int, n_channels: int) -> dict:
+    """The ``interp.reduce.reduce`` target arguments, checked (one-line ``SystemExit`` otherwise)."""
+    if n_frames < 3:
+        raise SystemExit(f"reduce: {args.amc} has {n_frames} frame(s); key reduction needs at least 3")
+    if args.ratio is not None:
+        if not 0 < args.ratio < 1:
+            raise SystemExit(f"reduce: --ratio must be in (0, 1), not {args.ratio:g}")
+        return {"ratio": args.ratio}
+    if args.count is not None:
+        lowest, highest = 2 * n_channels, n_frames * n_channels
+        if not lowest <= args.count <= highest:
+            raise SystemExit(
+                f"reduce: --count must be in [{lowest}, {highest}] keyframe points "
+                f"({n_channels} channels × {n_frames} frames), not {args.count}"
+            )
+        return {"count": args.count}
+    value = args.tolerance_cm if args.tolerance_cm is not None else args.tolerance_deg
+    option = "--tolerance-cm" if args.tolerance_cm is not None else "--tolerance-deg"
+    if not value > 0:
+        raise SystemExit(f"reduce: {option} must be > 0, not {value:g}")
+    kind = "max_deg" if args.tolerance_deg is not None else f"{args.tolerance_kind}_cm"
+    return {"tolerance": (kind, value)}
+
+
+def run_reduce(args) -> int:
+    _keep_freed_memory()
+    import json
+
+    from mocap_interp.interp import reduce as reduction
+    from mocap_interp.interp.error_model import AmcErrorModel
+    from mocap_interp.io_asf_amc.amc import write_amc
+
+    _refuse_overwrite(args.output, [args.asf, args.amc], "reduce")
+    if args.keys_out:
+        _refuse_overwrite(args.keys_out, [args.asf, args.amc, args.output], "reduce")
+    skeleton, motion, channels = _load_clip(args.asf, args.amc)
+    model = AmcErrorModel(skeleton, channels)
+    target = _reduce_target(args, channels.n_frames, model.n_channels)
+    red = reduction.reduce(model, mode=args.mode, handles=args.handles, **target)
+    out = model.to_channels(red.evaluate()).to_motion(skeleton, motion)
+    _write_replacing(args.output, lambda tmp: write_amc(tmp, out, skeleton, precision=10))
+    first = int(motion.frame_numbers[0])
+    if args.keys_out:
+        doc = {
+            "asf": os.path.basename(args.asf),
+            "amc": os.path.basename(args.amc),
+            "mode": red.mode,
+            "handles": red.handles,
+            "n_frames": red.n_frames,
+            "first_frame": first,
+            "n_keys": red.n_keys,
+            "channels": [
+                dict(name=n, **c.to_dict(first)) for n, c in zip(red.names, red.curves(), strict=True)
+            ],
+        }
+
+        def write_json(tmp):
+            with open(tmp, "w", encoding="utf-8") as f:
+                json.dump(doc, f)
+
+        _write_replacing(args.keys_out, write_json)
+    e = red.errors["mpjpe"]
+    share = 100.0 * red.ratio
+    if red.mode == "POSES":
+        kept = f"{len(red.keys[0])} keys of {red.n_frames} frames ({share:.1f} %)"
+    else:
+        kept = f"{red.n_keys} keys on {red.n_channels} curves of {red.n_frames} frames ({share:.1f} %)"
+    print(f"{red.mode}: {kept}; MPJPE {e.mean():.2f} cm, max {e.max():.2f} cm vs source", file=sys.stderr)
+    return 0
+
+
 # --- entry -----------------------------------------------------------------------------
 
-SUBCOMMANDS = [add_interpolate, add_evaluate, add_render, add_report]  # later: import
+SUBCOMMANDS = [add_interpolate, add_evaluate, add_render, add_report, add_reduce]  # later: import
 
 
 def build_parser() -> argparse.ArgumentParser:

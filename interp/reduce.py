@@ -132,6 +132,26 @@ def frame_errors(model, values: np.ndarray, *, truth_positions=None, truth_rotat
 # --- segment costs ------------------------------------------------------------------------
 
 
+def default_lengths(mode: str, n_frames: int, n_ch: int, target: int | None, max_length=None) -> np.ndarray:
+    """The segment lengths :func:`reduce` gives its DP: long enough for the budget, denser for POSES.
+
+    ``target``: poses (POSES) or keyframe points (CURVES), None for a tolerance.
+    """
+    if max_length is None:
+        if mode == "POSES":
+            expected = n_frames / target if target else 40.0
+            max_length = max(48, 4 * expected)
+            if target:  # K keys must be able to cover the clip
+                max_length = max(max_length, np.ceil((n_frames - 1) / (target - 1)) + 1)
+        else:
+            expected = n_frames * n_ch / target if target else 40.0
+            max_length = max(128, 8 * expected)
+    max_length = int(min(n_frames - 1, max_length))
+    if mode == "POSES":
+        return candidate_lengths(max_length, dense=20, growth=1.08)
+    return candidate_lengths(max_length)
+
+
 def candidate_lengths(max_length: int, *, dense: int = 12, growth: float = 1.12) -> np.ndarray:
     """Segment lengths the DP may use: all up to ``dense``, then geometrically up to ``max_length``."""
     lengths = list(range(1, min(dense, max_length) + 1))
@@ -441,17 +461,8 @@ def reduce(
         model.positions(values),
         model.rotations(values) if degrees else None,
     )
-    if max_length is None:
-        expected = n_frames * n_ch / target if target else 40.0
-        if mode == "POSES" and target:
-            expected = n_frames / target
-        max_length = int(
-            min(n_frames - 1, max(48, 4 * expected) if mode == "POSES" else max(128, 8 * expected))
-        )
-    lengths = candidate_lengths(max_length)
+    lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
     if mode == "POSES":
-        if target is not None and (target - 1) * max_length < n_frames - 1:
-            lengths = candidate_lengths(int(np.ceil((n_frames - 1) / (target - 1))) + 1)
         dp = PosesDP(segment_costs(values, lengths, problem.sens.weights), lengths)
         if target is not None:
             return problem.build(mode, [dp.keys(target)] * n_ch)
@@ -602,7 +613,7 @@ def _error_of(red: Reduction, kind: str) -> np.ndarray:
 def _poses_tolerance(problem: _Problem, dp: PosesDP, tolerance) -> Reduction:
     n_frames, n_ch = problem.values.shape
     lo, hi = 2, None
-    k = 8
+    k = max(8, int(np.ceil((n_frames - 1) / dp.lengths[-1])) + 1)  # the fewest keys the lengths allow
     while hi is None:  # grow the key count geometrically until the tolerance holds
         k = min(k, n_frames)
         red = problem.build("POSES", [dp.keys(k)] * n_ch)

@@ -1,0 +1,265 @@
+"""interp.reduce: key reduction on real CMU clips, checked with the independent FK (tests/fk_reference.py)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import fk_reference as ref
+import numpy as np
+import pytest
+from conftest import MOCAP, need_shared
+
+from mocap_interp.interp import bezier
+from mocap_interp.interp import reduce as R
+from mocap_interp.interp.channels import Channels
+from mocap_interp.interp.error_model import AmcErrorModel
+from mocap_interp.io_asf_amc.amc import read_amc
+from mocap_interp.io_asf_amc.asf import read_asf
+
+
+def _load(asf_path, amc_path):
+    skeleton = read_asf(asf_path)
+    motion = read_amc(amc_path, skeleton)
+    return skeleton, motion, Channels.from_motion(skeleton, motion)
+
+
+@pytest.fixture(scope="module")
+def run_clip():
+    asf, amc = need_shared(MOCAP / "09-run.asf"), need_shared(MOCAP / "09_06-run.amc")
+    skeleton, motion, channels = _load(asf, amc)
+    return asf, amc, skeleton, motion, channels, AmcErrorModel(skeleton, channels)
+
+
+def reference_mpjpe(asf_path, amc_path, skeleton, motion, model, values) -> np.ndarray:
+    """Per-frame mean joint error (cm) of ``values`` vs the file, by the independent FK."""
+    asf = ref.read_asf(asf_path)
+    truth = ref.read_amc(amc_path, asf)
+    rebuilt_motion = model.to_channels(values).to_motion(skeleton, motion)
+    rebuilt = {name: rebuilt_motion.channels[name] for name in truth}
+    _, ends_a = ref.joint_positions(asf, truth)
+    _, ends_b = ref.joint_positions(asf, rebuilt)
+    cm = ref.metres_per_unit(asf) * 100.0
+    dist = np.stack([np.linalg.norm(ends_a[n] - ends_b[n], axis=-1) for n in ends_a], axis=1)
+    return dist.mean(axis=1) * cm
+
+
+# --- the cost table and the DP ------------------------------------------------------------
+
+
+def test_segment_costs_are_the_least_squares_residuals():
+    """Every (start, length) cost equals a direct FREE fit of that one segment (bezier.fit)."""
+    rng = np.random.default_rng(5)
+    values = np.cumsum(rng.normal(size=(70, 3)), axis=0) * [1.0, 30.0, 0.01] + [0.0, 900.0, 5.0]
+    lengths = np.array([1, 2, 3, 4, 7, 13, 30, 69])
+    by_start = R.segment_costs(values, lengths, per_channel=True)
+    by_end = R.segment_costs(values, lengths, per_channel=True, by_end=True)
+    weights = np.array([1.0, 0.5, 3.0])
+    weighted = R.segment_costs(values, lengths, weights)
+    for i, length in enumerate(lengths):
+        for a in range(0, len(values) - length, 5):
+            window = values[a : a + length + 1]
+            keys = [np.array([0, length])] * 3
+            fitted = bezier.fit(
+                window, keys, handles="FREE", fit_values=False, ridge=0.0 if length > 3 else 1e-9
+            )
+            ss = ((bezier.evaluate_fit(keys, fitted, length + 1) - window) ** 2).sum(axis=0)
+            scale = (window - window.mean(0)).var(axis=0) * (length + 1) + 1e-9
+            np.testing.assert_allclose(by_start[a, i], ss, atol=1e-6 * scale.max(), rtol=1e-4)
+            np.testing.assert_allclose(by_end[a + length, i], ss, atol=1e-6 * scale.max(), rtol=1e-4)
+            assert math.isclose(weighted[a, i], float(ss @ weights), rel_tol=1e-4, abs_tol=1e-6 * scale.max())
+    assert np.isinf(by_start[len(values) - 1, 0]).all()  # a segment never leaves the clip
+
+
+def test_poses_dp_is_optimal_against_exhaustive_search():
+    """On a 26-frame cut, the DP's K keys cost exactly the best of all C(24, K-2) key sets."""
+    rng = np.random.default_rng(7)
+    values = np.cumsum(rng.normal(size=(26, 4)), axis=0)
+    lengths = np.arange(1, 26)
+    cost = R.segment_costs(values, lengths, np.ones(4))
+    dp = R.PosesDP(cost, lengths)
+    for n_keys in (3, 4, 5, 6):
+        best = min(
+            sum(cost[a, b - a - 1] for a, b in itertools.pairwise((0, *inner, 25)))
+            for inner in itertools.combinations(range(1, 25), n_keys - 2)
+        )
+        keys = dp.keys(n_keys)
+        assert len(keys) == n_keys and keys[0] == 0 and keys[-1] == 25
+        assert math.isclose(dp.total(n_keys), best, rel_tol=1e-9, abs_tol=1e-12)
+
+
+def test_curves_dp_is_optimal_against_exhaustive_search():
+    """Per channel the Lagrangian DP finds the best of all 2^14 key sets of a 16-frame cut."""
+    rng = np.random.default_rng(8)
+    values = np.cumsum(rng.normal(size=(16, 3)), axis=0)
+    lengths = np.arange(1, 16)
+    cost = R.segment_costs(values, lengths, np.ones(3), per_channel=True, by_end=True).astype(np.float64)
+    lam = 0.5
+    dp = R.CurvesDP(cost, lengths)
+    keys = dp.keys(lam)[0]
+    counts = dp.counts(np.array([lam]))[0]
+    for c in range(3):
+        best, best_keys = np.inf, None
+        for mask in range(1 << 14):
+            k = [0, *[f for f in range(1, 15) if mask >> (f - 1) & 1], 15]
+            total = sum(cost[b, b - a - 1, c] for a, b in itertools.pairwise(k)) + lam * (len(k) - 1)
+            if total < best - 1e-12:
+                best, best_keys = total, k
+        assert list(keys[c]) == best_keys
+        assert counts[c] == len(best_keys)
+
+
+def test_dp_with_bounded_lengths_is_near_the_unbounded_optimum(run_clip):
+    """09_06 (141 frames): reduce()'s length sets against every length 1..140.
+
+    POSES: the cost of K keys at most 4 % over the unbounded optimum (2.5 / 4.8 / 9.1 / 14 / 21 %
+    of the frames); CURVES: the Lagrangian objective at the λ of those budgets at most 4 % over.
+    """
+    *_, model = run_clip
+    sens = R.sensitivities(model)
+    full = np.arange(1, 141)
+    exact = R.PosesDP(R.segment_costs(model.values, full, sens.weights), full)
+    for k in (4, 7, 13, 20, 30):
+        lengths = R.default_lengths("POSES", 141, model.n_channels, k)
+        bounded = R.PosesDP(R.segment_costs(model.values, lengths, sens.weights), lengths)
+        assert 1.0 - 1e-9 <= bounded.total(k) / exact.total(k) <= 1.04, (k, bounded.total(k) / exact.total(k))
+    per_channel = dict(weights=sens.weights, per_channel=True, by_end=True)
+    exact = R.CurvesDP(R.segment_costs(model.values, full, **per_channel).astype(np.float64), full)
+    lengths = R.default_lengths("CURVES", 141, model.n_channels, 420)
+    bounded = R.CurvesDP(R.segment_costs(model.values, lengths, **per_channel).astype(np.float64), lengths)
+    lams = np.logspace(-3, 1, 5) * R._lambda_scale(bounded.by_end)
+    ratio = bounded.run(lams)[-1].sum(axis=1) / exact.run(lams)[-1].sum(axis=1)
+    assert np.all((ratio >= 1.0 - 1e-6) & (ratio <= 1.04)), ratio
+
+
+# --- budgets ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("handles", ["FREE", "ALIGNED"])
+def test_poses_keys_are_identical_on_every_channel_and_the_ratio_is_hit(run_clip, handles):
+    *_, model = run_clip
+    red = R.reduce(model, mode="POSES", handles=handles, ratio=0.048)
+    n_poses = round(0.048 * 141)
+    assert all(np.array_equal(k, red.keys[0]) for k in red.keys)
+    assert len(red.keys[0]) == n_poses and red.n_keys == n_poses * model.n_channels
+    assert red.keys[0][0] == 0 and red.keys[0][-1] == 140
+    curves = red.curves()
+    assert all(c.handle_type == handles for c in curves)
+    # Blender's evaluation of the keys (general x(t) solve) is the dense reconstruction
+    np.testing.assert_allclose(red.evaluate(np.arange(141.0)), red.evaluate(), atol=1e-9)
+
+
+@pytest.mark.parametrize("count", [200, 401, 777])
+def test_curves_count_is_hit_exactly(run_clip, count):
+    *_, model = run_clip
+    red = R.reduce(model, mode="CURVES", count=count)
+    assert red.n_keys == count
+    assert all(k[0] == 0 and k[-1] == 140 and np.all(np.diff(k) > 0) for k in red.keys)
+
+
+def test_curves_beat_poses_at_equal_count(run_clip):
+    asf, amc, skeleton, motion, _, model = run_clip
+    for ratio in (0.025, 0.048, 0.091):
+        poses = R.reduce(model, mode="POSES", ratio=ratio)
+        curves = R.reduce(model, mode="CURVES", count=poses.n_keys)
+        assert curves.n_keys == poses.n_keys
+        e_poses = reference_mpjpe(asf, amc, skeleton, motion, model, poses.evaluate()).mean()
+        e_curves = reference_mpjpe(asf, amc, skeleton, motion, model, curves.evaluate()).mean()
+        assert e_curves <= e_poses, (ratio, e_curves, e_poses)
+
+
+def test_errors_reported_are_the_independent_fk_errors(run_clip):
+    asf, amc, skeleton, motion, _, model = run_clip
+    red = R.reduce(model, mode="CURVES", ratio=0.048)
+    np.testing.assert_allclose(
+        red.errors["mpjpe"], reference_mpjpe(asf, amc, skeleton, motion, model, red.evaluate()), atol=1e-6
+    )
+
+
+# --- tolerances -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("mode", ["POSES", "CURVES"])
+def test_tolerance_holds_on_every_frame_of_every_clip(cmu_clip, mode):
+    asf, amc, _ = cmu_clip
+    skeleton, motion, channels = _load(asf, amc)
+    model = AmcErrorModel(skeleton, channels)
+    red = R.reduce(model, mode=mode, tolerance=("max_cm", 0.8))
+    errors = reference_mpjpe(asf, amc, skeleton, motion, model, red.evaluate())
+    assert errors.max() <= 0.8 + 1e-6, errors.max()
+    assert red.ratio < 0.25  # a real reduction, not every frame kept
+
+
+def test_mean_and_angle_tolerances(run_clip):
+    asf, amc, skeleton, motion, _, model = run_clip
+    red = R.reduce(model, mode="POSES", tolerance=("mean_cm", 0.3))
+    assert reference_mpjpe(asf, amc, skeleton, motion, model, red.evaluate()).mean() <= 0.3 + 1e-6
+    red = R.reduce(model, mode="CURVES", tolerance=("max_deg", 2.0))
+    truth = model.rotations(model.values)
+    got = model.rotations(red.evaluate())
+    angle = np.degrees(2 * np.arccos(np.abs((truth * got).sum(-1)).clip(0, 1)))
+    assert angle.max() <= 2.0 + 1e-6
+
+
+def test_tighter_tolerance_keeps_more_keys(run_clip):
+    *_, model = run_clip
+    loose = R.reduce(model, mode="CURVES", tolerance=("max_cm", 1.0))
+    tight = R.reduce(model, mode="CURVES", tolerance=("max_cm", 0.25))
+    assert tight.n_keys > loose.n_keys
+    assert tight.errors["mpjpe"].max() <= 0.25 < loose.errors["mpjpe"].max() + 0.75
+
+
+# --- quaternion channels --------------------------------------------------------------------
+
+
+def test_quaternion_channels_are_normalised_when_posing(run_clip):
+    *_, skeleton, _, channels, _ = run_clip
+    model = AmcErrorModel(skeleton, channels, rotation="quaternion")
+    assert model.n_channels == 3 + 4 * int(channels.dof_mask.any(axis=1).sum())
+    scaled = model.values.copy()
+    scaled[:, 3:] *= 1.7  # a longer quaternion is the same rotation once normalised
+    np.testing.assert_allclose(model.positions(scaled), model.positions(model.values), atol=1e-9)
+    euler = AmcErrorModel(skeleton, channels)
+    np.testing.assert_allclose(model.positions(model.values), euler.positions(euler.values), atol=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["POSES", "CURVES"])
+def test_quaternion_channels_reduce_within_tolerance(run_clip, mode):
+    *_, skeleton, _, channels, _ = run_clip
+    model = AmcErrorModel(skeleton, channels, rotation="quaternion")
+    red = R.reduce(model, mode=mode, tolerance=("max_cm", 0.6))
+    exact = R.frame_errors(model, red.evaluate(), degrees=False)["mpjpe"]
+    assert exact.max() <= 0.6 and red.ratio < 0.3
+    budget = R.reduce(model, mode=mode, ratio=0.05)
+    assert budget.errors["mpjpe"].mean() < 1.0
+
+
+# --- bad arguments --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"ratio": 0.0}, "ratio must be in"),
+        ({"ratio": 1.0}, "ratio must be in"),
+        ({"count": 5}, "count must be in"),
+        ({"tolerance": ("max_cm", 0.0)}, "tolerance must be > 0"),
+        ({"tolerance": ("max_mm", 1.0)}, "tolerance kind"),
+        ({}, "exactly one of"),
+        ({"ratio": 0.1, "count": 100}, "exactly one of"),
+        ({"ratio": 0.1, "mode": "BONES"}, "mode must be"),
+    ],
+)
+def test_bad_arguments(run_clip, kwargs, message):
+    *_, model = run_clip
+    with pytest.raises(ValueError, match=message):
+        R.reduce(model, **kwargs)
+
+
+def test_fewer_than_three_frames(run_clip):
+    *_, skeleton, _, channels, _ = run_clip
+    short = Channels(
+        channels.names, channels.euler[:2], channels.dof_mask, channels.orders, channels.translation[:2]
+    )
+    with pytest.raises(ValueError, match="at least 3 frames"):
+        R.reduce(AmcErrorModel(skeleton, short), ratio=0.5)
