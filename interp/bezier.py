@@ -165,38 +165,60 @@ def basis(t) -> np.ndarray:
 # --- least-squares fits ------------------------------------------------------------------
 
 
-def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+def solve_banded_spd(band: np.ndarray, rhs: np.ndarray, *, block: int = 6) -> np.ndarray:
     """Solve ``A x = rhs`` for a batch of symmetric positive definite banded matrices.
 
-    ``band[b, i, d] = A[b, i, i - d]`` (lower band, ``d = 0..w``), ``rhs`` ``(B, n)``.
-    Cholesky ``A = L Lᵀ`` in band storage: a loop over the ``n`` rows, each a
-    whole-batch operation.
+    ``band[b, i, d] = A[b, i, i - d]`` (lower band, ``d = 0..w``), ``rhs`` ``(B, n)``
+    or ``(B, n, R)``.  A matrix of bandwidth ``w`` is block tridiagonal in blocks
+    of ``m >= w`` rows; block Gaussian elimination (no pivoting: SPD) is a loop
+    over the ``n / m`` blocks, each a batched small solve.
     """
+    band = np.asarray(band, dtype=np.float64)
     batch, n, w1 = band.shape
     w = w1 - 1
-    low = np.zeros_like(band)
-    for i in range(n):
-        for d in range(min(i, w), -1, -1):  # j = i - d, from the farthest to the diagonal
-            j = i - d
-            s = band[:, i, d].copy()
-            for k in range(1, w + 1 - d):  # columns j - k shared by rows i and j
-                if j - k < 0:
-                    break
-                s -= low[:, i, d + k] * low[:, j, k]
-            if d == 0:
-                low[:, i, 0] = np.sqrt(np.maximum(s, 1e-300))
-            else:
-                low[:, i, d] = s / low[:, j, 0]
-    y = np.array(rhs, dtype=np.float64)
-    for i in range(n):
-        for d in range(1, min(i, w) + 1):
-            y[:, i] -= low[:, i, d] * y[:, i - d]
-        y[:, i] /= low[:, i, 0]
-    for i in range(n - 1, -1, -1):
-        for d in range(1, min(n - 1 - i, w) + 1):
-            y[:, i] -= low[:, i + d, d] * y[:, i + d]
-        y[:, i] /= low[:, i, 0]
-    return y
+    m = max(w, block, 1)
+    rhs = np.asarray(rhs, dtype=np.float64)
+    vector = rhs.ndim == 2
+    r = rhs[..., None] if vector else rhs
+    n_rhs = r.shape[2]
+    nb = -(-n // m)
+    size = nb * m
+    diag = np.zeros((batch, nb, m, m))
+    upper = np.zeros((batch, max(nb - 1, 1), m, m))
+    idx = np.arange(size)
+    diag[:, idx[n:] // m, idx[n:] % m, idx[n:] % m] = 1.0  # padding rows: identity
+    for d in range(w + 1):
+        i = np.arange(d, n)
+        j = i - d
+        vals = band[:, d:n, d]
+        same = (i // m) == (j // m)
+        bi, ri, rj = i[same] // m, i[same] % m, j[same] % m
+        diag[:, bi, ri, rj] = vals[:, same]
+        diag[:, bi, rj, ri] = vals[:, same]
+        prev = ~same  # j in the block before i's: A[j, i] is in upper[j's block]
+        upper[:, j[prev] // m, j[prev] % m, i[prev] % m] = vals[:, prev]
+    rb = np.zeros((batch, size, n_rhs))
+    rb[:, :n] = r
+    rb = rb.reshape(batch, nb, m, n_rhs)
+    cp = np.empty((batch, max(nb - 1, 1), m, m))
+    dp = np.empty((batch, nb, m, n_rhs))
+    for k in range(nb):
+        mk, rk = diag[:, k], rb[:, k]
+        if k > 0:
+            ut = np.swapaxes(upper[:, k - 1], 1, 2)
+            mk = mk - ut @ cp[:, k - 1]
+            rk = rk - ut @ dp[:, k - 1]
+        if k < nb - 1:
+            sol = np.linalg.solve(mk, np.concatenate([upper[:, k], rk], axis=2))
+            cp[:, k], dp[:, k] = sol[..., :m], sol[..., m:]
+        else:
+            dp[:, k] = np.linalg.solve(mk, rk)
+    x = np.empty_like(dp)
+    x[:, nb - 1] = dp[:, nb - 1]
+    for k in range(nb - 2, -1, -1):
+        x[:, k] = dp[:, k] - cp[:, k] @ x[:, k + 1]
+    x = x.reshape(batch, size, n_rhs)[:, :n]
+    return x[..., 0] if vector else x
 
 
 @dataclass

@@ -333,19 +333,25 @@ class CurvesDP:
         self.by_end = cost_by_end
         self.nvs = np.searchsorted(self.lengths, np.arange(n_frames), side="right")
 
-    def run(self, lam: np.ndarray) -> np.ndarray:
-        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)``."""
+    def run(self, lam: np.ndarray, *, record: bool = False):
+        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)`` (with ``record``: the lengths chosen)."""
         lam = np.asarray(lam, dtype=np.float64)
         best = np.full((self.n_frames, len(lam), self.n_ch), np.inf)
         best[0] = 0.0
+        choice = np.zeros((self.n_frames, len(lam), self.n_ch), dtype=np.int16) if record else None
         lam_col = lam[:, None]
         lengths, by_end, nvs = self.lengths, self.by_end[:, :, None, :], self.nvs
         for b in range(1, self.n_frames):
             nv = nvs[b]
             cand = best[b - lengths[:nv]]
             cand += by_end[b, :nv]
-            np.add(cand.min(axis=0), lam_col, out=best[b])
-        return best
+            if record:
+                j = cand.argmin(axis=0)
+                choice[b] = j
+                np.add(np.take_along_axis(cand, j[None], axis=0)[0], lam_col, out=best[b])
+            else:
+                np.add(cand.min(axis=0), lam_col, out=best[b])
+        return (best, choice) if record else best
 
     def counts(self, lam: np.ndarray) -> np.ndarray:
         """Key counts ``(Λ, C)`` of the optimum at each ``λ`` (first and last frame included)."""
@@ -357,24 +363,20 @@ class CurvesDP:
 
     def keys(self, lams) -> list[list[np.ndarray]]:
         """The optimal key frames of every channel at each of ``lams``: ``keys[j][c]``."""
-        run = self.run(np.atleast_1d(np.asarray(lams, dtype=np.float64)))
-        return [self._backtrack(run[:, j]) for j in range(run.shape[1])]
-
-    def _backtrack(self, best: np.ndarray) -> list[np.ndarray]:
-        n_len = len(self.lengths)
-        pos = np.full(self.n_ch, self.n_frames - 1)
-        ch = np.arange(self.n_ch)
-        trail = [pos.copy()]
-        while (pos > 0).any():
-            a = pos[None] - self.lengths[:, None]  # (L, C)
-            ok = a >= 0
-            cand = best[np.where(ok, a, 0), ch] + self.by_end[pos[None], np.arange(n_len)[:, None], ch]
-
-            cand[~ok] = np.inf
-            pos = np.where(pos > 0, pos - self.lengths[cand.argmin(axis=0)], 0)
-            trail.append(pos.copy())
-        trail = np.stack(trail)
-        return [np.unique(trail[:, c]) for c in range(self.n_ch)]
+        _, choice = self.run(np.atleast_1d(np.asarray(lams, dtype=np.float64)), record=True)
+        lengths = self.lengths.tolist()
+        out = []
+        for j in range(choice.shape[1]):
+            per_channel = []
+            for c in range(self.n_ch):
+                path = choice[:, j, c].tolist()
+                b, keys = self.n_frames - 1, [self.n_frames - 1]
+                while b > 0:
+                    b -= lengths[path[b]]
+                    keys.append(b)
+                per_channel.append(np.asarray(keys[::-1], dtype=np.int64))
+            out.append(per_channel)
+        return out
 
 
 # --- the reduction ------------------------------------------------------------------------
