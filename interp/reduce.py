@@ -478,26 +478,41 @@ def reduce(
 # --- budgets and tolerances -----------------------------------------------------------------
 
 
-def _curves_search(dp: CurvesDP, scale: float, target: int, per_round: int = 5, rounds: int = 2):
-    """λ just at or under ``target`` total keys and just over it: ``((λ, counts), (λ, counts) | None)``."""
-    lo, hi = -7.0, 5.0  # log10 λ / scale
-    under = over = None
-    for _ in range(rounds):
-        lams = np.logspace(lo, hi, per_round) * scale
-        counts = dp.counts(lams)  # (Λ, C), decreasing with λ
-        totals = counts.sum(axis=1)
-        ok = np.flatnonzero(totals <= target)
-        if len(ok):
-            under = (lams[ok[0]], counts[ok[0]])
-            hi = np.log10(lams[ok[0]] / scale)
-        if len(ok) == 0 or ok[0] > 0:
-            j = (ok[0] if len(ok) else per_round) - 1
-            over = (lams[j], counts[j])
-            lo = np.log10(lams[j] / scale)
-        if under is not None and totals[ok[0]] == target:
-            break
-    if under is None:
+def _curves_search(dp: CurvesDP, scale: float, target: int, *, first: int = 5, steps: int = 6):
+    """λ just at or under ``target`` total keys and just over it: ``((λ, counts), (λ, counts) | None)``.
+
+    A grid of ``first`` λ brackets the target; then regula falsi on log count
+    against log λ (the count is close to a power of λ), the Illinois way.
+    """
+    lams = np.logspace(-8.0, 4.0, first) * scale
+    counts = dp.counts(lams)  # (Λ, C), decreasing with λ
+    totals = counts.sum(axis=1)
+    ok = np.flatnonzero(totals <= target)
+    if len(ok) == 0:
         raise ValueError(f"{target} keys are too few for segments of at most {dp.lengths[-1]} frames")
+    under = (lams[ok[0]], counts[ok[0]])
+    if ok[0] == 0:
+        return under, None
+    over = (lams[ok[0] - 1], counts[ok[0] - 1])
+    side = 0
+    for _ in range(steps):
+        n_under, n_over = under[1].sum(), over[1].sum()
+        if target - n_under <= 0.004 * target or n_over - n_under <= 1:
+            break
+        x0, x1 = np.log(over[0]), np.log(under[0])
+        y0, y1 = np.log(n_over) - np.log(target), np.log(n_under) - np.log(target)
+        if side == 1:  # Illinois: halve the weight of the end that stayed
+            y0 *= 0.5
+        elif side == -1:
+            y1 *= 0.5
+        x = x1 - y1 * (x1 - x0) / (y1 - y0)
+        x = min(max(x, x0 + 0.02 * (x1 - x0)), x1 - 0.02 * (x1 - x0))
+        lam = float(np.exp(x))
+        c = dp.counts(np.array([lam]))[0]
+        if c.sum() <= target:
+            under, side = (lam, c), (1 if side == 1 else 1)
+        else:
+            over, side = (lam, c), -1
     return under, over
 
 
@@ -633,21 +648,30 @@ def _poses_tolerance(problem: _Problem, dp: PosesDP, tolerance) -> Reduction:
     return best
 
 
-def _curves_tolerance(problem: _Problem, cost, lengths, tolerance) -> Reduction:
+def _curves_tolerance(problem: _Problem, cost, lengths, tolerance, *, refine: int = 4) -> Reduction:
     kind, _ = tolerance
     n_frames = len(problem.values)
     dp = CurvesDP(cost, lengths)
-    lams = np.logspace(-7, 5, 9) * _lambda_scale(cost)
+    lams = np.logspace(-8, 4, 7) * _lambda_scale(cost)
     lo, hi = 0, len(lams) - 1  # λ index: a small λ keeps more keys
-    best = problem.build("CURVES", dp.keys(lams[lo])[0])
+    runs = dp.keys(lams)
+    best = problem.build("CURVES", runs[lo])
     if _holds(best, tolerance):
         while hi - lo > 1:  # the largest λ of the grid whose keys hold (near monotone)
             mid = (lo + hi) // 2
-            cand = problem.build("CURVES", dp.keys(lams[mid])[0])
+            cand = problem.build("CURVES", runs[mid])
             if _holds(cand, tolerance):
                 lo, best = mid, cand
             else:
                 hi = mid
+        x0, x1 = np.log(lams[lo]), np.log(lams[hi])
+        for _ in range(refine):  # bisection in log λ between the holding and the failing λ
+            mid = 0.5 * (x0 + x1)
+            cand = problem.build("CURVES", dp.keys(float(np.exp(mid)))[0])
+            if _holds(cand, tolerance):
+                x0, best = mid, cand
+            else:
+                x1 = mid
     for _ in range(4 * n_frames):  # insert keys where frames exceed the tolerance
         bad = _violations(best, tolerance)
         if not bad.any():
