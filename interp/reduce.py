@@ -197,9 +197,27 @@ def segment_form(length: int) -> np.ndarray:
     return e - d.T @ np.linalg.inv(g[1:3, 1:3]) @ d
 
 
+def aligned_segment_form(length: int) -> np.ndarray:
+    """``H`` ``(8, 8)`` with ``SS = Σ v² + zᵀ H z``, ``z = (M_0..M_3, v_a, v_b, m_a, m_b)``.
+
+    The segment of an ALIGNED curve whose key slopes ``m`` (per frame) are
+    given: handles ``v_a + m_a L/3`` and ``v_b - m_b L/3``, nothing fitted.
+    """
+    g = _gram(length)
+    power = np.array([[1, -3, 3, -1], [0, 3, -6, 3], [0, 0, 3, -3], [0, 0, 0, 1]], dtype=np.float64)
+    c = power * (1.0 / length) ** np.arange(4)
+    third = length / 3.0
+    t = np.array([[1, 0, 0, 0], [1, 0, third, 0], [0, 1, 0, -third], [0, 1, 0, 0]], dtype=np.float64)
+    h = np.zeros((8, 8))
+    h[:4, 4:] = -c.T @ t
+    h[4:, :4] = h[:4, 4:].T
+    h[4:, 4:] = t.T @ g @ t
+    return h
+
+
 def segment_costs(
     values: np.ndarray, lengths: np.ndarray, weights=None, *, per_channel: bool = False, by_end: bool = False,
-    block: int = 192,
+    slopes=None, block: int = 192,
 ) -> np.ndarray:  # fmt: skip
     """Squared error of the best FREE Bezier segment from every start frame, for every length.
 
@@ -208,9 +226,12 @@ def segment_costs(
     ``a + lengths[l]`` with the key values on the data and the two inner
     handles fitted (POSES), or with ``per_channel`` ``cost[a, l, c]`` ``(F, L, C)``
     float32 (CURVES); ``by_end``: indexed by the segment's last frame instead
-    of its first.  Infinite where the segment leaves the clip.  The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]``
-    grow by one term per length, for blocks of start frames whose arrays stay
-    in cache, and each length's costs are one quadratic form (:func:`segment_form`).
+    of its first.  Infinite where the segment leaves the clip.  With ``slopes``
+    ``(F, C)`` (per frame): the ALIGNED segment through the keys with those
+    slopes instead (:func:`aligned_segment_form`), placement for ALIGNED handles.
+    The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]`` grow by one term per length, for
+    blocks of start frames whose arrays stay in cache, and each length's costs
+    are one quadratic form (:func:`segment_form`); no loop over frames or channels.
     """
     v = np.asarray(values, dtype=np.float64)
     v = v - v.mean(axis=0)  # the Bernstein basis sums to 1: residuals do not change, numbers shrink
@@ -220,18 +241,21 @@ def segment_costs(
     shape = (n_frames, len(lengths), n_ch) if per_channel else (n_frames, len(lengths))
     out = np.full(shape, np.inf, dtype=np.float32 if per_channel else np.float64)
     wanted = {int(L): i for i, L in enumerate(lengths)}
-    forms = {L: segment_form(L) for L in wanted}
+    rows = 6 if slopes is None else 8
+    forms = {L: segment_form(L) if slopes is None else aligned_segment_form(L) for L in wanted}
     longest = int(lengths.max())
     v2 = v * v
-    z = np.empty((6, block, n_ch))  # M_0..M_3, v_a, v_b
+    z = np.empty((rows, block, n_ch))  # M_0..M_3, v_a, v_b (, m_a, m_b)
     q = np.empty((block, n_ch))
     t = np.empty((block, n_ch))
-    hz = np.empty((6, block * n_ch))
+    hz = np.empty((rows, block * n_ch))
     for a0 in range(0, n_frames - 1, block):
         nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
         z[:4, :nb] = 0.0
         z[0, :nb] = v[a0 : a0 + nb]
         z[4, :nb] = v[a0 : a0 + nb]
+        if slopes is not None:
+            z[6, :nb] = slopes[a0 : a0 + nb]
         q[:nb] = v2[a0 : a0 + nb]
         for length in range(1, min(longest, n_frames - 1 - a0) + 1):
             n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
@@ -254,7 +278,9 @@ def segment_costs(
                 out[at : at + n, i] = 0.0
                 continue
             z[5, :n] = x
-            zn = z[:, :n].reshape(6, n * n_ch)
+            if slopes is not None:
+                z[7, :n] = slopes[a0 + length : a0 + length + n]
+            zn = z[:, :n].reshape(rows, n * n_ch)
             np.matmul(form, zn, out=hz[:, : n * n_ch])
             ss = np.einsum("ij,ij->j", zn, hz[:, : n * n_ch]).reshape(n, n_ch)
             ss += q[:n]
@@ -464,12 +490,13 @@ def reduce(
         model.rotations(values) if degrees else None,
     )
     lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
+    slopes = np.gradient(values, axis=0) if handles == "ALIGNED" else None  # the capture's own tangents
     if mode == "POSES":
-        dp = PosesDP(segment_costs(values, lengths, problem.sens.weights), lengths)
+        dp = PosesDP(segment_costs(values, lengths, problem.sens.weights, slopes=slopes), lengths)
         if target is not None:
             return problem.build(mode, [dp.keys(target)] * n_ch)
         return _poses_tolerance(problem, dp, tolerance)
-    cost = segment_costs(values, lengths, problem.sens.weights, per_channel=True, by_end=True)
+    cost = segment_costs(values, lengths, problem.sens.weights, per_channel=True, by_end=True, slopes=slopes)
     if target is not None:
         return _curves_budget(problem, cost, lengths, target)
     return _curves_tolerance(problem, cost, lengths, tolerance)

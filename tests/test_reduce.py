@@ -71,6 +71,28 @@ def test_segment_costs_are_the_least_squares_residuals():
     assert np.isinf(by_start[len(values) - 1, 0]).all()  # a segment never leaves the clip
 
 
+def test_aligned_segment_costs_are_the_residuals_of_the_given_slopes():
+    """With slopes, a segment's cost is the residual of the ALIGNED Bezier with those slopes at its keys."""
+    rng = np.random.default_rng(6)
+    values = np.cumsum(rng.normal(size=(50, 2)), axis=0) + [0.0, 400.0]
+    slopes = np.gradient(values, axis=0)
+    lengths = np.array([1, 3, 8, 21, 49])
+    table = R.segment_costs(values, lengths, per_channel=True, slopes=slopes)
+    for i, length in enumerate(lengths):
+        for a in range(0, len(values) - length, 3):
+            b = a + length
+            t = np.arange(length + 1) / length
+            va, vb, ma, mb = values[a], values[b], slopes[a], slopes[b]
+            y = (
+                (1 - t[:, None]) ** 3 * va
+                + 3 * (1 - t[:, None]) ** 2 * t[:, None] * (va + ma * length / 3)
+                + 3 * (1 - t[:, None]) * t[:, None] ** 2 * (vb - mb * length / 3)
+                + t[:, None] ** 3 * vb
+            )
+            ss = ((values[a : b + 1] - y) ** 2).sum(axis=0)
+            np.testing.assert_allclose(table[a, i], ss, rtol=1e-4, atol=1e-6)
+
+
 def test_poses_dp_is_optimal_against_exhaustive_search():
     """On a 26-frame cut, the DP's K keys cost exactly the best of all C(24, K-2) key sets."""
     rng = np.random.default_rng(7)
