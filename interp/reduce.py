@@ -149,7 +149,10 @@ def default_lengths(mode: str, n_frames: int, n_ch: int, target: int | None, max
     max_length = int(min(n_frames - 1, max_length))
     if mode == "POSES":
         return candidate_lengths(max_length, dense=20, growth=1.08)
-    return candidate_lengths(max_length)
+    lengths = candidate_lengths(max_length)
+    # Without one-frame segments (two keys on adjacent frames) the CURVES DP settles two end frames
+    # per step; a channel that needs them gets them from the tolerance's key insertion.
+    return lengths[lengths >= 2] if max_length >= 4 else lengths
 
 
 def candidate_lengths(max_length: int, *, dense: int = 12, growth: float = 1.12) -> np.ndarray:
@@ -367,16 +370,21 @@ class CurvesDP:
         choice = np.zeros((self.n_frames, len(lam), self.n_ch), dtype=np.int16) if record else None
         lam_col = lam[:, None]
         lengths, by_end, nvs = self.lengths, self.by_end[:, :, None, :], self.nvs
-        for b in range(1, self.n_frames):
-            nv = nvs[b]
-            cand = best[b - lengths[:nv]]
-            cand += by_end[b, :nv]
+        step = int(lengths[0])  # ends closer than the shortest segment do not depend on each other
+        b = 1
+        while b < self.n_frames:
+            e = min(b + step, self.n_frames)
+            nv = nvs[e - 1]
+            starts = np.arange(b, e)[:, None] - lengths[None, :nv]
+            cand = best[np.maximum(starts, 0)]  # (k, nv, Λ, C); a start before 0: infinite cost
+            cand += by_end[b:e, :nv]
             if record:
-                j = cand.argmin(axis=0)
-                choice[b] = j
-                np.add(np.take_along_axis(cand, j[None], axis=0)[0], lam_col, out=best[b])
+                j = cand.argmin(axis=1)
+                choice[b:e] = j
+                np.add(np.take_along_axis(cand, j[:, None], axis=1)[:, 0], lam_col, out=best[b:e])
             else:
-                np.add(cand.min(axis=0), lam_col, out=best[b])
+                np.add(cand.min(axis=1), lam_col, out=best[b:e])
+            b = e
         return (best, choice) if record else best
 
     def counts(self, lam: np.ndarray) -> np.ndarray:
@@ -699,12 +707,19 @@ def _curves_tolerance(problem: _Problem, cost, lengths, tolerance, *, refine: in
                 x0, best = mid, cand
             else:
                 x1 = mid
-    for _ in range(4 * n_frames):  # insert keys where frames exceed the tolerance
+    for _ in range(n_frames * problem.values.shape[1]):  # insert keys where frames exceed the tolerance
         bad = _violations(best, tolerance)
         if not bad.any():
             return best
-        best = problem.build("CURVES", _insert_at(problem, best, bad, kind))
-    return best
+        keys = _insert_at(problem, best, bad, kind)
+        if all(len(a) == len(b) for a, b in zip(keys, best.keys, strict=True)):
+            # every exceeding frame already a key on its worst channels: key it on every channel, with
+            # the key values on the data (a frame keyed everywhere is then exact)
+            problem.fit_values = False
+            frames = np.flatnonzero(bad)
+            keys = [np.union1d(k, frames) for k in best.keys]
+        best = problem.build("CURVES", keys)
+    raise RuntimeError("key insertion did not converge")  # unreachable: each round adds a key
 
 
 def _insert_at(problem: _Problem, red: Reduction, bad: np.ndarray, kind: str) -> list[np.ndarray]:
