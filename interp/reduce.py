@@ -18,7 +18,9 @@ al. 2019: optimal key sets from an error table).  Joint errors come from the
 channel errors through per-channel sensitivities (cm of joint displacement
 per unit of channel, finite differences of the error model on a subsample of
 frames), so a segment's cost is the weighted squared error of its best FREE
-Bezier with the key values on the data — independent of the other segments.
+Bezier with the key values on the data (for ALIGNED handles: of the C1
+segment with the capture's own tangents at its keys) — independent of the
+other segments.
 The cost of every segment ``(start, length)`` for a set of lengths comes from
 running moments ``Σ s^i v[a + s]`` (one whole-array update per length).
 POSES: exactly ``K`` keys by a DP over the number of segments; CURVES: one
@@ -304,6 +306,7 @@ class PosesDP:
 
     def __init__(self, cost: np.ndarray, lengths: np.ndarray):
         self.cost, self.lengths = cost, np.asarray(lengths)
+        self.by_length = np.ascontiguousarray(cost.T)  # (L, F): each stage reads whole rows
         self.n_frames = cost.shape[0]
         self.best = [np.where(np.arange(self.n_frames) == 0, 0.0, np.inf)]
 
@@ -318,7 +321,7 @@ class PosesDP:
                 if length >= n:
                     break
                 t = tmp[: n - length]
-                np.add(prev[: n - length], self.cost[: n - length, i], out=t)
+                np.add(prev[: n - length], self.by_length[i, : n - length], out=t)
                 np.minimum(best[length:], t, out=best[length:])
             self.best.append(best)
 
