@@ -527,6 +527,10 @@ def add_reduce(sub) -> None:
 
 
 def _refuse_overwrite(output: str, inputs: list[str], command: str) -> None:
+    """A one-line ``SystemExit`` when ``output`` is one of ``inputs`` or its folder does not exist."""
+    folder = os.path.dirname(os.path.abspath(output))
+    if not os.path.isdir(folder):
+        raise SystemExit(f"{command}: the folder of {output} does not exist")
     for path in inputs:
         if os.path.exists(output) and os.path.samefile(output, path):
             raise SystemExit(f"{command}: -o {output} is an input file; choose another output path")

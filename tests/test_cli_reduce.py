@@ -109,3 +109,10 @@ def test_fewer_than_three_frames(tmp_path, run_clip):
     r = run_cli("reduce", asf, short, "--ratio", 0.5, "-o", tmp_path / "o.amc")
     assert r.returncode != 0
     assert r.stderr.strip() == f"reduce: {short} has 2 frame(s); key reduction needs at least 3"
+
+
+def test_missing_output_folder_is_one_line(tmp_path, run_clip):
+    asf, amc = run_clip
+    out = tmp_path / "no" / "such" / "o.amc"
+    r = run_cli("reduce", asf, amc, "--ratio", 0.05, "-o", out)
+    assert r.returncode != 0 and r.stderr.strip() == f"reduce: the folder of {out} does not exist"
