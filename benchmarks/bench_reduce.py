@@ -155,6 +155,7 @@ def main(argv=None) -> int:
     print("\nPOSES DP with reduce()'s segment lengths / the unbounded optimum (every length), 09_06:")
     for row in optimality():
         print("  " + row)
+    print("load average (1, 5, 15 min) at end: " + " ".join(f"{x:.1f}" for x in os.getloadavg()))
     return 0
 
 
