@@ -1,4 +1,4 @@
-"""Forward kinematics of any armature in bone space, exactly as Blender poses it: the key-reduction error model.
+"""Forward kinematics of any armature in bone space, as Blender poses it: the key-reduction error model.
 
 Blender poses a bone (``BKE_pose_where_is_bone`` with the default inheritance:
 rotation inherited, scale ``FULL``, no constraints) as::
@@ -132,7 +132,10 @@ class RigModel:
         return np.stack([self._rotation(values, b) for b in range(self.rig.n_bones)], axis=1)
 
     def pose_matrices(self, values) -> np.ndarray:
-        """``(F, B, 4, 4)``: ``pose_bone.matrix`` of every bone (armature space) at every frame."""
+        """``(F, B, 4, 4)``: ``pose_bone.matrix`` of every bone (armature space), plain 4×4 products.
+
+        The reference of :meth:`positions` (which composes the same products component-wise).
+        """
         values = np.asarray(values, dtype=np.float64)
         rig = self.rig
         n_frames = len(values)
@@ -148,9 +151,83 @@ class RigModel:
             out[:, b] = local if p < 0 else out[:, p] @ local
         return out
 
+    def _planes(self, vt: np.ndarray, b: int, prop: str) -> np.ndarray:
+        """``(width, F)``: bone ``b``'s property from the frames-last values ``vt`` ``(C, F)``."""
+        out = np.repeat(self.rig.base[prop][b][:, None], vt.shape[1], axis=1)
+        for i, c in self._columns.get((b, prop), ()):
+            out[i] = vt[c]
+        return out
+
+    def _basis_planes(self, vt: np.ndarray, b: int) -> np.ndarray:
+        """``(3, 3, F)``: bone ``b``'s basis rotation × scale, component planes."""
+        mode = self.rig.modes[b]
+        if mode == "QUATERNION":
+            w, x, y, z = self._planes(vt, b, "rotation_quaternion")
+            norm2 = w * w + x * x + y * y + z * z
+            zero = norm2 == 0.0
+            s = 2.0 / np.where(zero, 1.0, norm2)
+            w, x, y, z = (
+                np.where(zero, 1.0, w),
+                np.where(zero, 0.0, x),
+                np.where(zero, 0.0, y),
+                np.where(zero, 0.0, z),
+            )
+        else:
+            w, x, y, z = rot.euler_to_quat(self._planes(vt, b, "rotation_euler").T, mode).T
+            s = 2.0
+        xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+        wx, wy, wz = w * x, w * y, w * z
+        m = np.array(
+            [
+                [1.0 - s * (yy + zz), s * (xy - wz), s * (xz + wy)],
+                [s * (xy + wz), 1.0 - s * (xx + zz), s * (yz - wx)],
+                [s * (xz - wy), s * (yz + wx), 1.0 - s * (xx + yy)],
+            ]
+        )
+        return m * self._planes(vt, b, "scale")[None, :, :]
+
     def positions(self, values) -> np.ndarray:
-        """``(F, 2B, 3)``: world heads (bones in rig order) then tails, in cm."""
-        pose = self.rig.world @ self.pose_matrices(values)
-        heads = pose[..., :3, 3]
-        tails = heads + pose[..., :3, 1] * self.rig.lengths[None, :, None]
-        return np.concatenate([heads, tails], axis=1) * self.rig.cm_per_unit
+        """``(F, 2B, 3)``: world heads (bones in rig order) then tails, in cm.
+
+        The products of :meth:`pose_matrices` on component planes: rotations
+        ``(3, 3, F)`` and translations ``(3, F)``, each entry a sum of three
+        whole-frame vector products (numpy's stacked 3×3 products go one
+        small matrix at a time).
+        """
+        vt = np.ascontiguousarray(np.asarray(values, dtype=np.float64).T)
+        rig = self.rig
+        n_bones = rig.n_bones
+        rots: list = [None] * n_bones
+        trans: list = [None] * n_bones
+        for b in range(n_bones):
+            basis = self._basis_planes(vt, b)
+            off_r, off_t = rig.offsets[b, :3, :3], rig.offsets[b, :3, 3]
+            loc = self._planes(vt, b, "location")
+            local_r = _times(off_r, basis)
+            local_t = [
+                off_r[i, 0] * loc[0] + off_r[i, 1] * loc[1] + off_r[i, 2] * loc[2] + off_t[i]
+                for i in range(3)
+            ]
+            p = rig.parents[b]
+            if p < 0:
+                rots[b], trans[b] = local_r, local_t
+            else:
+                pr, pt = rots[p], trans[p]
+                rots[b] = _times(pr, local_r)
+                trans[b] = [pr[i][0] * local_t[0] + pr[i][1] * local_t[1] + pr[i][2] * local_t[2] + pt[i]
+                            for i in range(3)]  # fmt: skip
+        heads = np.array(trans)  # (B, 3, F)
+        tails = heads + np.array([[r[i][1] for i in range(3)] for r in rots]) * rig.lengths[:, None, None]
+        points = np.concatenate([heads, tails], axis=0)  # (2B, 3, F)
+        w_r, w_t = rig.world[:3, :3] * rig.cm_per_unit, rig.world[:3, 3] * rig.cm_per_unit
+        out = np.empty((points.shape[2], points.shape[0], 3))
+        for i in range(3):
+            out[:, :, i] = (
+                w_r[i, 0] * points[:, 0] + w_r[i, 1] * points[:, 1] + w_r[i, 2] * points[:, 2]
+            ).T + w_t[i]
+        return out
+
+
+def _times(a, b) -> list:
+    """The 3×3 product of component planes ``a @ b`` (entries scalars or ``(F,)`` arrays), as nested lists."""
+    return [[a[i][0] * b[0][k] + a[i][1] * b[1][k] + a[i][2] * b[2][k] for k in range(3)] for i in range(3)]

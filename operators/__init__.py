@@ -9,9 +9,9 @@ unregister → register leaves Blender clean.
 
 import bpy
 
-from . import io, panel, render, resample
+from . import io, panel, reduce, render, resample
 
-MODULES = (io, resample, panel, render)
+MODULES = (io, resample, reduce, panel, render)
 
 
 def register():

@@ -9,9 +9,10 @@ other operations of the extension that are registered.
 """
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
-from ..scene import resample
+from ..scene import reduce, resample
+from . import reduce as reduce_op
 from .resample import ANIM_OT_mocap_resample
 
 MAX_LISTED = 6  # results of one source listed in the panel
@@ -112,13 +113,76 @@ class VIEW3D_PT_mocap_resample(bpy.types.Panel):
             col.operator("export_anim.amc", text="Export AMC…", icon="EXPORT")
 
 
-CLASSES = (MocapResampleSettings, VIEW3D_PT_mocap_resample)
+class MocapReduceSettings(bpy.types.PropertyGroup):
+    """The Reduce Keys panel's values for the next run (the operator's properties, same defaults)."""
+
+    mode: EnumProperty(name="Mode", items=reduce.MODE_ITEMS, default="POSES")
+    target: EnumProperty(name="Target", items=reduce.TARGET_ITEMS, default="RATIO")
+    ratio: FloatProperty(
+        name="Ratio", description="Fraction of the frames kept as keys", default=0.048,
+        soft_min=0.005, soft_max=0.5, precision=3, step=0.1,
+    )  # fmt: skip
+    tolerance_cm: FloatProperty(
+        name="Tolerance (cm)", description="Largest MPJPE allowed on any frame (mean joint distance, cm)",
+        default=0.5, soft_min=0.01, soft_max=10.0, precision=2,
+    )  # fmt: skip
+    handles: EnumProperty(name="Handles", items=reduce.HANDLE_ITEMS, default="ALIGNED")
+    frame_range: EnumProperty(name="Frame Range", items=resample.RANGE_ITEMS, default="ACTION")
+    compare: EnumProperty(name="Compare", items=resample.COMPARE_ITEMS, default="SIDE_BY_SIDE")
+
+
+class VIEW3D_PT_mocap_reduce(bpy.types.Panel):
+    """Sidebar panel (tab "Mocap", after Resample & Interpolate): Reduce Keys on the active armature."""
+
+    bl_label = "Reduce Keys"
+    bl_idname = "VIEW3D_PT_mocap_reduce"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Mocap"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.mocap_reduce
+        obj = context.active_object
+        action = obj.animation_data.action if obj is not None and obj.animation_data else None
+        col = layout.column()
+        for name in reduce_op.OPTIONS:
+            if name == ("tolerance_cm" if settings.target == "RATIO" else "ratio"):
+                continue
+            col.prop(settings, name)
+        row = layout.row()
+        row.scale_y = 1.4
+        row.enabled = action is not None
+        op = row.operator(reduce_op.ANIM_OT_mocap_reduce_keys.bl_idname, icon="IPO_EASE_IN_OUT")
+        for name in reduce_op.OPTIONS:
+            setattr(op, name, getattr(settings, name))
+        if action is None:
+            return
+        box = layout.box()
+        if str(action.get("mocap_method", "")).startswith(reduce.METHOD_PREFIX):
+            box.label(text=action.get("mocap_summary", action.name), icon="GRAPH")
+            box.label(text=f"Source: {action[resample.SOURCE_TAG]}", icon="ACTION")
+            return
+        results = [
+            a for a in _results_of(action) if str(a.get("mocap_method", "")).startswith(reduce.METHOD_PREFIX)
+        ]
+        if not results:
+            box.label(text="No reduction yet on this action", icon="INFO")
+        for result in results[-MAX_LISTED:]:
+            box.label(text=result.get("mocap_summary", result.name), icon="GRAPH")
+
+
+CLASSES = (MocapResampleSettings, MocapReduceSettings, VIEW3D_PT_mocap_resample, VIEW3D_PT_mocap_reduce)
 
 
 def register_properties():
-    """(Called after the classes are registered) the scene's settings pointer."""
+    """(Called after the classes are registered) the scene's settings pointers."""
     bpy.types.Scene.mocap_resample = PointerProperty(type=MocapResampleSettings)
+    bpy.types.Scene.mocap_reduce = PointerProperty(type=MocapReduceSettings)
 
 
 def unregister_properties():
+    del bpy.types.Scene.mocap_reduce
     del bpy.types.Scene.mocap_resample

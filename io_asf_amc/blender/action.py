@@ -438,3 +438,63 @@ def write_action(
     if assign:
         compat.assign_action(obj, action)
     return action
+
+
+# --- Bezier keys with given handles (Reduce Keys) ----------------------------------------
+
+
+def set_bezier_keys(fc, co, handle_left, handle_right, *, handle_type: str = "FREE") -> None:
+    """Make the Bezier keys ``co`` ``(K, 2)`` with these handles ``(K, 2)`` the keys of ``fc``.
+
+    ``fcurve.update()`` recalculates every handle that is not ``FREE`` (an
+    ``ALIGNED`` handle is turned to line up with its twin), so the keys are
+    written ``FREE``, updated (sorted; ``FREE`` handles stay where they are),
+    and only then given ``handle_type`` on both sides: the stored handles are
+    the ones passed here, to float32.  Frames must be increasing.
+    """
+    co = np.asarray(co, dtype=np.float32)
+    n = len(co)
+    points = fc.keyframe_points
+    if len(points):
+        points.clear()
+    points.add(n)
+    points.foreach_set("co", co.ravel())
+    points.foreach_set("handle_left", np.asarray(handle_left, dtype=np.float32).ravel())
+    points.foreach_set("handle_right", np.asarray(handle_right, dtype=np.float32).ravel())
+    points.foreach_set("interpolation", np.full(n, _INTERPOLATION["BEZIER"], dtype=np.int32))
+    free = np.full(n, _HANDLE["FREE"], dtype=np.int32)
+    points.foreach_set("handle_left_type", free)
+    points.foreach_set("handle_right_type", free)
+    fc.update()
+    if handle_type != "FREE":
+        types = np.full(n, _HANDLE[handle_type], dtype=np.int32)
+        points.foreach_set("handle_left_type", types)
+        points.foreach_set("handle_right_type", types)
+
+
+def bake_values(action, paths, first: int, last: int) -> np.ndarray:
+    """Blender's evaluation of ``action``'s curves ``paths`` ``[(data_path, index)]`` at every frame
+    ``first..last``: ``(F, C)`` (float32 values, as F-curves store them).
+
+    A temporary copy of the action is baked (``fcurve.convert_to_samples``: the
+    animation system's own F-curve evaluation, modifiers included, in C) and
+    read with one ``foreach_get`` per curve, then removed; ``action`` is not changed.
+    A path the action has no curve for raises ``KeyError``.
+    """
+    n = last - first + 1
+    out = np.empty((n, len(paths)), dtype=np.float64)
+    copy = action.copy()
+    try:
+        found = {(fc.data_path, fc.array_index): fc for fc in compat.fcurves(copy)}
+        buf = np.empty(2 * n, dtype=np.float32)
+        for c, path in enumerate(paths):
+            fc = found[path]
+            fc.convert_to_samples(first, last + 1)
+            points = fc.sampled_points
+            if len(points) != n:
+                raise RuntimeError(f"{path}: {len(points)} samples baked for {n} frames")
+            points.foreach_get("co", buf)
+            out[:, c] = buf[1::2]
+    finally:
+        bpy.data.actions.remove(copy)
+    return out
