@@ -265,7 +265,7 @@ def run(context, p: Plan, progress=None) -> Outcome:
     metrics = {
         "mpjpe_cm": float(per_frame.mean()),
         "mpjpe_max_cm": float(per_frame.max()),
-        "keys": red.n_keys,
+        "keyframe_points": red.n_keys,
         "keys_percent": percent,
     }
     summary = _summary(p, red, metrics)
