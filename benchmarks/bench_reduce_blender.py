@@ -37,7 +37,7 @@ CLIPS = {
     "131_04": ("131-dance.asf", "131_04-dance.amc"),
     "135_06": ("135-martialArts.asf", "135_06-martialArts.amc"),
 }
-MARGINS = (0.0005, 0.001, 0.002, 0.004, 0.008)  # Decimate ERROR margins tried (F-curve units)
+MARGINS = (0.001, 0.002, 0.004)  # Decimate ERROR margins tried (F-curve units)
 
 sys.path.insert(0, str(ROOT / "tools"))
 import extension  # noqa: E402

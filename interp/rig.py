@@ -158,41 +158,42 @@ class RigModel:
             out[i] = vt[c]
         return out
 
-    def _basis_planes(self, vt: np.ndarray, b: int) -> np.ndarray:
-        """``(3, 3, F)``: bone ``b``'s basis rotation × scale, component planes."""
+    def _driven(self, b: int, prop: str) -> bool:
+        return (b, prop) in self._columns
+
+    def _basis_planes(self, vt: np.ndarray, b: int) -> list:
+        """Bone ``b``'s basis rotation × scale as a 3×3 nested list of ``(F,)`` planes."""
         mode = self.rig.modes[b]
         if mode == "QUATERNION":
             w, x, y, z = self._planes(vt, b, "rotation_quaternion")
             norm2 = w * w + x * x + y * y + z * z
             zero = norm2 == 0.0
-            s = 2.0 / np.where(zero, 1.0, norm2)
-            w, x, y, z = (
-                np.where(zero, 1.0, w),
-                np.where(zero, 0.0, x),
-                np.where(zero, 0.0, y),
-                np.where(zero, 0.0, z),
-            )
+            if zero.any():  # Blender poses a zero quaternion as the identity
+                norm2[zero], w[zero] = 1.0, 1.0
+            s = 2.0 / norm2
         else:
             w, x, y, z = rot.euler_to_quat(self._planes(vt, b, "rotation_euler").T, mode).T
             s = 2.0
         xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
         wx, wy, wz = w * x, w * y, w * z
-        m = np.array(
-            [
-                [1.0 - s * (yy + zz), s * (xy - wz), s * (xz + wy)],
-                [s * (xy + wz), 1.0 - s * (xx + zz), s * (yz - wx)],
-                [s * (xz - wy), s * (yz + wx), 1.0 - s * (xx + yy)],
-            ]
-        )
-        return m * self._planes(vt, b, "scale")[None, :, :]
+        m = [
+            [1.0 - s * (yy + zz), s * (xy - wz), s * (xz + wy)],
+            [s * (xy + wz), 1.0 - s * (xx + zz), s * (yz - wx)],
+            [s * (xz - wy), s * (yz + wx), 1.0 - s * (xx + yy)],
+        ]
+        if self._driven(b, "scale") or np.any(self.rig.base["scale"][b] != 1.0):
+            scale = self._planes(vt, b, "scale")
+            m = [[m[i][k] * scale[k] for k in range(3)] for i in range(3)]
+        return m
 
     def positions(self, values) -> np.ndarray:
         """``(F, 2B, 3)``: world heads (bones in rig order) then tails, in cm.
 
         The products of :meth:`pose_matrices` on component planes: rotations
-        ``(3, 3, F)`` and translations ``(3, F)``, each entry a sum of three
-        whole-frame vector products (numpy's stacked 3×3 products go one
-        small matrix at a time).
+        3×3 lists of ``(F,)`` planes and translations 3 planes (or scalars for
+        a bone without location), each entry a sum of three whole-frame
+        vector products (numpy's stacked 3×3 products go one small matrix at
+        a time).
         """
         vt = np.ascontiguousarray(np.asarray(values, dtype=np.float64).T)
         rig = self.rig
@@ -202,15 +203,18 @@ class RigModel:
         for b in range(n_bones):
             basis = self._basis_planes(vt, b)
             off_r, off_t = rig.offsets[b, :3, :3], rig.offsets[b, :3, 3]
-            loc = self._planes(vt, b, "location")
             local_r = _times(off_r, basis)
-            local_t = [
-                off_r[i, 0] * loc[0] + off_r[i, 1] * loc[1] + off_r[i, 2] * loc[2] + off_t[i]
-                for i in range(3)
-            ]
+            if self._driven(b, "location"):
+                loc = self._planes(vt, b, "location")
+                local_t = [
+                    off_r[i, 0] * loc[0] + off_r[i, 1] * loc[1] + off_r[i, 2] * loc[2] + off_t[i]
+                    for i in range(3)
+                ]
+            else:
+                local_t = list(off_r @ rig.base["location"][b] + off_t)  # scalars
             p = rig.parents[b]
             if p < 0:
-                rots[b], trans[b] = local_r, local_t
+                rots[b], trans[b] = local_r, [np.broadcast_to(t, vt.shape[1:]) for t in local_t]
             else:
                 pr, pt = rots[p], trans[p]
                 rots[b] = _times(pr, local_r)

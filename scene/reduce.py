@@ -244,16 +244,22 @@ def run(context, p: Plan, progress=None) -> Outcome:
     pose_keys = np.asarray(red.keys[0] if p.mode == "POSES" else np.zeros(0), dtype=np.int64)
     p.schedule = SimpleNamespace(keys=pose_keys, n_keys=len(pose_keys))
     # Everything is computed: from here on the file changes.
+    curves = red.curves()
     action = existing or bpy.data.actions.new(p.name)
-    if existing is not None:
-        bag = compat.channelbag(action, ensure=False)
-        for fc in list(bag.fcurves) if bag is not None else []:
-            bag.fcurves.remove(fc)
-    shift = np.array([float(first), 0.0])
-    for (bone, _prop, i), (path, _), curve in zip(p.layout, paths, red.curves(), strict=True):
-        fc = compat.new_fcurve(action, path, i, bone)
-        fcurve_io.set_bezier_keys(fc, curve.co + shift, curve.handle_left + shift, curve.handle_right + shift,
-                                  handle_type=p.handles)  # fmt: skip
+    try:
+        if existing is not None:
+            bag = compat.channelbag(action, ensure=False)
+            for fc in list(bag.fcurves) if bag is not None else []:
+                bag.fcurves.remove(fc)
+        shift = np.array([float(first), 0.0])
+        for (bone, _prop, i), (path, _), curve in zip(p.layout, paths, curves, strict=True):
+            fc = compat.new_fcurve(action, path, i, bone)
+            fcurve_io.set_bezier_keys(fc, curve.co + shift, curve.handle_left + shift,
+                                      curve.handle_right + shift, handle_type=p.handles)  # fmt: skip
+    except BaseException:
+        if existing is None:  # a new action half written is not left behind
+            bpy.data.actions.remove(action)
+        raise
     target = p.obj if p.compare == "NONE" else resample._copy(context, p)
     compat.assign_action(target, action)
     if p.compare == "NONE":

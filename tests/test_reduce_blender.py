@@ -166,8 +166,9 @@ def test_reduced_action_blender_evaluation_and_handles(blender, handles, rotate_
         fc.update()  # an edit in Blender: the handles stay where they were written (to float32)
         co2, hl2, hr2 = stored_keys(fc)
         assert np.array_equal(co, co2)
-        tol = 0.0 if handles == "FREE" else 4 * F32 * (np.abs(hl) + 1.0)
-        assert np.all(np.abs(hl2 - hl) <= tol) and np.all(np.abs(hr2 - hr) <= 4 * F32 * (np.abs(hr) + 1.0))
+        for before, after in ((hl, hl2), (hr, hr2)):  # ALIGNED: re-aligned in float32, to a few ulps
+            ulps = 0.0 if handles == "FREE" else 8 * F32 * (np.abs(before).sum(axis=1, keepdims=True) + 1.0)
+            assert np.all(np.abs(after - before) <= ulps), float(np.abs(after - before).max())
     assert len(n_keys) == 1  # POSES: the same keys on every curve
     assert curve_degrees(ext, model, ours, theirs) <= TOL_DEG
     baked = fio.bake_values(action, paths, first, last)
