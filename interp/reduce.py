@@ -18,7 +18,9 @@ al. 2019: optimal key sets from an error table).  Joint errors come from the
 channel errors through per-channel sensitivities (cm of joint displacement
 per unit of channel, finite differences of the error model on a subsample of
 frames), so a segment's cost is the weighted squared error of its best FREE
-Bezier with the key values on the data — independent of the other segments.
+Bezier with the key values on the data (for ALIGNED handles: of the C1
+segment with the capture's own tangents at its keys) — independent of the
+other segments.
 The cost of every segment ``(start, length)`` for a set of lengths comes from
 running moments ``Σ s^i v[a + s]`` (one whole-array update per length).
 POSES: exactly ``K`` keys by a DP over the number of segments; CURVES: one
@@ -149,7 +151,10 @@ def default_lengths(mode: str, n_frames: int, n_ch: int, target: int | None, max
     max_length = int(min(n_frames - 1, max_length))
     if mode == "POSES":
         return candidate_lengths(max_length, dense=20, growth=1.08)
-    return candidate_lengths(max_length)
+    lengths = candidate_lengths(max_length)
+    # Without one-frame segments (two keys on adjacent frames) the CURVES DP settles two end frames
+    # per step; a channel that needs them gets them from the tolerance's key insertion.
+    return lengths[lengths >= 2] if max_length >= 4 else lengths
 
 
 def candidate_lengths(max_length: int, *, dense: int = 12, growth: float = 1.12) -> np.ndarray:
@@ -197,9 +202,27 @@ def segment_form(length: int) -> np.ndarray:
     return e - d.T @ np.linalg.inv(g[1:3, 1:3]) @ d
 
 
+def aligned_segment_form(length: int) -> np.ndarray:
+    """``H`` ``(8, 8)`` with ``SS = Σ v² + zᵀ H z``, ``z = (M_0..M_3, v_a, v_b, m_a, m_b)``.
+
+    The segment of an ALIGNED curve whose key slopes ``m`` (per frame) are
+    given: handles ``v_a + m_a L/3`` and ``v_b - m_b L/3``, nothing fitted.
+    """
+    g = _gram(length)
+    power = np.array([[1, -3, 3, -1], [0, 3, -6, 3], [0, 0, 3, -3], [0, 0, 0, 1]], dtype=np.float64)
+    c = power * (1.0 / length) ** np.arange(4)
+    third = length / 3.0
+    t = np.array([[1, 0, 0, 0], [1, 0, third, 0], [0, 1, 0, -third], [0, 1, 0, 0]], dtype=np.float64)
+    h = np.zeros((8, 8))
+    h[:4, 4:] = -c.T @ t
+    h[4:, :4] = h[:4, 4:].T
+    h[4:, 4:] = t.T @ g @ t
+    return h
+
+
 def segment_costs(
     values: np.ndarray, lengths: np.ndarray, weights=None, *, per_channel: bool = False, by_end: bool = False,
-    block: int = 192,
+    slopes=None, block: int = 192,
 ) -> np.ndarray:  # fmt: skip
     """Squared error of the best FREE Bezier segment from every start frame, for every length.
 
@@ -208,9 +231,12 @@ def segment_costs(
     ``a + lengths[l]`` with the key values on the data and the two inner
     handles fitted (POSES), or with ``per_channel`` ``cost[a, l, c]`` ``(F, L, C)``
     float32 (CURVES); ``by_end``: indexed by the segment's last frame instead
-    of its first.  Infinite where the segment leaves the clip.  The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]``
-    grow by one term per length, for blocks of start frames whose arrays stay
-    in cache, and each length's costs are one quadratic form (:func:`segment_form`).
+    of its first.  Infinite where the segment leaves the clip.  With ``slopes``
+    ``(F, C)`` (per frame): the ALIGNED segment through the keys with those
+    slopes instead (:func:`aligned_segment_form`), placement for ALIGNED handles.
+    The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]`` grow by one term per length, for
+    blocks of start frames whose arrays stay in cache, and each length's costs
+    are one quadratic form (:func:`segment_form`); no loop over frames or channels.
     """
     v = np.asarray(values, dtype=np.float64)
     v = v - v.mean(axis=0)  # the Bernstein basis sums to 1: residuals do not change, numbers shrink
@@ -220,18 +246,21 @@ def segment_costs(
     shape = (n_frames, len(lengths), n_ch) if per_channel else (n_frames, len(lengths))
     out = np.full(shape, np.inf, dtype=np.float32 if per_channel else np.float64)
     wanted = {int(L): i for i, L in enumerate(lengths)}
-    forms = {L: segment_form(L) for L in wanted}
+    rows = 6 if slopes is None else 8
+    forms = {L: segment_form(L) if slopes is None else aligned_segment_form(L) for L in wanted}
     longest = int(lengths.max())
     v2 = v * v
-    z = np.empty((6, block, n_ch))  # M_0..M_3, v_a, v_b
+    z = np.empty((rows, block, n_ch))  # M_0..M_3, v_a, v_b (, m_a, m_b)
     q = np.empty((block, n_ch))
     t = np.empty((block, n_ch))
-    hz = np.empty((6, block * n_ch))
+    hz = np.empty((rows, block * n_ch))
     for a0 in range(0, n_frames - 1, block):
         nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
         z[:4, :nb] = 0.0
         z[0, :nb] = v[a0 : a0 + nb]
         z[4, :nb] = v[a0 : a0 + nb]
+        if slopes is not None:
+            z[6, :nb] = slopes[a0 : a0 + nb]
         q[:nb] = v2[a0 : a0 + nb]
         for length in range(1, min(longest, n_frames - 1 - a0) + 1):
             n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
@@ -254,7 +283,9 @@ def segment_costs(
                 out[at : at + n, i] = 0.0
                 continue
             z[5, :n] = x
-            zn = z[:, :n].reshape(6, n * n_ch)
+            if slopes is not None:
+                z[7, :n] = slopes[a0 + length : a0 + length + n]
+            zn = z[:, :n].reshape(rows, n * n_ch)
             np.matmul(form, zn, out=hz[:, : n * n_ch])
             ss = np.einsum("ij,ij->j", zn, hz[:, : n * n_ch]).reshape(n, n_ch)
             ss += q[:n]
@@ -275,6 +306,7 @@ class PosesDP:
 
     def __init__(self, cost: np.ndarray, lengths: np.ndarray):
         self.cost, self.lengths = cost, np.asarray(lengths)
+        self.by_length = np.ascontiguousarray(cost.T)  # (L, F): each stage reads whole rows
         self.n_frames = cost.shape[0]
         self.best = [np.where(np.arange(self.n_frames) == 0, 0.0, np.inf)]
 
@@ -289,7 +321,7 @@ class PosesDP:
                 if length >= n:
                     break
                 t = tmp[: n - length]
-                np.add(prev[: n - length], self.cost[: n - length, i], out=t)
+                np.add(prev[: n - length], self.by_length[i, : n - length], out=t)
                 np.minimum(best[length:], t, out=best[length:])
             self.best.append(best)
 
@@ -333,19 +365,30 @@ class CurvesDP:
         self.by_end = cost_by_end
         self.nvs = np.searchsorted(self.lengths, np.arange(n_frames), side="right")
 
-    def run(self, lam: np.ndarray) -> np.ndarray:
-        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)``."""
+    def run(self, lam: np.ndarray, *, record: bool = False):
+        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)`` (with ``record``: the lengths chosen)."""
         lam = np.asarray(lam, dtype=np.float64)
         best = np.full((self.n_frames, len(lam), self.n_ch), np.inf)
         best[0] = 0.0
+        choice = np.zeros((self.n_frames, len(lam), self.n_ch), dtype=np.int16) if record else None
         lam_col = lam[:, None]
         lengths, by_end, nvs = self.lengths, self.by_end[:, :, None, :], self.nvs
-        for b in range(1, self.n_frames):
-            nv = nvs[b]
-            cand = best[b - lengths[:nv]]
-            cand += by_end[b, :nv]
-            np.add(cand.min(axis=0), lam_col, out=best[b])
-        return best
+        step = int(lengths[0])  # ends closer than the shortest segment do not depend on each other
+        b = 1
+        while b < self.n_frames:
+            e = min(b + step, self.n_frames)
+            nv = nvs[e - 1]
+            starts = np.arange(b, e)[:, None] - lengths[None, :nv]
+            cand = best[np.maximum(starts, 0)]  # (k, nv, Λ, C); a start before 0: infinite cost
+            cand += by_end[b:e, :nv]
+            if record:
+                j = cand.argmin(axis=1)
+                choice[b:e] = j
+                np.add(np.take_along_axis(cand, j[:, None], axis=1)[:, 0], lam_col, out=best[b:e])
+            else:
+                np.add(cand.min(axis=1), lam_col, out=best[b:e])
+            b = e
+        return (best, choice) if record else best
 
     def counts(self, lam: np.ndarray) -> np.ndarray:
         """Key counts ``(Λ, C)`` of the optimum at each ``λ`` (first and last frame included)."""
@@ -357,24 +400,20 @@ class CurvesDP:
 
     def keys(self, lams) -> list[list[np.ndarray]]:
         """The optimal key frames of every channel at each of ``lams``: ``keys[j][c]``."""
-        run = self.run(np.atleast_1d(np.asarray(lams, dtype=np.float64)))
-        return [self._backtrack(run[:, j]) for j in range(run.shape[1])]
-
-    def _backtrack(self, best: np.ndarray) -> list[np.ndarray]:
-        n_len = len(self.lengths)
-        pos = np.full(self.n_ch, self.n_frames - 1)
-        ch = np.arange(self.n_ch)
-        trail = [pos.copy()]
-        while (pos > 0).any():
-            a = pos[None] - self.lengths[:, None]  # (L, C)
-            ok = a >= 0
-            cand = best[np.where(ok, a, 0), ch] + self.by_end[pos[None], np.arange(n_len)[:, None], ch]
-
-            cand[~ok] = np.inf
-            pos = np.where(pos > 0, pos - self.lengths[cand.argmin(axis=0)], 0)
-            trail.append(pos.copy())
-        trail = np.stack(trail)
-        return [np.unique(trail[:, c]) for c in range(self.n_ch)]
+        _, choice = self.run(np.atleast_1d(np.asarray(lams, dtype=np.float64)), record=True)
+        lengths = self.lengths.tolist()
+        out = []
+        for j in range(choice.shape[1]):
+            per_channel = []
+            for c in range(self.n_ch):
+                path = choice[:, j, c].tolist()
+                b, keys = self.n_frames - 1, [self.n_frames - 1]
+                while b > 0:
+                    b -= lengths[path[b]]
+                    keys.append(b)
+                per_channel.append(np.asarray(keys[::-1], dtype=np.int64))
+            out.append(per_channel)
+        return out
 
 
 # --- the reduction ------------------------------------------------------------------------
@@ -462,12 +501,13 @@ def reduce(
         model.rotations(values) if degrees else None,
     )
     lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
+    slopes = np.gradient(values, axis=0) if handles == "ALIGNED" else None  # the capture's own tangents
     if mode == "POSES":
-        dp = PosesDP(segment_costs(values, lengths, problem.sens.weights), lengths)
+        dp = PosesDP(segment_costs(values, lengths, problem.sens.weights, slopes=slopes), lengths)
         if target is not None:
             return problem.build(mode, [dp.keys(target)] * n_ch)
         return _poses_tolerance(problem, dp, tolerance)
-    cost = segment_costs(values, lengths, problem.sens.weights, per_channel=True, by_end=True)
+    cost = segment_costs(values, lengths, problem.sens.weights, per_channel=True, by_end=True, slopes=slopes)
     if target is not None:
         return _curves_budget(problem, cost, lengths, target)
     return _curves_tolerance(problem, cost, lengths, tolerance)
@@ -476,26 +516,41 @@ def reduce(
 # --- budgets and tolerances -----------------------------------------------------------------
 
 
-def _curves_search(dp: CurvesDP, scale: float, target: int, per_round: int = 5, rounds: int = 2):
-    """λ just at or under ``target`` total keys and just over it: ``((λ, counts), (λ, counts) | None)``."""
-    lo, hi = -7.0, 5.0  # log10 λ / scale
-    under = over = None
-    for _ in range(rounds):
-        lams = np.logspace(lo, hi, per_round) * scale
-        counts = dp.counts(lams)  # (Λ, C), decreasing with λ
-        totals = counts.sum(axis=1)
-        ok = np.flatnonzero(totals <= target)
-        if len(ok):
-            under = (lams[ok[0]], counts[ok[0]])
-            hi = np.log10(lams[ok[0]] / scale)
-        if len(ok) == 0 or ok[0] > 0:
-            j = (ok[0] if len(ok) else per_round) - 1
-            over = (lams[j], counts[j])
-            lo = np.log10(lams[j] / scale)
-        if under is not None and totals[ok[0]] == target:
-            break
-    if under is None:
+def _curves_search(dp: CurvesDP, scale: float, target: int, *, first: int = 5, steps: int = 6):
+    """λ just at or under ``target`` total keys and just over it: ``((λ, counts), (λ, counts) | None)``.
+
+    A grid of ``first`` λ brackets the target; then regula falsi on log count
+    against log λ (the count is close to a power of λ), the Illinois way.
+    """
+    lams = np.logspace(-8.0, 4.0, first) * scale
+    counts = dp.counts(lams)  # (Λ, C), decreasing with λ
+    totals = counts.sum(axis=1)
+    ok = np.flatnonzero(totals <= target)
+    if len(ok) == 0:
         raise ValueError(f"{target} keys are too few for segments of at most {dp.lengths[-1]} frames")
+    under = (lams[ok[0]], counts[ok[0]])
+    if ok[0] == 0:
+        return under, None
+    over = (lams[ok[0] - 1], counts[ok[0] - 1])
+    side = 0
+    for _ in range(steps):
+        n_under, n_over = under[1].sum(), over[1].sum()
+        if target - n_under <= 0.004 * target or n_over - n_under <= 1:
+            break
+        x0, x1 = np.log(over[0]), np.log(under[0])
+        y0, y1 = np.log(n_over) - np.log(target), np.log(n_under) - np.log(target)
+        if side == 1:  # Illinois: halve the weight of the end that stayed
+            y0 *= 0.5
+        elif side == -1:
+            y1 *= 0.5
+        x = x1 - y1 * (x1 - x0) / (y1 - y0)
+        x = min(max(x, x0 + 0.02 * (x1 - x0)), x1 - 0.02 * (x1 - x0))
+        lam = float(np.exp(x))
+        c = dp.counts(np.array([lam]))[0]
+        if c.sum() <= target:
+            under, side = (lam, c), (1 if side == 1 else 1)
+        else:
+            over, side = (lam, c), -1
     return under, over
 
 
@@ -631,27 +686,43 @@ def _poses_tolerance(problem: _Problem, dp: PosesDP, tolerance) -> Reduction:
     return best
 
 
-def _curves_tolerance(problem: _Problem, cost, lengths, tolerance) -> Reduction:
+def _curves_tolerance(problem: _Problem, cost, lengths, tolerance, *, refine: int = 4) -> Reduction:
     kind, _ = tolerance
     n_frames = len(problem.values)
     dp = CurvesDP(cost, lengths)
-    lams = np.logspace(-7, 5, 9) * _lambda_scale(cost)
+    lams = np.logspace(-8, 4, 7) * _lambda_scale(cost)
     lo, hi = 0, len(lams) - 1  # λ index: a small λ keeps more keys
-    best = problem.build("CURVES", dp.keys(lams[lo])[0])
+    runs = dp.keys(lams)
+    best = problem.build("CURVES", runs[lo])
     if _holds(best, tolerance):
         while hi - lo > 1:  # the largest λ of the grid whose keys hold (near monotone)
             mid = (lo + hi) // 2
-            cand = problem.build("CURVES", dp.keys(lams[mid])[0])
+            cand = problem.build("CURVES", runs[mid])
             if _holds(cand, tolerance):
                 lo, best = mid, cand
             else:
                 hi = mid
-    for _ in range(4 * n_frames):  # insert keys where frames exceed the tolerance
+        x0, x1 = np.log(lams[lo]), np.log(lams[hi])
+        for _ in range(refine):  # bisection in log λ between the holding and the failing λ
+            mid = 0.5 * (x0 + x1)
+            cand = problem.build("CURVES", dp.keys(float(np.exp(mid)))[0])
+            if _holds(cand, tolerance):
+                x0, best = mid, cand
+            else:
+                x1 = mid
+    for _ in range(n_frames * problem.values.shape[1]):  # insert keys where frames exceed the tolerance
         bad = _violations(best, tolerance)
         if not bad.any():
             return best
-        best = problem.build("CURVES", _insert_at(problem, best, bad, kind))
-    return best
+        keys = _insert_at(problem, best, bad, kind)
+        if all(len(a) == len(b) for a, b in zip(keys, best.keys, strict=True)):
+            # every exceeding frame already a key on its worst channels: key it on every channel, with
+            # the key values on the data (a frame keyed everywhere is then exact)
+            problem.fit_values = False
+            frames = np.flatnonzero(bad)
+            keys = [np.union1d(k, frames) for k in best.keys]
+        best = problem.build("CURVES", keys)
+    raise RuntimeError("key insertion did not converge")  # unreachable: each round adds a key
 
 
 def _insert_at(problem: _Problem, red: Reduction, bad: np.ndarray, kind: str) -> list[np.ndarray]:
