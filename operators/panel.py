@@ -11,7 +11,8 @@ other operations of the extension that are registered.
 import bpy
 from bpy.props import PointerProperty
 
-from ..scene import resample
+from ..scene import reduce, resample
+from . import reduce as reduce_op
 from .resample import ANIM_OT_mocap_resample, ResampleOptions
 
 MAX_LISTED = 6  # results of one source listed in the panel
@@ -102,13 +103,62 @@ class VIEW3D_PT_mocap_resample(bpy.types.Panel):
             col.operator("export_anim.amc", text="Export AMC…", icon="EXPORT")
 
 
-CLASSES = (MocapResampleSettings, VIEW3D_PT_mocap_resample)
+class MocapReduceSettings(bpy.types.PropertyGroup, reduce_op.ReduceOptions):
+    """The panel's values for the next Reduce Keys run."""
+
+
+class VIEW3D_PT_mocap_reduce(bpy.types.Panel):
+    """Sidebar panel (tab "Mocap", after Resample & Interpolate): Reduce Keys on the active armature."""
+
+    bl_label = "Reduce Keys"
+    bl_idname = "VIEW3D_PT_mocap_reduce"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Mocap"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.mocap_reduce
+        obj = context.active_object
+        action = obj.animation_data.action if obj is not None and obj.animation_data else None
+        col = layout.column()
+        for name in reduce_op.OPTIONS:
+            if name == ("tolerance_cm" if settings.target == "RATIO" else "ratio"):
+                continue
+            col.prop(settings, name)
+        row = layout.row()
+        row.scale_y = 1.4
+        row.enabled = action is not None
+        op = row.operator(reduce_op.ANIM_OT_mocap_reduce_keys.bl_idname, icon="IPO_EASE_IN_OUT")
+        for name in reduce_op.OPTIONS:
+            setattr(op, name, getattr(settings, name))
+        if action is None:
+            return
+        box = layout.box()
+        if str(action.get("mocap_method", "")).startswith(reduce.METHOD_PREFIX):
+            box.label(text=action.get("mocap_summary", action.name), icon="GRAPH")
+            box.label(text=f"Source: {action[resample.SOURCE_TAG]}", icon="ACTION")
+            return
+        results = [
+            a for a in _results_of(action) if str(a.get("mocap_method", "")).startswith(reduce.METHOD_PREFIX)
+        ]
+        if not results:
+            box.label(text="No reduction yet on this action", icon="INFO")
+        for result in results[-MAX_LISTED:]:
+            box.label(text=result.get("mocap_summary", result.name), icon="GRAPH")
+
+
+CLASSES = (MocapResampleSettings, MocapReduceSettings, VIEW3D_PT_mocap_resample, VIEW3D_PT_mocap_reduce)
 
 
 def register_properties():
-    """(Called after the classes are registered) the scene's settings pointer."""
+    """(Called after the classes are registered) the scene's settings pointers."""
     bpy.types.Scene.mocap_resample = PointerProperty(type=MocapResampleSettings)
+    bpy.types.Scene.mocap_reduce = PointerProperty(type=MocapReduceSettings)
 
 
 def unregister_properties():
+    del bpy.types.Scene.mocap_reduce
     del bpy.types.Scene.mocap_resample
