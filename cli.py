@@ -283,61 +283,22 @@ def add_evaluate(sub) -> None:
     p.set_defaults(func=run_evaluate)
 
 
-def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, baseline=None) -> list[dict]:
-    """One row per (clip, N, method); ``clips`` are ``(name, skeleton, channels)``.
+def evaluate_rows(clips, method_ids, n_skips, **options) -> list[dict]:
+    from mocap_interp.report.evaluation import evaluate_rows
 
-    ``baseline(name, schedule) -> Interpolation``, when given, adds one more
-    row per group (its ``method``, e.g. ``blender_fcurve``).
-    """
-    from mocap_interp.interp import keyframes
-    from mocap_interp.interp.metrics import Evaluator
-
-    rows = []
-    for name, skeleton, channels in clips:
-        evaluator = Evaluator(skeleton, channels)
-        for n in n_skips:
-            schedule = keyframes.uniform(channels.n_frames, n, keep_last=keep_last)
-            group = []
-            extra = [] if baseline is None else [None]
-            for method in [*method_ids, *extra]:
-                if method is None:
-                    e = evaluator.score(baseline(name, schedule))
-                    method = e.method.lower()
-                else:
-                    e = evaluator.evaluate(schedule, method)
-                group.append(e.row(name, n, method))
-                if progress is not None:
-                    progress.step(f"{name} N={n} {method}")
-            slerp = next((r["mpjpe_mean_cm"] for r in group if r["method"] == "slerp"), None)
-            for r in group:
-                r["mpjpe_vs_slerp"] = r["mpjpe_mean_cm"] / slerp if slerp else float("nan")
-            rows.extend(group)
-    return rows
+    return evaluate_rows(clips, method_ids, n_skips, **options)
 
 
 def markdown_table(rows: list[dict]) -> str:
-    head = (
-        "| clip | N | method | geodesic mean ° | p95 ° | max ° | MPJPE mean cm | p95 cm | max cm | vs SLERP |"
-    )
-    lines = [head, "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in rows:
-        lines.append(
-            f"| {r['clip']} | {r['N']} | {r['method']} | {r['geo_mean_deg']:.3f} | {r['geo_p95_deg']:.3f} "
-            f"| {r['geo_max_deg']:.2f} | {r['mpjpe_mean_cm']:.3f} | {r['mpjpe_p95_cm']:.3f} "
-            f"| {r['mpjpe_max_cm']:.2f} | {r['mpjpe_vs_slerp']:.3f} |"
-        )
-    return "\n".join(lines)
+    from mocap_interp.report.evaluation import markdown_table
+
+    return markdown_table(rows)
 
 
 def write_csv(path: str, rows: list[dict]) -> None:
-    import csv
+    from mocap_interp.report.evaluation import write_csv
 
-    from mocap_interp.interp.metrics import ROW_COLUMNS
-
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=(*ROW_COLUMNS, "mpjpe_vs_slerp"))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(path, rows)
 
 
 def run_evaluate(args) -> int:
@@ -493,9 +454,63 @@ def run_report(args) -> int:
     return 0
 
 
+# --- study -----------------------------------------------------------------------------
+
+
+def add_study(sub) -> None:
+    p = sub.add_parser(
+        "study", help="the study over a whole database (folders/globs of AMC), resumable, pool or Dask"
+    )
+    p.add_argument(
+        "inputs", nargs="+", metavar="DIR_OR_GLOB", help="folders (searched deep), .amc files or globs"
+    )
+    p.add_argument("--methods", nargs="+", default=["all"], help="'all' or method ids (lower case)")
+    p.add_argument("-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40])
+    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument("--out", default="results", help="results folder (default: results/); rerun to resume")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: the number of cores)")
+    p.add_argument(
+        "--scheduler", help="local (a Dask LocalCluster) or tcp://HOST:PORT (a running Dask cluster)"
+    )
+    p.add_argument("--asf", help="one skeleton for every clip (default: NN.asf beside NN_MM.amc)")
+    p.add_argument("--index", help="the CMU index text (01_01<TAB>description): a table per category")
+    p.add_argument("--parquet", action="store_true", help="also results/study.parquet (needs pyarrow)")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.set_defaults(func=run_study)
+
+
+def run_study(args) -> int:
+    from mocap_interp.report.clip_task import StudyOptions
+    from mocap_interp.report.database import run_study as study
+    from mocap_interp.report.engines import EngineError
+
+    if args.workers is not None and args.workers < 1:
+        raise SystemExit("study: --workers must be at least 1")
+    if any(n < 1 for n in args.n_skip):
+        raise SystemExit("study: -N values must be at least 1")
+    if args.parquet and importlib.util.find_spec("pyarrow") is None:
+        raise SystemExit(
+            "study: --parquet needs pyarrow (pip install pyarrow); study.csv is written without it"
+        )
+    options = StudyOptions(tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last)
+    try:
+        run = study(
+            args.inputs, options, args.out, asf=args.asf, workers=args.workers, scheduler=args.scheduler,
+            index=args.index, parquet=args.parquet, progress=args.progress,
+        )  # fmt: skip
+    except (EngineError, FileNotFoundError) as exc:
+        raise SystemExit(f"study: {exc}") from None
+    print(
+        f"[study] {run.clips} clip(s): {run.studied} studied, {run.skipped} already done, "
+        f"{len(run.failures)} failed, {run.seconds:.1f} s -> {run.out / 'study.md'}",
+        file=sys.stderr,
+    )
+    return 0
+
+
 # --- entry -----------------------------------------------------------------------------
 
-SUBCOMMANDS = [add_interpolate, add_evaluate, add_render, add_report]  # later: import
+SUBCOMMANDS = [add_interpolate, add_evaluate, add_render, add_report, add_study]  # later: import
 
 
 def build_parser() -> argparse.ArgumentParser:

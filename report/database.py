@@ -1,0 +1,102 @@
+"""``cli.py study``: the interpolation study over a whole database of clips, resumable.
+
+Finds the clips (:mod:`.clips`), skips those whose results are already in the
+results folder (:mod:`.results`, keyed by content and options), runs the rest
+as one task per clip on an engine (:mod:`.engines`: process pool or Dask),
+saves each clip's rows as soon as they arrive, then writes ``study.csv``,
+``failures.csv`` and ``study.md`` (:mod:`.database_report`) from every clip of
+the run.  A clip that fails (bad file, no skeleton, its process died) is one
+failure row; the others finish.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import clips as clip_files
+from .clip_task import ClipTask, StudyOptions, study_clip
+from .engines import make_engine
+from .progress import ClipProgress
+from .results import ResultStore, clip_key
+
+
+@dataclass
+class StudyRun:
+    """What a run did: its rows (every clip of the run), failures, and counts."""
+
+    rows: list[dict] = field(default_factory=list)
+    failures: list[dict] = field(default_factory=list)
+    clips: int = 0
+    skipped: int = 0  # already in the results folder
+    studied: int = 0  # studied by this run
+    seconds: float = 0.0
+    out: Path | None = None
+
+
+def tasks_of(clips, options: StudyOptions) -> list[ClipTask]:
+    """One task per clip (key: content hash of its files and the options); unreadable files keep no key."""
+    tasks = []
+    for c in clips:
+        try:
+            key = clip_key(c.amc, c.asf, options.as_key())
+        except OSError:  # unreadable here: the task reports it (file and reason)
+            key = "unreadable-" + clip_key(os.devnull, None, {"amc": os.path.abspath(c.amc)})
+        tasks.append(ClipTask(key, c.amc, c.asf, c.name, c.subject, options))
+    return tasks
+
+
+def run_study(
+    patterns,
+    options: StudyOptions,
+    out,
+    *,
+    asf: str | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    index: str | None = None,
+    parquet: bool = False,
+    progress: bool = True,
+    task_fn=study_clip,
+) -> StudyRun:
+    """The whole study into ``out`` (``rows/``, ``study.csv``, ``failures.csv``, ``study.md``)."""
+    started = time.perf_counter()
+    store = ResultStore(out)
+    clips = clip_files.find_clips(patterns, asf=asf)
+    descriptions = clip_files.read_index(index) if index else None
+    tasks = tasks_of(clips, options)
+    # the same content twice (two paths): studied once, under the first path
+    todo = list({t.key: t for t in reversed(tasks) if not store.has(t.key)}.values())[::-1]
+    done_before = {t.key for t in tasks if store.has(t.key)}
+    run = StudyRun(clips=len(tasks), skipped=sum(t.key in done_before for t in tasks), out=store.out)
+    bar = ClipProgress(len(todo), enabled=progress)
+    failures = {}
+    if todo:
+        with make_engine(scheduler, workers) as engine:
+            bar.draw(force=True)
+            for task, outcome, crash in engine.map_unordered(task_fn, todo):
+                error = crash if outcome is None else outcome.error
+                if error is None:
+                    store.save(task.key, outcome.rows)
+                    run.studied += 1
+                else:
+                    failures[task.key] = {
+                        "clip": task.name,
+                        "amc": task.amc,
+                        "asf": task.asf or "",
+                        "error": error,
+                    }
+                bar.step(failed=error is not None)
+    run.failures = [failures[t.key] for t in tasks if t.key in failures]
+    run.rows = store.merge(t.key for t in tasks)
+    store.write_failures(run.failures)
+    if parquet:
+        store.write_parquet(run.rows)
+    from .database_report import write_study_report  # matplotlib: only once the results are safe
+
+    write_study_report(run.rows, store.out, failures=run.failures, descriptions=descriptions, argv=sys.argv)
+    run.seconds = time.perf_counter() - started
+    return run

@@ -1,0 +1,195 @@
+"""Where a study's tasks run: a process pool on this machine, or a Dask distributed cluster.
+
+Both take the same picklable task function and yield ``(item, result,
+error)`` as tasks finish, in any order; ``error`` (one line) is set when the
+task could not return (its worker process died).  A crash is isolated: the
+pool's clips that were in flight when a process died are run again, each on
+its own process, so only the clip that kills its process is a failure.
+Dask is optional (``requirements/study.txt``); it is imported only here.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+#: The parts of the source tree a worker needs (bpy-free): shipped to Dask workers as a zip.
+WORKER_PACKAGES = ("io_asf_amc", "interp", "report")
+
+
+class EngineError(Exception):
+    """An engine that cannot start (no dask, no scheduler at the address): one line for the user."""
+
+
+def _context():
+    # fork: the children inherit the loaded source package (``mocap_interp`` is not on sys.path).
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else None)
+
+
+def _run_in_child(fn, item, conn) -> None:
+    try:
+        conn.send((True, fn(item)))
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, which decides
+        conn.send((False, f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
+
+
+def run_isolated(fn, item) -> tuple[object, str | None]:
+    """``fn(item)`` in a process of its own: ``(result, None)``, or ``(None, why it failed)``."""
+    ctx = _context()
+    parent, child = ctx.Pipe(duplex=False)
+    process = ctx.Process(target=_run_in_child, args=(fn, item, child), daemon=True)
+    process.start()
+    child.close()
+    try:
+        ok, value = parent.recv()
+    except EOFError:  # the process died before answering
+        process.join()
+        code = process.exitcode
+        how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+        return None, f"worker process died ({how})"
+    finally:
+        parent.close()
+    process.join()
+    return (value, None) if ok else (None, value)
+
+
+class ProcessPool:
+    """A pool of ``workers`` processes on this machine; one task per process at a time."""
+
+    name = "process pool"
+
+    def __init__(self, workers: int | None = None):
+        self.workers = max(1, workers or os.cpu_count() or 1)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object, str | None]]:
+        pending = list(items)[::-1]
+        while pending:
+            suspects = []
+            pool = ProcessPoolExecutor(self.workers, mp_context=_context())
+            inflight: dict = {}
+            try:
+                while pending or inflight:
+                    # no more than one task per process: when one dies, the in-flight ones are the suspects
+                    while pending and len(inflight) < self.workers:
+                        item = pending.pop()
+                        inflight[pool.submit(fn, item)] = item
+                    done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                    broken = False
+                    for future in done:
+                        item = inflight.pop(future)
+                        try:
+                            yield item, future.result(), None
+                        except BrokenProcessPool:
+                            suspects.append(item)
+                            broken = True
+                        except Exception as exc:  # the task raised: its error, not a crash
+                            yield item, None, f"{type(exc).__name__}: {exc}"
+                    if broken:
+                        suspects.extend(inflight.values())
+                        inflight.clear()
+                        break
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
+            for item in suspects:  # each alone: a crash now is that clip's own
+                result, error = run_isolated(fn, item)
+                yield item, result, error
+
+
+def package_zip(directory) -> Path:
+    """The bpy-free source package as ``mocap_interp/…`` in a zip (what Dask workers import)."""
+    path = Path(directory) / "mocap_interp_study.zip"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.write(PACKAGE_ROOT / "__init__.py", "mocap_interp/__init__.py")
+        for package in WORKER_PACKAGES:
+            for f in sorted((PACKAGE_ROOT / package).rglob("*.py")):
+                rel = f.relative_to(PACKAGE_ROOT)
+                if "blender" in rel.parts:
+                    continue
+                z.write(f, f"mocap_interp/{rel.as_posix()}")
+    return path
+
+
+class DaskCluster:
+    """A Dask distributed cluster: ``"local"`` (a ``LocalCluster`` of ``workers`` processes, one thread
+    each) or the address of a running scheduler (``tcp://HOST:PORT``).
+
+    The workers get the source package as a zip (``Client.upload_file``); they
+    need numpy and must see the clips' paths.
+    """
+
+    def __init__(self, scheduler: str, workers: int | None = None):
+        self.scheduler = scheduler
+        self.workers = max(1, workers or os.cpu_count() or 1)
+        self.name = "Dask LocalCluster" if scheduler == "local" else f"Dask {scheduler}"
+        self.cluster = self.client = None
+
+    def __enter__(self):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise EngineError(
+                "--scheduler needs Dask distributed: pip install -r requirements/study.txt"
+            ) from None
+        try:
+            if self.scheduler == "local":
+                self.cluster = LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, processes=True, dashboard_address=None
+                )
+                self.client = Client(self.cluster)
+            else:
+                self.client = Client(self.scheduler, timeout="10s")
+            with tempfile.TemporaryDirectory(prefix="mocap_interp_study_") as tmp:
+                self.client.upload_file(str(package_zip(tmp)), load=True)
+        except OSError as exc:
+            self.__exit__(None, None, None)
+            raise EngineError(
+                f"--scheduler {self.scheduler}: cannot reach the Dask scheduler ({exc})"
+            ) from None
+        return self
+
+    def __exit__(self, *exc):
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+        return False
+
+    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object, str | None]]:
+        from distributed import as_completed
+
+        items = list(items)
+        futures = {self.client.submit(fn, item, pure=False): item for item in items}
+        for future in as_completed(futures):
+            item = futures[future]
+            try:
+                yield item, future.result(), None
+            except Exception as exc:  # KilledWorker: the task's worker died (allowed-failures times)
+                yield item, None, f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+            future.release()
+
+
+def make_engine(scheduler: str | None, workers: int | None):
+    """The engine of ``--scheduler`` (None: the process pool)."""
+    if scheduler is None or scheduler == "processes":
+        return ProcessPool(workers)
+    if scheduler != "local" and not scheduler.startswith(
+        ("tcp://", "tls://", "ws://", "wss://", "inproc://")
+    ):
+        raise EngineError(f"--scheduler {scheduler!r}: expected local or tcp://HOST:PORT")
+    return DaskCluster(scheduler, workers)

@@ -1,0 +1,70 @@
+"""The error table of ``cli.py evaluate`` and ``cli.py study``: one row per (clip, N, method).
+
+numpy only (no matplotlib, no bpy), so that a study worker imports just the
+format and interpolation layers and this module.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+
+from ..interp import keyframes
+from ..interp.metrics import ROW_COLUMNS, Evaluator
+
+#: The columns of ``cli.py evaluate --csv``.
+CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp")
+
+
+def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, baseline=None) -> list[dict]:
+    """One row per (clip, N, method); ``clips`` are ``(name, skeleton, channels)``.
+
+    Each row also has ``seconds``: the wall time of that method's refill and
+    scoring.  ``baseline(name, schedule) -> Interpolation``, when given, adds
+    one more row per group (its ``method``, e.g. ``blender_fcurve``).
+    """
+    rows = []
+    for name, skeleton, channels in clips:
+        evaluator = Evaluator(skeleton, channels)
+        for n in n_skips:
+            schedule = keyframes.uniform(channels.n_frames, n, keep_last=keep_last)
+            group = []
+            extra = [] if baseline is None else [None]
+            for method in [*method_ids, *extra]:
+                started = time.perf_counter()
+                if method is None:
+                    e = evaluator.score(baseline(name, schedule))
+                    method = e.method.lower()
+                else:
+                    e = evaluator.evaluate(schedule, method)
+                group.append({**e.row(name, n, method), "seconds": time.perf_counter() - started})
+                if progress is not None:
+                    progress.step(f"{name} N={n} {method}")
+            slerp = next((r["mpjpe_mean_cm"] for r in group if r["method"] == "slerp"), None)
+            for r in group:
+                r["mpjpe_vs_slerp"] = r["mpjpe_mean_cm"] / slerp if slerp else float("nan")
+            rows.extend(group)
+    return rows
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The rows as a Markdown table (``cli.py evaluate``'s output)."""
+    head = (
+        "| clip | N | method | geodesic mean ° | p95 ° | max ° | MPJPE mean cm | p95 cm | max cm | vs SLERP |"
+    )
+    lines = [head, "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(
+            f"| {r['clip']} | {r['N']} | {r['method']} | {r['geo_mean_deg']:.3f} | {r['geo_p95_deg']:.3f} "
+            f"| {r['geo_max_deg']:.2f} | {r['mpjpe_mean_cm']:.3f} | {r['mpjpe_p95_cm']:.3f} "
+            f"| {r['mpjpe_max_cm']:.2f} | {r['mpjpe_vs_slerp']:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+def write_csv(path, rows: list[dict]) -> None:
+    """The rows as CSV, :data:`CSV_COLUMNS` (floats as Python writes them: they read back exactly)."""
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)

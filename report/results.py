@@ -1,0 +1,126 @@
+"""A study's results folder, resumable: one small file per finished clip, merged at the end of every run.
+
+``rows/<key>.csv`` holds one clip's rows; ``key`` hashes the ASF and AMC
+contents and the options, so a clip already studied with the same options is
+skipped, and a changed file or option is studied again.  Every file is written
+to a temporary name and renamed into place (``os.replace``): a run killed at
+any point leaves whole files only, and the next run finishes the rest.
+``study.csv`` (and ``failures.csv``) are rebuilt from them at the end of a run.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from .clip_task import STUDY_COLUMNS
+
+FAILURE_COLUMNS = ("clip", "amc", "asf", "error")
+_INTEGER_COLUMNS = {"N", "frames"}
+_TEXT_COLUMNS = {"clip", "subject", "method"}
+
+
+def _digest(path: str | None, h) -> None:
+    if path is None:
+        h.update(b"\0no skeleton\0")
+        return
+    with open(path, "rb") as f:
+        h.update(hashlib.file_digest(f, "sha256").digest())
+
+
+def clip_key(amc: str, asf: str | None, options: dict) -> str:
+    """The result key of a clip: SHA-256 of the AMC and ASF contents and the options (hex, 24 digits)."""
+    h = hashlib.sha256()
+    _digest(amc, h)
+    _digest(asf, h)
+    h.update(json.dumps(options, sort_keys=True).encode())
+    return h.hexdigest()[:24]
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """``text`` into ``path`` whole or not at all (a temporary file beside it, then ``os.replace``)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def csv_text(rows: list[dict], columns) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _typed(row: dict) -> dict:
+    out = {}
+    for c, v in row.items():
+        out[c] = v if c in _TEXT_COLUMNS else int(v) if c in _INTEGER_COLUMNS else float(v)
+    return out
+
+
+def read_rows(path) -> list[dict]:
+    """The rows of a ``study.csv`` or ``rows/<key>.csv``, numbers as numbers."""
+    with open(path, newline="", encoding="utf-8") as f:
+        return [_typed(r) for r in csv.DictReader(f)]
+
+
+class ResultStore:
+    """The folder ``out``: ``rows/``, ``study.csv``, ``failures.csv``."""
+
+    def __init__(self, out):
+        self.out = Path(out)
+        self.rows_dir = self.out / "rows"
+        self.rows_dir.mkdir(parents=True, exist_ok=True)
+        for stale in self.rows_dir.glob(".*.tmp"):  # a run killed while writing: never read
+            stale.unlink(missing_ok=True)
+
+    def path(self, key: str) -> Path:
+        return self.rows_dir / f"{key}.csv"
+
+    def has(self, key: str) -> bool:
+        return self.path(key).is_file()
+
+    def save(self, key: str, rows: list[dict]) -> None:
+        write_atomic(self.path(key), csv_text(rows, STUDY_COLUMNS))
+
+    def merge(self, keys) -> list[dict]:
+        """``study.csv`` from the clips ``keys`` (each once, in the given order); returns the rows."""
+        rows = []
+        for key in dict.fromkeys(keys):
+            if self.has(key):
+                rows.extend(read_rows(self.path(key)))
+        write_atomic(self.out / "study.csv", csv_text(rows, STUDY_COLUMNS))
+        return rows
+
+    def write_failures(self, failures: list[dict]) -> None:
+        write_atomic(self.out / "failures.csv", csv_text(failures, FAILURE_COLUMNS))
+
+    def write_parquet(self, rows: list[dict]) -> Path:
+        """``study.parquet`` (needs pyarrow), written like the rest: temporary file, then rename."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = self.out / "study.parquet"
+        table = pa.Table.from_pylist([{c: r[c] for c in STUDY_COLUMNS} for r in rows])
+        fd, tmp = tempfile.mkstemp(dir=self.out, prefix=".study.parquet.", suffix=".tmp")
+        os.close(fd)
+        try:
+            pq.write_table(table, tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
