@@ -1,5 +1,5 @@
 # mocap_interp — the two set-up commands are `make demo` and `make test`.
-# Each creates its virtual environment (pinned bpy + requirements/dev.txt) on first use.
+# Each creates its virtual environment (pinned bpy + requirements/dev.txt + requirements/study.txt) on first use.
 
 PYTHON ?= python3
 BPY ?= 5.0.1
@@ -11,9 +11,10 @@ MATRIX := 4.2.23 4.5.15
 
 .PHONY: demo test test-all test-blender lint format zip validate bench videos report clean
 
-$(STAMP): requirements/dev.txt
+$(STAMP): requirements/dev.txt requirements/study.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check bpy==$(BPY) -r requirements/dev.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check bpy==$(BPY) -r requirements/dev.txt \
+		-r requirements/study.txt
 	touch $@
 
 venv: $(STAMP)

@@ -62,7 +62,8 @@ def skeleton_for(amc: Path) -> Path | None:
     return None
 
 
-def _amc_files(pattern: str) -> list[Path]:
+def _amc_files(pattern) -> list[Path]:
+    pattern = os.fspath(pattern)
     path = Path(pattern)
     if path.is_dir():
         return [

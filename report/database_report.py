@@ -15,6 +15,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..interp import methods, palette  # noqa: E402
@@ -104,6 +105,7 @@ def draw_error_vs_n(rows, path: Path) -> Path:
         ax.set_xlabel("N (frames dropped between keys)")
         ax.set_ylabel(unit)
         ax.set_yscale("log")
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # minor labels: clutter and cost
         ax.grid(alpha=0.3, which="both")
     n_clips = len({r["clip"] for r in rows})
     axes[0].set_title(f"MPJPE against N: median and IQR over {n_clips} clips", fontsize=11)

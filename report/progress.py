@@ -26,7 +26,7 @@ class ClipProgress:
         self.enabled, self.width, self.interval = enabled, width, interval
         self.stream = stream or sys.stderr
         self.start = time.perf_counter()
-        self._drawn = -1.0
+        self._drawn = self.start
         self._tty = getattr(self.stream, "isatty", lambda: False)()
         if not self._tty:  # a log file: a line every few seconds, not a flood
             self.interval = max(interval, 5.0)
