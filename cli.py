@@ -593,6 +593,10 @@ def add_study(sub) -> None:
     p.add_argument("--methods", nargs="+", default=["all"], help="'all' or method ids (lower case)")
     p.add_argument("-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40])
     p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument(
+        "--reduce", nargs="+", type=float, default=[], metavar="RATIO",
+        help="also key reduction (POSES and CURVES) at these budgets, e.g. 0.025 0.048 0.091 (≈ N 40 20 10)",
+    )  # fmt: skip
     p.add_argument("--out", default="results", help="results folder (default: results/); rerun to resume")
     p.add_argument("--workers", type=int, default=None, help="processes (default: the number of cores)")
     p.add_argument(
@@ -614,11 +618,15 @@ def run_study(args) -> int:
         raise SystemExit("study: --workers must be at least 1")
     if any(n < 1 for n in args.n_skip):
         raise SystemExit("study: -N values must be at least 1")
+    if any(not 0 < r < 1 for r in args.reduce):
+        raise SystemExit("study: --reduce budgets must be in (0, 1) (keyframe points / frames × channels)")
     if args.parquet and importlib.util.find_spec("pyarrow") is None:
         raise SystemExit(
             "study: --parquet needs pyarrow (pip install pyarrow); study.csv is written without it"
         )
-    options = StudyOptions(tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last)
+    options = StudyOptions(
+        tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last, tuple(args.reduce)
+    )
     try:
         run = study(
             args.inputs, options, args.out, asf=args.asf, workers=args.workers, scheduler=args.scheduler,

@@ -16,6 +16,13 @@ from ..io_asf_amc.errors import AcclaimFormatError
 
 #: One row of ``study.csv``: one (clip, method, N).
 STUDY_COLUMNS = ("clip", "subject", "frames", "fps", "method", "N", *SUMMARY_COLUMNS, "seconds")
+#: One row of ``reduction.csv``: one (clip, mode, budget) of key reduction (:mod:`interp.reduce`, FREE
+#: handles); ``budget`` the ratio asked, ``key_ratio`` the one kept (keyframe points / frames × channels),
+#: MPJPE over every frame against the capture.
+REDUCTION_COLUMNS = (
+    "clip", "subject", "frames", "fps", "mode", "budget", "keys", "key_ratio",
+    "mpjpe_mean_cm", "mpjpe_p95_cm", "mpjpe_max_cm", "seconds",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -25,9 +32,13 @@ class StudyOptions:
     methods: tuple[str, ...]
     ns: tuple[int, ...]
     keep_last: bool = True
+    reduce: tuple[float, ...] = ()  # key-reduction budgets (ratios), POSES and CURVES each
 
     def as_key(self) -> dict:
-        return {"methods": list(self.methods), "ns": list(self.ns), "keep_last": self.keep_last}
+        key = {"methods": list(self.methods), "ns": list(self.ns), "keep_last": self.keep_last}
+        if self.reduce:
+            key["reduce"] = list(self.reduce)
+        return key
 
 
 @dataclass(frozen=True)
@@ -47,6 +58,7 @@ class ClipOutcome:
     """What a task returns: the rows, or the error (one line) and no rows."""
 
     rows: list[dict] = field(default_factory=list)
+    reductions: list[dict] = field(default_factory=list)
     error: str | None = None
     seconds: float = 0.0
 
@@ -89,10 +101,37 @@ def study_clip(task: ClipTask) -> ClipOutcome:
         )
         extra = {"subject": task.subject, "frames": channels.n_frames, "fps": motion.frame_rate}
         out = [{c: {**r, **extra}[c] for c in STUDY_COLUMNS} for r in rows]
+        reductions = [{**extra, **r} for r in reduction_rows(task.name, skeleton, channels, options.reduce)]
     except Exception as exc:  # one clip's failure is one failure row, whatever it is
         message = str(exc) if isinstance(exc, FileNotFoundError) and not exc.filename else _message(exc, task)
         return ClipOutcome(error=" ".join(message.split()), seconds=time.perf_counter() - started)
-    return ClipOutcome(rows=out, seconds=time.perf_counter() - started)
+    return ClipOutcome(rows=out, reductions=reductions, seconds=time.perf_counter() - started)
+
+
+def reduction_rows(name, skeleton, channels, budgets) -> list[dict]:
+    """Key reduction of the clip at every budget, POSES and CURVES (:data:`REDUCTION_COLUMNS` less the
+    clip's own columns)."""
+    if not budgets:
+        return []
+    from ..interp import reduce as key_reduction
+    from ..interp.error_model import AmcErrorModel
+    from ..interp.metrics import Summary
+
+    model = AmcErrorModel(skeleton, channels)
+    out = []
+    for budget in budgets:
+        for mode in key_reduction.MODES:
+            started = time.perf_counter()
+            red = key_reduction.reduce(model, mode=mode, ratio=budget)
+            error = Summary.of(red.errors["mpjpe"])
+            out.append(
+                {
+                    "clip": name, "mode": mode.lower(), "budget": budget, "keys": red.n_keys,
+                    "key_ratio": red.ratio, "mpjpe_mean_cm": error.mean, "mpjpe_p95_cm": error.p95,
+                    "mpjpe_max_cm": error.max, "seconds": time.perf_counter() - started,
+                }
+            )  # fmt: skip
+    return out
 
 
 def noop(task):

@@ -4,9 +4,10 @@ Finds the clips (:mod:`.clips`), skips those whose results are already in the
 results folder (:mod:`.results`, keyed by content and options), runs the rest
 as one task per clip on an engine (:mod:`.engines`: process pool or Dask),
 saves each clip's rows as soon as they arrive, then writes ``study.csv``,
-``failures.csv`` and ``study.md`` (:mod:`.database_report`) from every clip of
-the run.  A clip that fails (bad file, no skeleton, its process died) is one
-failure row; the others finish.
+``reduction.csv`` (with key-reduction budgets), ``failures.csv`` and
+``study.md`` (:mod:`.database_report`) from every clip of the run.  A clip
+that fails (bad file, no skeleton, its process died) is one failure row; the
+others finish.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ class StudyRun:
     """What a run did: its rows (every clip of the run), failures, and counts."""
 
     rows: list[dict] = field(default_factory=list)
+    reductions: list[dict] = field(default_factory=list)  # with --reduce
     failures: list[dict] = field(default_factory=list)
     clips: int = 0
     skipped: int = 0  # already in the results folder
@@ -62,7 +64,7 @@ def run_study(
     progress: bool = True,
     task_fn=study_clip,
 ) -> StudyRun:
-    """The whole study into ``out`` (``rows/``, ``study.csv``, ``failures.csv``, ``study.md``)."""
+    """The whole study into ``out``: rows/, study.csv, reduction.csv, failures.csv, study.md."""
     started = time.perf_counter()
     store = ResultStore(out)
     clips = clip_files.find_clips(patterns, asf=asf)
@@ -80,7 +82,7 @@ def run_study(
             for task, outcome, crash in engine.map_unordered(task_fn, todo):
                 error = crash if outcome is None else outcome.error
                 if error is None:
-                    store.save(task.key, outcome.rows)
+                    store.save(task.key, outcome.rows, outcome.reductions)
                     run.studied += 1
                 else:
                     failures[task.key] = {
@@ -91,12 +93,15 @@ def run_study(
                     }
                 bar.step(failed=error is not None)
     run.failures = [failures[t.key] for t in tasks if t.key in failures]
-    run.rows = store.merge(t.key for t in tasks)
+    run.rows, run.reductions = store.merge((t.key for t in tasks), reduction=bool(options.reduce))
     store.write_failures(run.failures)
     if parquet:
         store.write_parquet(run.rows)
     from .database_report import write_study_report  # matplotlib: only once the results are safe
 
-    write_study_report(run.rows, store.out, failures=run.failures, descriptions=descriptions, argv=sys.argv)
+    write_study_report(
+        run.rows, store.out, failures=run.failures, descriptions=descriptions, reductions=run.reductions,
+        keep_last=options.keep_last, argv=sys.argv,
+    )  # fmt: skip
     run.seconds = time.perf_counter() - started
     return run

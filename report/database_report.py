@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..interp import methods, palette  # noqa: E402
+from ..interp import keyframes, methods, palette  # noqa: E402
 from . import clips as clip_files  # noqa: E402
 from .results import write_atomic  # noqa: E402
 
@@ -91,7 +91,45 @@ def category_table(rows, descriptions: dict[str, str], key: str = KEY) -> list[d
     return table
 
 
+def reduction_curves(reductions, rows, *, keep_last: bool = True) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Mean MPJPE over every frame (cm) against the share of keys kept, median over the clips.
+
+    ``"reduce_poses"`` / ``"reduce_curves"``: one point per budget (median
+    ``key_ratio``, median error); each interpolation method: one point per N,
+    its uniform keys (``keys / frames``) and its error over every frame — the
+    dropped frames' mean × dropped / frames, keys being exact.
+    """
+    out = {}
+    for mode in dict.fromkeys(r["mode"] for r in reductions):
+        budgets = sorted({r["budget"] for r in reductions if r["mode"] == mode})
+        pts = [[r for r in reductions if r["mode"] == mode and r["budget"] == b] for b in budgets]
+        x = [np.median([r["key_ratio"] for r in p]) for p in pts]
+        y = [np.median([r[KEY] for r in p]) for p in pts]
+        out[f"reduce_{mode}"] = (np.array(x), np.array(y))
+    for m in _method_order(rows):
+        ns = sorted({int(r["N"]) for r in rows if r["method"] == m})
+        x, y = [], []
+        for n in ns:
+            share, error = [], []
+            for r in rows:
+                if r["method"] == m and r["N"] == n:
+                    dropped = int(keyframes.uniform(r["frames"], n, keep_last=keep_last).dropped.sum())
+                    share.append((r["frames"] - dropped) / r["frames"])
+                    error.append(r[KEY] * dropped / r["frames"])
+            x.append(np.median(share))
+            y.append(np.median(error))
+        out[m] = (np.array(x), np.array(y))
+    return out
+
+
 # --- drawing ---------------------------------------------------------------------------------------
+
+
+def _log_axis(axis) -> None:
+    """A log axis labelled 0.1, 0.2, 0.5, 1, 2, 5 … in plain numbers (no minor labels)."""
+    axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
 
 
 def draw_error_vs_n(rows, path: Path) -> Path:
@@ -105,7 +143,7 @@ def draw_error_vs_n(rows, path: Path) -> Path:
         ax.set_xlabel("N (frames dropped between keys)")
         ax.set_ylabel(unit)
         ax.set_yscale("log")
-        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # minor labels: clutter and cost
+        _log_axis(ax.yaxis)
         ax.grid(alpha=0.3, which="both")
     n_clips = len({r["clip"] for r in rows})
     axes[0].set_title(f"MPJPE against N: median and IQR over {n_clips} clips", fontsize=11)
@@ -128,8 +166,31 @@ def draw_winners(rows, path: Path) -> Path:
                color=palette.hex_color(m.upper()), label=label(m))  # fmt: skip
     ax.set_xticks(x, [f"N = {n}" for n in ns])
     ax.set_ylabel("clips won (lowest MPJPE mean)")
+    ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.set_title("The winning method per clip", fontsize=11)
     ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=9)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def draw_reduction(curves, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(10, 5.5), dpi=DPI, layout="constrained")
+    for m, (x, y) in curves.items():
+        if m.startswith("reduce_"):
+            ax.plot(100 * x, y, marker="s", ms=6, lw=2.6, color="black" if m.endswith("poses") else "0.45",
+                    label=f"key reduction, {m[7:].upper()}")  # fmt: skip
+        else:
+            ax.plot(100 * x, y, marker="o", ms=4, lw=1.2, color=palette.hex_color(m.upper()), label=label(m))
+    ax.set_xlabel("keys kept (% of frames × channels)")
+    ax.set_ylabel("MPJPE mean over every frame (cm)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _log_axis(ax.xaxis)
+    _log_axis(ax.yaxis)
+    ax.set_title("Key reduction against uniform keys: median over the clips", fontsize=11)
+    ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=9)
     fig.savefig(path)
     plt.close(fig)
@@ -143,7 +204,8 @@ def _fmt(v: float, digits: int = 3) -> str:
     return f"{v:.{digits}f}" if math.isfinite(v) else "–"
 
 
-def write_study_report(rows, out, *, failures=(), descriptions=None, argv=None) -> Path:
+def write_study_report(rows, out, *, failures=(), descriptions=None, reductions=(), keep_last=True,
+                       argv=None) -> Path:  # fmt: skip
     """``out/study.md`` and its graphs (``out/graphs/*.png``); returns the path."""
     out = Path(out)
     graphs = out / "graphs"
@@ -197,6 +259,33 @@ def write_study_report(rows, out, *, failures=(), descriptions=None, argv=None) 
                 f"{label(e['best'][n][0])} {_fmt(e['best'][n][1])}" if n in e["best"] else "–" for n in ns
             ]
             md.append(f"| {e['category']} | {e['clips']} | " + " | ".join(cells) + " |")
+        md.append("")
+    if rows and reductions:
+        curves = reduction_curves(reductions, rows, keep_last=keep_last)
+        draw_reduction(curves, graphs / "reduction.png")
+        md += [
+            "## Key reduction",
+            "",
+            "The fewest Bezier keys (FREE handles) for a budget of keyframe points: POSES (the same frames "
+            "on every channel) and CURVES (per channel, like Blender's Decimate), against the uniform keys "
+            "of the interpolators; MPJPE over every frame (the keys too). "
+            "Data: [reduction.csv](reduction.csv).",
+            "",
+            "![key reduction](graphs/reduction.png)",
+            "",
+            "| budget | mode | keys kept % (median) | MPJPE median cm | IQR cm | max cm (median) |",
+            "|---:|---|---:|---:|---|---:|",
+        ]
+        for b in sorted({r["budget"] for r in reductions}):
+            for mode in dict.fromkeys(r["mode"] for r in reductions):
+                group = [r for r in reductions if r["budget"] == b and r["mode"] == mode]
+                q = np.percentile([r[KEY] for r in group], [25, 50, 75])
+                share = 100 * np.median([r["key_ratio"] for r in group])
+                peak = np.median([r["mpjpe_max_cm"] for r in group])
+                md.append(
+                    f"| {b:g} | {mode.upper()} | {share:.2f} | {_fmt(q[1])} | {_fmt(q[0])}–{_fmt(q[2])} "
+                    f"| {_fmt(peak)} |"
+                )
         md.append("")
     if failures:
         md += ["## Failures", "", "| clip | error |", "|---|---|"]

@@ -1,11 +1,12 @@
 """A study's results folder, resumable: one small file per finished clip, merged at the end of every run.
 
-``rows/<key>.csv`` holds one clip's rows; ``key`` hashes the ASF and AMC
+``rows/<key>.csv`` holds one clip's rows (``rows/<key>.reduction.csv`` its key
+reduction rows, written first: the rows file marks the clip done); ``key`` hashes the ASF and AMC
 contents and the options, so a clip already studied with the same options is
 skipped, and a changed file or option is studied again.  Every file is written
 to a temporary name and renamed into place (``os.replace``): a run killed at
 any point leaves whole files only, and the next run finishes the rest.
-``study.csv`` (and ``failures.csv``) are rebuilt from them at the end of a run.
+``study.csv``, ``reduction.csv`` and ``failures.csv`` are rebuilt from them at the end of a run.
 """
 
 from __future__ import annotations
@@ -18,11 +19,11 @@ import os
 import tempfile
 from pathlib import Path
 
-from .clip_task import STUDY_COLUMNS
+from .clip_task import REDUCTION_COLUMNS, STUDY_COLUMNS
 
 FAILURE_COLUMNS = ("clip", "amc", "asf", "error")
-_INTEGER_COLUMNS = {"N", "frames"}
-_TEXT_COLUMNS = {"clip", "subject", "method"}
+_INTEGER_COLUMNS = {"N", "frames", "keys"}
+_TEXT_COLUMNS = {"clip", "subject", "method", "mode"}
 
 
 def _digest(path: str | None, h) -> None:
@@ -93,17 +94,27 @@ class ResultStore:
     def has(self, key: str) -> bool:
         return self.path(key).is_file()
 
-    def save(self, key: str, rows: list[dict]) -> None:
+    def reduction_path(self, key: str) -> Path:
+        return self.rows_dir / f"{key}.reduction.csv"
+
+    def save(self, key: str, rows: list[dict], reductions: list[dict] = ()) -> None:
+        if reductions:
+            write_atomic(self.reduction_path(key), csv_text(list(reductions), REDUCTION_COLUMNS))
         write_atomic(self.path(key), csv_text(rows, STUDY_COLUMNS))
 
-    def merge(self, keys) -> list[dict]:
-        """``study.csv`` from the clips ``keys`` (each once, in the given order); returns the rows."""
-        rows = []
+    def merge(self, keys, *, reduction: bool = False) -> tuple[list[dict], list[dict]]:
+        """``study.csv`` (and ``reduction.csv``) from the clips ``keys``, each once, in the given order;
+        returns both lists of rows."""
+        rows, reductions = [], []
         for key in dict.fromkeys(keys):
             if self.has(key):
                 rows.extend(read_rows(self.path(key)))
+                if reduction and self.reduction_path(key).is_file():
+                    reductions.extend(read_rows(self.reduction_path(key)))
         write_atomic(self.out / "study.csv", csv_text(rows, STUDY_COLUMNS))
-        return rows
+        if reduction:
+            write_atomic(self.out / "reduction.csv", csv_text(reductions, REDUCTION_COLUMNS))
+        return rows, reductions
 
     def write_failures(self, failures: list[dict]) -> None:
         write_atomic(self.out / "failures.csv", csv_text(failures, FAILURE_COLUMNS))
