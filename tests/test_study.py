@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+import fk_reference as ref
+import numpy as np
 import pytest
 from conftest import CMU_CLIPS, MOCAP, ROOT, SAMPLES, need_shared
 
@@ -245,6 +247,47 @@ def test_parquet_with_pyarrow_or_a_clear_error(tmp_path, database):
     assert r.returncode == 0
     table = pq.read_table(tmp_path / "r" / "study.parquet").to_pylist()
     assert numbers(table) == numbers(read_rows(tmp_path / "r" / "study.csv"))
+
+
+def test_reduce_rows_are_cli_reduce_measured_by_the_independent_fk(tmp_path):
+    asf, amc = need_shared(MOCAP / "09-run.asf"), need_shared(MOCAP / "09_06-run.amc")
+    folder = tmp_path / "db"
+    folder.mkdir()
+    shutil.copy(asf, folder)
+    shutil.copy(amc, folder)
+    cli(
+        "study",
+        folder,
+        "--methods",
+        "slerp",
+        "-N",
+        20,
+        "--reduce",
+        0.048,
+        "--out",
+        tmp_path / "r",
+        "--no-progress",
+    )
+    rows = read_rows(tmp_path / "r" / "reduction.csv")
+    assert [(r["clip"], r["mode"], r["budget"]) for r in rows] == [
+        ("09_06-run", "poses", 0.048),
+        ("09_06-run", "curves", 0.048),
+    ]
+    truth_asf = ref.read_asf(asf)
+    _, truth = ref.joint_positions(truth_asf, ref.read_amc(amc, truth_asf))
+    for row in rows:
+        out = tmp_path / f"{row['mode']}.amc"
+        r = cli("reduce", asf, amc, "--ratio", 0.048, "--mode", row["mode"], "-o", out)
+        assert f"({100 * row['key_ratio']:.1f} %)" in r.stderr
+        _, rebuilt = ref.joint_positions(truth_asf, ref.read_amc(out, truth_asf))
+        cm = ref.metres_per_unit(truth_asf) * 100.0
+        per_frame = np.stack([np.linalg.norm(truth[n] - rebuilt[n], axis=-1) for n in truth], 1).mean(1) * cm
+        expected = [per_frame.mean(), np.percentile(per_frame, 95), per_frame.max()]
+        got = [row["mpjpe_mean_cm"], row["mpjpe_p95_cm"], row["mpjpe_max_cm"]]
+        np.testing.assert_allclose(got, expected, rtol=1e-6)  # the AMC holds 10 digits
+        assert 0.04 < row["key_ratio"] < 0.056 and row["frames"] == 141
+    md = (tmp_path / "r" / "study.md").read_text()
+    assert "## Key reduction" in md and (tmp_path / "r" / "graphs" / "reduction.png").is_file()
 
 
 # --- the parts -----------------------------------------------------------------------------------
