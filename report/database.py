@@ -51,6 +51,18 @@ def tasks_of(clips, options: StudyOptions) -> list[ClipTask]:
     return tasks
 
 
+def largest_first(tasks: list[ClipTask]) -> list[ClipTask]:
+    """The tasks by AMC size, largest first: the long clips start early and do not end the run alone."""
+
+    def size(task):
+        try:
+            return os.path.getsize(task.amc)
+        except OSError:
+            return 0
+
+    return sorted(tasks, key=size, reverse=True)
+
+
 def run_study(
     patterns,
     options: StudyOptions,
@@ -79,7 +91,7 @@ def run_study(
     if todo:
         with make_engine(scheduler, workers) as engine:
             bar.draw(force=True)
-            for task, outcome, crash in engine.map_unordered(task_fn, todo):
+            for task, outcome, crash in engine.map_unordered(task_fn, largest_first(todo)):
                 error = crash if outcome is None else outcome.error
                 if error is None:
                     store.save(task.key, outcome.rows, outcome.reductions)
