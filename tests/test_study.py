@@ -214,6 +214,27 @@ def test_worker_crash_is_one_failure_and_the_others_finish(tmp_path, evaluated):
     assert numbers(read_rows(tmp_path / "results" / "study.csv")) == expected
 
 
+def test_dask_worker_crash_is_one_failure_and_the_others_finish(tmp_path, evaluated):
+    pytest.importorskip("distributed")
+    import cloudpickle
+    import dask
+
+    database = tmp_path / "db"
+    database.mkdir()
+    for name in ("07-walk.asf", "07_05-walk.amc", "09-run.asf", "09_06-run.amc"):
+        shutil.copy(need_shared(MOCAP / name), database)
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the crashing task, to the workers
+    try:
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0}):  # the first death is final
+            run = run_study([database], StudyOptions(METHODS, NS), tmp_path / "results", scheduler="local",
+                            workers=2, task_fn=crash_on_09_06, progress=False)  # fmt: skip
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    assert [f["clip"] for f in run.failures] == ["09_06-run"]
+    assert run.failures[0]["error"].startswith("KilledWorker: ")
+    assert numbers(run.rows) == {k: v for k, v in evaluated.items() if k[0] == "07_05-walk"}
+
+
 def test_scheduler_without_dask_is_a_one_line_error(tmp_path, database):
     blocker = tmp_path / "no_dask" / "distributed"
     blocker.mkdir(parents=True)
