@@ -12,6 +12,7 @@ others finish.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import time
@@ -46,7 +47,7 @@ def tasks_of(clips, options: StudyOptions) -> list[ClipTask]:
         try:
             key = clip_key(c.amc, c.asf, options.as_key())
         except OSError:  # unreadable here: the task reports it (file and reason)
-            key = "unreadable-" + clip_key(os.devnull, None, {"amc": os.path.abspath(c.amc)})
+            key = "unreadable-" + hashlib.sha256(os.path.abspath(c.amc).encode()).hexdigest()[:24]
         tasks.append(ClipTask(key, c.amc, c.asf, c.name, c.subject, options))
     return tasks
 
@@ -79,19 +80,26 @@ def run_study(
     """The whole study into ``out``: rows/, study.csv, reduction.csv, failures.csv, study.md."""
     started = time.perf_counter()
     store = ResultStore(out)
+    if asf is not None and not os.path.isfile(asf):
+        raise FileNotFoundError(f"--asf {asf}: no such file")
     clips = clip_files.find_clips(patterns, asf=asf)
-    descriptions = clip_files.read_index(index) if index else None
+    try:
+        descriptions = clip_files.read_index(index) if index else None
+    except OSError as exc:
+        raise FileNotFoundError(f"--index {index}: {exc.strerror or exc}") from None
     tasks = tasks_of(clips, options)
-    # the same content twice (two paths): studied once, under the first path
-    todo = list({t.key: t for t in reversed(tasks) if not store.has(t.key)}.values())[::-1]
     done_before = {t.key for t in tasks if store.has(t.key)}
+    todo: dict[str, ClipTask] = {}
+    for t in tasks:  # the same content twice (two paths): studied once, under the first path
+        if t.key not in done_before:
+            todo.setdefault(t.key, t)
     run = StudyRun(clips=len(tasks), skipped=sum(t.key in done_before for t in tasks), out=store.out)
     bar = ClipProgress(len(todo), enabled=progress)
     failures = {}
     if todo:
         with make_engine(scheduler, workers) as engine:
             bar.draw(force=True)
-            for task, outcome, crash in engine.map_unordered(task_fn, largest_first(todo)):
+            for task, outcome, crash in engine.map_unordered(task_fn, largest_first(list(todo.values()))):
                 error = crash if outcome is None else outcome.error
                 if error is None:
                     store.save(task.key, outcome.rows, outcome.reductions)

@@ -252,6 +252,10 @@ def test_scheduler_without_dask_is_a_one_line_error(tmp_path, database):
     ]
     r = cli("study", tmp_path / "nothing-*.amc", "--out", tmp_path / "r", check=False)
     assert r.returncode != 0 and r.stderr.strip() == f"study: {tmp_path / 'nothing-*.amc'}: no .amc file here"
+    for option, message in (("--asf", "no such file"), ("--index", "No such file or directory")):
+        r = cli("study", *files, "--out", tmp_path / "r", option, tmp_path / "missing.txt", check=False)
+        assert r.returncode != 0
+        assert r.stderr.strip() == f"study: {option} {tmp_path / 'missing.txt'}: {message}"
 
 
 def test_parquet_with_pyarrow_or_a_clear_error(tmp_path, database):
