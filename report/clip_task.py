@@ -1,0 +1,169 @@
+"""One clip of a study, as one task: parse, run every method at every N, return its rows or its error.
+
+The same function runs in a process pool on this machine and on Dask
+workers; it reads the files itself (workers see the same paths) and never
+raises for a bad clip: the error comes back as text naming the file (and the
+line, for a format error), so that one clip's failure is one row.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+from ..interp.metrics import SUMMARY_COLUMNS
+from ..io_asf_amc.errors import AcclaimFormatError
+
+#: One row of ``study.csv``: one (clip, method, N).
+STUDY_COLUMNS = ("clip", "subject", "frames", "fps", "method", "N", *SUMMARY_COLUMNS, "seconds")
+#: One row of ``reduction.csv``: one (clip, mode, budget) of key reduction (:mod:`interp.reduce`, FREE
+#: handles); ``budget`` the ratio asked, ``key_ratio`` the one kept (keyframe points / frames × channels),
+#: MPJPE over every frame against the capture.
+REDUCTION_COLUMNS = (
+    "clip", "subject", "frames", "fps", "mode", "budget", "keys", "key_ratio",
+    "mpjpe_mean_cm", "mpjpe_p95_cm", "mpjpe_max_cm", "seconds",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class StudyOptions:
+    """What every clip is asked; part of each clip's result key."""
+
+    methods: tuple[str, ...]
+    ns: tuple[int, ...]
+    keep_last: bool = True
+    reduce: tuple[float, ...] = ()  # key-reduction budgets (ratios), POSES and CURVES each
+
+    def as_key(self) -> dict:
+        key = {"methods": list(self.methods), "ns": list(self.ns), "keep_last": self.keep_last}
+        if self.reduce:
+            key["reduce"] = list(self.reduce)
+        return key
+
+
+@dataclass(frozen=True)
+class ClipTask:
+    """A clip to study: its files, its names and the options."""
+
+    key: str  # content hash of ASF + AMC + options (results/rows/<key>.csv)
+    amc: str
+    asf: str | None
+    name: str
+    subject: str
+    options: StudyOptions
+
+
+@dataclass
+class ClipOutcome:
+    """What a task returns: the rows, or the error (one line) and no rows."""
+
+    rows: list[dict] = field(default_factory=list)
+    reductions: list[dict] = field(default_factory=list)
+    error: str | None = None
+    seconds: float = 0.0
+
+
+def _message(exc: BaseException, task: ClipTask) -> str:
+    if isinstance(exc, AcclaimFormatError):
+        return str(exc)  # "path, line N: what (found …); expected …"
+    if isinstance(exc, OSError) and exc.filename:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    where = f" (at {tb.tb_frame.f_code.co_filename.rsplit('/', 1)[-1]}:{tb.tb_lineno})" if tb else ""
+    return f"{task.amc}: {type(exc).__name__}: {exc}{where}"
+
+
+_heap_kept = False
+
+
+def keep_freed_memory() -> None:
+    """In a worker process, let glibc's malloc hand freed blocks to the next numpy array (Linux only).
+
+    A clip's work allocates and frees whole-clip arrays over and over; with
+    glibc's defaults (and more so under Dask's nanny, which starts its workers
+    with ``MALLOC_TRIM_THRESHOLD_=65536``) each one is mapped fresh from the
+    kernel and pays its page faults again.  High mmap and trim thresholds
+    (``M_MMAP_THRESHOLD`` = -3, ``M_TRIM_THRESHOLD`` = -1 in malloc.h) keep
+    that memory in the heap for the next array, as ``cli.py`` does for its
+    own numpy subcommands.  Once per process.
+    """
+    global _heap_kept
+    if _heap_kept or not sys.platform.startswith("linux"):
+        return
+    _heap_kept = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        libc.mallopt(-3, 256 << 20)
+        libc.mallopt(-1, 512 << 20)
+    except (OSError, AttributeError):  # not glibc: the default allocator
+        pass
+
+
+def study_clip(task: ClipTask) -> ClipOutcome:
+    """The rows of one clip (:data:`STUDY_COLUMNS`), or its error."""
+    keep_freed_memory()
+    from ..interp.channels import Channels
+    from ..io_asf_amc.amc import read_amc
+    from ..io_asf_amc.asf import read_asf
+    from .evaluation import evaluate_rows
+
+    started = time.perf_counter()
+    try:
+        if task.asf is None:
+            raise FileNotFoundError(
+                f"{task.amc}: no skeleton found (looked for {task.subject}.asf beside it and in "
+                f"subjects/{task.subject}/); give one with --asf"
+            )
+        skeleton = read_asf(task.asf)
+        motion = read_amc(task.amc, skeleton)
+        channels = Channels.from_motion(skeleton, motion)
+        options = task.options
+        rows = evaluate_rows(
+            [(task.name, skeleton, channels)],
+            list(options.methods),
+            list(options.ns),
+            keep_last=options.keep_last,
+        )
+        extra = {"subject": task.subject, "frames": channels.n_frames, "fps": motion.frame_rate}
+        out = [{c: {**r, **extra}[c] for c in STUDY_COLUMNS} for r in rows]
+        reductions = [{**extra, **r} for r in reduction_rows(task.name, skeleton, channels, options.reduce)]
+    except Exception as exc:  # one clip's failure is one failure row, whatever it is
+        message = str(exc) if isinstance(exc, FileNotFoundError) and not exc.filename else _message(exc, task)
+        return ClipOutcome(error=" ".join(message.split()), seconds=time.perf_counter() - started)
+    return ClipOutcome(rows=out, reductions=reductions, seconds=time.perf_counter() - started)
+
+
+def reduction_rows(name, skeleton, channels, budgets) -> list[dict]:
+    """Key reduction of the clip at every budget, POSES and CURVES (:data:`REDUCTION_COLUMNS` less the
+    clip's own columns)."""
+    if not budgets:
+        return []
+    from ..interp import reduce as key_reduction
+    from ..interp.error_model import AmcErrorModel
+    from ..interp.metrics import Summary
+
+    model = AmcErrorModel(skeleton, channels)
+    out = []
+    for budget in budgets:
+        for mode in key_reduction.MODES:
+            started = time.perf_counter()
+            red = key_reduction.reduce(model, mode=mode, ratio=budget)
+            error = Summary.of(red.errors["mpjpe"])
+            out.append(
+                {
+                    "clip": name, "mode": mode.lower(), "budget": budget, "keys": red.n_keys,
+                    "key_ratio": red.ratio, "mpjpe_mean_cm": error.mean, "mpjpe_p95_cm": error.p95,
+                    "mpjpe_max_cm": error.max, "seconds": time.perf_counter() - started,
+                }
+            )  # fmt: skip
+    return out
+
+
+def noop(task):
+    """A task that does nothing (the engines' round-trip cost, in benchmarks)."""
+    return ClipOutcome()
