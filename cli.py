@@ -24,7 +24,6 @@ import argparse
 import importlib.util
 import os
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
@@ -80,6 +79,13 @@ _load_source_package()
 # --- helpers ---------------------------------------------------------------------------
 
 
+class UsageError(Exception):
+    """A bad argument or argument combination: one line on stderr, exit status 2."""
+
+
+EXIT_USAGE, EXIT_IO = 2, 1
+
+
 def method_names() -> list[str]:
     from mocap_interp.interp.methods import METHODS
 
@@ -87,17 +93,61 @@ def method_names() -> list[str]:
 
 
 def _methods_arg(values: list[str]) -> list[str]:
-    names = method_names()
-    if not values or values == ["all"]:
-        return names
-    out = []
-    for v in values:
-        for name in v.split(","):
-            name = name.strip().lower()
-            if name not in names:
-                raise SystemExit(f"unknown method {name!r}; choose from: all, {', '.join(names)}")
-            out.append(name)
-    return out
+    from mocap_interp.interp.arguments import method_ids
+
+    try:
+        return method_ids(values, method_names())
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _frame_range(text: str) -> tuple[int, int]:
+    """argparse type of ``--frames``-like options (:func:`interp.arguments.parse_frame_range`)."""
+    from mocap_interp.interp.arguments import parse_frame_range
+
+    try:
+        return parse_frame_range(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _digits(text: str) -> int:
+    from mocap_interp.interp.arguments import check_digits
+
+    try:
+        return check_digits(int(text))
+    except ValueError as exc:
+        message = str(exc) if "digits" in str(exc) else f"not a whole number: {text!r}"
+        raise argparse.ArgumentTypeError(message) from None
+
+
+def _check_n(n: int, channels, what: str) -> int:
+    from mocap_interp.interp.keyframes import check_n_skip
+
+    try:
+        return check_n_skip(n, channels.n_frames)
+    except ValueError as exc:
+        raise UsageError(f"{what}: {exc}") from None
+
+
+def _check_frames(frames, channels, what: str):
+    """``frames`` (AMC frames from 1) inside the clip ``what``, or a :class:`UsageError`; None passes."""
+    from mocap_interp.interp.arguments import check_frame_range
+
+    if frames is None:
+        return None
+    try:
+        return check_frame_range(frames, 1, channels.n_frames, what=what)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _output(path: str, inputs, what: str = "output") -> str:
+    """An output path in an existing folder, none of ``inputs`` (:func:`io_asf_amc.files.check_output`)."""
+    from mocap_interp.io_asf_amc.files import check_output
+
+    check_output(path, inputs)
+    return path
 
 
 def _load_clip(asf_path: str, amc_path: str):
@@ -134,25 +184,11 @@ def blender_baseline_factory():
     return BlenderClip
 
 
-class Progress:
-    """A one-line progress bar on stderr (silent when disabled)."""
+def Progress(total: int, *, enabled: bool = True):
+    """The console progress bar of the subcommands (:class:`console.ProgressBar`)."""
+    from mocap_interp.console import ProgressBar
 
-    def __init__(self, total: int, *, enabled: bool = True, width: int = 30):
-        self.total, self.done, self.width = max(total, 1), 0, width
-        self.enabled = enabled
-        self.start = time.perf_counter()
-
-    def step(self, label: str = "") -> None:
-        self.done += 1
-        if not self.enabled:
-            return
-        filled = int(self.width * self.done / self.total)
-        elapsed = time.perf_counter() - self.start
-        bar = "#" * filled + "-" * (self.width - filled)
-        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} {elapsed:5.1f}s {label:<40.40}")
-        if self.done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+    return ProgressBar(total, enabled=enabled)
 
 
 # --- interpolate -----------------------------------------------------------------------
@@ -173,7 +209,7 @@ def add_interpolate(sub) -> None:
     )
     p.add_argument(
         "--digits",
-        type=int,
+        type=_digits,
         default=None,
         help="significant digits of the written values (default 10, 6 with --mocapplayer; 0: the shortest "
         "text that reads back bit for bit). Keys are always exact copies of the input: if they need more "
@@ -234,10 +270,13 @@ def run_interpolate(args) -> int:
     _keep_freed_memory()  # numpy only: a short process (not the Blender subcommands' renders)
     from mocap_interp.interp import keyframes, methods
     from mocap_interp.io_asf_amc.amc import write_amc
+    from mocap_interp.io_asf_amc.files import atomic_write
 
     if args.mocapplayer and args.project_dofs:
-        raise SystemExit("interpolate: --project-dofs contradicts --mocapplayer (:FORCE-ALL-JOINTS-BE-3DOF)")
+        raise UsageError("--project-dofs contradicts --mocapplayer (:FORCE-ALL-JOINTS-BE-3DOF)")
+    _output(args.output, (args.asf, args.amc))
     skeleton, motion, channels = _load_clip(args.asf, args.amc)
+    _check_n(args.n_skip, channels, Path(args.amc).name)
     keep_last = (not args.mocapplayer) if args.keep_last is None else args.keep_last
     schedule = keyframes.uniform(channels.n_frames, args.n_skip, keep_last=keep_last)
     three = args.mocapplayer or args.force_3dof
@@ -246,11 +285,10 @@ def run_interpolate(args) -> int:
         if leaving:
             three = True
             shown = ", ".join(leaving[:4]) + (", …" if len(leaving) > 4 else "")
-            print(
-                f"interpolate: {args.method} leaves the dofs of the 2-dof bones ({shown}): writing "
+            _warn(
+                f"{args.method} leaves the dofs of the 2-dof bones ({shown}): writing "
                 ":FORCE-ALL-JOINTS-BE-3DOF so that the AMC holds the computed rotations "
-                "(--project-dofs: plain layout, projected)",
-                file=sys.stderr,
+                "(--project-dofs: plain layout, projected)"
             )
     result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
     out = result.to_motion(skeleton, motion, force_3dof=three)
@@ -260,7 +298,8 @@ def run_interpolate(args) -> int:
     precision = None  # exact: every value reads back bit for bit
     if 0 < digits < 17 and _reads_back(out, ~schedule.dropped, digits):
         precision = digits
-    write_amc(args.output, out, skeleton, force_3dof=three, precision=precision)
+    with atomic_write(args.output) as f:  # the old file stays whole until the new one is complete
+        write_amc(f, out, skeleton, force_3dof=three, precision=precision)
     return 0
 
 
@@ -274,6 +313,7 @@ def add_evaluate(sub) -> None:
     p.add_argument("-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40])
     p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--csv", help="also write the rows as CSV")
+    p.add_argument("--frames", type=_frame_range, help="AMC frames (from 1) to evaluate on, e.g. 600-800")
     p.add_argument(
         "--blender-baseline",
         action="store_true",
@@ -333,29 +373,47 @@ def write_csv(path: str, rows: list[dict]) -> None:
     import csv
 
     from mocap_interp.interp.metrics import ROW_COLUMNS
+    from mocap_interp.io_asf_amc.files import atomic_write
 
-    with open(path, "w", newline="") as f:
+    with atomic_write(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=(*ROW_COLUMNS, "mpjpe_vs_slerp"))
         w.writeheader()
         w.writerows(rows)
 
 
+def _sub_clip(channels, first: int, last: int):
+    """The AMC frames ``first..last`` (from 1) of ``channels``."""
+    from dataclasses import replace
+
+    return replace(channels, euler=channels.euler[first - 1 : last].copy(),
+                   translation=channels.translation[first - 1 : last].copy())  # fmt: skip
+
+
 def run_evaluate(args) -> int:
     _keep_freed_memory()
     if len(args.files) % 2:
-        raise SystemExit("evaluate: give ASF AMC pairs")
+        raise UsageError("give ASF AMC pairs")
     method_ids = _methods_arg(args.methods)
     pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
-    per_group = len(method_ids) + (1 if args.blender_baseline else 0)
-    progress = Progress(len(pairs) * len(args.n_skip) * per_group, enabled=args.progress)
+    if args.csv:
+        _output(args.csv, args.files)
+    if args.blender_baseline and not _bpy_available():
+        raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
+    if args.blender_baseline and args.frames:
+        raise UsageError("--frames and --blender-baseline: the baseline runs on whole clips")
     clips = []
     for asf_path, amc_path in pairs:
         skeleton, _motion, channels = _load_clip(asf_path, amc_path)
+        frames = _check_frames(args.frames, channels, Path(amc_path).name)
+        if frames is not None:
+            channels = _sub_clip(channels, *frames)
+        for n in args.n_skip:
+            _check_n(n, channels, Path(amc_path).name)
         clips.append((Path(amc_path).stem, skeleton, channels))
+    per_group = len(method_ids) + (1 if args.blender_baseline else 0)
+    progress = Progress(len(pairs) * len(args.n_skip) * per_group, enabled=args.progress)
     baseline = None
     if args.blender_baseline:
-        if not _bpy_available():
-            raise SystemExit("evaluate: --blender-baseline needs the bpy module (Blender as a Python module)")
         opened = {}
         BlenderClip = blender_baseline_factory()
         files = {Path(amc).stem: (asf, amc) for asf, amc in pairs}
@@ -390,7 +448,9 @@ def add_render(sub) -> None:
     p.add_argument("--layout", default="superimposed", choices=["superimposed", "side"])
     p.add_argument("--out", help="video file (.mp4)")
     p.add_argument("--png", metavar="DIR", help="also (or only) PNG frames into DIR")
-    p.add_argument("--frames", help="AMC frame range, e.g. 600-800 (default: the whole clip)")
+    p.add_argument(
+        "--frames", type=_frame_range, help="AMC frame range, e.g. 600-800 (default: the whole clip)"
+    )
     p.add_argument("--resolution", default="1280x720", help="WxH (default 1280x720)")
     p.add_argument("--every", type=int, default=0, help="render every k-th frame (default: fps / 30)")
     p.add_argument("--engine", default="workbench", type=str.lower, choices=["workbench", "eevee", "cycles"])
@@ -413,16 +473,6 @@ def run_render(args) -> int:
 # --- report ----------------------------------------------------------------------------
 
 
-def _frame_range(text: str) -> tuple[int, int]:
-    try:
-        a, b = (int(v) for v in text.replace(":", "-").split("-", 1))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"bad frame range {text!r} (e.g. 600-800)") from None
-    if b < a:
-        raise argparse.ArgumentTypeError(f"empty frame range {text!r}")
-    return a, b
-
-
 def add_report(sub) -> None:
     p = sub.add_parser(
         "report", help="analysis report: channel graphs, MPJPE against N, per-joint errors, report.md + CSV"
@@ -438,10 +488,15 @@ def add_report(sub) -> None:
     p.add_argument("--joint", default="lfemur", help="joint of the first two channel graphs")
     p.add_argument("--axis", default="x", type=str.lower, choices=["x", "y", "z"])
     p.add_argument(
-        "--frames", type=_frame_range, default=(600, 800), help="AMC frames (from 1), e.g. 600-800"
-    )
+        "--frames", type=_frame_range, default=None,
+        help="AMC frames (from 1) of the channel graphs, e.g. 600-800 (default: 600-800, or a part of a "
+        "shorter clip)",
+    )  # fmt: skip
     p.add_argument("--root-axis", default="z", type=str.lower, choices=["x", "y", "z"])
-    p.add_argument("--root-frames", type=_frame_range, default=(200, 500), help="frames of the root graphs")
+    p.add_argument(
+        "--root-frames", type=_frame_range, default=None,
+        help="frames of the root graphs (default: 200-500, or a part of a shorter clip)",
+    )  # fmt: skip
     p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument(
         "--blender-baseline",
@@ -456,11 +511,16 @@ def add_report(sub) -> None:
 
 def run_report(args) -> int:
     if len(args.files) % 2:
-        raise SystemExit("report: give ASF AMC pairs")
+        raise UsageError("give ASF AMC pairs")
     method_ids = _methods_arg(args.methods)
     use_blender = _bpy_available() if args.blender_baseline is None else args.blender_baseline
     if use_blender and not _bpy_available():
-        raise SystemExit("report: --blender-baseline needs the bpy module (Blender as a Python module)")
+        raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
+    out_dir = Path(args.out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out {args.out}: is a file; expected a folder")
+    for name in ("report.md", "report.csv"):
+        _output(str(out_dir / name), args.files)
     from mocap_interp.report import document as report  # matplotlib: imported here only
 
     pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
@@ -468,7 +528,11 @@ def run_report(args) -> int:
     for asf_path, amc_path in pairs:
         skeleton, _motion, channels = _load_clip(asf_path, amc_path)
         if args.joint not in channels.names:
-            raise SystemExit(f"report: {Path(amc_path).stem} has no joint {args.joint!r}")
+            raise UsageError(f"{Path(amc_path).name} has no joint {args.joint!r}")
+        for n in {*args.ns, args.n_skip}:
+            _check_n(n, channels, Path(amc_path).name)
+        _check_frames(args.frames, channels, Path(amc_path).name)
+        _check_frames(args.root_frames, channels, Path(amc_path).name)
         clips.append((Path(amc_path).stem, skeleton, channels, asf_path, amc_path))
     graph_options = dict(
         joint=args.joint,
@@ -498,20 +562,105 @@ def run_report(args) -> int:
 SUBCOMMANDS = [add_interpolate, add_evaluate, add_render, add_report]  # later: import
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with errors on one line (``cli.py interpolate: error: …``), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (--help: the options)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="cli.py", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="cli.py", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for add in SUBCOMMANDS:
         add(sub)
     return parser
 
 
+_PROG = ["cli.py"]  # "cli.py SUBCOMMAND" once known: the prefix of every message
+
+
+def _warn(message: str) -> None:
+    print(f"{_PROG[0]}: warning: {message}", file=sys.stderr)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    _warn(str(message))  # one line, without the source line warnings.warn would print
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` (temporary files) runs."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated
+
+
+def _error_line(exc: BaseException) -> tuple[str, int]:
+    """The one-line message and exit status of an exception that ends a subcommand."""
+    from mocap_interp.io_asf_amc.errors import AcclaimFormatError
+    from mocap_interp.io_asf_amc.files import OutputError
+
+    if isinstance(exc, AcclaimFormatError | UsageError | OutputError):
+        return str(exc), EXIT_USAGE
+    if isinstance(exc, OSError):
+        what = exc.strerror or str(exc)
+        where = exc.filename if exc.filename is not None else ""
+        return (f"{where}: {what}" if where else what), EXIT_IO
+    if isinstance(exc, MemoryError):
+        return "out of memory", EXIT_IO
+    if isinstance(exc, ValueError | KeyError | IndexError | RecursionError):
+        text = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        return f"{text}", EXIT_USAGE
+    return f"internal error: {type(exc).__name__}: {exc} (--debug: the traceback)", EXIT_IO
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run a subcommand; errors are one line on stderr (``--debug``: the traceback) and an exit status.
+
+    2: bad input file or arguments; 1: an I/O failure; 130 / 143: SIGINT / SIGTERM
+    (temporary files removed, every existing output intact).
+    """
+    import signal
+    import warnings
+
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
+    argv = list(argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     args = build_parser().parse_args(argv)
-    args.argv = list(argv)
-    return int(args.func(args) or 0)
+    args.argv = argv
+    _PROG[0] = f"cli.py {args.command}"
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (the CLI run from a test's thread): no handler
+        previous = None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.showwarning = _show_warning
+            return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"{_PROG[0]}: interrupted (SIGINT); nothing was left half-written", file=sys.stderr)
+        return 130
+    except Terminated:
+        if debug:
+            raise
+        print(f"{_PROG[0]}: terminated (SIGTERM); nothing was left half-written", file=sys.stderr)
+        return 143
+    except Exception as exc:
+        if debug:
+            raise
+        message, status = _error_line(exc)
+        print(f"{_PROG[0]}: error: {message}", file=sys.stderr)
+        return status
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -79,3 +79,26 @@ def uniform(n_frames: int, n_skip: int, *, keep_last: bool = True) -> KeySchedul
     if keep_last and keys[-1] != n_frames - 1:
         keys = np.append(keys, n_frames - 1)
     return explicit(keys, n_frames)
+
+
+def check_n_skip(n_skip, n_frames: int) -> int:
+    """``n_skip`` as an int if it is a usable N for a clip of ``n_frames`` frames, else ``ValueError``.
+
+    The one rule of the command line and Blender: N >= 0, and at most
+    ``n_frames - 2`` so that two keys hold at least one dropped frame between
+    them (no silent clamping anywhere).
+    """
+    try:
+        n = int(n_skip)
+    except (TypeError, ValueError):
+        raise ValueError(f"N (frames dropped between keys) must be a whole number, not {n_skip!r}") from None
+    if n != n_skip and not isinstance(n_skip, str):
+        raise ValueError(f"N (frames dropped between keys) must be a whole number, not {n_skip!r}")
+    if n < 0:
+        raise ValueError(f"N (frames dropped between keys) must be >= 0, not {n}")
+    n_frames = int(n_frames)
+    if n_frames < 2:
+        raise ValueError(f"the clip has {n_frames} frame(s): at least 2 are needed to drop any")
+    if n > n_frames - 2:
+        raise ValueError(f"N = {n} is larger than the clip: {n_frames} frames allow N <= {n_frames - 2}")
+    return n
