@@ -81,12 +81,12 @@ def uniform(n_frames: int, n_skip: int, *, keep_last: bool = True) -> KeySchedul
     return explicit(keys, n_frames)
 
 
-def check_n_skip(n_skip, n_frames: int) -> int:
+def check_n_skip(n_skip, n_frames: int, *, what: str = "the clip") -> int:
     """``n_skip`` as an int if it is a usable N for a clip of ``n_frames`` frames, else ``ValueError``.
 
     The one rule of the command line and Blender: N >= 0, and at most
     ``n_frames - 2`` so that two keys hold at least one dropped frame between
-    them (no silent clamping anywhere).
+    them (no silent clamping anywhere).  ``what`` names the frames in messages.
     """
     try:
         n = int(n_skip)
@@ -98,7 +98,7 @@ def check_n_skip(n_skip, n_frames: int) -> int:
         raise ValueError(f"N (frames dropped between keys) must be >= 0, not {n}")
     n_frames = int(n_frames)
     if n_frames < 2:
-        raise ValueError(f"the clip has {n_frames} frame(s): at least 2 are needed to drop any")
+        raise ValueError(f"{what} has {n_frames} frame(s): at least 2 are needed")
     if n > n_frames - 2:
-        raise ValueError(f"N = {n} is larger than the clip: {n_frames} frames allow N <= {n_frames - 2}")
+        raise ValueError(f"N = {n} is larger than {what}: {n_frames} frames allow N <= {n_frames - 2}")
     return n

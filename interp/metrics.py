@@ -165,10 +165,15 @@ class Evaluator:
         self.truth_positions = forward_kinematics(skeleton, channels, rotations_q=self.truth_rotations)
         self.rotating = channels.dof_mask.any(axis=1)
 
-    def score(self, result: Interpolation) -> Evaluation:
-        geo, per_frame = dropped_errors(
+    def errors(self, result: Interpolation) -> tuple[np.ndarray, np.ndarray]:
+        """The samples behind :meth:`score`: geodesic degrees ``(D, B')`` and per-frame MPJPE ``(D,)`` cm."""
+        return dropped_errors(
             self.skeleton, self.channels, self.truth_rotations, result, truth_positions=self.truth_positions
         )
+
+    def score(self, result: Interpolation, errors=None) -> Evaluation:
+        """Summaries of ``result``'s errors (``errors``: :meth:`errors` when already computed)."""
+        geo, per_frame = self.errors(result) if errors is None else errors
         return Evaluation(
             result.method, int(result.schedule.dropped.sum()), Summary.of(geo), Summary.of(per_frame)
         )

@@ -15,7 +15,7 @@ interpolation method, into a new action (the source is never changed)"""
     bl_options = {"REGISTER", "UNDO"}
 
     n_skip: IntProperty(
-        name="N", description="Frames dropped between two kept keys", min=0, soft_max=120, default=40
+        name="N", description="Frames dropped between two kept keys", soft_min=0, soft_max=120, default=40
     )
     method: EnumProperty(name="Method", description="Interpolation method", items=method_items())
     keep_last_key: BoolProperty(
@@ -40,6 +40,8 @@ interpolation method, into a new action (the source is never changed)"""
         except ResampleError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
+        for message in p.warnings:
+            self.report({"WARNING"}, message)
         outcome = run(context, p)
         self.report({"INFO"}, f"{outcome.action.name}: {outcome.summary} ({outcome.seconds:.2f} s)")
         return {"FINISHED"}

@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 
 from ..interp import keyframes, methods, palette  # noqa: E402
 from ..interp.metrics import ROW_COLUMNS, SUMMARY_COLUMNS, Evaluator  # noqa: E402
+from ..io_asf_amc.files import atomic_write, write_text  # noqa: E402
 from . import study  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
@@ -57,6 +58,39 @@ class ClipStudy:
     graphs: list[study.ChannelGraph] = field(default_factory=list)
     joints: list[str] = field(default_factory=list)
     joint_errors: dict[str, np.ndarray] = field(default_factory=dict)  # method → (J,) cm at N = n_graph
+    #: (N, method as in rows) → (geodesic degrees (D, B'), per-frame MPJPE (D,) cm): what rows summarise
+    samples: dict[tuple, tuple] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)  # shown under the clip's heading
+
+
+#: The channel graphs' default AMC frame ranges (from 1), used where the clip is long enough.
+DEFAULT_GRAPH_FRAMES = {"frames": (600, 800), "root_frames": (200, 500)}
+
+
+def graph_ranges(options: dict | None, name: str, n_frames: int) -> tuple[dict, list[str]]:
+    """``options`` with every graph range set for a clip of ``n_frames`` frames, and notes for the report.
+
+    A range the user gave is kept (the command line checked it against the
+    clip); a default that does not fit the clip becomes a window of the same
+    length (at most the clip) in its middle, and a note says so.
+    """
+    options = dict(options or {})
+    notes = []
+    for key, (first, last) in DEFAULT_GRAPH_FRAMES.items():
+        if options.get(key) is not None:
+            continue
+        if last <= n_frames:
+            options[key] = (first, last)
+            continue
+        length = min(last - first, n_frames - 1)
+        start = 1 + (n_frames - 1 - length) // 2
+        options[key] = (start, start + length)
+        what = "channel" if key == "frames" else "root"
+        notes.append(
+            f"*{name}*: the default {what} graph frames {first}-{last} are past its {n_frames} frames: "
+            f"frames {start}-{start + length} are shown."
+        )
+    return options, notes
 
 
 def _ratios(group: list[dict]) -> None:
@@ -71,6 +105,7 @@ def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=No
     """Evaluate every method (and ``baseline(schedule)``, Blender's) at every N; graph data at ``n_graph``."""
     evaluator = Evaluator(skeleton, channels)
     out = ClipStudy(name, channels.n_frames, joints=study.joint_names(skeleton))
+    graph_options, out.notes = graph_ranges(graph_options, name, channels.n_frames)
     all_ns = sorted(set(ns) | {n_graph})
     for n in all_ns:
         schedule = keyframes.uniform(channels.n_frames, n, keep_last=keep_last)
@@ -83,15 +118,17 @@ def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=No
             results[BLENDER] = baseline(schedule)
             if progress:
                 progress.step(f"{name} N={n} blender")
-        group = [evaluator.score(r).row(name, n, m.lower()) for m, r in results.items()]
+        errors = {m: evaluator.errors(r) for m, r in results.items()}
+        group = [evaluator.score(r, errors[m]).row(name, n, m.lower()) for m, r in results.items()]
         _ratios(group)
         if n in ns:
             out.rows.extend(group)
+            out.samples.update({(n, m.lower()): e for m, e in errors.items()})
         if n == n_graph:
             extra = (BLENDER,) if BLENDER in results else ()
             labels = {m: label(m) for m in results}
             out.graphs = study.study_graphs(
-                name, channels, results, schedule, extra=extra, labels=labels, **(graph_options or {})
+                name, channels, results, schedule, extra=extra, labels=labels, **graph_options
             )
             out.joint_errors = {m: study.joint_errors(evaluator, r) for m, r in results.items()}
     return out
@@ -112,9 +149,13 @@ def _style(method: str | None) -> dict:
 
 def _save(fig, stem: Path) -> list[Path]:
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    fig.savefig(paths[0], dpi=DPI)
-    fig.savefig(paths[1])
-    plt.close(fig)
+    try:
+        with atomic_write(paths[0]) as f:
+            fig.savefig(f, format="png", dpi=DPI)
+        with atomic_write(paths[1]) as f:
+            fig.savefig(f, format="svg")
+    finally:
+        plt.close(fig)
     return paths
 
 
@@ -210,16 +251,32 @@ def markdown_table(rows: list[dict], *, with_clip: bool = True) -> str:
     return "\n".join(lines)
 
 
-def summary_rows(rows: list[dict]) -> list[dict]:
-    """Per (N, method): each metric averaged over the clips (every clip weighs the same)."""
+_POOLED = {"geo_p95_deg": 0, "mpjpe_p95_cm": 1}  # p95 column → index in a samples pair
+
+
+def summary_rows(rows: list[dict], samples: list[dict] | None = None) -> list[dict]:
+    """Per (N, method) over the clips: means averaged (every clip weighs the same), max the worst
+    of all clips, p95 of all (frame, bone) geodesic and all per-frame MPJPE samples pooled.
+
+    ``samples``: one :attr:`ClipStudy.samples` per clip; without them the p95 columns are NaN.
+    """
     acc: dict[tuple, list[dict]] = {}
     for r in rows:
         acc.setdefault((int(r["N"]), r["method"]), []).append(r)
     out = []
     for (n, m), group in sorted(acc.items(), key=lambda kv: kv[0][0]):
-        row = {"clip": "mean of clips", "N": n, "method": m}
+        row = {"clip": "all clips", "N": n, "method": m}
         for c in SUMMARY_COLUMNS:
-            row[c] = float(np.mean([g[c] for g in group]))
+            values = [g[c] for g in group]
+            if c.endswith("_max_deg") or c.endswith("_max_cm"):
+                row[c] = float(np.max(values))
+            elif c in _POOLED:
+                pooled = [s[(n, m)][_POOLED[c]].ravel() for s in samples or () if (n, m) in s]
+                pooled = [p for p in pooled if p.size]
+                ok = samples is not None and len(pooled) > 0
+                row[c] = float(np.percentile(np.concatenate(pooled), 95)) if ok else float("nan")
+            else:
+                row[c] = float(np.mean(values))
         out.append(row)
     groups: dict[int, list[dict]] = {}
     for r in out:
@@ -239,7 +296,7 @@ def best_per_n(summary: list[dict]) -> list[str]:
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
-    with open(path, "w", newline="") as f:
+    with atomic_write(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
@@ -272,11 +329,14 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
         *notes,
     ]
     if len(clips) > 1:
-        summary = summary_rows(rows)
+        summary = summary_rows(rows, [c.samples for c in clips])
         stem = graphs_dir / "all_mpjpe_vs_N"
         draw_error_curves(study.error_curves(summary), "MPJPE against N, mean of the clips", stem)
         md += [
             "## All clips",
+            "",
+            "Means: the mean of the clips' means (each clip weighing the same); max: the worst of all "
+            "clips; p95: over the samples of all clips together.",
             "",
             "Best method per N (mean MPJPE over the clips, each clip weighing the same):",
             "",
@@ -290,7 +350,9 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
             "",
         ]
     for c in clips:
-        md += [f"## {c.name}", "", "Best method per N:", ""]
+        md += [f"## {c.name}", ""]
+        md += [*(f"{n}" for n in c.notes), ""] if c.notes else []
+        md += ["Best method per N:", ""]
         md += best_per_n(c.rows)
         md += ["", markdown_table(c.rows), ""]
         stem = graphs_dir / f"{c.name}_mpjpe_vs_N"
@@ -306,7 +368,7 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
             draw_channel(g, stem)
             md += [f"![{g.title}]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))", ""]
     path = out / "report.md"
-    path.write_text("\n".join(md) + "\n")
+    write_text(path, "\n".join(md) + "\n")
     return path
 
 

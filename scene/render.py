@@ -29,6 +29,9 @@ from pathlib import Path
 import bpy
 
 from .. import compat
+from ..console import ProgressBar
+from ..interp.arguments import check_frame_range, method_ids, parse_frame_range
+from ..io_asf_amc.files import refuse_inputs
 from . import comparison as cmp
 from . import figures as fig
 
@@ -97,19 +100,22 @@ def check(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None, 
     """
     if video is None and png_dir is None:
         raise RenderError("nothing to render: give a video file (.mp4) and/or a PNG folder")
-    for method in methods:
-        if method is not None and method.upper() not in _method_ids():
-            raise RenderError(
-                f"unknown method {method!r} (one of {', '.join(m.lower() for m in _method_ids())})"
-            )
+    names = [m for m in methods if m is not None]
+    if names:
+        try:
+            method_ids(names, sorted(_method_ids()), allow_all=False)
+        except ValueError as exc:
+            raise RenderError(str(exc)) from None
     engine = engine_id(engine)
     start = scene.frame_start if frame_start is None else int(frame_start)
     end = scene.frame_end if frame_end is None else int(frame_end)
     every = default_every(scene) if not every else int(every)
     if every < 1:
         raise RenderError(f"--every must be at least 1, got {every}")
-    if end < start:
-        raise RenderError(f"empty frame range {start}-{end}")
+    try:
+        check_frame_range((start, end), start, end)
+    except ValueError as exc:
+        raise RenderError(str(exc)) from None
     w, h = resolution or DEFAULT_RESOLUTION
     if w < 16 or h < 16 or w % 2 or h % 2:
         raise RenderError(f"bad resolution {w}x{h} (even numbers, at least 16)")
@@ -155,32 +161,24 @@ class _Saved:
 
 
 class _Progress:
-    """Counts written frames: ``wm.progress_*`` with a window, a console bar otherwise."""
+    """Counts written frames: ``wm.progress_*`` with a window, the console bar otherwise."""
 
     def __init__(self, total: int, label: str, *, enabled: bool = True):
-        self.total, self.done, self.label, self.enabled = max(total, 1), 0, label, enabled
-        self.start = time.perf_counter()
-        self.wm = None
+        self.total = max(total, 1)
+        self.wm = self.bar = None
         if enabled and not bpy.app.background and bpy.context.window is not None:
             self.wm = bpy.context.window_manager
             self.wm.progress_begin(0, self.total)
+        elif enabled:
+            self.bar = ProgressBar(self.total, label, rate="fps")
+        self.done = 0
 
     def __call__(self, *_args) -> None:
         self.done += 1
         if self.wm is not None:
             self.wm.progress_update(min(self.done, self.total))
-        elif self.enabled:
-            width = 30
-            filled = int(width * min(self.done, self.total) / self.total)
-            elapsed = time.perf_counter() - self.start
-            rate = self.done / elapsed if elapsed > 0 else 0.0
-            sys.stderr.write(
-                f"\r{self.label} [{'#' * filled}{'-' * (width - filled)}] {self.done}/{self.total}"
-                f" {rate:4.1f} fps"
-            )
-            if self.done >= self.total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+        elif self.bar is not None:
+            self.bar.step()
 
     def end(self) -> None:
         if self.wm is not None:
@@ -310,17 +308,17 @@ def render(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None,
 # --- the cli.py job --------------------------------------------------------------------
 
 
-def parse_frames(text: str | None):
-    """``"600-800"`` → ``(600, 800)``; ``None`` → ``None`` (the whole clip)."""
+def parse_frames(text):
+    """``"600-800"`` → ``(600, 800)`` (:func:`interp.arguments.parse_frame_range`); a pair passes;
+    ``None`` → ``None`` (the whole clip)."""
     if not text:
         return None
+    if not isinstance(text, str):
+        return int(text[0]), int(text[1])
     try:
-        a, b = (int(v) for v in text.replace(":", "-").split("-", 1))
-    except ValueError:
-        raise RenderError(f"bad frame range {text!r} (e.g. 600-800)") from None
-    if b < a:
-        raise RenderError(f"empty frame range {text}")
-    return a, b
+        return parse_frame_range(text)
+    except ValueError as exc:
+        raise RenderError(str(exc)) from None
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
@@ -334,14 +332,12 @@ def parse_resolution(text: str) -> tuple[int, int]:
 
 def _check_methods(methods, layout):
     """Method ids (upper case) and layout id, or a :class:`RenderError`."""
-    from ..interp import methods as registry
+    from ..interp.methods import METHODS
 
-    methods = [m.upper() for m in methods]
-    for m in methods:
-        try:
-            registry.get_method(m)
-        except KeyError as exc:
-            raise RenderError(str(exc.args[0])) from None
+    try:
+        methods = method_ids(methods, list(METHODS), allow_all=False)
+    except ValueError as exc:
+        raise RenderError(str(exc)) from None
     try:
         layout = cmp.normalize_layout(layout)
     except ValueError as exc:
@@ -398,8 +394,10 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
         if first is None:
             lo, hi = int(p.frames[0]), int(p.frames[-1])
             first, last = frames if frames else (lo, hi)
-            if first < lo or last > hi:
-                raise RenderError(f"frame range {first}-{last} is outside the clip (frames {lo}-{hi})")
+            try:
+                check_frame_range((first, last), lo, hi, what=Path(amc).name)
+            except ValueError as exc:
+                raise RenderError(str(exc)) from None
         resample.run(context, p)
     context.view_layer.objects.active = source
     found, _ = cmp.figures_from_scene(scene)
@@ -431,6 +429,11 @@ def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="supe
     set-up is :func:`setup_files`, then :func:`render`.
     """
     _check_methods(methods, layout)
+    if video is not None:
+        try:
+            refuse_inputs(video, (asf, amc))
+        except OSError as exc:
+            raise RenderError(str(exc)) from None
     scene = bpy.context.scene
     first, last = frames if frames else (scene.frame_start, scene.frame_end)
     check(scene, video=video, png_dir=png_dir, frame_start=first, frame_end=last, every=every or 1,

@@ -81,6 +81,8 @@ class Plan:
     existing: object  # the result action to replace, or None
     compare: str
     joint: bool  # ASF joint space, else bone space
+    real: np.ndarray = None  # (F,) bool: frames the source has a key on (the only ones errors look at)
+    warnings: tuple = ()  # messages for the user (the range clamped to the source's keys)
 
 
 def result_name(source_name: str, method_id: str, n_skip: int) -> str:
@@ -117,6 +119,34 @@ def clip_frames(action, curves: dict, scene, frame_range: str) -> np.ndarray:
     return np.arange(first, last + 1, dtype=np.float64)
 
 
+def keyed_frames(curves: dict) -> np.ndarray:
+    """The integer frames holding a key of any of the source's pose curves (sorted, unique)."""
+    times = [np.asarray(t, dtype=np.float64) for group in curves.values() for _, t, _ in group.values()]
+    times = [t for t in times if len(t)]
+    return np.unique(np.round(np.concatenate(times))) if times else np.zeros(0)
+
+
+def fit_range(frames: np.ndarray, keyed: np.ndarray, what: str) -> tuple[np.ndarray, list[str]]:
+    """``frames`` clamped to the source's keyed frames ``keyed``, with a warning when clamped.
+
+    A range holding fewer than two keyed frames has nothing to resample:
+    :class:`ResampleError`.
+    """
+    first, last = int(frames[0]), int(frames[-1])
+    inside = keyed[(keyed >= first) & (keyed <= last)]
+    if len(inside) < 2:
+        span = f"frames {int(keyed[0])}-{int(keyed[-1])}" if len(keyed) else "no keys"
+        raise ResampleError(
+            f"The {what} range {first}-{last} holds {len(inside)} of the source's keyed frames ({span}): "
+            "at least 2 are needed"
+        )
+    lo, hi = int(inside[0]), int(inside[-1])
+    if (lo, hi) == (first, last):
+        return frames, []
+    message = f"The {what} range {first}-{last} reaches beyond the source's keys: resampling frames {lo}-{hi}"
+    return np.arange(lo, hi + 1, dtype=np.float64), [message]
+
+
 def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: str, compare: str) -> Plan:
     """Check a request (raising :class:`ResampleError` with the user's message); changes nothing."""
     obj = context.active_object
@@ -130,13 +160,15 @@ def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: 
     if not any(prop.startswith("rotation") for _, prop in curves):
         raise ResampleError(f"{source.name} has no pose-bone rotation curves")
     frames = clip_frames(source, curves, context.scene, frame_range)
+    keyed = keyed_frames(curves)
+    frames, notes = fit_range(frames, keyed, frame_range.lower())
     n = len(frames)
-    if n < 2:
-        raise ResampleError(f"The {frame_range.lower()} range has {n} frame(s): at least 2 are needed")
-    if n_skip < 0:
-        raise ResampleError("N (frames dropped between keys) must be ≥ 0")
-    if n_skip > n - 2:
-        raise ResampleError(f"N = {n_skip} is larger than the range: {n} frames allow N ≤ {n - 2}")
+    try:
+        keyframes.check_n_skip(n_skip, n, what="the range")
+    except ValueError as exc:
+        where = f"the {frame_range.lower()} range, frames {int(frames[0])}-{int(frames[-1])}"
+        raise ResampleError(f"{exc} ({where})") from None
+    real = np.isin(frames, keyed)
     method = methods.get_method(method_id)
     name = result_name(source.name, method.id, n_skip)
     existing = bpy.data.actions.get(name)
@@ -156,8 +188,9 @@ def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: 
     schedule = keyframes.uniform(n, n_skip, keep_last=keep_last)
     joint = asf_armature.is_acclaim_armature(obj)
     return Plan(
-        obj, source_obj, source, curves, frames, schedule, method, n_skip, name, existing, compare, joint
-    )
+        obj, source_obj, source, curves, frames, schedule, method, n_skip, name, existing, compare, joint,
+        real, tuple(notes),
+    )  # fmt: skip
 
 
 @dataclass
@@ -182,12 +215,15 @@ def run(context, p: Plan) -> Outcome:
         geo, per_frame = dropped_errors(
             clip.skeleton, clip.channels, clip.truth, result, truth_positions=true_pos
         )
-        metrics["mpjpe_cm"] = float(per_frame.mean()) if per_frame.size else 0.0
+        per_frame = per_frame[p.real[schedule.dropped]] if per_frame.size else per_frame
+        metrics["mpjpe_cm"] = float(per_frame.mean()) if per_frame.size else float("nan")
         result_tracks = fcurve_io.joint_result_tracks(p.obj, clip, result, tracks)
         used = result.method
     else:
         result_tracks, geo = interpolate_tracks(tracks, schedule, p.method.id)
         used = curve_of(p.method.id, schedule.n_keys)[0].id
+    geo = geo[p.real[schedule.dropped]] if len(geo) else geo  # errors on the source's own frames only
+    metrics["measured_frames"] = int(np.count_nonzero(p.real & schedule.dropped))
     # Everything is computed: from here on the file changes.
     action = p.existing or bpy.data.actions.new(p.name)
     if p.existing is not None:
@@ -199,8 +235,8 @@ def run(context, p: Plan) -> Outcome:
     compat.assign_action(target, action)
     if p.compare == "NONE":
         p.source.use_fake_user = True
-    metrics.update(geodesic_mean_deg=float(geo.mean()) if geo.size else 0.0,
-                   geodesic_max_deg=float(geo.max()) if geo.size else 0.0)  # fmt: skip
+    metrics.update(geodesic_mean_deg=float(geo.mean()) if geo.size else float("nan"),
+                   geodesic_max_deg=float(geo.max()) if geo.size else float("nan"))  # fmt: skip
     summary = _summary(p, used, metrics)
     _tag(action, p, used, metrics, summary)
     if p.compare != "NONE":
@@ -211,6 +247,8 @@ def run(context, p: Plan) -> Outcome:
 def _summary(p: Plan, used: str, metrics: dict) -> str:
     label = p.method.label if used == p.method.id else f"{p.method.label} (as {used}: < 3 keys)"
     head = f"{label}, N = {p.n_skip}: {p.schedule.n_keys} keys kept of {len(p.frames)}"
+    if not metrics.get("measured_frames", 1):
+        return f"{head}; no source frame between the keys to measure the error on"
     if "mpjpe_cm" in metrics:
         return f"{head}; MPJPE {metrics['mpjpe_cm']:.1f} cm vs source"
     mean, worst = metrics["geodesic_mean_deg"], metrics["geodesic_max_deg"]

@@ -9,9 +9,11 @@ armature's custom properties, so the file opens with the original .asf.
 
 from __future__ import annotations
 
+import bpy
 import numpy as np
 
 from ..amc import write_amc
+from ..files import atomic_write, check_output
 from ..motion import DEFAULT_FRAME_RATE
 from .action import action_key_times, read_channels
 from .armature import is_acclaim_armature, skeleton_from_armature
@@ -37,6 +39,9 @@ def save(
     ``repr``); ``force_3dof`` writes every bone with rx ry rz as mocapPlayer does.
     """
     obj = context.active_object if obj is None else obj
+    if not filepath or str(filepath).endswith(("/", "\\")):
+        report({"ERROR"}, f"No file name to export to (got {str(filepath)!r})")
+        return {"CANCELLED"}
     if not is_acclaim_armature(obj):
         report({"ERROR"}, "Select an armature imported from an ASF skeleton")
         return {"CANCELLED"}
@@ -53,6 +58,16 @@ def save(
     if len(times) == 0:
         report({"ERROR"}, f"{action.name} has no keys in the frame range")
         return {"CANCELLED"}
+    inputs = [
+        obj.data.get("asf_file"),
+        *(a.get("amc_file") for a in bpy.data.actions),
+        bpy.data.filepath,
+    ]
+    try:  # never over an input: the armature's skeleton, any motion imported into this file, the .blend
+        check_output(bpy.path.abspath(str(filepath)), [bpy.path.abspath(p) for p in inputs if p])
+    except OSError as exc:
+        report({"ERROR"}, f"Cannot export: {exc}")
+        return {"CANCELLED"}
     skeleton = skeleton_from_armature(obj)
     channels = read_channels(obj, action, frames=times, smooth=True)
     motion = channels.to_motion(skeleton, force_3dof=force_3dof)
@@ -63,10 +78,11 @@ def save(
     motion.frame_rate = float(action.get("amc_frame_rate", DEFAULT_FRAME_RATE)) / max(step, 1)
     motion.header = [f"exported by mocap_interp from {obj.name} / {action.name}"]
     motion.fully_specified = True
-    try:
-        write_amc(filepath, motion, skeleton, force_3dof=force_3dof, precision=precision)
+    try:  # a complete new file or the old one intact (full disk, interrupted)
+        with atomic_write(bpy.path.abspath(str(filepath))) as f:
+            write_amc(f, motion, skeleton, force_3dof=force_3dof, precision=precision)
     except OSError as exc:
-        report({"ERROR"}, f"Cannot write {filepath}: {exc}")
+        report({"ERROR"}, f"Cannot write {filepath}: {exc.strerror or exc}; nothing was changed")
         return {"CANCELLED"}
     report({"INFO"}, f"Exported {action.name}: {len(times)} frames to {filepath}")
     return {"FINISHED"}

@@ -21,7 +21,8 @@ from ...interp.channels import Channels
 from ...interp.joint_space import ASF_TO_BLENDER, metres_per_unit
 from ..amc import read_amc
 from ..asf import read_asf
-from ..errors import AcclaimFormatError
+from ..errors import AcclaimFormatError, AcclaimFormatWarning
+from ..files import same_file
 from ..motion import DEFAULT_FRAME_RATE
 from ..skeleton import Skeleton
 from .action import BoneMismatchError, check_bones, write_action
@@ -180,6 +181,12 @@ def load(
         _cleanup(context, created, previous_active)
         report({"ERROR"}, str(exc))
         return {"CANCELLED"}
+    except (ValueError, KeyError, IndexError, RecursionError, MemoryError, UnicodeError) as exc:
+        # not a case the readers name (yet): still one message, and nothing left behind
+        _cleanup(context, created, previous_active)
+        names = ", ".join(p.name for p in paths)
+        report({"ERROR"}, f"{names}: cannot import ({type(exc).__name__}: {str(exc)[:200]})")
+        return {"CANCELLED"}
     except BaseException:
         _cleanup(context, created, previous_active)
         raise
@@ -226,7 +233,9 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
         mismatch = None
         if is_acclaim_armature(active):
             try:
-                motion = _read_motion(amc, skeleton_from_armature(active), frame_rate, active.name)
+                own = skeleton_from_armature(active)
+                motion = _read_motion(amc, own, frame_rate, active.name)
+                _warn_other_skeleton(amc, active, own)
                 targets.append((active, amc, motion))
                 continue
             except (AcclaimFormatError, BoneMismatchError) as exc:
@@ -289,6 +298,44 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
         scene.frame_end = max(scene.frame_end, int(last_frame))
     progress(4)
     return result
+
+
+def skeleton_differences(a: Skeleton, b: Skeleton, *, rtol: float = 1e-4) -> list[str]:
+    """How ``b`` differs from ``a`` by bone name: lengths (in inches, units aside), bones one lacks."""
+    out = []
+    only_a = [n for n in a.bones if n not in b.bones]
+    only_b = [n for n in b.bones if n not in a.bones]
+    if only_a or only_b:
+        out.append(f"bones {', '.join(only_a + only_b)[:80]} in one only")
+    for name, bone in a.bones.items():
+        other = b.bones.get(name)
+        if other is None:
+            continue
+        la, lb = bone.length / a.length_unit, other.length / b.length_unit
+        if abs(la - lb) > rtol * max(abs(la), abs(lb), 1e-9):
+            out.append(f"{name} {lb:.3g} instead of {la:.3g} in")
+    return out
+
+
+def _warn_other_skeleton(amc: Path, armature, own: Skeleton) -> None:
+    """Warn when the .asf beside ``amc`` (its own skeleton) is not the active armature's."""
+    beside = find_skeleton(amc)
+    stored = armature.data.get("asf_file") or ""
+    if beside is None or (stored and same_file(stored, beside)):
+        return
+    try:
+        theirs = read_asf(str(beside))
+    except (AcclaimFormatError, OSError):
+        return  # not readable: nothing to compare with (the motion fits the armature's bones)
+    diff = skeleton_differences(theirs, own)
+    if diff:
+        shown = "; ".join(diff[:4]) + (f"; … {len(diff) - 4} more" if len(diff) > 4 else "")
+        warnings.warn(
+            f"{amc.name} is put on {armature.name}, whose skeleton differs from {beside.name} beside it "
+            f"({shown}): the motion plays on other bone lengths",
+            AcclaimFormatWarning,
+            stacklevel=2,
+        )
 
 
 def _pick_skeleton(amc: Path, asfs: list[Path]) -> Path:
