@@ -519,8 +519,10 @@ def run_report(args) -> int:
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {args.out}: is a file; expected a folder")
-    for name in ("report.md", "report.csv"):
-        _output(str(out_dir / name), args.files)
+    from mocap_interp.io_asf_amc.files import refuse_inputs
+
+    for name in ("report.md", "report.csv"):  # (the folder is made by the report)
+        refuse_inputs(out_dir / name, args.files)
     from mocap_interp.report import document as report  # matplotlib: imported here only
 
     pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
