@@ -11,11 +11,15 @@ report, nothing left in ``bpy.data``.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import hashlib
 import os
 import re
 import subprocess
 import sys
+import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -330,6 +334,37 @@ def _command(case: Case, folder: Path, out: Path) -> list[str]:
 CASE_NAMES = [c.name for c in build_corpus(None)]
 
 
+@contextlib.contextmanager
+def fifo_feeder(folder: Path, case: Case):
+    """For a FIFO case: if a reader opens the FIFO (instead of refusing it), feed it text and close, so
+    that a reader that blocks fails the test (wrong message) instead of hanging the session."""
+    fifos = [folder / n for n in (case.asf, case.amc) if (folder / n).is_fifo()]
+    stop = threading.Event()
+
+    def feed(path):
+        while not stop.is_set():
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+            except OSError as exc:
+                if exc.errno != errno.ENXIO:  # ENXIO: no reader yet
+                    return
+                time.sleep(0.05)
+                continue
+            with contextlib.suppress(OSError):
+                os.write(fd, b"read from a FIFO\n")
+            os.close(fd)
+
+    threads = [threading.Thread(target=feed, args=(f,), daemon=True) for f in fifos]
+    for t in threads:
+        t.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(timeout=5)
+
+
 def _case(cases: list[Case], name: str) -> Case:
     case = next(c for c in cases if c.name == name)
     if case.shared:
@@ -346,10 +381,11 @@ def test_cli_refuses_cleanly(corpus, name, tmp_path):
     if pre_existing:
         out.write_bytes(b"the user's earlier result\n")
     before_inputs, before_out = _snapshot(folder), _digest(out)
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "cli.py"), *_command(case, folder, out)],
-        capture_output=True, text=True, timeout=TIMEOUT, cwd=tmp_path,
-    )  # fmt: skip
+    with fifo_feeder(folder, case):
+        r = subprocess.run(
+            [sys.executable, str(ROOT / "cli.py"), *_command(case, folder, out)],
+            capture_output=True, text=True, timeout=TIMEOUT, cwd=tmp_path,
+        )  # fmt: skip
     assert "Traceback" not in r.stderr, r.stderr[-2000:]
     assert r.returncode == case.code, r.stderr[-2000:]
     assert _snapshot(folder) == before_inputs  # the inputs are byte-identical
@@ -401,7 +437,7 @@ def test_blender_import_refuses_cleanly(blender, corpus, name):
                                 files=[{"name": n} for n in files])  # fmt: skip
         assert _data_counts(bpy)["armatures"] == before["armatures"] + 1
         return
-    with pytest.raises(RuntimeError) as err:  # bpy.ops raises RuntimeError for an operator's ERROR report
+    with fifo_feeder(folder, case), pytest.raises(RuntimeError) as err:  # an operator's ERROR report
         bpy.ops.import_anim.asf(filepath=str(folder / files[0]), directory=str(folder),
                                 files=[{"name": n} for n in files])  # fmt: skip
     message = str(err.value)
@@ -420,9 +456,17 @@ def test_blender_amc_alone_refuses_cleanly(blender, corpus):
     before = _data_counts(bpy)
     refused = [c for c in cases if c.name.startswith("amc_") and c.code == 2 and c.asf == "sample.asf"]
     assert len(refused) > 20
+    wrong = []
     for case in refused:
-        with pytest.raises(RuntimeError) as err:
-            bpy.ops.import_anim.amc(filepath=str(folder / case.amc), directory=str(folder),
-                                    files=[{"name": case.amc}])  # fmt: skip
-        assert re.search(case.message, str(err.value), re.IGNORECASE), (case.name, str(err.value))
-        assert _data_counts(bpy) == before, case.name
+        with fifo_feeder(folder, case):
+            try:
+                bpy.ops.import_anim.amc(filepath=str(folder / case.amc), directory=str(folder),
+                                        files=[{"name": case.amc}])  # fmt: skip
+                wrong.append((case.name, "imported"))
+            except RuntimeError as err:  # the operator's ERROR report
+                if not re.search(case.message, str(err), re.IGNORECASE):
+                    wrong.append((case.name, str(err)))
+        if _data_counts(bpy) != before:
+            wrong.append((case.name, "left data behind"))
+            break
+    assert wrong == []
