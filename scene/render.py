@@ -465,7 +465,7 @@ def run_cli(args) -> int:
             aa=getattr(args, "aa", "fxaa").upper(),
         )  # fmt: skip
     except RenderError as exc:
-        print(f"render: error: {exc}", file=sys.stderr)
+        print(f"cli.py render: error: {exc}", file=sys.stderr)
         return 2
     where = ", ".join(str(p) for p in (result.video, result.png_dir) if p is not None)
     print(

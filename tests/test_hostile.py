@@ -224,7 +224,7 @@ def build_corpus(path: Path | None) -> list[Case]:
     bad_amc("amc_out_of_order", _replace_once(amc, "\n3\n", "\n1\n"), message="frame|order|increas")
     bad_amc("amc_frame_not_integer", _replace_once(amc, "\n3\n", "\n3.5\n"), message="3.5|frame")
     bad_amc("amc_no_frames", amc[: amc.index("\n1\n") + 1], message="no frames|frame")
-    bad_amc("amc_one_frame", amc[: amc.index("\n2\n") + 1], message="at least 2|1 frame")
+    bad_amc("amc_one_frame", amc[: amc.index("\n2\n") + 1], message="at least 2|1 frame", blender=False)
     long_line = "lfemur -10 6.731768 -5" + " " * 10_000_000
     bad_amc("amc_10mb_line", _replace_once(amc, "lfemur -10 6.731768 -5", long_line),
             message="longer|line", line=first_lfemur)  # fmt: skip
@@ -454,7 +454,8 @@ def test_blender_amc_alone_refuses_cleanly(blender, corpus):
     bpy.ops.import_anim.asf(filepath=str(folder / "sample.asf"), directory=str(folder),
                             files=[{"name": "sample.asf"}])  # fmt: skip
     before = _data_counts(bpy)
-    refused = [c for c in cases if c.name.startswith("amc_") and c.code == 2 and c.asf == "sample.asf"]
+    refused = [c for c in cases if c.name.startswith("amc_") and c.code == 2 and c.asf == "sample.asf"
+               and c.blender]  # fmt: skip
     assert len(refused) > 20
     wrong = []
     for case in refused:

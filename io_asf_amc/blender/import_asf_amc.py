@@ -241,6 +241,8 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
             except (AcclaimFormatError, BoneMismatchError) as exc:
                 mismatch = exc
         asf = find_skeleton(amc)
+        if asf is None and isinstance(mismatch, AcclaimFormatError):
+            raise mismatch  # the file itself is broken (its bones fit): its own message, file and line
         if asf is None:
             why = f"it does not fit the active armature ({mismatch}) and" if mismatch else ""
             raise BoneMismatchError(
