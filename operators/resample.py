@@ -10,7 +10,7 @@ class ResampleOptions:
     """The options of a run: the operator's properties and the panel's scene settings (one definition)."""
 
     n_skip: IntProperty(
-        name="N", description="Frames dropped between two kept keys", min=0, soft_max=120, default=40
+        name="N", description="Frames dropped between two kept keys", soft_min=0, soft_max=120, default=40
     )
     method: EnumProperty(name="Method", description="Interpolation method", items=method_items())
     keep_last_key: BoolProperty(
@@ -46,6 +46,8 @@ interpolation method, into a new action (the source is never changed)"""
         except ResampleError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
+        for message in p.warnings:
+            self.report({"WARNING"}, message)
         outcome = run(context, p)
         self.report({"INFO"}, f"{outcome.action.name}: {outcome.summary} ({outcome.seconds:.2f} s)")
         return {"FINISHED"}

@@ -11,6 +11,7 @@ import time
 
 from ..interp import keyframes
 from ..interp.metrics import ROW_COLUMNS, Evaluator
+from ..io_asf_amc.files import atomic_write
 
 #: The columns of ``cli.py evaluate --csv``.
 CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp")
@@ -64,7 +65,7 @@ def markdown_table(rows: list[dict]) -> str:
 
 def write_csv(path, rows: list[dict]) -> None:
     """The rows as CSV, :data:`CSV_COLUMNS` (floats as Python writes them: they read back exactly)."""
-    with open(path, "w", newline="") as f:
+    with atomic_write(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
