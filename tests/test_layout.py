@@ -5,10 +5,10 @@ imports resolved to modules of the tree — module-level and function-level
 alike, since a deferred import is still a dependency.  The packages form one
 chain, each importing only those before it:
 
-    io_asf_amc (format) → interp → report | compat → io_asf_amc.blender → scene → operators → the root
+    console | io_asf_amc (format) → interp → report | compat → io_asf_amc.blender → scene → operators → the root
 
 and ``bpy``/``mathutils``/``bpy_extras`` are never reached, directly or
-through other modules, from the format layer, ``interp`` or ``report``.
+through other modules, from ``console``, the format layer, ``interp`` or ``report``.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_ROOTS = ("io_asf_amc", "interp", "report", "scene", "operators")
 #: The chain: a module may import modules of its own package or of a package with a lower rank.
 RANK = {
+    "console": 0,  # the console progress bar (no imports of the tree)
     "io_asf_amc": 0,
     "interp": 1,
     "report": 2,
@@ -31,13 +32,14 @@ RANK = {
     "operators": 5,
     "": 6,  # the package root (__init__.py: register / unregister)
 }
-BPY_FREE = ("io_asf_amc", "interp", "report")
+BPY_FREE = ("console", "io_asf_amc", "interp", "report")
 BLENDER_MODULES = {"bpy", "mathutils", "bpy_extras", "bl_math", "gpu", "blf"}
 
 
 def module_files() -> dict[str, Path]:
     """Dotted names (relative to the extension root) of every module of the extension."""
-    out = {"": ROOT / "__init__.py", "compat": ROOT / "compat.py"}
+    # the root's modules (cli.py is the command-line entry, not part of the extension)
+    out = {("" if p.stem == "__init__" else p.stem): p for p in ROOT.glob("*.py") if p.name != "cli.py"}
     for top in PACKAGE_ROOTS:
         for path in sorted((ROOT / top).rglob("*.py")):
             parts = path.relative_to(ROOT).with_suffix("").parts
