@@ -5,7 +5,7 @@ imports resolved to modules of the tree — module-level and function-level
 alike, since a deferred import is still a dependency.  The packages form one
 chain, each importing only those before it:
 
-    console | io_asf_amc (format) → interp → report | compat → io_asf_amc.blender → scene → operators → the root
+    console | io_asf_amc (format) → interp → report | compat → io_asf_amc.blender → scene → operators → root
 
 and ``bpy``/``mathutils``/``bpy_extras`` are never reached, directly or
 through other modules, from ``console``, the format layer, ``interp`` or ``report``.
