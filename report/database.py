@@ -19,10 +19,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..console import ProgressBar
 from . import clips as clip_files
 from .clip_task import ClipTask, StudyOptions, study_clip
 from .engines import make_engine
-from .progress import ClipProgress
 from .results import ResultStore, clip_key
 
 
@@ -94,11 +94,11 @@ def run_study(
         if t.key not in done_before:
             todo.setdefault(t.key, t)
     run = StudyRun(clips=len(tasks), skipped=sum(t.key in done_before for t in tasks), out=store.out)
-    bar = ClipProgress(len(todo), enabled=progress)
+    bar = ProgressBar(len(todo), unit="clip", failures=True, enabled=progress, width=28, interval=0.2)
     failures = {}
     if todo:
         with make_engine(scheduler, workers) as engine:
-            bar.draw(force=True)
+            bar.draw()
             for task, outcome, crash in engine.map_unordered(task_fn, largest_first(list(todo.values()))):
                 error = crash if outcome is None else outcome.error
                 if error is None:

@@ -170,7 +170,7 @@ class _Progress:
             self.wm = bpy.context.window_manager
             self.wm.progress_begin(0, self.total)
         elif enabled:
-            self.bar = ProgressBar(self.total, label, rate="fps")
+            self.bar = ProgressBar(self.total, label, unit="frame")
         self.done = 0
 
     def __call__(self, *_args) -> None:

@@ -21,12 +21,12 @@ import numpy as np
 import pytest
 from conftest import CMU_CLIPS, MOCAP, ROOT, SAMPLES, need_shared
 
+from mocap_interp.console import ProgressBar
 from mocap_interp.interp.metrics import SUMMARY_COLUMNS
 from mocap_interp.report import clips as clip_files
 from mocap_interp.report import database_report
 from mocap_interp.report.clip_task import StudyOptions, study_clip
 from mocap_interp.report.database import run_study
-from mocap_interp.report.progress import ClipProgress
 from mocap_interp.report.results import clip_key, read_rows
 
 METHODS = ("slerp", "cubic_quat")
@@ -406,7 +406,7 @@ def test_category_table_and_winners():
 
 def test_progress_line_counts_rate_eta_and_failures():
     stream = io.StringIO()
-    bar = ClipProgress(4, stream=stream)
+    bar = ProgressBar(4, unit="clip", failures=True, stream=stream)
     bar.start -= 2.0  # two seconds ago
     bar.step()
     bar.step(failed=True)
@@ -418,5 +418,5 @@ def test_progress_line_counts_rate_eta_and_failures():
     bar.step()
     assert stream.getvalue().count("\n") == 1 and "4/4 clips" in stream.getvalue()
     silent = io.StringIO()
-    ClipProgress(1, enabled=False, stream=silent).step()
+    ProgressBar(1, unit="clip", enabled=False, stream=silent).step()
     assert silent.getvalue() == ""
