@@ -338,7 +338,7 @@ CASE_NAMES = [c.name for c in build_corpus(None)]
 def fifo_feeder(folder: Path, case: Case):
     """For a FIFO case: if a reader opens the FIFO (instead of refusing it), feed it text and close, so
     that a reader that blocks fails the test (wrong message) instead of hanging the session."""
-    fifos = [folder / n for n in (case.asf, case.amc) if (folder / n).is_fifo()]
+    fifos = [p for p in folder.iterdir() if p.is_fifo()]  # (an importer may look for a FIFO .asf beside)
     stop = threading.Event()
 
     def feed(path):

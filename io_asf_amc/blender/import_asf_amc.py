@@ -51,14 +51,15 @@ def find_skeleton(amc_path) -> Path | None:
     """The .asf beside an .amc: same stem, ``<subject>-<rest>``, ``<subject>``, or the only ``<subject>-*``.
 
     The subject is the stem up to the first ``_`` (CMU: ``135_06-martialArts``
-    → ``135``, tried as ``135-martialArts.asf``, ``135.asf``, ``135-*.asf``).
+    → ``135``, tried as ``135-martialArts.asf``, ``135.asf``, ``135-*.asf``).  Regular
+    files only: a FIFO or device named ``.asf`` is never opened unasked.
     """
     amc = Path(amc_path)
     stem = amc.stem
     subject = stem.split("_")[0]
     rest = stem.split("-", 1)[1] if "-" in stem else ""
     names = [stem, f"{subject}-{rest}" if rest else None, subject]
-    by_lower = {p.name.lower(): p for p in amc.parent.glob("*") if p.suffix.lower() == ".asf"}
+    by_lower = {p.name.lower(): p for p in amc.parent.glob("*") if p.suffix.lower() == ".asf" and p.is_file()}
     for name in names:
         if name and f"{name}.asf".lower() in by_lower:
             return by_lower[f"{name}.asf".lower()]
