@@ -142,7 +142,7 @@ def _check_frames(frames, channels, what: str):
         raise UsageError(str(exc)) from None
 
 
-def _output(path: str, inputs, what: str = "output") -> str:
+def _output(path: str, inputs) -> str:
     """An output path in an existing folder, none of ``inputs`` (:func:`io_asf_amc.files.check_output`)."""
     from mocap_interp.io_asf_amc.files import check_output
 
