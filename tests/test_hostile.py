@@ -454,8 +454,9 @@ def test_blender_amc_alone_refuses_cleanly(blender, corpus):
     bpy.ops.import_anim.asf(filepath=str(folder / "sample.asf"), directory=str(folder),
                             files=[{"name": "sample.asf"}])  # fmt: skip
     before = _data_counts(bpy)
+    # (not the CMU clip: alone, it finds its own .asf beside it and imports, as it should)
     refused = [c for c in cases if c.name.startswith("amc_") and c.code == 2 and c.asf == "sample.asf"
-               and c.blender]  # fmt: skip
+               and c.blender and not c.shared]  # fmt: skip
     assert len(refused) > 20
     wrong = []
     for case in refused:
@@ -470,4 +471,4 @@ def test_blender_amc_alone_refuses_cleanly(blender, corpus):
         if _data_counts(bpy) != before:
             wrong.append((case.name, "left data behind"))
             break
-    assert wrong == []
+    assert wrong == [], "\n".join(f"{n}: {m[:160]}" for n, m in wrong)
