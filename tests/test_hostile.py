@@ -338,7 +338,7 @@ CASE_NAMES = [c.name for c in build_corpus(None)]
 def fifo_feeder(folder: Path, case: Case):
     """For a FIFO case: if a reader opens the FIFO (instead of refusing it), feed it text and close, so
     that a reader that blocks fails the test (wrong message) instead of hanging the session."""
-    fifos = [folder / n for n in (case.asf, case.amc) if (folder / n).is_fifo()]
+    fifos = [p for p in folder.iterdir() if p.is_fifo()]  # (an importer may look for a FIFO .asf beside)
     stop = threading.Event()
 
     def feed(path):
@@ -454,8 +454,9 @@ def test_blender_amc_alone_refuses_cleanly(blender, corpus):
     bpy.ops.import_anim.asf(filepath=str(folder / "sample.asf"), directory=str(folder),
                             files=[{"name": "sample.asf"}])  # fmt: skip
     before = _data_counts(bpy)
+    # (not the CMU clip: alone, it finds its own .asf beside it and imports, as it should)
     refused = [c for c in cases if c.name.startswith("amc_") and c.code == 2 and c.asf == "sample.asf"
-               and c.blender]  # fmt: skip
+               and c.blender and not c.shared]  # fmt: skip
     assert len(refused) > 20
     wrong = []
     for case in refused:
@@ -470,4 +471,4 @@ def test_blender_amc_alone_refuses_cleanly(blender, corpus):
         if _data_counts(bpy) != before:
             wrong.append((case.name, "left data behind"))
             break
-    assert wrong == []
+    assert wrong == [], "\n".join(f"{n}: {m[:160]}" for n, m in wrong)
