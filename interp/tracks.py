@@ -5,10 +5,11 @@ order) and location over the frames of a clip, as a Blender pose bone keys
 them (BVH, FBX, hand-made armatures: no ASF joint space).
 :func:`interpolate_tracks` rebuilds the dropped frames of a
 :class:`~interp.keyframes.KeySchedule` with one method of the registry: its
-curve (:data:`CURVES`) on Euler angles (Euler methods: each bone in its own
-order, unwrapped) or on quaternions (quaternion methods, written back in the
-bone's mode), and its Euclidean twin on locations.  Kept keys and copied
-frames are the source values bit for bit.
+curve on Euler angles (Euler methods: each bone in its own order, unwrapped)
+or on quaternions (quaternion methods, written back in the bone's mode,
+Euler angles continuous with the keys by :func:`interp.euler.refill`), and
+its root curve on locations.  Kept keys and copied frames are the source
+values bit for bit.
 """
 
 from __future__ import annotations
@@ -17,23 +18,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import euler as euler_angles
 from . import methods
 from . import rotations as rot
-from .joint_space import continuous_euler
 from .metrics import geodesic_degrees
 
-EULER_MODES = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
-
-#: Each method's curve family (its rotation scheme and the Euclidean twin for locations).
-CURVES = {
-    "LINEAR_EULER": methods.linear_curve,
-    "BEZIER_EULER": methods.bezier_curve,
-    "SLERP": methods.linear_curve,
-    "BEZIER_SLERP": methods.bezier_curve,
-    "SQUAD": methods.squad_curve,
-    "CATMULL_ROM_QUAT": methods.catmull_rom_curve,
-    "CUBIC_QUAT": methods.natural_cubic_curve,
-}
+EULER_MODES = rot.ORDERS
 
 
 @dataclass
@@ -54,32 +44,23 @@ class Track:
 
 
 def curve_of(method_id: str, n_keys: int):
-    """The method that runs on ``n_keys`` keys (its fallback below 3 keys) and its curve."""
-    method = methods.get_method(method_id)
-    if method.fallback is not None and n_keys < 3:
-        method = methods.get_method(method.fallback)
-    return method, CURVES[method.id]
+    """The method that runs on ``n_keys`` keys (its fallback below 3 keys) and its rotation curve."""
+    method = methods.get_method(method_id).resolved(n_keys)
+    return method, method.curve
 
 
 def refill(values, schedule, curve, space) -> np.ndarray:
     """``values`` ``(F, ...)`` with the dropped frames rebuilt from the keys by ``curve`` in ``space``."""
     out = np.array(values, dtype=np.float64, copy=True)
     frames = np.flatnonzero(schedule.dropped)
-    if not len(frames):
-        return out
-    keys, seg, t = schedule.keys, schedule.segment[frames], schedule.t[frames]
-    if space is methods.SPHERE:
-        P = rot.quat_continuous(out[keys], axis=0)
-        out[frames] = curve(space, P, keys, frames, seg, t.reshape((-1,) + (1,) * (P.ndim - 2)))
-    else:
-        P = out[keys].reshape(len(keys), -1)
-        out[frames] = curve(space, P, keys, frames, seg, t).reshape((len(frames),) + out.shape[1:])
+    if len(frames):
+        out[frames] = curve(schedule.keys, out[schedule.keys], space)(frames)
     return out
 
 
 def interpolate_tracks(tracks: list[Track], schedule, method_id: str) -> tuple[list[Track], np.ndarray]:
     """Result tracks (keys = source values bit for bit) and the geodesic errors ``(D, B)`` (degrees)."""
-    method, curve = curve_of(method_id, schedule.n_keys)
+    method = methods.get_method(method_id).resolved(schedule.n_keys)
     keys, dropped = schedule.keys, schedule.dropped
     euler_method = method.rotation == "euler"
     rotating = [t for t in tracks if t.rotation is not None]
@@ -89,12 +70,12 @@ def interpolate_tracks(tracks: list[Track], schedule, method_id: str) -> tuple[l
         euler = []
         for t in rotating:
             if t.mode == "QUATERNION":  # no order of its own: Blender's default XYZ, made continuous
-                euler.append(continuous_euler(t.quaternions[:, None], ["XYZ"])[:, 0])
+                euler.append(euler_angles.continuous(t.quaternions[:, None], ["XYZ"])[:, 0])
             else:
                 euler.append(np.unwrap(t.rotation, axis=0))
-        res_e = refill(np.stack(euler, axis=1), schedule, curve, methods.EUCLID) if euler else None
+        res_e = refill(np.stack(euler, axis=1), schedule, method.curve, methods.EUCLID) if euler else None
     else:
-        res_q = refill(src_q, schedule, curve, methods.SPHERE) if rotating else None
+        res_q = refill(src_q, schedule, method.curve, methods.SPHERE) if rotating else None
     res_qs = []
     for i, t in enumerate(rotating):
         if euler_method:
@@ -109,14 +90,19 @@ def interpolate_tracks(tracks: list[Track], schedule, method_id: str) -> tuple[l
             q = res_q[:, i]
             if t.mode == "QUATERNION":
                 value = rot.quat_align(q, t.rotation)  # the source's sign convention, frame by frame
-            else:  # the Euler branch and turns nearest the source's own angles
-                value = rot.quat_to_euler(q, t.mode, near=t.rotation)
+            else:  # Euler angles continuous with the source's own angles at the keys
+                value = t.rotation.copy()
+                value[dropped] = euler_angles.refill(
+                    q[dropped, None], schedule, t.rotation[keys, None], [t.mode]
+                )[:, 0]
         res_qs.append(q)
         value[~dropped] = t.rotation[~dropped]  # keys (and copied frames): the source values
         out.append(Track(t.bone, t.mode, value, paths=t.paths))
     located = [t for t in tracks if t.location is not None]
     if located:
-        loc = refill(np.stack([t.location for t in located], axis=1), schedule, curve, methods.EUCLID)
+        loc = refill(
+            np.stack([t.location for t in located], axis=1), schedule, method.root_curve, methods.EUCLID
+        )
         by_name = {t.bone: t for t in out}
         for i, t in enumerate(located):
             value = loc[:, i]

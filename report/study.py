@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..interp import rotations as rot
+from ..interp import euler as euler_angles
 from ..interp.channels import Channels
 from ..interp.keyframes import KeySchedule
 from ..interp.kinematics import forward_kinematics
@@ -65,21 +65,11 @@ def unwrap_degrees(values, reference=None) -> np.ndarray:
 def track_euler(quats, order: str, dof_mask, reference) -> np.ndarray:
     """Quaternions ``(R, 4)`` of one bone → Euler degrees ``(R, 3)`` that move as ``reference`` moves.
 
-    Frame ``f`` takes, of the Euler triples of its rotation (both branches,
-    any whole turns), the one nearest ``out[f-1] + (reference[f] - reference[f-1])``
-    (frame 0: nearest ``reference[0]``): continuous, and on the capture's
-    branch wherever the result follows the capture (keys are the capture
-    itself), also through the fast ``rx``/``rz`` swings near gimbal lock.
+    :func:`interp.euler.follow` (frame 0 nearest ``reference[0]``): continuous,
+    and on the capture's branch wherever the result follows the capture (keys
+    are the capture itself), also through the fast swings near gimbal lock.
     """
-    q = np.asarray(quats, dtype=np.float64)
-    ref = np.radians(np.asarray(reference, dtype=np.float64))
-    out = np.empty((len(q), 3))
-    prev = ref[0] if len(q) else None
-    for f in range(len(q)):
-        near = prev if f == 0 else prev + (ref[f] - ref[f - 1])
-        prev = rot.quat_to_euler(q[f : f + 1], order, dof_mask=dof_mask, near=near[None])[0]
-        out[f] = prev
-    return np.degrees(out)
+    return np.degrees(euler_angles.follow(quats, order, dof_mask, np.radians(reference)))
 
 
 @dataclass

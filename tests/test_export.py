@@ -49,7 +49,7 @@ def test_sample_round_trip(blender, tmp_path, mode):
     Quaternion mode: the root's middle angle crosses 90° and 270° and ends at
     exactly 450°, where a rotation does not tell how the first and third
     angles were split; the exporter follows their smooth path through the
-    lock (``joint_space.smooth_euler``): within 1e-4° too (2.5° before).
+    lock (``euler.smooth``): within 1e-4° too (2.5° before).
     """
     bpy, ext = blender
     a, g, t, where = round_trip(

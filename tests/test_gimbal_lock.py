@@ -1,10 +1,10 @@
-"""joint_space.smooth_euler / through_gimbal_lock: Euler angles back from float32 quaternions on
+"""euler.smooth / through_gimbal_lock: Euler angles back from float32 quaternions on
 their smooth path through gimbal lock (what the AMC exporter reads), bpy-free."""
 
 import numpy as np
 import pytest
 
-from mocap_interp.interp import joint_space as js
+from mocap_interp.interp import euler as js
 from mocap_interp.interp import rotations as R
 
 ORDERS = R.ORDERS
@@ -23,7 +23,7 @@ def worst_deg(got, want):
 def spin(order, frames=480):
     """A smooth path whose middle angle spins 0 → 450° (through both locks, the last frame exactly
     at 90° + 360°) while the outer angles swing: the embedded sample's root."""
-    i, j, k = (R._axes(order)[n] for n in range(3))
+    i, j, k = (R.axes(order)[n] for n in range(3))
     t = np.arange(frames) / 120.0
     e = np.zeros((frames, 3))
     e[:, i] = np.radians(6 * np.sin(2 * np.pi * 1.1 * t + 0.3))
@@ -38,8 +38,8 @@ def test_spin_through_gimbal_lock(order):
     comes back within 1e-4° (float32 quaternions)."""
     e = spin(order)
     q = float32_quats(e, order)
-    before = worst_deg(js.continuous_euler(q, [order])[:, 0], e)
-    got = js.smooth_euler(q, [order])[:, 0]
+    before = worst_deg(js.continuous(q, [order])[:, 0], e)
+    got = js.smooth(q, [order])[:, 0]
     assert before > 0.1  # the failure this fixes
     assert worst_deg(got, e) < 1e-4
     # the same rotations
@@ -51,14 +51,14 @@ def test_spin_through_gimbal_lock(order):
 def test_touch_and_turn_back_keeps_the_branch(order):
     """The middle angle comes within 1° of 90° and turns back while the outer angles swing fast
     (131_04-dance's root): no pass-through, no branch or turn jump."""
-    i, j, k = R._axes(order)
+    i, j, k = R.axes(order)
     f = np.arange(200)
     e = np.zeros((200, 3))
     e[:, j] = np.radians(89.0 - 0.01 * (f - 100.0) ** 2)
     e[:, i] = np.radians(-200 / (1 + np.exp(-(f - 100) / 2.0)))  # −100° in ~4 frames at the peak
     e[:, k] = e[:, i] - np.radians(6.0)
     q = float32_quats(e, order)
-    got = js.smooth_euler(q, [order])[:, 0]
+    got = js.smooth(q, [order])[:, 0]
     assert worst_deg(got, e) < 1e-3  # |cos β| ≥ 0.017: float32 split error only
 
 
@@ -68,10 +68,10 @@ def test_unchanged_away_from_gimbal_lock():
     e = np.cumsum(steps, axis=0)
     orders = ["XYZ", "ZXY", "YZX", "XZY"]
     for b, o in enumerate(orders):
-        j = R._axes(o)[1]
+        j = R.axes(o)[1]
         e[:, b, j] = np.clip(e[:, b, j], -1.2, 1.2)  # |β| < 69°: far from lock
     q = np.stack([R.euler_to_quat(e[:, b], o) for b, o in enumerate(orders)], axis=1)
-    np.testing.assert_array_equal(js.smooth_euler(q, orders), js.continuous_euler(q, orders))
+    np.testing.assert_array_equal(js.smooth(q, orders), js.continuous(q, orders))
 
 
 def test_through_gimbal_lock_on_angles_alone():
@@ -79,7 +79,6 @@ def test_through_gimbal_lock_on_angles_alone():
     order = "XYZ"
     e = spin(order)
     q = float32_quats(e, order)
-    principal = np.stack(R.euler_components(tuple(q[:, 0, c] for c in range(4)), order))[:, None]
-    cont = R.euler_continuous(principal, np.array([0]), np.zeros((3, 1, 1)), order)  # (3, 1, F)
-    got = js.through_gimbal_lock(cont.transpose(2, 1, 0), order)  # (F, 1, 3)
+    cont = js.continuous(q, [order], loop=True)  # the plain loop's angles
+    got = js.through_gimbal_lock(cont, order)
     assert worst_deg(got[:, 0], e) < 1e-4

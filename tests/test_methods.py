@@ -81,16 +81,6 @@ def test_constant_motion_stays_constant(method):
     assert np.degrees(R.quat_angle(r.rotations, ch.quaternions())).max() < 1e-9
 
 
-def _curve(name):
-    return {
-        "SLERP": methods.linear_curve,
-        "BEZIER_SLERP": methods.bezier_curve,
-        "SQUAD": methods.squad_curve,
-        "CATMULL_ROM_QUAT": methods.catmull_rom_curve,
-        "CUBIC_QUAT": methods.natural_cubic_curve,
-    }[name]
-
-
 @pytest.mark.parametrize("method", QUAT)
 def test_quaternion_sign_invariance(method):
     """q and -q keys give the same rotations."""
@@ -99,12 +89,9 @@ def test_quaternion_sign_invariance(method):
     Q = R.quat_continuous(ch.quaternions()[s.keys], axis=0)
     flipped = Q * np.random.default_rng(3).choice([-1.0, 1.0], size=Q.shape[:2] + (1,))
     frames = np.flatnonzero(s.dropped)
-    args = (s.keys, frames, s.segment[frames], s.t[frames][:, None])
-    curve = _curve(method)
-    a = curve(methods.SPHERE, Q, *args)
-    if method in ("SQUAD", "CATMULL_ROM_QUAT", "CUBIC_QUAT"):  # these align the key sequence first
-        flipped = R.quat_continuous(flipped, axis=0)
-    b = curve(methods.SPHERE, flipped, *args)
+    curve = methods.METHODS[method].curve
+    a = curve(s.keys, Q, methods.SPHERE)(frames)
+    b = curve(s.keys, flipped, methods.SPHERE)(frames)
     assert np.degrees(R.quat_angle(a, b)).max() < 1e-9
 
 
@@ -155,7 +142,7 @@ def test_bezier_euclid_is_catmull_rom():
     frames = np.array([13, 25, 37])
     seg = frames // 10
     t = (frames % 10) / 10
-    got = methods.bezier_curve(methods.EUCLID, P, x, frames, seg, t)
+    got = methods.BezierCurve(x, P)(frames)
     for g, i, u in zip(got, seg, t, strict=True):
         m0, m1 = (P[i + 1] - P[i - 1]) / 2, (P[i + 2] - P[i]) / 2
         h = [2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2]
@@ -167,8 +154,7 @@ def test_natural_cubic_spline_is_c2_with_natural_ends():
     x = np.array([0, 7, 15, 20, 31, 40])
     P = rng.normal(size=(6, 2))
     frames = np.arange(0, 41)
-    seg = np.clip(np.searchsorted(x, frames, side="right") - 1, 0, 4)
-    y = methods.natural_cubic_curve(methods.EUCLID, P, x, frames, seg, None)
+    y = methods.NaturalCubicCurve(x, P)(frames)
     np.testing.assert_allclose(y[x], P, atol=1e-12)
     from scipy.interpolate import CubicSpline
 
@@ -182,7 +168,10 @@ def test_registry():
     with pytest.raises(KeyError):
         methods.get_method("nope")
     for m in methods.METHODS.values():
-        assert m.id and m.label and m.description and callable(m.function)
+        assert m.id and m.label and m.description
+        assert issubclass(m.curve, methods.Curve) and issubclass(m.root_curve, methods.Curve)
+        assert m.rotation_space in ("euler", "quaternion")
+        assert m.fallback is None or methods.METHODS[m.fallback].fallback is None
 
 
 # --- Euler continuity of quaternion results (AMC output) ------------------------------------
@@ -257,56 +246,3 @@ def test_gimbal_lock_example_131_04():
     ch = _cmu_channels("131_04-dance")
     out = methods.interpolate(ch, keyframes.uniform(ch.n_frames, 20), "slerp")
     assert np.abs(out.euler[498, 0] - ch.euler[498, 0]).max() < 30.0
-
-
-# --- the fast paths equal the whole computation, bit for bit --------------------------------------
-
-
-def _same_bits(a, b):
-    return a.shape == b.shape and np.array_equal(np.asarray(a).view(np.uint64), np.asarray(b).view(np.uint64))
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_continuous_equals_both_ways_everywhere(seed):
-    """_Runs.continuous (the run from the key before, both runs only where they can differ) = _both_ways."""
-    rng = np.random.default_rng(seed)
-    for trial in range(60):
-        lengths = rng.integers(1, 12, size=rng.integers(1, 7))
-        runs = methods._Runs(lengths)
-        D, S, B = int(lengths.sum()), len(lengths), int(rng.integers(1, 5))
-        order = [None, "XYZ", "ZXY", "YXZ"][trial % 4]
-        A = 3 if order else int(rng.integers(1, 4))
-        if trial % 3 == 0:  # smooth, wrapping at ±180°
-            P = np.cumsum(rng.normal(0, 0.4, (A, B, D)), axis=-1)
-            P = (P + np.pi) % (2 * np.pi) - np.pi
-        else:
-            P = rng.uniform(-np.pi, np.pi, (A, B, D))
-            if order and trial % 3 == 1:  # near gimbal lock: branch changes
-                j = R._axes(order)[1]
-                P[j] = np.sign(rng.normal(size=(B, D))) * (np.pi / 2 - np.abs(rng.normal(0, 0.05, (B, D))))
-        m = rng.random(P.shape)
-        P[m < 0.05], P[(m > 0.05) & (m < 0.1)], P[(m > 0.1) & (m < 0.12)] = 0.0, -0.0, np.pi  # signed zeros
-        key_a, key_b = (rng.uniform(-10, 10, (A, B, S)) for _ in range(2))
-        if trial % 5 == 0:
-            key_a[..., 0] = -0.0
-        if trial % 7 == 0:
-            key_a *= 1e7  # beyond the bound's margin: the whole way
-        got = runs.continuous(list(P), key_a, key_b, order)
-        if order:
-            want = runs._both_ways(P.copy(), key_a, key_b, order)
-        else:
-            rows = (a.reshape(1, -1, a.shape[-1]) for a in (P.copy(), key_a, key_b))
-            want = runs._both_ways(*rows, None).reshape(P.shape)
-        assert _same_bits(got, want), (seed, trial)
-
-
-@pytest.mark.parametrize("method", QUAT)
-def test_curves_in_blocks_of_bones_equal_the_whole(method, monkeypatch):
-    """The dropped rotations computed in blocks of bones = the curve on all bones at once, bit for bit."""
-    ch = _cmu_channels("135_06-martialArts") if MOCAP.exists() else synthetic(n_frames=400, spin=True)
-    s = keyframes.uniform(ch.n_frames, 20)
-    frames = np.flatnonzero(s.dropped)
-    Q = R.quat_continuous(ch.quaternions()[s.keys], axis=0)
-    whole = _curve(method)(methods.SPHERE, Q, s.keys, frames, s.segment[frames], s.t[frames][:, None])
-    monkeypatch.setattr(methods, "_CURVE_BLOCK", 3 * len(frames))  # blocks of 3 bones
-    assert _same_bits(methods.run(ch, s, method)._dropped_quats, whole)

@@ -239,7 +239,7 @@ def test_bvh_import_bone_space(blender, tmp_path):
 
 
 def loop_continuous_euler(rot, quats, orders, dof_mask=None):
-    """The per-frame reference of ``joint_space.continuous_euler``: each frame, of the two
+    """The per-frame reference of ``euler.continuous``: each frame, of the two
     solutions and their 2π multiples, the one nearest the previous frame (the first nearest 0)."""
     tau = 2.0 * np.pi
     q = np.asarray(quats, dtype=np.float64)
@@ -307,7 +307,7 @@ def test_fast_helpers_equal_the_reference_ones(blender):
     the resampler's joint-space read = action.read_channels = Blender's evaluation, per frame."""
     bpy, ext = blender
     rs = ext.sub("scene.resample")
-    js = ext.sub("interp.joint_space")
+    js = ext.sub("interp.euler")
     act = ext.sub("io_asf_amc.blender.action")
     kin = ext.sub("interp.kinematics")
     obj = import_clip(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc")
@@ -322,13 +322,13 @@ def test_fast_helpers_equal_the_reference_ones(blender):
     assert np.abs(ch.translation - translation).max() < 1e-9
     q = clip.truth
     rot = ext.sub("interp.rotations")
-    fast = js.continuous_euler(q, ch.orders, ch.dof_mask)
+    fast = js.continuous(q, ch.orders, ch.dof_mask)
     slow = loop_continuous_euler(rot, q, ch.orders, ch.dof_mask)
     assert np.abs(fast - slow).max() < 1e-9
     noisy = np.random.default_rng(1).normal(size=(400, 3, 4))  # jumpy: many branch switches
     noisy /= np.linalg.norm(noisy, axis=-1, keepdims=True)
     orders = ["XYZ", "ZXY", "YZX"]
-    assert np.abs(js.continuous_euler(noisy, orders) - loop_continuous_euler(rot, noisy, orders)).max() < 1e-9
+    assert np.abs(js.continuous(noisy, orders) - loop_continuous_euler(rot, noisy, orders)).max() < 1e-9
     skel = clip.skeleton
     fk = kin.forward_kinematics(skel, clip.channels, rotations_q=q)
     assert np.abs(matrix_fk(kin, rot, skel, clip.channels, q) - fk).max() < 1e-9

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from mocap_interp.interp import euler as E
 from mocap_interp.interp import rotations as R
 
 ORDERS = R.ORDERS
@@ -61,7 +62,7 @@ def test_near_recovers_unwrapped_angles(order):
     a = RNG.uniform(-3, 3, size=(500, 3)) + RNG.integers(-3, 4, size=(500, 3)) * 2 * np.pi
     a[:, "XYZ".index(order[1])] = RNG.uniform(-1.4, 1.4, size=500) + np.pi * RNG.integers(0, 2, size=500)
     q = R.euler_to_quat(a, order)
-    np.testing.assert_allclose(R.quat_to_euler(q, order, near=a + 0.01), a, atol=1e-9)
+    np.testing.assert_allclose(E.nearest(R.quat_to_euler(q, order), a + 0.01, order), a, atol=1e-9)
 
 
 def test_matrix_to_quat_shepperd():
@@ -164,9 +165,9 @@ def test_one_dof_keeps_absent_at_zero(axis):
     e = R.quat_to_euler(q, "XYZ", dof_mask=mask)
     assert np.all(e[:, [i for i in range(3) if i != axis]] == 0)
     np.testing.assert_allclose(np.cos(e[:, axis] - angle), 1, atol=1e-12)
-    np.testing.assert_allclose(R.quat_to_euler(q, "XYZ", dof_mask=mask, near=a + 0.1), a, atol=1e-12)
+    np.testing.assert_allclose(E.nearest(e, a + 0.1, None), a, atol=1e-12)
     # the unmasked 3-dof conversion of a wrist past 90° flips branch; near fixes it
-    full = R.quat_to_euler(q, "XYZ", near=a)
+    full = E.nearest(R.quat_to_euler(q, "XYZ"), a, "XYZ")
     np.testing.assert_allclose(full, a, atol=1e-9)
 
 
@@ -182,7 +183,7 @@ def test_two_dof_decomposition(order, present):
     e = R.quat_to_euler(q, order, dof_mask=mask)
     assert np.all(e[:, ~mask] == 0)
     np.testing.assert_allclose(R.euler_to_matrix(e, order), R.quat_to_matrix(q), atol=1e-11)
-    np.testing.assert_allclose(R.quat_to_euler(q, order, dof_mask=mask, near=a), a, atol=1e-11)
+    np.testing.assert_allclose(E.nearest(e, a, None), a, atol=1e-11)
 
 
 def test_no_dof():
@@ -193,44 +194,3 @@ def test_no_dof():
 def test_bad_order():
     with pytest.raises(ValueError):
         R.euler_to_matrix(np.zeros(3), "XXY")
-
-
-@pytest.mark.parametrize("order", R.ORDERS)
-@pytest.mark.parametrize("three", [True, False])
-def test_euler_continuous_is_the_nearest_previous_loop(order, three):
-    """The vectorised runs equal a loop taking, frame by frame, the branch and turns nearest the previous."""
-    rng = np.random.default_rng(7)
-    n = 200
-    # A smooth path that spins and passes close to gimbal lock, in three runs with their own start values.
-    t = np.linspace(0, 1, n)[:, None]
-    angles = np.radians(np.hstack([700 * t, 89.5 * np.sin(3 * np.pi * t), -500 * t + 40 * np.sin(9 * t)]))
-    mask = np.ones(3, bool) if three else np.array([True, False, True])
-    angles[:, ~mask] = 0.0
-    q = R.euler_to_quat(angles, order)
-    starts = np.array([0, 70, 150])
-    start_values = (
-        angles[starts] + rng.normal(scale=0.05, size=(3, 3)) + np.round(rng.normal(size=(3, 3))) * 2 * np.pi
-    )
-    start_values[:, ~mask] = 0.0
-    principal = np.array(R.euler_components(tuple(q.T), order, dof_mask=mask))
-    got = R.euler_continuous(principal, starts, start_values.T, order if three else None).T
-    want = np.empty_like(got)
-    for f in range(n):
-        prev = start_values[list(starts).index(f)] if f in starts else want[f - 1]
-        want[f] = R.quat_to_euler(q[f], order, dof_mask=mask, near=prev)
-    np.testing.assert_allclose(got, want, atol=1e-9)
-    inside = np.setdiff1d(np.arange(1, n), starts)  # frames whose previous one is in the same run
-    assert np.abs(got[inside] - got[inside - 1]).max() < 0.5  # radians: no branch or turn jump
-
-
-def test_slerp_on_component_planes_equals_slerp():
-    """slerp_planes (planes (4, ...)) = slerp ((..., 4)), bit for bit; dot_planes = _dot4."""
-    a, b = random_quats(200).reshape(20, 10, 4), random_quats(200).reshape(20, 10, 4)
-    b[0] = a[0]  # the lerp fallback
-    t = RNG.uniform(-0.5, 1.5, size=(20, 10))
-    for shortest in (True, False):
-        want = R.slerp(a, b, t, shortest=shortest)
-        got = R.slerp_planes(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0), t, shortest=shortest)
-        assert np.array_equal(np.moveaxis(got, 0, -1).view(np.uint64), want.view(np.uint64))
-    d = R.dot_planes(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0))
-    assert np.array_equal(d.view(np.uint64), R._dot4(a, b).view(np.uint64))

@@ -18,11 +18,10 @@ def sample():
 
 
 def test_bone_space_matches_joint_space_families(sample):
-    """CURVES covers the registry; bone-space refill = interp.methods on the same quaternions."""
-    assert set(tracks.CURVES) == set(methods.METHODS)
+    """Bone-space refill with a method's curve = interp.methods on the same quaternions."""
     schedule = keyframes.uniform(sample.n_frames, 9)
     q_ref = methods.run(sample, schedule, "SQUAD").rotations
-    got = tracks.refill(q_ref, keyframes.uniform(len(q_ref), 9), tracks.CURVES["SQUAD"], methods.SPHERE)
+    got = tracks.refill(q_ref, schedule, methods.METHODS["SQUAD"].curve, methods.SPHERE)
     assert np.abs(rot.quat_angle(got, q_ref)).max() < 1e-9
 
 

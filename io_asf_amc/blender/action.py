@@ -38,10 +38,10 @@ import bpy
 import numpy as np
 
 from ... import compat
+from ...interp import euler as euler_angles
 from ...interp import methods
 from ...interp import rotations as rot
 from ...interp.channels import Channels, euler_to_quats
-from ...interp.joint_space import continuous_euler, principal_euler, smooth_euler
 from ...interp.tracks import EULER_MODES, Track
 from .armature import ROOT, joint_frames, skeleton_from_armature
 
@@ -260,8 +260,8 @@ def joint_clip(
     frame nearest 0), restricted to each bone's dofs; vectorised over frames.
     ``continuous=False`` (enough for quaternion methods, which only see
     rotations) takes principal angles instead; ``smooth=True`` follows the
-    angles' smooth path through gimbal lock (``joint_space.smooth_euler``:
-    what the AMC exporter reads).  ``n_frames``: the clip length when no
+    angles' smooth path through gimbal lock (``interp.euler.smooth``: what
+    the AMC exporter reads).  ``n_frames``: the clip length when no
     track has a rotation.
     """
     skeleton = skeleton_from_armature(obj) if skeleton is None else skeleton
@@ -282,7 +282,9 @@ def joint_clip(
             direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]  # no decomposition: exact
         bone_q[:, b] = t.quaternions
     joint = frames_of.to_joint(bone_q)
-    to_euler = (smooth_euler if smooth else continuous_euler) if continuous else principal_euler
+    to_euler = (
+        (euler_angles.smooth if smooth else euler_angles.continuous) if continuous else euler_angles.principal
+    )
     euler = to_euler(joint, frames_of.orders, frames_of.dof_mask)
     for b, e in direct.items():
         euler[:, b] = e
@@ -348,7 +350,10 @@ def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> li
                     angles = np.radians(result.channels(full_3dof=not euler).euler)
                 value = maps[b].to_bone(angles[:, b])
             else:
-                value = rot.quat_to_euler(bone_q[:, b], t.mode, near=t.rotation)
+                value = t.rotation.copy()
+                value[~keep] = euler_angles.refill(
+                    bone_q[~keep, b, None], result.schedule, t.rotation[result.schedule.keys, None], [t.mode]
+                )[:, 0]
         if value is not None:
             value[keep] = t.rotation[keep]
         location = None
@@ -414,7 +419,7 @@ def write_action(
         else:
             decompose.append(b)
     if decompose:
-        e = continuous_euler(bone_q[:, decompose], [modes[b] for b in decompose])
+        e = euler_angles.continuous(bone_q[:, decompose], [modes[b] for b in decompose])
         euler.update({b: e[:, i] for i, b in enumerate(decompose)})
 
     def key(data_path, index, group, values):

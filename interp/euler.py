@@ -1,0 +1,391 @@
+"""Rotations → continuous Euler angles: the one algorithm every reader and writer of angles uses.
+
+A rotation has, in a 3-dof Euler order, two angle triples (the *branches*
+``(α, β, γ)`` and :func:`other_branch` ``(α + π, π − β, γ + π)``, in the
+order's application order), each up to whole turns of every angle; a bone
+with fewer dofs has one decomposition, up to whole turns.  Decomposing a
+clip frame by frame (principal angles) gives 360° and 180° jumps that are
+not motion, so every output takes, frame after frame, the representation
+*nearest the previous frame* (sum of the squared angle differences):
+
+* :func:`continuous`: a whole clip (import, export, bone-space Euler
+  tracks), from a start value before the first frame;
+* :func:`refill`: the dropped frames of an interpolation, where the frames
+  next to a key continue from the key's own values.  Each run of dropped
+  frames is continued forwards from the key before and backwards from the
+  key after, and switches from the first to the second where they are
+  closest, so that the run reaches the key after without a false jump;
+* :func:`smooth`: :func:`continuous`, then captured angles kept on their
+  smooth path through gimbal lock (:func:`through_gimbal_lock`), what the
+  AMC exporter reads back from float32 quaternions;
+* :func:`follow`: a result drawn along a reference (the report's graphs).
+
+Angles are radians in the ``(x, y, z)`` slots, arrays frames first
+``(F, N, 3)``.  Every vectorised path here has a plain per-frame loop
+(``*_loop``) that is its test reference: the nearest-previous choice is
+a chain, but branch and turn changes are isometries that map the set of
+representations of a rotation onto itself, so the move from one frame to
+the next does not depend on the representation chosen for the previous
+one: the branch is a running parity and the turns a running sum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import rotations as rot
+
+_TAU = 2.0 * np.pi
+
+#: ``|cos β|`` (middle angle) below which a frame is "near gimbal lock" for :func:`through_gimbal_lock`.
+LOCK = 0.05
+
+#: Rotation noise (radians) of the rotations decomposed by :func:`smooth`: float32 F-curve quaternions.
+FLOAT32_NOISE = 3e-8
+
+
+def other_branch(euler, order: str) -> np.ndarray:
+    """The other three-angle solution ``(α + π, π − β, γ + π)`` of ``euler`` ``(..., 3)`` in ``order``."""
+    i, j, k = rot.axes(order)
+    out = np.array(euler, dtype=np.float64)
+    out[..., i] += np.pi
+    out[..., j] = np.pi - out[..., j]
+    out[..., k] += np.pi
+    return out
+
+
+def _wrap(x):
+    """Into ``[-π, π]`` by whole turns."""
+    return x - _TAU * np.round(x / _TAU)
+
+
+def groups(orders, dof_mask) -> dict[tuple[str, tuple[bool, ...]], np.ndarray]:
+    """Bone indices per (Euler order, dof mask): the bones one vectorised call can take together."""
+    out: dict[tuple[str, tuple[bool, ...]], list[int]] = {}
+    for b, order in enumerate(orders):
+        out.setdefault((order.upper(), tuple(bool(m) for m in dof_mask[b])), []).append(b)
+    return {key: np.asarray(idx) for key, idx in out.items()}
+
+
+def _mask(n_bones, dof_mask):
+    return np.ones((n_bones, 3), dtype=bool) if dof_mask is None else np.asarray(dof_mask, dtype=bool)
+
+
+def principal(quats, orders, dof_mask=None) -> np.ndarray:
+    """Quaternions ``(F, B, 4)`` → principal Euler angles ``(F, B, 3)``, bone ``b`` in ``orders[b]``
+    restricted to ``dof_mask[b]`` (absent angles exactly 0)."""
+    q = np.asarray(quats, dtype=np.float64)
+    mask = _mask(q.shape[1], dof_mask)
+    out = np.zeros(q.shape[:-1] + (3,))
+    for (order, m), idx in groups(orders, mask).items():
+        if any(m):
+            out[:, idx] = rot.quat_to_euler(q[:, idx], order, dof_mask=np.asarray(m))
+    return out
+
+
+# --- one step, and the chain it makes ---------------------------------------------------
+
+
+def nearest(p, near, order: str | None) -> np.ndarray:
+    """Of the representations of the principal angles ``p`` ``(..., 3)``, the one nearest ``near``.
+
+    ``order`` for 3-dof bones (both branches); None: whole turns per angle only.
+    The step of every loop reference here.
+    """
+    a = near + _wrap(p - near)
+    if order is None:
+        return a
+    b = other_branch(p, order)
+    b = near + _wrap(b - near)
+    pick = np.sum((b - near) ** 2, axis=-1) < np.sum((a - near) ** 2, axis=-1)
+    return np.where(pick[..., None], b, a)
+
+
+def _chain(P, starts, start_values, order: str | None) -> np.ndarray:
+    """The nearest-previous chain of principal angles ``P`` ``(D, N, 3)``, in runs.
+
+    Runs begin at the frames ``starts`` (increasing, the first 0); the value
+    before run ``r`` is ``start_values[r]`` ``(S, N, 3)``.  Vectorised: the
+    branch is a running parity of "the other branch is nearer" and the turns
+    a running sum of each step's whole turns (see the module notes).
+    """
+    P = np.asarray(P, dtype=np.float64)
+    if not len(P):
+        return P.copy()
+    starts = np.asarray(starts, dtype=np.intp)
+    start_values = np.asarray(start_values, dtype=np.float64)
+
+    def minus_previous(values, base):  # values[f] - base[f - 1], the start value at the starts
+        out = np.empty(values.shape)
+        np.subtract(values[1:], base[:-1], out=out[1:])
+        out[starts] = values[starts] - start_values
+        return out
+
+    def run_sum(v):  # running sum along the frames, restarting at every run (whole numbers: exact)
+        v[starts[1:]] -= np.add.reduceat(v, starts, axis=0)[:-1]
+        return np.cumsum(v, axis=0)
+
+    if order is not None:
+        flip = other_branch(P, order)
+        own = np.sum(_wrap(minus_previous(P, P)) ** 2, axis=-1)
+        other = np.sum(_wrap(minus_previous(flip, P)) ** 2, axis=-1)
+        parity = run_sum((other < own).astype(np.int64)) % 2 == 1
+        P = np.where(parity[..., None], flip, P)
+    turns = -np.round(minus_previous(P, P) / _TAU)
+    return P + _TAU * run_sum(turns)
+
+
+def _chain_loop(P, starts, start_values, order: str | None) -> np.ndarray:
+    """The plain reference of :func:`_chain`: one :func:`nearest` step per frame."""
+    out = np.empty(np.shape(P))
+    run = -1
+    for f in range(len(P)):
+        if run + 1 < len(starts) and f == starts[run + 1]:
+            run += 1
+            prev = np.asarray(start_values[run], dtype=np.float64)
+        prev = out[f] = nearest(P[f], prev, order)
+    return out
+
+
+def _per_group(quats, orders, dof_mask, convert):
+    """``convert(principal (F, n, 3), order or None, idx)`` for every group of bones, into ``(F, B, 3)``."""
+    q = np.asarray(quats, dtype=np.float64)
+    mask = _mask(q.shape[1], dof_mask)
+    out = np.zeros(q.shape[:-1] + (3,))
+    for (order, m), idx in groups(orders, mask).items():
+        if any(m):
+            p = rot.quat_to_euler(q[:, idx], order, dof_mask=np.asarray(m))
+            out[:, idx] = convert(p, order if all(m) else None, idx)
+    return out
+
+
+def continuous(quats, orders, dof_mask=None, *, start=None, loop: bool = False) -> np.ndarray:
+    """Quaternions ``(F, B, 4)`` → Euler angles ``(F, B, 3)``, each frame nearest the frame before.
+
+    Bone ``b`` in ``orders[b]`` restricted to ``dof_mask[b]``; the first frame
+    nearest ``start`` ``(B, 3)`` (default 0): raw-looking, unwrapped angles such
+    as a root spin past 360° or a wrist past ±180°.  ``loop``: the plain
+    per-frame reference.
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    start = np.zeros((q.shape[1], 3)) if start is None else np.asarray(start, dtype=np.float64)
+    chain = _chain_loop if loop else _chain
+    return _per_group(q, orders, dof_mask, lambda p, order, idx: chain(p, [0], start[None, idx], order))
+
+
+# --- the dropped frames between keys ----------------------------------------------------
+
+
+def _between(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
+    """:func:`refill` on principal angles ``P`` ``(D, N, 3)`` of runs ``runs`` (``(S,)`` lengths).
+
+    ``key_a``/``key_b`` ``(S, N, 3)``: the angles of the key before / after
+    each run.  Vectorised over runs and bones.
+    """
+    lengths = np.asarray(runs, dtype=np.intp)
+    ends = np.cumsum(lengths) - 1
+    starts = ends - (lengths - 1)
+    n = len(P)
+    # The chain forwards from the key before, and backwards from the key after, in one call.
+    both = _chain(
+        np.concatenate((P, P[::-1])),
+        np.concatenate((starts, 2 * n - 1 - ends[::-1])),
+        np.concatenate((key_a, key_b[::-1])),
+        order,
+    )
+    fwd, bwd = both[:n], both[n:][::-1]
+    # The jump of a switch from fwd to bwd before each frame (from the key before at a run's start),
+    # and of no switch (fwd into the key after): max over the angles for a 3-dof bone (its angles
+    # go together), per angle otherwise.
+    left = np.empty(fwd.shape)
+    left[1:] = fwd[:-1]
+    left[starts] = key_a
+    before = np.abs(left - bwd)
+    never = np.abs(fwd[ends] - key_b)
+    if order is not None:
+        before = before.max(axis=-1, keepdims=True)
+        never = never.max(axis=-1, keepdims=True)
+    run = np.repeat(np.arange(len(lengths)), lengths)
+    position = np.arange(n) - starts[run]
+    best = np.minimum.reduceat(before, starts, axis=0)
+    # The last of the best switch positions; the whole run from fwd when it arrives as well.
+    at = np.where(before <= best[run], position[:, None, None], -1)
+    switch = np.maximum.reduceat(at, starts, axis=0)
+    switch = np.where(never <= best, lengths[:, None, None], switch)
+    return np.where(position[:, None, None] >= switch[run], bwd, fwd)
+
+
+def _between_loop(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
+    """The plain reference of :func:`_between`: per run, per bone (per angle below 3 dofs), per frame."""
+    P = np.asarray(P, dtype=np.float64)
+    out = np.empty(P.shape)
+    first = 0
+    for r, n in enumerate(runs):
+        for b in range(P.shape[1]):
+            columns = [slice(None)] if order is not None else [slice(c, c + 1) for c in range(3)]
+            for c in columns:
+                p, ka, kb = P[first : first + n, b, c], key_a[r, b, c], key_b[r, b, c]
+                fwd, bwd = np.empty(p.shape), np.empty(p.shape)
+                prev = ka
+                for f in range(n):
+                    prev = fwd[f] = nearest(p[f], prev, order)
+                prev = kb
+                for f in range(n - 1, -1, -1):
+                    prev = bwd[f] = nearest(p[f], prev, order)
+                cost = [float(np.abs((fwd[f - 1] if f else ka) - bwd[f]).max()) for f in range(n)]
+                best = min(cost)
+                switch = max(f for f in range(n) if cost[f] <= best)
+                if float(np.abs(fwd[-1] - kb).max()) <= best:
+                    switch = n
+                out[first : first + n, b, c] = np.concatenate((fwd[:switch], bwd[switch:]))
+        first += n
+    return out
+
+
+def refill(quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = False) -> np.ndarray:
+    """The Euler angles ``(D, B, 3)`` of the dropped frames of ``schedule``, continuous with the keys.
+
+    ``quats`` ``(D, B, 4)``: the rotations of the dropped frames (in frame
+    order); ``key_euler`` ``(K, B, 3)`` radians: the angles at the keys (the
+    output holds them there).  Each run of dropped frames continues from the
+    key before and, where that would reach the key after on another branch
+    or turn, switches to the run continued backwards from the key after
+    where the two are closest.  ``loop``: the plain per-frame reference.
+    """
+    seg = schedule.segment[schedule.dropped]
+    firsts = np.flatnonzero(np.diff(seg, prepend=-1))
+    lengths = np.diff(np.append(firsts, len(seg)))
+    key_a = np.asarray(key_euler, dtype=np.float64)[seg[firsts]]
+    key_b = np.asarray(key_euler, dtype=np.float64)[seg[firsts] + 1]
+    between = _between_loop if loop else _between
+    return _per_group(
+        quats,
+        orders,
+        dof_mask,
+        lambda p, order, idx: between(p, lengths, key_a[:, idx], key_b[:, idx], order),
+    )
+
+
+# --- captured angles through gimbal lock ------------------------------------------------
+
+
+def smooth(quats, orders, dof_mask=None, *, start=None, noise=FLOAT32_NOISE) -> np.ndarray:
+    """:func:`continuous`, then the 3-dof bones through gimbal lock by :func:`through_gimbal_lock`.
+
+    What the AMC exporter reads: captured Euler angles that pass close to (or
+    through) gimbal lock come back on their own smooth path, where the
+    nearest-previous choice alone splits the first and third angles as the
+    (ill-conditioned) decomposition happens to.
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    mask = _mask(q.shape[1], dof_mask)
+    out = continuous(q, orders, mask, start=start)
+    prev0 = np.zeros((q.shape[1], 3)) if start is None else np.asarray(start, dtype=np.float64)
+    for (order, m), idx in groups(orders, mask).items():
+        if all(m):
+            out[:, idx] = through_gimbal_lock(out[:, idx], order, start=prev0[idx], noise=noise)
+    return out
+
+
+def through_gimbal_lock(euler, order: str, *, start=None, noise=FLOAT32_NOISE, lock=LOCK) -> np.ndarray:
+    """Continuous Euler angles ``(F, N, 3)`` (one ``order``) kept smooth through gimbal lock.
+
+    Near lock (``|cos β| < lock``) a rotation fixes only one combination of the
+    first and third angles; the other, ``d``, is known only to about
+    ``noise / |cos β|``.  Those frames are taken in order, each as the
+    representation (branch and turns) nearest the prediction from the frames
+    before (so that the middle angle passes through 90° rather than bouncing
+    off it), with ``d`` moved from the decomposition's towards the
+    prediction's in proportion to their precisions: ``(|cos β| / noise)²``
+    for the decomposition, the inverse square of the prediction's recent miss
+    for the prediction.  The frames after each such frame are re-chained from
+    it (nearest previous).  Frames away from gimbal lock are not changed,
+    except by whole turns and branches when a repaired frame moves them; the
+    rotations move by about ``noise`` at most.  ``start`` ``(N, 3)``: the angles
+    before the first frame (default 0).
+    """
+    e = np.array(euler, dtype=np.float64)
+    n_frames = e.shape[0]
+    i, j, k = rot.axes(order)
+    parity = 1.0 if (j - i) % 3 == 1 else -1.0
+    near = np.abs(np.cos(e[..., j])) < lock  # (F, N)
+    near[0] = False  # no velocity before the first frame
+    if not near.any():
+        return e
+    prev0 = np.zeros(e.shape[1:]) if start is None else np.asarray(start, dtype=np.float64)
+    for n in np.flatnonzero(near.any(axis=0)):
+        x = e[:, n]
+        frames = np.flatnonzero(near[:, n])
+        for at, f in enumerate(frames):
+            free = np.zeros(3)  # the direction of d (the same for both branches and all turns)
+            free[i] = parity * np.sign(np.sin(x[f, j])) or 1.0
+            free[k] = 1.0
+            free /= np.sqrt(2.0)
+            p, miss = _predict(x, f, prev0[n], free)
+            precision_p = 0.0 if miss is None else 1.0 / max(miss, noise) ** 2
+            precision_q = (np.cos(x[f, j]) / noise) ** 2
+            total = precision_p + precision_q
+            w = precision_p / total if total > 0 else 1.0  # how much of d comes from the prediction
+            # Branch and turns: nearest constant velocity, d counting as far as it is known.
+            p1 = 2.0 * x[f - 1] - (x[f - 2] if f >= 2 else prev0[n])
+            r = _wrap(np.stack((x[f], other_branch(x[f], order))) - p1)
+            y = p1 + r[np.argmin(np.sum(r * r, axis=-1) - w * (r @ free) ** 2)]
+            x[f] = y + float((p - y) @ free) * w * free
+            end = frames[at + 1] if at + 1 < len(frames) else n_frames
+            if end > f + 1:
+                x[f + 1 : end] = _chain(x[f + 1 : end, None], [0], x[f][None, None], order)[:, 0]
+        e[:, n] = x
+    return e
+
+
+#: Extrapolation from the frames before (newest first): constant velocity, acceleration, jerk.
+_EXTRAPOLATE = (np.array([2.0, -1.0]), np.array([3.0, -3.0, 1.0]), np.array([4.0, -6.0, 4.0, -1.0]))
+_BACKTEST = 3  # frames on which each extrapolation is tried before frame f
+_SAFETY = 10.0  # the prediction error assumed: this many times its worst on those frames
+
+
+def _predict(x, f, before, along):
+    """Frame ``f`` of ``x`` ``(F, 3)`` predicted from the frames before it, and how far off (along
+    the unit vector ``along``) that prediction was on the last :data:`_BACKTEST` frames (times
+    :data:`_SAFETY`), None without the history to tell.
+
+    Of constant velocity, acceleration and jerk, the one that predicted those
+    frames best (smooth motion: a higher order; noisy capture: constant
+    velocity).  ``before``: the angles before frame 0.
+    """
+    if f < 2:
+        return 2.0 * x[f - 1] - before if f == 1 else before, None
+    best, miss = _EXTRAPOLATE[0], None
+    for c in _EXTRAPOLATE:
+        if f < len(c) + _BACKTEST:
+            break
+        g = np.arange(f - _BACKTEST, f)
+        past = sum(ci * x[g - 1 - m] for m, ci in enumerate(c))
+        err = _SAFETY * float(np.abs((x[g] - past) @ along).max())
+        if miss is None or err < miss:
+            best, miss = c, err
+    return sum(ci * x[f - 1 - m] for m, ci in enumerate(best)), miss
+
+
+# --- a result drawn along a reference ---------------------------------------------------
+
+
+def follow(quats, order: str, dof_mask, reference) -> np.ndarray:
+    """Quaternions ``(R, 4)`` of one bone → Euler angles ``(R, 3)`` that move as ``reference`` moves.
+
+    Frame ``f`` takes the representation nearest ``out[f-1] + (reference[f] −
+    reference[f-1])`` (frame 0: nearest ``reference[0]``): continuous, and on
+    the reference's branch wherever the result follows it, also through fast
+    swings near gimbal lock.  A chain on a moving target, so a plain loop
+    (a graph's frame range, not a hot path).
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    ref = np.asarray(reference, dtype=np.float64)
+    mask = np.asarray(dof_mask, dtype=bool)
+    p = rot.quat_to_euler(q, order, dof_mask=mask)
+    three = order if mask.all() else None
+    out = np.empty((len(q), 3))
+    for f in range(len(q)):
+        target = ref[0] if f == 0 else out[f - 1] + (ref[f] - ref[f - 1])
+        out[f] = nearest(p[f], target, three)
+    return out
