@@ -52,15 +52,7 @@ class Channels:
     def quaternions(self, frames=None) -> np.ndarray:
         """Local rotations ``L`` as quaternions ``(F, B, 4)``, sign-continuous along frames."""
         euler = self.euler if frames is None else self.euler[frames]
-        return quat_continuous_frames(euler_to_quats(euler, self.orders, self.order_groups()))
-
-    def matrices(self) -> np.ndarray:
-        """Local rotations ``L`` as matrices ``(F, B, 3, 3)``."""
-        out = np.empty(self.euler.shape[:2] + (3, 3))
-        rad = np.radians(self.euler)
-        for order, idx in self.order_groups().items():
-            out[:, idx] = rotations.euler_to_matrix(rad[:, idx], order)
-        return out
+        return rotations.quat_continuous(euler_to_quats(euler, self.orders, self.order_groups()), axis=0)
 
     @classmethod
     def from_motion(cls, skeleton: Skeleton, motion: Motion) -> Channels:
@@ -155,7 +147,3 @@ def euler_to_quats(euler_deg: np.ndarray, orders: list[str], groups=None) -> np.
     for order, idx in groups.items():
         out[..., idx, :] = rotations.euler_to_quat(rad[..., idx, :], order)
     return out
-
-
-def quat_continuous_frames(q: np.ndarray) -> np.ndarray:
-    return rotations.quat_continuous(q, axis=0)

@@ -15,6 +15,8 @@ not motion, so every output takes, frame after frame, the representation
   frames is continued forwards from the key before and backwards from the
   key after, and switches from the first to the second where they are
   closest, so that the run reaches the key after without a false jump;
+  a 3-dof run that still changes branch on the way (near gimbal lock) has
+  the change put where it is smallest (:func:`_repair`);
 * :func:`smooth`: :func:`continuous`, then captured angles kept on their
   smooth path through gimbal lock (:func:`through_gimbal_lock`), what the
   AMC exporter reads back from float32 quaternions;
@@ -212,34 +214,88 @@ def _between(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
     at = np.where(before <= best[run], position[:, None, None], -1)
     switch = np.maximum.reduceat(at, starts, axis=0)
     switch = np.where(never <= best, lengths[:, None, None], switch)
-    return np.where(position[:, None, None] >= switch[run], bwd, fwd)
+    out = np.where(position[:, None, None] >= switch[run], bwd, fwd)
+    if order is not None:
+        _repair(out, starts, lengths, key_a, key_b, order)
+    return out
 
 
 def _between_loop(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
-    """The plain reference of :func:`_between`: per run, per bone (per angle below 3 dofs), per frame."""
+    """The plain reference of :func:`_between`: per run, frame by frame (over the bones at once)."""
     P = np.asarray(P, dtype=np.float64)
     out = np.empty(P.shape)
     first = 0
     for r, n in enumerate(runs):
-        for b in range(P.shape[1]):
-            columns = [slice(None)] if order is not None else [slice(c, c + 1) for c in range(3)]
-            for c in columns:
-                p, ka, kb = P[first : first + n, b, c], key_a[r, b, c], key_b[r, b, c]
-                fwd, bwd = np.empty(p.shape), np.empty(p.shape)
-                prev = ka
-                for f in range(n):
-                    prev = fwd[f] = nearest(p[f], prev, order)
-                prev = kb
-                for f in range(n - 1, -1, -1):
-                    prev = bwd[f] = nearest(p[f], prev, order)
-                cost = [float(np.abs((fwd[f - 1] if f else ka) - bwd[f]).max()) for f in range(n)]
-                best = min(cost)
-                switch = max(f for f in range(n) if cost[f] <= best)
-                if float(np.abs(fwd[-1] - kb).max()) <= best:
-                    switch = n
-                out[first : first + n, b, c] = np.concatenate((fwd[:switch], bwd[switch:]))
+        p, ka, kb = P[first : first + n], key_a[r], key_b[r]
+        fwd, bwd = np.empty(p.shape), np.empty(p.shape)
+        prev = ka
+        for f in range(n):
+            prev = fwd[f] = nearest(p[f], prev, order)
+        prev = kb
+        for f in range(n - 1, -1, -1):
+            prev = bwd[f] = nearest(p[f], prev, order)
+
+        def jump(a, b):  # per bone (3 dofs) or per angle
+            d = np.abs(a - b)
+            return d.max(axis=-1, keepdims=True) if order is not None else d
+
+        best = np.full(jump(ka, kb).shape, np.inf)
+        switch = np.zeros(best.shape, dtype=int)
+        for f in range(n):
+            cost = jump(fwd[f - 1] if f else ka, bwd[f])
+            switch = np.where(cost <= best, f, switch)  # the last of the cheapest
+            best = np.minimum(best, cost)
+        switch = np.where(jump(fwd[-1], kb) <= best, n, switch)
+        for f in range(n):
+            out[first + f] = np.where(f >= switch, bwd[f], fwd[f])
         first += n
+    if order is not None:
+        lengths = np.asarray(runs, dtype=np.intp)
+        _repair(out, np.cumsum(lengths) - lengths, lengths, key_a, key_b, order)
     return out
+
+
+#: A 3-dof run between keys with a step larger than this (radians, any angle, less whole turns) is
+#: re-chosen by :func:`_repair`.
+REPAIR_STEP = np.radians(60.0)
+
+
+def _repair(x, starts, lengths, key_a, key_b, order: str) -> None:
+    """The runs of ``x`` ``(D, N, 3)`` that change branch on the way, re-chosen in place.
+
+    Near gimbal lock the runs from the two keys can arrive on different
+    branches, and the switch between them is then a jump whose size depends
+    on where the branch change goes.  Each frame of such a run (a step
+    larger than :data:`REPAIR_STEP` less whole turns) may take either branch;
+    the path from key to key minimising the sum of the 4th powers of the
+    steps (largest angle, less whole turns) wins: the change where it is
+    smallest.  The turns are then chained from the key before.  Few runs need
+    it: a loop over them, and over their frames.
+    """
+    for r, (s, n) in enumerate(zip(starts, lengths, strict=True)):
+        run = x[s : s + n]  # (n, N, 3), a view: changed in place
+        path = np.concatenate((key_a[r][None], run, key_b[r][None]))
+        for b in np.flatnonzero(_step(path[1:, :], path[:-1, :]).max(axis=0) > REPAIR_STEP):
+            cand = np.stack((run[:, b], other_branch(run[:, b], order)), axis=1)  # (n, 2, 3)
+            cost = _step(cand[0], key_a[r, b]) ** 4  # (2,)
+            back = np.zeros((n, 2), dtype=np.intp)
+            for f in range(1, n):
+                total = cost[None, :] + _step(cand[f][:, None], cand[f - 1][None, :]) ** 4  # (to, from)
+                back[f] = np.argmin(total, axis=1)
+                cost = total[np.arange(2), back[f]]
+            pick = int(np.argmin(cost + _step(cand[-1], key_b[r, b]) ** 4))
+            chosen = np.empty((n, 3))
+            for f in range(n - 1, -1, -1):
+                chosen[f] = cand[f, pick]
+                pick = back[f, pick]
+            prev = key_a[r, b]
+            for f in range(n):  # whole turns nearest the frame before
+                prev = run[f, b] = nearest(chosen[f], prev, None)
+
+
+def _step(a, b):
+    """The largest angle of ``a - b`` less whole turns (last axis)."""
+    return np.abs(_wrap(a - b)).max(axis=-1)
 
 
 def refill(quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = False) -> np.ndarray:
@@ -293,9 +349,9 @@ def through_gimbal_lock(euler, order: str, *, start=None, noise=FLOAT32_NOISE, l
     Near lock (``|cos β| < lock``) a rotation fixes only one combination of the
     first and third angles; the other, ``d``, is known only to about
     ``noise / |cos β|``.  Those frames are taken in order, each as the
-    representation (branch and turns) nearest the prediction from the frames
-    before (so that the middle angle passes through 90° rather than bouncing
-    off it), with ``d`` moved from the decomposition's towards the
+    representation (branch and turns) nearest the constant-velocity prediction
+    ``2·e[f−1] − e[f−2]`` (so that the middle angle passes through 90° rather
+    than bouncing off it), with ``d`` moved from the decomposition's towards the
     prediction's in proportion to their precisions: ``(|cos β| / noise)²``
     for the decomposition, the inverse square of the prediction's recent miss
     for the prediction.  The frames after each such frame are re-chained from

@@ -44,18 +44,6 @@ def rest_offsets(skeleton: Skeleton, names: list[str]) -> np.ndarray:
     return out
 
 
-def _qmul(a, b) -> tuple:
-    """Hamilton product on component tuples ``(w, x, y, z)`` (contiguous arrays: fast)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
 def forward_kinematics(
     skeleton: Skeleton, channels: Channels, *, rotations_q=None, translation=None
 ) -> np.ndarray:
@@ -63,31 +51,28 @@ def forward_kinematics(
 
     Local rotations come from ``channels`` (Euler) unless ``rotations_q``
     ``(F, B, 4)`` quaternions are given; likewise ``translation`` ``(F, 3)``.
-    ``W_b = W_parent · C_b L_b C_b⁻¹`` is composed as quaternions on
-    bone-major component blocks, all frames at once (several times faster
-    than 3×3 matrices).
+    ``W_b = W_parent · C_b L_b C_b⁻¹`` is composed as quaternions, all
+    frames at once, parents before children.
     """
     names = channels.names
     quats = channels.quaternions() if rotations_q is None else np.asarray(rotations_q, dtype=np.float64)
     trans = channels.translation if translation is None else np.asarray(translation, dtype=np.float64)
+    mul, conj = rotations.quat_multiply, rotations.quat_conjugate
     c = rotations.matrix_to_quat(joint_frames(skeleton, names))  # (B, 4)
-    q = np.ascontiguousarray(np.moveaxis(quats, -1, 0).swapaxes(1, 2))  # (4, B, F)
-    cc = tuple(c[:, i, None] for i in range(4))
-    local = _qmul(_qmul(cc, tuple(q)), (cc[0], -cc[1], -cc[2], -cc[3]))  # C L C⁻¹, each (B, F)
-    offsets = rest_offsets(skeleton, names)
+    local = mul(mul(c, quats), conj(c))  # C L C⁻¹, (F, B, 4)
+    offsets = np.concatenate((np.zeros((len(names), 1)), rest_offsets(skeleton, names)), axis=1)  # pure
     index = {name: b for b, name in enumerate(names)}
-    world: list = [None] * len(names)
-    pos = np.empty((len(names), 3, q.shape[2]))
+    world = np.empty(local.shape)
+    pos = np.empty(local.shape[:-1] + (3,))
     for b, name in enumerate(names):  # parents before children
         if name == "root":
-            world[b] = tuple(comp[b] for comp in local)
-            pos[b] = (np.asarray(skeleton.root.position, dtype=np.float64) + trans).T
+            world[:, b] = local[:, b]
+            pos[:, b] = np.asarray(skeleton.root.position, dtype=np.float64) + trans
             continue
         p = index[skeleton.bones[name].parent]
-        w = world[b] = _qmul(world[p], tuple(comp[b] for comp in local))
-        v = _qmul(_qmul(w, (0.0, *offsets[b])), (w[0], -w[1], -w[2], -w[3]))  # W · offset · W⁻¹
-        pos[b] = pos[p] + np.stack(v[1:])
-    return pos.transpose(2, 0, 1)
+        w = world[:, b] = mul(world[:, p], local[:, b])
+        pos[:, b] = pos[:, p] + mul(mul(w, offsets[b]), conj(w))[:, 1:]  # W · offset · W⁻¹
+    return pos
 
 
 def cm_per_unit(skeleton: Skeleton) -> float:

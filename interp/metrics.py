@@ -175,8 +175,3 @@ class Evaluator:
 
     def evaluate(self, schedule: KeySchedule, method_id: str) -> Evaluation:
         return self.score(run(self.channels, schedule, method_id))
-
-
-def evaluate(skeleton: Skeleton, channels: Channels, schedule: KeySchedule, method_id: str) -> Evaluation:
-    """Metrics of one method (for many methods, reuse an :class:`Evaluator`)."""
-    return Evaluator(skeleton, channels).evaluate(schedule, method_id)

@@ -43,7 +43,6 @@ def quat_multiply(a, b) -> np.ndarray:
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    # Written per component (not np.stack of the four): ~2.5x faster on (F, B, 4) blocks.
     out[..., 0] = aw * bw - ax * bx - ay * by - az * bz
     out[..., 1] = aw * bx + ax * bw + ay * bz - az * by
     out[..., 2] = aw * by - ax * bz + ay * bw + az * bx

@@ -1,0 +1,268 @@
+"""interp.euler: the vectorised chains equal their plain per-frame loops, and every written AMC is
+Euler-continuous (cli.py interpolate, read back) on the shared clips and on generated ones."""
+
+import functools
+import importlib.util
+
+import numpy as np
+import pytest
+from conftest import CMU_CLIPS, MOCAP, ROOT, SAMPLES, need_shared
+
+from mocap_interp.interp import euler as E
+from mocap_interp.interp import keyframes, methods
+from mocap_interp.interp import rotations as R
+from mocap_interp.interp.channels import Channels, euler_to_quats
+from mocap_interp.io_asf_amc.amc import read_amc, write_amc
+from mocap_interp.io_asf_amc.asf import read_asf
+
+QUAT = [m for m, spec in methods.METHODS.items() if spec.rotation_space == "quaternion"]
+TOL = 1e-12  # radians: vectorised = loop
+
+
+# --- generated clips: ASF + AMC written to a temporary folder ---------------------------------
+
+#: (name, Euler order, dofs, kind) of the generated skeleton's bones (children of the root).
+BONES = [
+    ("a", "XYZ", "rx ry rz", "lock"),
+    ("b", "ZXY", "rx ry rz", "spin"),
+    ("c", "YZX", "rx ry rz", "random"),
+    ("d", "XZY", "rx ry rz", "lock"),
+    ("e", "ZYX", "rx rz", "spin"),
+    ("f", "YXZ", "ry rz", "random"),
+    ("g", "XYZ", "ry", "spin"),
+    ("h", "ZXY", "rz rx", "random"),
+]
+
+
+def asf_text() -> str:
+    lines = [":version 1.10", ":name generated", ":units", "  mass 1.0", "  length 0.45", "  angle deg"]
+    lines += [":root", "  order TX TY TZ RX RY RZ", "  axis XYZ", "  position 0 0 0", "  orientation 0 0 0"]
+    lines.append(":bonedata")
+    for i, (name, order, dofs, _) in enumerate(BONES):
+        lines += ["  begin", f"    id {i + 1}", f"    name {name}", "    direction 0 1 0", "    length 3"]
+        lines += [f"    axis 0 0 0 {order}", f"    dof {dofs}", "  end"]
+    lines += [":hierarchy", "  begin", "    root " + " ".join(n for n, *_ in BONES), "  end"]
+    return "\n".join(lines) + "\n"
+
+
+def smooth(rng, n, scale):
+    """A smooth random curve (n,) of about ``scale``: a sum of slow sines."""
+    t = np.linspace(0, 1, n)
+    f = rng.uniform(0.3, 1.5, 4)
+    return sum(scale / 4 * np.sin(2 * np.pi * fi * t + rng.uniform(0, 6)) for fi in f)
+
+
+def generated_euler(seed: int, n: int) -> np.ndarray:
+    """``(F, 1 + len(BONES), 3)`` degrees: the root and each bone by its kind."""
+    rng = np.random.default_rng(seed)
+    e = np.zeros((n, 1 + len(BONES), 3))
+    t = np.linspace(0, 1, n)
+    e[:, 0] = np.stack(
+        [smooth(rng, n, 60), smooth(rng, n, 60) + 360 * t * (seed % 3), smooth(rng, n, 60)], -1
+    )
+    for b, (_, order, dofs, kind) in enumerate(BONES, start=1):
+        present = ["xyz".index(d[1]) for d in dofs.split()]
+        j = "XYZ".index(order[1])
+        for c in present:
+            e[:, b, c] = smooth(rng, n, 120)
+        if kind == "lock" and j in present:  # the middle angle through ±90° (gimbal lock), twice
+            e[:, b, j] = 90.0 + 60.0 * np.sin(2 * np.pi * (1.5 + seed % 2) * t + rng.uniform(0, 6))
+        elif kind == "spin":  # a whole turn and more on the first dof
+            e[:, b, present[0]] += 540.0 * t * (1 if seed % 2 else -1)
+        elif kind == "random":  # a random smooth quaternion path, back to this bone's dofs
+            q = R.quat_normalize(np.stack([smooth(rng, n, 1.0) + (c == 0) for c in range(4)], -1))
+            mask = np.isin(np.arange(3), present)
+            e[:, b] = np.degrees(E.continuous(q[:, None], [order], mask[None])[:, 0])
+    return e
+
+
+@functools.cache
+def generated_clip(folder: str, seed: int):
+    """``(asf, amc)`` paths of generated clip ``seed`` (10 clips: seeds 0-8 and the long one, 9)."""
+    from pathlib import Path
+
+    n = 2000 if seed == 9 else 400 + 40 * seed
+    asf = Path(folder) / "generated.asf"
+    if not asf.exists():
+        asf.write_text(asf_text())
+    skeleton = read_asf(str(asf))
+    names = skeleton.bone_names
+    mask = np.array([[d in skeleton.dofs_of(nm) for d in ("rx", "ry", "rz")] for nm in names])
+    orders = ["XYZ"] + [o for _, o, *_ in BONES]
+    euler = generated_euler(seed, n) * mask
+    trans = np.cumsum(np.random.default_rng(seed).normal(size=(n, 3)), axis=0)
+    ch = Channels(names, euler, mask, orders, trans)
+    amc = Path(folder) / f"generated{seed}.amc"
+    write_amc(str(amc), ch.to_motion(skeleton), skeleton, precision=None)
+    return asf, amc
+
+
+@pytest.fixture(scope="module")
+def gen_folder(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("generated"))
+
+
+def all_clips(folder):
+    """Every clip of the continuity checks: the shared CMU clips, the sample, 10 generated."""
+    clips = [(need_shared(MOCAP / a), need_shared(MOCAP / m)) for a, m, _ in CMU_CLIPS]
+    clips.append((SAMPLES / "sample.asf", SAMPLES / "sample.amc"))
+    return clips + [generated_clip(folder, s) for s in range(10)]
+
+
+def channels_of(asf, amc) -> Channels:
+    skeleton = read_asf(str(asf))
+    return Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
+
+
+# --- the vectorised chains = the plain loops ---------------------------------------------------
+
+
+def test_other_branch_is_the_same_rotation():
+    e = np.random.default_rng(1).uniform(-7, 7, (200, 3))
+    for order in R.ORDERS:
+        a, b = R.euler_to_quat(e, order), R.euler_to_quat(E.other_branch(e, order), order)
+        assert np.degrees(R.quat_angle(a, b)).max() < 1e-10
+
+
+def test_continuous_equals_the_loop_on_generated_paths():
+    rng = np.random.default_rng(5)
+    noisy = R.quat_normalize(rng.normal(size=(400, 6, 4)))  # jumpy: many branch and turn changes
+    orders = list(R.ORDERS)
+    mask = np.array([[1, 1, 1], [1, 0, 1], [0, 1, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1]], bool)
+    for q in (noisy, euler_to_quats(generated_euler(3, 400)[:, 1:7], orders)):
+        start = rng.uniform(-10, 10, (6, 3)) * mask
+        fast = E.continuous(q, orders, mask, start=start)
+        slow = E.continuous(q, orders, mask, start=start, loop=True)
+        assert np.abs(fast - slow).max() < TOL
+
+
+@pytest.mark.parametrize("clip", range(len(CMU_CLIPS) + 1))
+def test_continuous_and_refill_equal_the_loops_on_clips(gen_folder, clip):
+    """On every shared clip and the sample: the capture's rotations, and SLERP / cubic results."""
+    ch = channels_of(*all_clips(gen_folder)[clip])
+    q = ch.quaternions()
+    fast = E.continuous(q, ch.orders, ch.dof_mask)
+    assert np.abs(fast - E.continuous(q, ch.orders, ch.dof_mask, loop=True)).max() < TOL
+    for method, n, three in (("SLERP", 20, False), ("CUBIC_QUAT", 5, True)):
+        s = keyframes.uniform(ch.n_frames, n)
+        r = methods.run(ch, s, method)
+        mask = ch.dof_mask | (three & (ch.dof_mask.sum(axis=1) > 1))[:, None]
+        args = (r._dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders, mask)
+        assert np.abs(E.refill(*args) - E.refill(*args, loop=True)).max() < TOL
+
+
+def test_refill_equals_the_loop_on_generated_clips(gen_folder):
+    for seed in (0, 1, 9):
+        ch = channels_of(*generated_clip(gen_folder, seed))
+        for method, n in (("BEZIER_SLERP", 40), ("SQUAD", 5)):
+            s = keyframes.uniform(ch.n_frames, n)
+            args = (methods.run(ch, s, method)._dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders)
+            assert np.abs(E.refill(*args) - E.refill(*args, loop=True)).max() < TOL
+
+
+# --- continuity of what cli.py interpolate writes ------------------------------------------------
+
+#: Consecutive frames whose rotation changes by less than this (degrees) ...
+SMALL_TURN = 30.0
+#: ... have no Euler channel changing by more than this (degrees), except as said in continuity_breaks.
+JUMP = 60.0
+
+
+#: Near gimbal lock (the middle angle within this of ±90°) a rotation path passing the lock at a
+#: small distance swings its first and third angles by up to 180° over the frames where it passes
+#: closest, whatever the representation: the rotations ask for it (no Euler output avoids it).
+LOCK_DEG = 20.0
+
+
+def near_lock(ch: Channels, out: Channels, three) -> np.ndarray:
+    """``(F-1, B)``: frame pairs of 3-angle bones with either frame within :data:`LOCK_DEG` of lock."""
+    middle = np.array(["XYZ".index(o[1]) for o in ch.orders])
+    beta = np.take_along_axis(out.euler, middle[None, :, None], 2)[..., 0]
+    cos = np.abs(np.cos(np.radians(beta)))
+    angles = (ch.dof_mask | three[:, None]).all(axis=1)
+    return (np.minimum(cos[1:], cos[:-1]) < np.sin(np.radians(LOCK_DEG))) & angles
+
+
+def continuity_breaks(ch: Channels, out: Channels, s, three) -> list[str]:
+    """The frame pairs of ``out`` with a small rotation change and a large Euler step.
+
+    Not breaks: the swings near gimbal lock (:data:`LOCK_DEG`), one branch change per
+    segment where the keys force it, and whole turns that the keys force (where a
+    capture winds a turn between two keys and the shortest arc does not, the key
+    after is a turn away): each segment then takes exactly those turns, one way.
+    """
+    q = euler_to_quats(out.euler, ch.orders)
+    turn = np.degrees(R.quat_angle(q[1:], q[:-1]))  # (F-1, B)
+    step = np.diff(out.euler, axis=0)  # (F-1, B, 3)
+    whole = np.round(step / 360.0)
+    off = np.abs(step - 360.0 * whole).max(axis=-1)  # the step less whole turns
+    big = (turn < SMALL_TURN) & (np.abs(step).max(axis=-1) > JUMP)
+    big &= ~near_lock(ch, out, three)
+    bad = []
+    seg = s.segment[:-1]
+    # A branch change that the keys force: the run from the key before reaches the key after on
+    # the other branch (a 2-dof bone's keys, written with all three angles, sit on one branch).
+    # Allowed once per run, where the other branch of the new frame is near the frame before.
+    flip = np.zeros(big.shape, bool)
+    for f, b in zip(*np.nonzero(big & (off > JUMP)), strict=True):
+        order = ch.orders[b]
+        e0, e1 = np.radians(out.euler[f, b]), np.radians(out.euler[f + 1, b])
+        if (ch.dof_mask[b] | three[b]).all() and np.degrees(
+            np.abs(E._wrap(E.other_branch(e1, order) - e0)).max()
+        ) <= JUMP:
+            flip[f, b] = True
+        else:
+            bad.append(f"{ch.names[b]} frame {f}->{f + 1}: {out.euler[f, b]} -> {out.euler[f + 1, b]}")
+    for b in np.unique(np.nonzero(flip)[1]):
+        runs, counts = np.unique(seg[flip[:, b]], return_counts=True)
+        bad += [
+            f"{ch.names[b]}: {c} branch changes in segment {r}"
+            for r, c in zip(runs, counts, strict=True)
+            if c > 1
+        ]
+    for b in np.unique(np.nonzero(big)[1]):  # whole turns: only as many as the keys ask, one way
+        for r in np.unique(seg[big[:, b]]):
+            at = (seg == r) & big[:, b]
+            taken = whole[at, b].sum(axis=0)
+            asked = np.round((ch.euler[s.keys[r + 1], b] - ch.euler[s.keys[r], b]) / 360.0)
+            if (
+                np.abs(whole[at, b]).sum() > np.abs(taken).sum()
+                or np.abs(taken).sum() > np.abs(asked).sum() + 1
+            ):
+                bad.append(f"{ch.names[b]}: turns {whole[at, b].tolist()} in segment {r}")
+    return bad
+
+
+@functools.cache
+def cli():
+    """cli.py loaded in this process (the same code as the command; no interpreter start per run)."""
+    spec = importlib.util.spec_from_file_location("mocap_interp_cli", ROOT / "cli.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_cli(*args):
+    assert cli().main([str(a) for a in args]) == 0
+
+
+@pytest.mark.parametrize("method", QUAT)
+def test_cli_output_is_euler_continuous(gen_folder, tmp_path, method):
+    """Every clip, N ∈ {5, 20, 40}: the written AMC read back, continuous, keys exact, rotations kept."""
+    bad = []
+    for asf, amc in all_clips(gen_folder):
+        skeleton = read_asf(str(asf))
+        ch = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
+        for n in (5, 20, 40):
+            out_path = tmp_path / "out.amc"
+            run_cli("interpolate", asf, amc, "--method", method, "-N", n, "-o", out_path, "--digits", "0")
+            out_motion = read_amc(str(out_path), skeleton)
+            out = Channels.from_motion(skeleton, out_motion)
+            s = keyframes.uniform(ch.n_frames, n)
+            three = np.full(ch.n_bones, out_motion.force_3dof)
+            bad += [f"{amc.name} N={n}: {b}" for b in continuity_breaks(ch, out, s, three)]
+            assert np.array_equal(out.euler[~s.dropped], ch.euler[~s.dropped])
+            want = methods.run(ch, s, method).rotations
+            err = np.degrees(R.quat_angle(euler_to_quats(out.euler, ch.orders), want))
+            assert err[:, ch.dof_mask.any(axis=1)].max() < 1e-6, amc.name
+    assert not bad, "; ".join(bad[:8])
