@@ -266,3 +266,18 @@ def test_cli_output_is_euler_continuous(gen_folder, tmp_path, method):
             err = np.degrees(R.quat_angle(euler_to_quats(out.euler, ch.orders), want))
             assert err[:, ch.dof_mask.any(axis=1)].max() < 1e-6, amc.name
     assert not bad, "; ".join(bad[:8])
+
+
+def test_exported_angles_follow_the_capture(gen_folder):
+    """What the AMC exporter reads from a Quaternion-mode import (``euler.smooth`` of float32
+    quaternions), on every clip: the capture's own angles back, no step beyond the capture's own,
+    every rotation within 1e-4° of the stored quaternions."""
+    for asf, amc in all_clips(gen_folder):
+        ch = channels_of(asf, amc)
+        q = R.quat_normalize(ch.quaternions().astype(np.float32).astype(np.float64))  # as F-curves hold them
+        e = np.degrees(E.smooth(q, ch.orders, ch.dof_mask))
+        rotating = ch.dof_mask.any(axis=1)
+        assert np.degrees(R.quat_angle(euler_to_quats(e, ch.orders), q))[:, rotating].max() < 1e-4, amc.name
+        assert np.abs(e - ch.euler).max() < 0.01, amc.name  # float32 split error at gimbal lock only
+        step, own = (np.abs(np.diff(x, axis=0)).max(axis=(0, 2)) for x in (e, ch.euler))
+        assert (step <= own + 0.01).all(), amc.name
