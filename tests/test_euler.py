@@ -281,3 +281,32 @@ def test_exported_angles_follow_the_capture(gen_folder):
         assert np.abs(e - ch.euler).max() < 0.01, amc.name  # float32 split error at gimbal lock only
         step, own = (np.abs(np.diff(x, axis=0)).max(axis=(0, 2)) for x in (e, ch.euler))
         assert (step <= own + 0.01).all(), amc.name
+
+
+@pytest.mark.parametrize("method", ["SLERP", "CUBIC_QUAT"])
+def test_bone_space_euler_tracks_are_continuous(gen_folder, method):
+    """Resample in bone space (interp.tracks, what the Blender operator runs on a non-ASF armature):
+    Euler-mode bones of every clip, N ∈ {5, 20, 40}, continuous as the AMC output is, keys exact."""
+    from mocap_interp.interp import tracks
+
+    bad = []
+    for asf, amc in all_clips(gen_folder):
+        ch = channels_of(asf, amc)
+        rotating = np.flatnonzero(ch.dof_mask.any(axis=1))
+        src = [tracks.Track(ch.names[b], ch.orders[b], np.radians(ch.euler[:, b])) for b in rotating]
+        full = Channels(
+            [ch.names[b] for b in rotating],
+            ch.euler[:, rotating],
+            np.ones((len(rotating), 3), bool),
+            [ch.orders[b] for b in rotating],
+            ch.translation,
+        )
+        for n in (5, 20, 40):
+            s = keyframes.uniform(ch.n_frames, n)
+            out, _ = tracks.interpolate_tracks(src, s, method)
+            got = np.degrees(np.stack([t.rotation for t in out], axis=1))
+            assert np.abs(got[~s.dropped] - full.euler[~s.dropped]).max() < 1e-9  # (degrees ↔ radians)
+            result = Channels(full.names, got, full.dof_mask, full.orders, ch.translation)
+            three = np.ones(len(rotating), bool)
+            bad += [f"{amc.name} N={n}: {b}" for b in continuity_breaks(full, result, s, three)]
+    assert not bad, "; ".join(bad[:8])
