@@ -272,25 +272,30 @@ def _repair(x, starts, lengths, key_a, key_b, order: str) -> None:
     smallest.  The turns are then chained from the key before.  Few runs need
     it: a loop over them, and over their frames.
     """
-    for r, (s, n) in enumerate(zip(starts, lengths, strict=True)):
+    # The largest step of every run and bone, keys included: (S, N).
+    left = np.empty(x.shape)
+    left[1:] = x[:-1]
+    left[starts] = key_a
+    step = np.maximum.reduceat(_step(x, left), starts, axis=0)
+    step = np.maximum(step, _step(x[starts + lengths - 1], key_b))
+    for r, b in zip(*np.nonzero(step > REPAIR_STEP), strict=True):
+        s, n = starts[r], lengths[r]
         run = x[s : s + n]  # (n, N, 3), a view: changed in place
-        path = np.concatenate((key_a[r][None], run, key_b[r][None]))
-        for b in np.flatnonzero(_step(path[1:, :], path[:-1, :]).max(axis=0) > REPAIR_STEP):
-            cand = np.stack((run[:, b], other_branch(run[:, b], order)), axis=1)  # (n, 2, 3)
-            cost = _step(cand[0], key_a[r, b]) ** 4  # (2,)
-            back = np.zeros((n, 2), dtype=np.intp)
-            for f in range(1, n):
-                total = cost[None, :] + _step(cand[f][:, None], cand[f - 1][None, :]) ** 4  # (to, from)
-                back[f] = np.argmin(total, axis=1)
-                cost = total[np.arange(2), back[f]]
-            pick = int(np.argmin(cost + _step(cand[-1], key_b[r, b]) ** 4))
-            chosen = np.empty((n, 3))
-            for f in range(n - 1, -1, -1):
-                chosen[f] = cand[f, pick]
-                pick = back[f, pick]
-            prev = key_a[r, b]
-            for f in range(n):  # whole turns nearest the frame before
-                prev = run[f, b] = nearest(chosen[f], prev, None)
+        cand = np.stack((run[:, b], other_branch(run[:, b], order)), axis=1)  # (n, 2, 3)
+        cost = _step(cand[0], key_a[r, b]) ** 4  # (2,)
+        back = np.zeros((n, 2), dtype=np.intp)
+        for f in range(1, n):
+            total = cost[None, :] + _step(cand[f][:, None], cand[f - 1][None, :]) ** 4  # (to, from)
+            back[f] = np.argmin(total, axis=1)
+            cost = total[np.arange(2), back[f]]
+        pick = int(np.argmin(cost + _step(cand[-1], key_b[r, b]) ** 4))
+        chosen = np.empty((n, 3))
+        for f in range(n - 1, -1, -1):
+            chosen[f] = cand[f, pick]
+            pick = back[f, pick]
+        prev = key_a[r, b]
+        for f in range(n):  # whole turns nearest the frame before
+            prev = run[f, b] = nearest(chosen[f], prev, None)
 
 
 def _step(a, b):
