@@ -351,7 +351,7 @@ def fifo_feeder(folder: Path, case: Case):
                 time.sleep(0.05)
                 continue
             with contextlib.suppress(OSError):
-                os.write(fd, b"read from a FIFO\n")
+                os.write(fd, b"fed text\n")
             os.close(fd)
 
     threads = [threading.Thread(target=feed, args=(f,), daemon=True) for f in fifos]
@@ -363,6 +363,13 @@ def fifo_feeder(folder: Path, case: Case):
         stop.set()
         for t in threads:
             t.join(timeout=5)
+
+
+def _said(message: str, case: Case, folder: Path) -> str:
+    """``message`` without the folder and file names (so that ``fifo.amc`` cannot match "FIFO")."""
+    for name in (str(folder), case.asf, case.amc):
+        message = message.replace(name, "<file>")
+    return message
 
 
 def _case(cases: list[Case], name: str) -> Case:
@@ -404,7 +411,7 @@ def test_cli_refuses_cleanly(corpus, name, tmp_path):
     errors = [line for line in lines if ": error: " in line]
     assert len(errors) == 1 and errors[0] == lines[-1], r.stderr
     assert all(line.startswith("cli.py ") for line in lines), r.stderr  # no source lines, no usage block
-    assert re.search(case.message, errors[0], re.IGNORECASE), errors[0]
+    assert re.search(case.message, _said(errors[0], case, folder), re.IGNORECASE), errors[0]
     if case.line is not None:
         assert f", line {case.line}:" in errors[0], errors[0]
     assert _digest(out) == before_out  # an earlier output intact, or none created
@@ -442,7 +449,7 @@ def test_blender_import_refuses_cleanly(blender, corpus, name):
                                 files=[{"name": n} for n in files])  # fmt: skip
     message = str(err.value)
     assert message.startswith("Error:") and "Traceback" not in message, message
-    assert re.search(case.message, message, re.IGNORECASE), message
+    assert re.search(case.message, _said(message, case, folder), re.IGNORECASE), message
     assert _data_counts(bpy) == before  # nothing created
     assert _snapshot(folder) == before_inputs
 
@@ -466,7 +473,7 @@ def test_blender_amc_alone_refuses_cleanly(blender, corpus):
                                         files=[{"name": case.amc}])  # fmt: skip
                 wrong.append((case.name, "imported"))
             except RuntimeError as err:  # the operator's ERROR report
-                if not re.search(case.message, str(err), re.IGNORECASE):
+                if not re.search(case.message, _said(str(err), case, folder), re.IGNORECASE):
                     wrong.append((case.name, str(err)))
         if _data_counts(bpy) != before:
             wrong.append((case.name, "left data behind"))
