@@ -125,6 +125,10 @@ def package_zip(directory) -> Path:
     return path
 
 
+#: Seconds to wait for a Dask worker before running again the clips whose worker died.
+WORKER_WAIT = 120
+
+
 class DaskCluster:
     """A Dask distributed cluster: ``"local"`` (a ``LocalCluster`` of ``workers`` processes, one thread
     each) or the address of a running scheduler (``tcp://HOST:PORT``).
@@ -171,17 +175,35 @@ class DaskCluster:
         return False
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object, str | None]]:
-        from distributed import as_completed
+        """Every item once; an item whose worker died is run again alone, after the others, so that
+        only the clip that kills its worker fails (a crash also takes the tasks running beside it)."""
+        from distributed import KilledWorker, as_completed
 
-        items = list(items)
-        futures = {self.client.submit(fn, item, pure=False): item for item in items}
-        for future in as_completed(futures):
-            item = futures[future]
+        def outcome(future, item):
             try:
-                yield item, future.result(), None
-            except Exception as exc:  # KilledWorker: the task's worker died (allowed-failures times)
-                yield item, None, f"{type(exc).__name__}: {' '.join(str(exc).split())}"
-            future.release()
+                return item, future.result(), None
+            except Exception as exc:
+                return item, None, f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+            finally:
+                future.release()
+
+        futures = {self.client.submit(fn, item, pure=False): item for item in items}
+        again = []
+        for future in as_completed(futures):
+            if future.status == "error" and isinstance(future.exception(), KilledWorker):
+                again.append(futures[future])
+                future.release()
+                continue
+            yield outcome(future, futures[future])
+        for item in again:
+            try:  # a LocalCluster does not replace dead workers by itself
+                if self.cluster is not None:
+                    self.cluster.scale(self.workers)
+                self.client.wait_for_workers(1, timeout=WORKER_WAIT)
+            except (TimeoutError, OSError) as exc:
+                yield item, None, f"KilledWorker: no Dask worker left to run it again ({exc})"
+                continue
+            yield outcome(self.client.submit(fn, item, pure=False), item)
 
 
 def make_engine(scheduler: str | None, workers: int | None):
