@@ -134,6 +134,13 @@ def _check_n(n: int, channels, what: str) -> int:
         raise UsageError(f"{what}: {exc}") from None
 
 
+def _check_budgets(budgets) -> None:
+    """``--reduce`` budgets: fractions of keyframe points kept, in (0, 1)."""
+    for b in budgets:
+        if not 0.0 < b < 1.0:
+            raise UsageError(f"--reduce {b:g}: expected a fraction of keys kept in (0, 1), e.g. 0.048")
+
+
 def _check_frames(frames, channels, what: str):
     """``frames`` (AMC frames from 1) inside the clip ``what``, or a :class:`UsageError`; None passes."""
     from mocap_interp.interp.arguments import check_frame_range
@@ -321,8 +328,14 @@ def add_evaluate(sub) -> None:
     p.add_argument(
         "--blender-baseline",
         action="store_true",
-        help="add the blender_fcurve row: Blender's own Bezier F-curves on the same keys (needs bpy)",
+        help="add the blender_fcurve row: Blender's own Bezier F-curves on the same keys (needs bpy); with "
+        "--reduce also blender_decimate",
     )
+    p.add_argument(
+        "--reduce", nargs="+", type=float, default=[], metavar="RATIO",
+        help="also key reduction at these fractions of keys kept: rows reduce_poses, reduce_curves (N: the "
+        "fraction; errors over every frame)",
+    )  # fmt: skip
     p.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(func=run_evaluate)
 
@@ -365,6 +378,7 @@ def run_evaluate(args) -> int:
         raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
     if args.blender_baseline and args.frames:
         raise UsageError("--frames and --blender-baseline: the baseline runs on whole clips")
+    _check_budgets(args.reduce)
     clips = []
     for asf_path, amc_path in pairs:
         skeleton, _motion, channels = _load_clip(asf_path, amc_path)
@@ -375,25 +389,34 @@ def run_evaluate(args) -> int:
             _check_n(n, channels, Path(amc_path).name)
         clips.append((Path(amc_path).stem, skeleton, channels))
     per_group = len(method_ids) + (1 if args.blender_baseline else 0)
-    progress = Progress(len(pairs) * len(args.n_skip) * per_group, enabled=args.progress)
-    baseline = None
+    per_budget = 2 + (1 if args.blender_baseline else 0)
+    total = len(pairs) * (len(args.n_skip) * per_group + len(args.reduce) * per_budget)
+    progress = Progress(total, enabled=args.progress)
+    baseline = decimate = None
     if args.blender_baseline:
         opened = {}
         BlenderClip = blender_baseline_factory()
         files = {Path(amc).stem: (asf, amc) for asf, amc in pairs}
         by_name = {name: channels for name, _skeleton, channels in clips}
 
-        def baseline(name, schedule):
+        def blender_clip(name):
             if name not in opened:
                 for other in opened.values():
                     other.remove()  # one clip in Blender at a time
                 opened.clear()
                 opened[name] = BlenderClip(*files[name])
-            return opened[name].interpolate(by_name[name], schedule)
+            return opened[name]
+
+        def baseline(name, schedule):
+            return blender_clip(name).interpolate(by_name[name], schedule)
+
+        def decimate(name, keep):
+            return blender_clip(name).decimate(by_name[name], keep)
 
     rows = evaluate_rows(
-        clips, method_ids, args.n_skip, keep_last=args.keep_last, progress=progress, baseline=baseline
-    )
+        clips, method_ids, args.n_skip, keep_last=args.keep_last, progress=progress, baseline=baseline,
+        budgets=args.reduce, decimate=decimate,
+    )  # fmt: skip
     print(markdown_table(rows))
     if args.csv:
         write_csv(args.csv, rows)
@@ -468,6 +491,11 @@ def add_report(sub) -> None:
         default=None,
         help="Blender's own F-curves as a row and a curve (default: when bpy is importable)",
     )
+    p.add_argument(
+        "--reduce", nargs="+", type=float, default=[], metavar="RATIO",
+        help="key-reduction section at these fractions of keys kept, e.g. 0.025 0.048 0.091 (uniform keys, "
+        "Reduce Keys POSES and CURVES, Blender's Decimate with the baseline)",
+    )  # fmt: skip
     p.add_argument("--out", default="report", help="output folder (default: report/)")
     p.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(func=run_report)
@@ -480,12 +508,13 @@ def run_report(args) -> int:
     use_blender = _bpy_available() if args.blender_baseline is None else args.blender_baseline
     if use_blender and not _bpy_available():
         raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
+    _check_budgets(args.reduce)
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {args.out}: is a file; expected a folder")
     from mocap_interp.io_asf_amc.files import refuse_inputs
 
-    for name in ("report.md", "report.csv"):  # (the folder is made by the report)
+    for name in ("report.md", "report.csv", "reduction.csv"):  # (the folder is made by the report)
         refuse_inputs(out_dir / name, args.files)
     from mocap_interp.report import document as report  # matplotlib: imported here only
 
@@ -507,13 +536,16 @@ def run_report(args) -> int:
         root_axis=args.root_axis,
         root_frames=args.root_frames,
     )
+    factory = blender_baseline_factory() if use_blender else None
     path = report.make_report(
         clips,
         method_ids,
         args.ns,
         args.n_skip,
         Path(args.out),
-        baseline_factory=blender_baseline_factory() if use_blender else None,
+        baseline_factory=factory,
+        budgets=args.reduce,
+        decimate_factory=factory if args.reduce else None,
         keep_last=args.keep_last,
         graph_options=graph_options,
         progress_factory=lambda total: Progress(total, enabled=args.progress),

@@ -22,12 +22,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.patheffects as path_effects  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..interp import keyframes, methods, palette  # noqa: E402
 from ..interp.metrics import ROW_COLUMNS, SUMMARY_COLUMNS, Evaluator  # noqa: E402
 from ..io_asf_amc.files import atomic_write, write_text  # noqa: E402
-from . import study  # noqa: E402
+from . import reduction, study  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
 BLENDER_LABEL = "Blender F-curves"
@@ -36,12 +37,15 @@ DPI = 100
 CHANNEL_SIZE = (10.0, 4.5)
 ERROR_SIZE = (8.0, 5.0)
 JOINT_SIZE = (14.0, 5.0)
+REDUCTION_SIZE = (11.0, 5.0)
 CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp", "mpjpe_vs_blender")
 
 
 def label(method: str) -> str:
     if method.upper() == BLENDER:
         return BLENDER_LABEL
+    if method.lower() in reduction.LABELS:
+        return reduction.LABELS[method.lower()]
     return methods.get_method(method).label
 
 
@@ -61,6 +65,7 @@ class ClipStudy:
     #: (N, method as in rows) → (geodesic degrees (D, B'), per-frame MPJPE (D,) cm): what rows summarise
     samples: dict[tuple, tuple] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)  # shown under the clip's heading
+    reduction: list[dict] = field(default_factory=list)  # :data:`reduction.POINT_COLUMNS` rows, --reduce
 
 
 #: The channel graphs' default AMC frame ranges (from 1), used where the clip is long enough.
@@ -134,14 +139,39 @@ def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=No
     return out
 
 
+def _clip_reduction(name, skeleton, channels, asf, amc, budgets, method_ids, clip, baseline_factory,
+                    decimate_factory, keep_last, progress) -> list[dict]:  # fmt: skip
+    """The clip's key-reduction points; Decimate on the baseline's clip when it is the same factory."""
+    if decimate_factory is None:
+        return reduction.reduction_points(name, skeleton, channels, budgets, method_ids=method_ids,
+                                          keep_last=keep_last, progress=progress)  # fmt: skip
+    own = None if (decimate_factory is baseline_factory and clip is not None) else decimate_factory(asf, amc)
+    target = clip if own is None else own
+    try:
+        return reduction.reduction_points(
+            name, skeleton, channels, budgets, method_ids=method_ids, keep_last=keep_last, progress=progress,
+            decimate=lambda keep: target.decimate(channels, keep),
+        )  # fmt: skip
+    finally:
+        if own is not None:
+            own.remove()
+
+
 # --- drawing -------------------------------------------------------------------------------------
 
 _STROKE = [path_effects.withStroke(linewidth=3.2, foreground="0.25")]
+_REDUCTION_STYLE = {
+    "reduce_poses": dict(color="black", lw=2.6, marker="s", ms=6, zorder=4),
+    "reduce_curves": dict(color="0.45", lw=2.6, marker="s", ms=6, zorder=4),
+    reduction.DECIMATE: dict(color="#8c564b", lw=2.2, ls=(0, (5, 2)), marker="D", ms=6, zorder=3),
+}
 
 
 def _style(method: str | None) -> dict:
     if method is None:
         return dict(color=palette.hex_color(None), lw=3.0, alpha=0.9, zorder=1)
+    if method.lower() in _REDUCTION_STYLE:
+        return dict(_REDUCTION_STYLE[method.lower()])
     if method.upper() == BLENDER:
         return dict(color=palette.hex_color(BLENDER), lw=1.8, ls=(0, (5, 2)), path_effects=_STROKE, zorder=3)
     return dict(color=palette.hex_color(method), lw=1.7, zorder=2)
@@ -209,6 +239,41 @@ def draw_joint_errors(clip: ClipStudy, n: int, stem: Path) -> list[Path]:
     ax.set_title(f"{clip.name}: error per joint over the dropped frames, N = {n}", fontsize=11)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8, ncol=4)
+    return _save(fig, stem)
+
+
+def reduction_curves(points: list[dict]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Method → (kept fractions, MPJPE means) by budget; over several clips, the mean of the clips."""
+    out = {}
+    for m in dict.fromkeys(p["method"] for p in points):
+        budgets = sorted({p["budget"] for p in points if p["method"] == m})
+        group = [[p for p in points if p["method"] == m and p["budget"] == b] for b in budgets]
+        out[m] = (np.array([np.mean([p["kept"] for p in g]) for g in group]),
+                  np.array([np.mean([p["mpjpe_mean_cm"] for p in g]) for g in group]))  # fmt: skip
+    return out
+
+
+def draw_reduction(points: list[dict], title: str, stem: Path) -> list[Path]:
+    """MPJPE over every frame against the keys kept (%), log-log: uniform keys per method, reductions."""
+    fig, ax = plt.subplots(figsize=REDUCTION_SIZE, dpi=DPI, layout="constrained")
+    for m, (x, y) in reduction_curves(points).items():
+        style = _style(m)
+        style.setdefault("marker", "o")
+        style.setdefault("ms", 4)
+        ax.plot(
+            100 * x, y, label=label(m) if m in reduction.LABELS else f"{label(m)} (uniform keys)", **style
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("keys kept (% of keyframe points: rotation and root location channels × frames)")
+    ax.set_ylabel("MPJPE mean over every frame (cm)")
+    ax.set_title(title, fontsize=11)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return _save(fig, stem)
 
 
@@ -295,6 +360,92 @@ def best_per_n(summary: list[dict]) -> list[str]:
     return lines
 
 
+def _fmt(value, spec: str) -> str:
+    return spec.format(value) if isinstance(value, float) and math.isfinite(value) else "–"
+
+
+def reduction_table(points: list[dict], *, with_clip: bool = True) -> str:
+    """Every method at every budget: keyframe points, fraction kept, MPJPE over every frame, vs Decimate."""
+    head = (["clip"] if with_clip else []) + ["budget", "method", "N", "keys", "kept %", "MPJPE mean cm",
+                                              "p95 cm", "max cm", "vs Decimate"]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |",
+             "|" + "|".join("---" if h in ("clip", "method") else "---:" for h in head) + "|"]  # fmt: skip
+    groups: dict[tuple, list[dict]] = {}
+    for p in points:
+        groups.setdefault((p["clip"], p["budget"]), []).append(p)
+    for group in groups.values():
+        dec = next((p["mpjpe_mean_cm"] for p in group if p["method"] == reduction.DECIMATE), None)
+        best = min(p["mpjpe_mean_cm"] for p in group)
+        for p in group:
+            name = label(p["method"])
+            mean = f"{p['mpjpe_mean_cm']:.3f}"
+            cells = ([p["clip"]] if with_clip else []) + [
+                f"{100 * p['budget']:.1f} %", f"**{name}**" if p["mpjpe_mean_cm"] == best else name,
+                str(p["N"]), str(p["keys"]), f"{100 * p['kept']:.2f}",
+                f"**{mean}**" if p["mpjpe_mean_cm"] == best else mean,
+                _fmt(p["mpjpe_p95_cm"], "{:.3f}"), _fmt(p["mpjpe_max_cm"], "{:.2f}"),
+                _fmt(p["mpjpe_mean_cm"] / dec if dec else float("nan"), "{:.3f}"),
+            ]  # fmt: skip
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def mean_points(points: list[dict]) -> list[dict]:
+    """Per (budget, method) over the clips: keys summed, kept fraction and errors the mean of the clips."""
+    acc: dict[tuple, list[dict]] = {}
+    for p in points:
+        acc.setdefault((p["budget"], p["method"]), []).append(p)
+    out = []
+    for (budget, m), group in acc.items():
+        row = {"clip": "all clips", "budget": budget, "method": m, "N": group[0]["N"],
+               "keys": sum(p["keys"] for p in group)}  # fmt: skip
+        for c in ("kept", "mpjpe_mean_cm", "mpjpe_p95_cm", "mpjpe_max_cm", "geo_mean_deg", "seconds"):
+            row[c] = float(np.mean([p[c] for p in group]))
+        out.append(row)
+    return out
+
+
+def reduction_summary(points: list[dict]) -> str:
+    """One line per budget: the best uniform interpolator, POSES, CURVES, Decimate, and ours / Decimate."""
+    head = "| budget | best uniform keys | cm | POSES | CURVES | Decimate | POSES / Dec. | CURVES / Dec. |"
+    lines = [head, "|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for budget in sorted({p["budget"] for p in points}):
+        group = {p["method"]: p["mpjpe_mean_cm"] for p in points if p["budget"] == budget}
+        uniform = {m: v for m, v in group.items() if m not in reduction.LABELS}
+        best = min(uniform, key=uniform.get) if uniform else None
+        dec = group.get(reduction.DECIMATE)
+        poses, curves = group.get("reduce_poses", float("nan")), group.get("reduce_curves", float("nan"))
+
+        def ratio(v, dec=dec):
+            return _fmt(v / dec, "{:.3f}") if dec else "–"
+
+        lines.append(
+            f"| {100 * budget:.1f} % | {label(best) if best else '–'} | "
+            f"{_fmt(uniform[best], '{:.3f}') if best else '–'} | {poses:.3f} | {curves:.3f} | "
+            f"{_fmt(dec, '{:.3f}') if dec else '–'} | {ratio(poses)} | {ratio(curves)} |"
+        )
+    return "\n".join(lines)
+
+
+REDUCTION_NOTE = (
+    "Keys are counted the same way for every method: keyframe points summed over the rotation and root "
+    "location channels — for the interpolators and Reduce Keys the AMC dof channels and the root "
+    "translation (uniform keys: every channel keyed every N + 1 frames, N nearest the budget); for "
+    "Blender's Decimate its F-curves on the imported armature, as a fraction of the source action's "
+    "keyframe points. *kept %*: that fraction. Errors over every frame of the clip against the capture "
+    "(a reduced key is refitted, so key frames count too). Reduce Keys: POSES and CURVES of "
+    "`interp.reduce` with FREE handles, as `cli.py reduce`. *vs Decimate*: mean MPJPE / Decimate's. "
+    "Data: [reduction.csv](reduction.csv)."
+)
+
+
+def write_reduction_csv(path: Path, points: list[dict]) -> None:
+    with atomic_write(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=reduction.POINT_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(points)
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
     with atomic_write(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
@@ -309,7 +460,8 @@ def _link(path: Path, out: Path) -> str:
     return path.relative_to(out).as_posix()
 
 
-def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command: str = "", notes=()) -> Path:
+def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command: str = "", notes=(),
+                 reduction_notes=()) -> Path:  # fmt: skip
     """Graphs into ``out/graphs``, ``out/report.md``, ``out/report.csv``; returns the report path."""
     graphs_dir = out / "graphs"
     graphs_dir.mkdir(parents=True, exist_ok=True)
@@ -328,6 +480,25 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
         "",
         *notes,
     ]
+    points = [p for c in clips for p in c.reduction]
+    if points:
+        write_reduction_csv(out / "reduction.csv", points)
+        md += ["## Key reduction against uniform keys", "", REDUCTION_NOTE, ""]
+        for note in reduction_notes:
+            md += [note, ""]
+        if len(clips) > 1:
+            stem = graphs_dir / "all_reduction"
+            draw_reduction(points, "MPJPE against the keys kept, mean of the clips", stem)
+            link = f"![MPJPE against keys kept]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))"
+            md += ["Mean of the clips (each clip weighing the same):", "",
+                   reduction_summary(mean_points(points)), "", link, ""]  # fmt: skip
+        for c in clips:
+            stem = graphs_dir / f"{c.name}_reduction"
+            draw_reduction(c.reduction, f"{c.name}: MPJPE against the keys kept", stem)
+            md += [f"### {c.name}: key reduction", "", reduction_summary(c.reduction), "",
+                   reduction_table(c.reduction, with_clip=False), "",
+                   f"![MPJPE against keys kept]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))",
+                   ""]  # fmt: skip
     if len(clips) > 1:
         summary = summary_rows(rows, [c.samples for c in clips])
         stem = graphs_dir / "all_mpjpe_vs_N"
@@ -384,35 +555,49 @@ def make_report(
     graph_options=None,
     progress_factory=None,
     argv=None,
+    budgets=(),
+    decimate_factory=None,
 ) -> Path:
     """The whole report; ``clips_in`` are ``(name, skeleton, channels, asf path, amc path)``.
 
     ``baseline_factory(asf, amc)`` opens Blender's baseline for one clip: a
     context manager with ``interpolate(channels, schedule)``
     and ``describe()``, the report's note on it (:class:`scene.baseline.BlenderClip`); ``None``: no
-    baseline.
+    baseline.  ``budgets``: the key-reduction section's fractions of keys kept
+    (:mod:`.reduction`); ``decimate_factory(asf, amc)``: the same kind of
+    context manager with ``decimate(channels, keep)`` and ``describe_decimate()``
+    (Blender's Decimate; the same object as ``baseline_factory`` shares its clip).
     """
     started = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     steps_per_n = len(method_ids) + (1 if baseline_factory else 0)
     total = len(clips_in) * len(set(ns) | {n_graph}) * steps_per_n
+    budgets = sorted(budgets)
+    total += len(clips_in) * reduction.steps(len(budgets), len(method_ids), decimate_factory is not None)
     progress = progress_factory(total) if progress_factory else None
     studies = []
     notes = []
     options = dict(keep_last=keep_last, graph_options=graph_options, progress=progress)
     for name, skeleton, channels, asf, amc in clips_in:
-        if baseline_factory is None:
-            studies.append(study_clip(name, skeleton, channels, method_ids, ns, n_graph, **options))
-            continue
-        with baseline_factory(asf, amc) as clip:
+        clip = baseline_factory(asf, amc) if baseline_factory is not None else None
+        try:
+            baseline = None
+            if clip is not None:
 
-            def baseline(schedule, clip=clip, channels=channels):
-                return clip.interpolate(channels, schedule)
+                def baseline(schedule, clip=clip, channels=channels):
+                    return clip.interpolate(channels, schedule)
 
-            studies.append(
-                study_clip(name, skeleton, channels, method_ids, ns, n_graph, baseline=baseline, **options)
-            )
+            one = study_clip(name, skeleton, channels, method_ids, ns, n_graph, baseline=baseline, **options)
+            if budgets:
+                one.reduction = _clip_reduction(
+                    name, skeleton, channels, asf, amc, budgets, method_ids, clip, baseline_factory,
+                    decimate_factory, keep_last, progress,
+                )  # fmt: skip
+            studies.append(one)
+        finally:
+            if clip is not None:
+                clip.remove()
     if baseline_factory is not None:
         notes += [baseline_factory.describe(), ""]
     else:
@@ -420,8 +605,16 @@ def make_report(
             "*Blender F-curves*: not included (no `bpy` in this Python, or `--no-blender-baseline`).",
             "",
         ]
+    reduction_notes = []
+    if budgets:
+        reduction_notes.append(
+            decimate_factory.describe_decimate()
+            if decimate_factory is not None
+            else "*Blender Decimate*: not included (no `bpy` in this Python, or `--no-blender-baseline`)."
+        )
     command = "python cli.py " + " ".join(shlex.quote(a) for a in argv) if argv else ""
-    path = write_report(studies, out, n_graph=n_graph, ns=sorted(ns), command=command, notes=notes)
+    path = write_report(studies, out, n_graph=n_graph, ns=sorted(ns), command=command, notes=notes,
+                        reduction_notes=reduction_notes)  # fmt: skip
     print(
         f"[report] {len(studies)} clip(s), {time.perf_counter() - started:.1f} s -> {path}", file=sys.stderr
     )

@@ -12,17 +12,23 @@ import time
 from ..interp import keyframes
 from ..interp.metrics import ROW_COLUMNS, Evaluator
 from ..io_asf_amc.files import atomic_write
+from .reduction import reduction_points
 
 #: The columns of ``cli.py evaluate --csv``.
 CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp")
 
 
-def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, baseline=None) -> list[dict]:
+def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, baseline=None, budgets=(),
+                  decimate=None) -> list[dict]:  # fmt: skip
     """One row per (clip, N, method); ``clips`` are ``(name, skeleton, channels)``.
 
     Each row also has ``seconds``: the wall time of that method's refill and
     scoring.  ``baseline(name, schedule) -> Interpolation``, when given, adds
     one more row per group (its ``method``, e.g. ``blender_fcurve``).
+    ``budgets``: after a clip's N groups, key reduction at each fraction of
+    keys kept (:func:`reduction.reduction_points`): rows ``reduce_poses``,
+    ``reduce_curves`` and, with ``decimate(name, keep)``, ``blender_decimate``,
+    ``N`` the budget, errors over every frame, ``mpjpe_vs_slerp`` NaN.
     """
     rows = []
     for name, skeleton, channels in clips:
@@ -45,6 +51,10 @@ def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, 
             for r in group:
                 r["mpjpe_vs_slerp"] = r["mpjpe_mean_cm"] / slerp if slerp else float("nan")
             rows.extend(group)
+        if budgets:
+            dec = None if decimate is None else (lambda keep, name=name: decimate(name, keep))
+            points = reduction_points(name, skeleton, channels, budgets, decimate=dec, progress=progress)
+            rows.extend({**p, "N": p["budget"], "mpjpe_vs_slerp": float("nan")} for p in points)
     return rows
 
 

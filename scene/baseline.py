@@ -21,6 +21,7 @@ Nothing is re-implemented: the curve shapes, handles and evaluation are Blender'
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import bpy
 import numpy as np
@@ -144,6 +145,44 @@ class BlenderClip:
 
     def interpolate(self, channels: Channels, schedule: KeySchedule) -> Interpolation:
         return fcurve_interpolation(self.obj, self.action, channels, schedule, frame_start=self.frame_start)
+
+    def decimate(self, channels: Channels, keep: float) -> SimpleNamespace:
+        """Graph Editor > Decimate (``RATIO``, ``factor = 1 - keep``) on a copy of the clip's action.
+
+        Returns ``keys`` (keyframe points of the decimated rotation and
+        location F-curves), ``kept`` (their fraction of the source's on the
+        same curves), ``rotations`` ``(F, B, 4)`` in ASF joint space and
+        ``translation`` ``(F, 3)`` as Blender evaluates the copy at every
+        frame of ``channels`` (bones in its order), and ``seconds`` (the
+        operator's).  The copy is removed.
+        """
+        from .decimate import decimate
+        from .reduce import channel_layout, keyframe_points
+
+        layout = channel_layout(pose_curves(self.action))
+        copy, seconds = decimate(self.obj, self.action, keep=keep)
+        try:
+            keys = keyframe_points(copy, layout)
+            times = self.frame_start + np.arange(channels.n_frames)
+            joint, translation = evaluate_pose(self.obj, copy, times)
+        finally:
+            bpy.data.actions.remove(copy)
+        names = joint_frames(self.obj).names
+        idx = [names.index(n) for n in channels.names]
+        trans = channels.translation.copy() if translation is None else translation
+        source_keys = keyframe_points(self.action, layout)
+        return SimpleNamespace(keys=keys, kept=keys / source_keys, rotations=joint[:, idx],
+                               translation=trans, seconds=seconds)  # fmt: skip
+
+    @staticmethod
+    def describe_decimate() -> str:
+        """Decimate's note in the report (Markdown, one paragraph)."""
+        return (
+            f"*Blender Decimate*: Blender {bpy.app.version_string}'s Graph Editor > Key > Decimate, ratio "
+            "mode (factor = 1 − budget), run headless on every rotation and root location F-curve of the "
+            "clip imported with Euler bones (ASF axis order), evaluated by Blender at every frame; its "
+            "keys kept are its keyframe points as a fraction of the source action's on the same curves."
+        )
 
     def remove(self) -> None:
         if self.obj is None:
