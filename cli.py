@@ -431,7 +431,14 @@ def add_render(sub) -> None:
     p.add_argument("--asf", required=True, help="skeleton (.asf)")
     p.add_argument("--amc", required=True, help="motion (.amc)")
     p.add_argument("-N", "--n-skip", dest="n_skip", type=int, default=40, help="frames dropped between keys")
-    p.add_argument("--methods", nargs="+", default=["bezier_slerp"], type=str.lower, choices=method_names())
+    p.add_argument(
+        "--methods", nargs="+", default=None, type=str.lower, choices=method_names(),
+        help="interpolators to compare (default: bezier_slerp, none with --reduce)",
+    )  # fmt: skip
+    p.add_argument(
+        "--reduce", action="append", default=[], metavar="MODE:RATIO",
+        help="also a Reduce Keys result, e.g. poses:0.048 or curves:0.025 (repeatable; Aligned handles)",
+    )  # fmt: skip
     p.add_argument("--layout", default="superimposed", choices=["superimposed", "side"])
     p.add_argument("--out", help="video file (.mp4)")
     p.add_argument("--png", metavar="DIR", help="also (or only) PNG frames into DIR")

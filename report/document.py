@@ -161,9 +161,11 @@ def _clip_reduction(name, skeleton, channels, asf, amc, budgets, method_ids, cli
 
 _STROKE = [path_effects.withStroke(linewidth=3.2, foreground="0.25")]
 _REDUCTION_STYLE = {
-    "reduce_poses": dict(color="black", lw=2.6, marker="s", ms=6, zorder=4),
-    "reduce_curves": dict(color="0.45", lw=2.6, marker="s", ms=6, zorder=4),
-    reduction.DECIMATE: dict(color="#8c564b", lw=2.2, ls=(0, (5, 2)), marker="D", ms=6, zorder=3),
+    "reduce_poses": dict(color=palette.hex_color("reduce_poses"), lw=2.6, marker="s", ms=6, zorder=4),
+    "reduce_curves": dict(color=palette.hex_color("reduce_curves"), lw=2.6, marker="s", ms=6, zorder=4),
+    reduction.DECIMATE: dict(
+        color=palette.hex_color(reduction.DECIMATE), lw=2.2, ls=(0, (5, 2)), marker="D", ms=6, zorder=3
+    ),  # fmt: skip
 }
 
 

@@ -34,6 +34,8 @@ def method_label(method_id: str | None, n_skip: int | None = None) -> str:
     """``"Input"`` for the capture, else e.g. ``"Bezier SLERP N=40"``."""
     if method_id is None:
         return "Input"
+    if method_id.lower().startswith("reduce_"):  # Reduce Keys' result (scene.reduce.METHOD_PREFIX)
+        return f"Reduced {method_id[7:].upper()}"
     try:
         from ..interp.methods import get_method
 

@@ -23,7 +23,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import bpy
@@ -335,7 +335,7 @@ def _check_methods(methods, layout):
     from ..interp.methods import METHODS
 
     try:
-        methods = method_ids(methods, list(METHODS), allow_all=False)
+        methods = method_ids(methods, list(METHODS), allow_all=False) if methods else []
     except ValueError as exc:
         raise RenderError(str(exc)) from None
     try:
@@ -347,9 +347,33 @@ def _check_methods(methods, layout):
     return methods, layout
 
 
+def parse_reductions(specs) -> list[tuple[str, float]]:
+    """``--reduce MODE:RATIO`` texts (``poses:0.048``) → ``(MODE, ratio)``, or a :class:`RenderError`."""
+    out = []
+    for text in specs or ():
+        mode, sep, ratio = str(text).partition(":")
+        try:
+            value = float(ratio) if sep else float("nan")
+        except ValueError:
+            value = float("nan")
+        if mode.upper() not in ("POSES", "CURVES") or not 0.0 < value < 1.0:
+            raise RenderError(f"--reduce {text}: expected MODE:RATIO, MODE poses or curves, RATIO in (0, 1)")
+        out.append((mode.upper(), value))
+    return out
+
+
+def _check_reductions(reductions, methods, layout):
+    reductions = [(str(m).upper(), float(r)) for m, r in reductions]
+    if not methods and not reductions:
+        raise RenderError("nothing to compare: give --methods or --reduce")
+    if layout == "SIDE" and len(methods) + len(reductions) + 1 > cmp.MAX_SIDE:
+        raise RenderError(f"side by side shows at most {cmp.MAX_SIDE} figures (input + {cmp.MAX_SIDE - 1})")
+    return reductions
+
+
 def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="superimposed", frames=None,
                 resolution=DEFAULT_RESOLUTION, every=None, ground=True, shadows=True, keep_last=True,
-                labels=True):  # fmt: skip
+                labels=True, reductions=()):  # fmt: skip
     """Import ``asf`` + ``amc`` and build the comparison set-up; returns ``(comparison, every, timings)``.
 
     Scene frame = AMC frame (from 1).  One Resample & Interpolate run per
@@ -358,12 +382,18 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
     :func:`resample.run`: the scene has exactly the actions, tags, copies and
     colours a user gets from the panel, and :func:`comparison.figures_from_scene`
     finds the figures as the render operator does.  ``frames`` is the
-    rendered ``(first, last)`` (default: the whole clip).
+    rendered ``(first, last)`` (default: the whole clip).  ``reductions``:
+    ``(mode, ratio)`` pairs, one Reduce Keys run each (:func:`reduce.plan` and
+    :func:`reduce.run`, the panel's defaults: Ratio target, Aligned handles,
+    the action's range, the same comparison), after the methods.
     """
+    from ..io_asf_amc.blender import action as fcurve_io
     from ..io_asf_amc.blender import import_asf_amc
+    from . import reduce as reduce_keys
     from . import resample
 
     methods, layout = _check_methods(methods, layout)
+    reductions = _check_reductions(reductions, methods, layout)
     context = bpy.context
     scene = context.scene
     timings = {}
@@ -399,10 +429,31 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
             except ValueError as exc:
                 raise RenderError(str(exc)) from None
         resample.run(context, p)
+    if reductions and first is None:
+        lo, hi = (int(v) for v in resample.clip_frames(
+            source.animation_data.action, fcurve_io.pose_curves(source.animation_data.action), scene, "ACTION"
+        )[[0, -1]])  # fmt: skip
+        first, last = frames if frames else (lo, hi)
+        try:
+            check_frame_range((first, last), lo, hi, what=Path(amc).name)
+        except ValueError as exc:
+            raise RenderError(str(exc)) from None
+    reduced = {}
+    for mode, ratio in reductions:
+        context.view_layer.objects.active = source
+        try:
+            p = reduce_keys.plan(context, mode=mode, target="RATIO", ratio=ratio, tolerance_cm=0.5,
+                                 handles="ALIGNED", frame_range="ACTION", compare=compare)  # fmt: skip
+            outcome = reduce_keys.run(context, p)
+        except reduce_keys.ReduceError as exc:
+            raise RenderError(str(exc)) from None
+        reduced[outcome.target.name] = f"Reduced {mode} {outcome.metrics['keys_percent']:.1f} %"
     context.view_layer.objects.active = source
     found, _ = cmp.figures_from_scene(scene)
     figures = [
-        f for f in found if f.armature == source or f.armature.get(resample.SOURCE_OBJECT_TAG) == source.name
+        replace(f, label=reduced.get(f.armature.name, f.label))
+        for f in found
+        if f.armature == source or f.armature.get(resample.SOURCE_OBJECT_TAG) == source.name
     ]
     timings["interpolate"] = time.perf_counter() - t1
 
@@ -410,7 +461,7 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
     every = every or default_every(scene)
     scene.frame_start, scene.frame_end = first, last
     scene.render.resolution_x, scene.render.resolution_y = resolution
-    title = f"{Path(amc).stem}   N = {n_skip}"
+    title = f"{Path(amc).stem}   N = {n_skip}" if methods else f"{Path(amc).stem}   Reduce Keys"
     comparison = cmp.build_scene(
         scene, figures, layout, every=every, ground=ground, shadows=shadows, labels=labels, title=title
     )
@@ -422,13 +473,14 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
 def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="superimposed",
                  video=None, png_dir=None, frames=None, resolution=DEFAULT_RESOLUTION, every=None,
                  engine="WORKBENCH", ground=True, shadows=True, keep_last=True, aa=None,
-                 progress=True, log=print):  # fmt: skip
+                 progress=True, log=print, reductions=()):  # fmt: skip
     """The ``cli.py render`` job on the current (empty) scene; returns ``(RenderResult, timings)``.
 
     Everything is checked before the import (output, range, engine), the
     set-up is :func:`setup_files`, then :func:`render`.
     """
-    _check_methods(methods, layout)
+    methods, layout = _check_methods(methods, layout)
+    _check_reductions(reductions, methods, layout)
     if video is not None:
         try:
             refuse_inputs(video, (asf, amc))
@@ -440,7 +492,7 @@ def render_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="supe
           resolution=resolution, engine=engine, require_camera=False)  # fmt: skip
     comparison, every, timings = setup_files(
         asf, amc, n_skip=n_skip, methods=methods, layout=layout, frames=frames, resolution=resolution,
-        every=every, ground=ground, shadows=shadows, keep_last=keep_last,
+        every=every, ground=ground, shadows=shadows, keep_last=keep_last, reductions=reductions,
     )  # fmt: skip
     log(
         f"[render] set-up {timings['setup']:.2f} s (import {timings['import']:.2f}, interpolate "
@@ -457,8 +509,11 @@ def run_cli(args) -> int:
     """``cli.py render``: a fresh empty scene, then :func:`render_files`; errors as one line."""
     try:
         bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+        reductions = parse_reductions(getattr(args, "reduce", None))
+        methods = args.methods if args.methods is not None else ([] if reductions else ["bezier_slerp"])
         result, timings = render_files(
-            args.asf, args.amc, n_skip=args.n_skip, methods=args.methods, layout=args.layout,
+            args.asf, args.amc, n_skip=args.n_skip, methods=methods, layout=args.layout,
+            reductions=reductions,
             video=args.out, png_dir=args.png, frames=parse_frames(args.frames),
             resolution=parse_resolution(args.resolution), every=args.every or None,
             engine=args.engine, ground=args.ground, shadows=args.shadows, progress=args.progress,
