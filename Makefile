@@ -53,10 +53,12 @@ test-all: test
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "=== $$f ==="; $(BIN)/python $$f || exit 1; done
 
-# The study's three videos: 135_06, N = 40, input + one method superimposed, 1280x720, 30 fps.
+# The study's videos: 135_06, N = 40, input + one method superimposed, 1280x720, 30 fps; then the clip's
+# Reduce Keys result (POSES, 4.8 % of the keys) superimposed on the capture, on REDUCED_FRAMES.
 MOCAP ?= ../shared/mocap
 VIDEO_METHODS ?= bezier_euler slerp bezier_slerp
 VIDEO_ARGS ?=
+REDUCED_FRAMES ?= 600-1200
 videos: $(STAMP)
 	@mkdir -p out/videos
 	@start=$$(date +%s); for m in $(VIDEO_METHODS); do \
@@ -65,17 +67,25 @@ videos: $(STAMP)
 			-N 40 --methods $$m --layout superimposed --out out/videos/135_06-input-$$m-N40.mp4 \
 			--no-progress $(VIDEO_ARGS) > $$log 2>&1 || { tail -n 20 $$log; exit 1; }; \
 		grep '^\[render\]' $$log; \
-	done; echo "[videos] $(words $(VIDEO_METHODS)) videos in $$(( $$(date +%s) - start )) s -> out/videos/"
+	done; log=out/videos/135_06-input-reduced-poses-4.8.log; \
+	$(BIN)/python cli.py render --asf $(MOCAP)/135-martialArts.asf --amc $(MOCAP)/135_06-martialArts.amc \
+		--reduce poses:0.048 --layout superimposed --frames $(REDUCED_FRAMES) \
+		--out out/videos/135_06-input-reduced-poses-4.8.mp4 --no-progress $(VIDEO_ARGS) > $$log 2>&1 \
+		|| { tail -n 20 $$log; exit 1; }; grep '^\[render\]' $$log; \
+	echo "[videos] $(words $(VIDEO_METHODS) reduced) videos in $$(( $$(date +%s) - start )) s -> out/videos/"
 
 # The analysis report (graphs PNG + SVG, report.md, report.csv) on the four CMU clips, with
-# Blender's own F-curves as the baseline; on the embedded sample when $(MOCAP) is absent.
+# Blender's own F-curves as the baseline, and the key-reduction section (uniform keys, Reduce Keys, Blender's
+# Decimate) at REDUCE_BUDGETS; on the embedded sample when $(MOCAP) is absent.
 REPORT_CLIPS := 07-walk.asf 07_05-walk.amc 09-run.asf 09_06-run.amc 131-dance.asf 131_04-dance.amc \
 	135-martialArts.asf 135_06-martialArts.amc
 REPORT_ARGS ?=
+REDUCE_BUDGETS ?= 0.025 0.048 0.091
 report: $(STAMP)
 	@if [ -d $(MOCAP) ]; then files="$(addprefix $(MOCAP)/,$(REPORT_CLIPS))"; \
 	else echo "[report] $(MOCAP) is absent: the embedded sample only"; files="samples/sample.asf samples/sample.amc"; fi; \
-	start=$$(date +%s); $(BIN)/python cli.py report $$files -N 20 --out out/report $(REPORT_ARGS) && \
+	start=$$(date +%s); $(BIN)/python cli.py report $$files -N 20 --reduce $(REDUCE_BUDGETS) --out out/report \
+		$(REPORT_ARGS) && \
 	echo "[report] $$(( $$(date +%s) - start )) s -> out/report/report.md"
 
 clean:
