@@ -20,9 +20,9 @@ METHOD_COLORS: dict[str, tuple[float, float, float]] = {
     "CUBIC_QUAT": (0.35, 0.20, 0.60),  # violet
     "BLENDER_FCURVE": (0.94, 0.89, 0.26),  # yellow: Blender's own F-curves
     # key reduction (Reduce Keys' results, Blender's Decimate)
-    "REDUCE_POSES": (0.12, 0.12, 0.12),  # near black
-    "REDUCE_CURVES": (0.55, 0.34, 0.29),  # brown
-    "BLENDER_DECIMATE": (0.55, 0.55, 0.00),  # olive
+    "REDUCE_POSES": (0.90, 0.10, 0.75),  # magenta
+    "REDUCE_CURVES": (0.45, 0.80, 0.05),  # lime
+    "BLENDER_DECIMATE": (0.55, 0.34, 0.29),  # brown
 }
 
 

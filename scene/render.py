@@ -23,7 +23,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import bpy
@@ -438,22 +438,18 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
             check_frame_range((first, last), lo, hi, what=Path(amc).name)
         except ValueError as exc:
             raise RenderError(str(exc)) from None
-    reduced = {}
     for mode, ratio in reductions:
         context.view_layer.objects.active = source
         try:
             p = reduce_keys.plan(context, mode=mode, target="RATIO", ratio=ratio, tolerance_cm=0.5,
                                  handles="ALIGNED", frame_range="ACTION", compare=compare)  # fmt: skip
-            outcome = reduce_keys.run(context, p)
+            reduce_keys.run(context, p)
         except reduce_keys.ReduceError as exc:
             raise RenderError(str(exc)) from None
-        reduced[outcome.target.name] = f"Reduced {mode} {outcome.metrics['keys_percent']:.1f} %"
     context.view_layer.objects.active = source
     found, _ = cmp.figures_from_scene(scene)
     figures = [
-        replace(f, label=reduced.get(f.armature.name, f.label))
-        for f in found
-        if f.armature == source or f.armature.get(resample.SOURCE_OBJECT_TAG) == source.name
+        f for f in found if f.armature == source or f.armature.get(resample.SOURCE_OBJECT_TAG) == source.name
     ]
     timings["interpolate"] = time.perf_counter() - t1
 

@@ -334,6 +334,8 @@ def _arrange(context, p: Plan, copy) -> None:
             method = act.get("mocap_method") if act is not None else None
             n = act.get("mocap_n_skip") if act is not None else None
             label = comparison.method_label(method, n) if method else o.name
+            if method and act.get("mocap_keys_percent") is not None:  # a Reduce Keys result: its share kept
+                label = f"{label} {float(act['mocap_keys_percent']):.1f} %"
             kept = keys if o == copy else _kept_keys(o, act)  # re-arranging must not erase earlier marks
             figs.append(figures.Figure(o, label, method, kept))
         comparison.arrange(figs, layout)
