@@ -387,9 +387,7 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
     :func:`reduce.run`, the panel's defaults: Ratio target, Aligned handles,
     the action's range, the same comparison), after the methods.
     """
-    from ..io_asf_amc.blender import action as fcurve_io
     from ..io_asf_amc.blender import import_asf_amc
-    from . import reduce as reduce_keys
     from . import resample
 
     methods, layout = _check_methods(methods, layout)
@@ -429,6 +427,9 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
             except ValueError as exc:
                 raise RenderError(str(exc)) from None
         resample.run(context, p)
+    if reductions:  # (imported here: a render without them does not load the reduction)
+        from ..io_asf_amc.blender import action as fcurve_io
+        from . import reduce as reduce_keys
     if reductions and first is None:
         lo, hi = (int(v) for v in resample.clip_frames(
             source.animation_data.action, fcurve_io.pose_curves(source.animation_data.action), scene, "ACTION"
