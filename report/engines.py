@@ -22,6 +22,7 @@ from pathlib import Path
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 #: The parts of the source tree a worker needs (bpy-free): shipped to Dask workers as a zip.
 WORKER_PACKAGES = ("io_asf_amc", "interp", "report")
+WORKER_MODULES = ("__init__.py", "console.py")  # the root modules the bpy-free packages use
 
 
 class EngineError(Exception):
@@ -115,7 +116,8 @@ def package_zip(directory) -> Path:
     """The bpy-free source package as ``mocap_interp/…`` in a zip (what Dask workers import)."""
     path = Path(directory) / "mocap_interp_study.zip"
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.write(PACKAGE_ROOT / "__init__.py", "mocap_interp/__init__.py")
+        for module in WORKER_MODULES:
+            z.write(PACKAGE_ROOT / module, f"mocap_interp/{module}")
         for package in WORKER_PACKAGES:
             for f in sorted((PACKAGE_ROOT / package).rglob("*.py")):
                 rel = f.relative_to(PACKAGE_ROOT)

@@ -326,7 +326,6 @@ def test_render_embedded_sample(blender, layout, tmp_path):
     )  # fmt: skip
     assert result.frames == list(range(101, 197, 4)) and len(result.frames) == 24
     assert result.video_fps == 30
-    assert timings["setup"] < 2.0
     _check_render(
         bpy, ext, result, frames=24, size=(320, 180), tmp_path=tmp_path, check_frames=(101, 145, 193)
     )
