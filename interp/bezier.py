@@ -165,60 +165,44 @@ def basis(t) -> np.ndarray:
 # --- least-squares fits ------------------------------------------------------------------
 
 
-def solve_banded_spd(band: np.ndarray, rhs: np.ndarray, *, block: int = 6) -> np.ndarray:
+def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve ``A x = rhs`` for a batch of symmetric positive definite banded matrices.
 
     ``band[b, i, d] = A[b, i, i - d]`` (lower band, ``d = 0..w``), ``rhs`` ``(B, n)``
-    or ``(B, n, R)``.  A matrix of bandwidth ``w`` is block tridiagonal in blocks
-    of ``m >= w`` rows; block Gaussian elimination (no pivoting: SPD) is a loop
-    over the ``n / m`` blocks, each a batched small solve.
+    or ``(B, n, R)``.  Banded ``L D Lᵀ`` (Cholesky without square roots; no
+    pivoting: SPD), then the two triangular sweeps: loops over the ``n`` rows,
+    each step whole ``(B,)`` arrays of the batch, ``O(n w²)`` work per matrix.
     """
     band = np.asarray(band, dtype=np.float64)
     batch, n, w1 = band.shape
     w = w1 - 1
-    m = max(w, block, 1)
     rhs = np.asarray(rhs, dtype=np.float64)
     vector = rhs.ndim == 2
-    r = rhs[..., None] if vector else rhs
-    n_rhs = r.shape[2]
-    nb = -(-n // m)
-    size = nb * m
-    diag = np.zeros((batch, nb, m, m))
-    upper = np.zeros((batch, max(nb - 1, 1), m, m))
-    idx = np.arange(size)
-    diag[:, idx[n:] // m, idx[n:] % m, idx[n:] % m] = 1.0  # padding rows: identity
-    for d in range(w + 1):
-        i = np.arange(d, n)
-        j = i - d
-        vals = band[:, d:n, d]
-        same = (i // m) == (j // m)
-        bi, ri, rj = i[same] // m, i[same] % m, j[same] % m
-        diag[:, bi, ri, rj] = vals[:, same]
-        diag[:, bi, rj, ri] = vals[:, same]
-        prev = ~same  # j in the block before i's: A[j, i] is in upper[j's block]
-        upper[:, j[prev] // m, j[prev] % m, i[prev] % m] = vals[:, prev]
-    rb = np.zeros((batch, size, n_rhs))
-    rb[:, :n] = r
-    rb = rb.reshape(batch, nb, m, n_rhs)
-    cp = np.empty((batch, max(nb - 1, 1), m, m))
-    dp = np.empty((batch, nb, m, n_rhs))
-    for k in range(nb):
-        mk, rk = diag[:, k], rb[:, k]
-        if k > 0:
-            ut = np.swapaxes(upper[:, k - 1], 1, 2)
-            mk = mk - ut @ cp[:, k - 1]
-            rk = rk - ut @ dp[:, k - 1]
-        if k < nb - 1:
-            sol = np.linalg.solve(mk, np.concatenate([upper[:, k], rk], axis=2))
-            cp[:, k], dp[:, k] = sol[..., :m], sol[..., m:]
-        else:
-            dp[:, k] = np.linalg.solve(mk, rk)
-    x = np.empty_like(dp)
-    x[:, nb - 1] = dp[:, nb - 1]
-    for k in range(nb - 2, -1, -1):
-        x[:, k] = dp[:, k] - cp[:, k] @ x[:, k + 1]
-    x = x.reshape(batch, size, n_rhs)[:, :n]
-    return x[..., 0] if vector else x
+    y = (rhs[..., None] if vector else rhs).copy()
+    cols = np.ascontiguousarray(band.transpose(1, 2, 0))  # (n, w + 1, B): row i's band, batch last
+    low = np.zeros((n, w1, batch))  # low[i, d] = L[i, i - d] (d >= 1)
+    diag = np.empty((n, batch))
+    for i in range(n):
+        top = min(i, w)
+        row = cols[i]
+        for d in range(top, 0, -1):  # L[i, i-d], from the farthest column in
+            k = i - d
+            acc = row[d].copy()
+            for e in range(d + 1, top + 1):  # Σ_j L[i, j] D[j] L[k, j] over j = i - e < k
+                acc -= low[i, e] * diag[i - e] * low[k, e - d]
+            low[i, d] = acc / diag[k]
+        dd = row[0].copy()
+        for d in range(1, top + 1):
+            dd -= low[i, d] * low[i, d] * diag[i - d]
+        diag[i] = dd
+    for i in range(n):  # L z = y
+        for d in range(1, min(i, w) + 1):
+            y[:, i] -= low[i, d][:, None] * y[:, i - d]
+    y /= diag.T[:, :, None]  # D
+    for i in range(n - 1, -1, -1):  # Lᵀ x = z
+        for d in range(1, min(n - 1 - i, w) + 1):
+            y[:, i] -= low[i + d, d][:, None] * y[:, i + d]
+    return y[..., 0] if vector else y
 
 
 @dataclass

@@ -247,13 +247,17 @@ def segment_costs(
     out = np.full(shape, np.inf, dtype=np.float32 if per_channel else np.float64)
     wanted = {int(L): i for i, L in enumerate(lengths)}
     rows = 6 if slopes is None else 8
-    forms = {L: segment_form(L) if slopes is None else aligned_segment_form(L) for L in wanted}
+    if slopes is None:
+        forms = {L: segment_form(L) for L in wanted}
+    else:  # no M·M terms: zᵀHz = Σ_i z_i (H' k)_i, H' = H[:, 4:] with its M rows doubled (k = z[4:])
+        forms = {L: aligned_segment_form(L)[:, 4:] * np.repeat([2.0, 1.0], 4)[:, None] for L in wanted}
     longest = int(lengths.max())
     v2 = v * v
     z = np.empty((rows, block, n_ch))  # M_0..M_3, v_a, v_b (, m_a, m_b)
     q = np.empty((block, n_ch))
     t = np.empty((block, n_ch))
     hz = np.empty((rows, block * n_ch))
+    ones = np.ones(rows)
     for a0 in range(0, n_frames - 1, block):
         nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
         z[:4, :nb] = 0.0
@@ -286,15 +290,19 @@ def segment_costs(
             if slopes is not None:
                 z[7, :n] = slopes[a0 + length : a0 + length + n]
             zn = z[:, :n].reshape(rows, n * n_ch)
-            np.matmul(form, zn, out=hz[:, : n * n_ch])
-            ss = np.einsum("ij,ij->j", zn, hz[:, : n * n_ch]).reshape(n, n_ch)
-            ss += q[:n]
-            np.maximum(ss, 0.0, out=ss)
+            hn = hz[:, : n * n_ch]
+            np.matmul(form, zn if slopes is None else zn[4:], out=hn)
+            hn *= zn  # z_i (H z)_i: the quadratic form is the sum over rows, a matrix-vector product
             if per_channel:
+                ss = (ones @ hn).reshape(n, n_ch)
+                ss += q[:n]
+                np.maximum(ss, 0.0, out=ss)
                 ss *= weights
                 out[at : at + n, i] = ss
-            else:
-                out[at : at + n, i] = ss @ weights
+            else:  # the weighted sum over channels first: rows × starts
+                ss = (hn.reshape(rows * n, n_ch) @ weights).reshape(rows, n).sum(axis=0)
+                ss += q[:n] @ weights
+                out[at : at + n, i] = np.maximum(ss, 0.0)
     return out
 
 
