@@ -253,17 +253,16 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
     band = np.zeros((n_ch, n_max, w + 1))
     rhs = np.zeros((n_ch, n_max))
     prior = np.zeros((n_ch, n_max))  # the straight-line value of each unknown (the ridge's target)
-    for c, keys in enumerate(keys_per_channel):
-        keys = np.asarray(keys, dtype=np.int64)
+    for keys, cs in _groups(keys_per_channel):  # channels keyed on the same frames share their matrix
         frames, seg, t, length = _segments_of(keys, n_frames)
         b = basis(t)  # (n, 4)
-        y = data[frames, c]
-        va, vb = data[keys[seg], c], data[keys[seg + 1], c]
+        y = data[frames[:, None], cs]  # (n, g)
+        va, vb = data[keys[seg][:, None], cs], data[keys[seg + 1][:, None], cs]
         if handles == "FREE" and fit_values:
             cols, start = b, 3 * seg
         elif handles == "FREE":
             cols, start = b[:, 1:3], 2 * seg
-            y = y - b[:, 0] * va - b[:, 3] * vb
+            y = y - b[:, :1] * va - b[:, 3:] * vb
         elif fit_values:
             third = length / 3.0
             cols = np.stack((b[:, 0] + b[:, 1], b[:, 1] * third, b[:, 2] + b[:, 3], -b[:, 2] * third), -1)
@@ -272,18 +271,21 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
             third = length / 3.0
             cols = np.stack((b[:, 1] * third, -b[:, 2] * third), -1)
             start = seg
-            y = y - (b[:, 0] + b[:, 1]) * va - (b[:, 2] + b[:, 3]) * vb
+            y = y - (b[:, :1] + b[:, 1:2]) * va - (b[:, 2:3] + b[:, 3:]) * vb
         m = cols.shape[1]
-        n = n_unknown[c]
+        n = n_unknown[cs[0]]
+        first = np.flatnonzero(np.diff(start, prepend=-1))  # start is nondecreasing: runs of one segment
         for p in range(m):
             idx = start + p
-            rhs[c, :n] += np.bincount(idx, cols[:, p] * y, minlength=n)[:n]
+            if len(cs) == 1:
+                rhs[cs[0], :n] += np.bincount(idx, cols[:, p] * y[:, 0], minlength=n)[:n]
+            else:
+                rhs[cs[:, None], idx[first]] += np.add.reduceat(cols[:, p, None] * y, first, axis=0).T
             for q in range(p + 1):
-                d = p - q
-                band[c, :n, d] += np.bincount(idx, cols[:, p] * cols[:, q], minlength=n)[:n]
-        prior[c, :n] = _straight_line(data[keys, c], keys, handles, fit_values)
-        if n < n_max:  # padding: identity rows
-            band[c, n:, 0] = 1.0
+                band[cs, :n, p - q] += np.bincount(idx, cols[:, p] * cols[:, q], minlength=n)[:n]
+        for c in cs:
+            prior[c, :n] = _straight_line(data[keys, c], keys, handles, fit_values)
+        band[cs, n:, 0] = 1.0  # padding: identity rows
     scale = np.maximum(band[:, :, 0].max(axis=1, keepdims=True), 1.0)
     band[:, :, 0] += ridge * scale
     rhs += ridge * scale * prior
@@ -310,6 +312,15 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
         right.append(r)
         left.append(lft)
     return Fit(values, right, left)
+
+
+def _groups(keys_per_channel):
+    """``(keys, channels)`` for each distinct key array, channels an index array (in first-seen order)."""
+    groups: dict = {}
+    for c, keys in enumerate(keys_per_channel):
+        keys = np.asarray(keys, dtype=np.int64)
+        groups.setdefault(keys.tobytes(), (keys, []))[1].append(c)
+    return [(keys, np.asarray(cs)) for keys, cs in groups.values()]
 
 
 def _straight_line(v: np.ndarray, keys: np.ndarray, handles: str, fit_values: bool) -> np.ndarray:
@@ -351,11 +362,12 @@ def curves_from_fit(
 def evaluate_fit(keys_per_channel: list[np.ndarray], fitted: Fit, n_frames: int) -> np.ndarray:
     """The fitted curves ``(F, C)`` at frames ``0..F-1`` (handles at thirds: ``t`` linear, exact)."""
     out = np.empty((n_frames, len(keys_per_channel)))
-    for c, keys in enumerate(keys_per_channel):
-        keys = np.asarray(keys, dtype=np.int64)
+    for keys, cs in _groups(keys_per_channel):
         frames, seg, t, _ = _segments_of(keys, n_frames)
-        v, r, lft = fitted.values[c], fitted.right[c], fitted.left[c]
-        out[frames, c] = _bernstein(t, v[seg], r[seg], lft[seg], v[seg + 1])
-        out[: keys[0], c] = v[0]
-        out[keys[-1] :, c] = v[-1]
+        v, r, lft = (
+            np.stack([part[c] for c in cs], axis=-1) for part in (fitted.values, fitted.right, fitted.left)
+        )
+        out[frames[:, None], cs] = _bernstein(t[:, None], v[seg], r[seg], lft[seg], v[seg + 1])
+        out[: keys[0], cs] = v[0]
+        out[keys[-1] :, cs] = v[-1]
     return out
