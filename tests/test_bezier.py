@@ -115,3 +115,21 @@ def test_banded_solver_matches_dense():
     got = bezier.solve_banded_spd(band, rhs)
     want = np.linalg.solve(a, rhs[..., None])[..., 0]
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("handles", bezier.HANDLE_TYPES)
+def test_channels_sharing_key_frames_fit_as_each_alone(handles):
+    rng = np.random.default_rng(5)
+    frames = np.arange(61)
+    data = np.stack([np.sin(frames / (7.0 + c)) + 0.01 * rng.normal(size=61) for c in range(4)], axis=-1)
+    shared, other = np.array([0, 9, 25, 41, 60]), np.array([0, 14, 30, 60])
+    keys = [shared, shared, other, shared]
+    together = bezier.fit(data, keys, handles=handles)
+    values = bezier.evaluate_fit(keys, together, 61)
+    for c in range(4):
+        alone = bezier.fit(data[:, c : c + 1], [keys[c]], handles=handles)
+        for part in ("values", "right", "left"):
+            np.testing.assert_allclose(
+                getattr(together, part)[c], getattr(alone, part)[0], rtol=1e-10, atol=1e-12
+            )
+        np.testing.assert_allclose(values[:, c], bezier.evaluate_fit([keys[c]], alone, 61)[:, 0], atol=1e-12)
