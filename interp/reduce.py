@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import bezier
+from . import bezier, blas_threads
 
 MODES = ("POSES", "CURVES")
 TOLERANCE_KINDS = ("max_cm", "mean_cm", "max_deg")
@@ -492,6 +492,11 @@ def reduce(
     poses.  ``max_length``: the longest segment the DP considers (default
     grows with the budget).
     """
+    with blas_threads.single_thread():  # many small products: threads that spin cost more than they save
+        return _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_length)
+
+
+def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_length) -> Reduction:
     mode, handles = mode.upper(), handles.upper()
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
