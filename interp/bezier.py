@@ -165,60 +165,44 @@ def basis(t) -> np.ndarray:
 # --- least-squares fits ------------------------------------------------------------------
 
 
-def solve_banded_spd(band: np.ndarray, rhs: np.ndarray, *, block: int = 6) -> np.ndarray:
+def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve ``A x = rhs`` for a batch of symmetric positive definite banded matrices.
 
     ``band[b, i, d] = A[b, i, i - d]`` (lower band, ``d = 0..w``), ``rhs`` ``(B, n)``
-    or ``(B, n, R)``.  A matrix of bandwidth ``w`` is block tridiagonal in blocks
-    of ``m >= w`` rows; block Gaussian elimination (no pivoting: SPD) is a loop
-    over the ``n / m`` blocks, each a batched small solve.
+    or ``(B, n, R)``.  Banded ``L D Lᵀ`` (Cholesky without square roots; no
+    pivoting: SPD), then the two triangular sweeps: loops over the ``n`` rows,
+    each step whole ``(B,)`` arrays of the batch, ``O(n w²)`` work per matrix.
     """
     band = np.asarray(band, dtype=np.float64)
     batch, n, w1 = band.shape
     w = w1 - 1
-    m = max(w, block, 1)
     rhs = np.asarray(rhs, dtype=np.float64)
     vector = rhs.ndim == 2
-    r = rhs[..., None] if vector else rhs
-    n_rhs = r.shape[2]
-    nb = -(-n // m)
-    size = nb * m
-    diag = np.zeros((batch, nb, m, m))
-    upper = np.zeros((batch, max(nb - 1, 1), m, m))
-    idx = np.arange(size)
-    diag[:, idx[n:] // m, idx[n:] % m, idx[n:] % m] = 1.0  # padding rows: identity
-    for d in range(w + 1):
-        i = np.arange(d, n)
-        j = i - d
-        vals = band[:, d:n, d]
-        same = (i // m) == (j // m)
-        bi, ri, rj = i[same] // m, i[same] % m, j[same] % m
-        diag[:, bi, ri, rj] = vals[:, same]
-        diag[:, bi, rj, ri] = vals[:, same]
-        prev = ~same  # j in the block before i's: A[j, i] is in upper[j's block]
-        upper[:, j[prev] // m, j[prev] % m, i[prev] % m] = vals[:, prev]
-    rb = np.zeros((batch, size, n_rhs))
-    rb[:, :n] = r
-    rb = rb.reshape(batch, nb, m, n_rhs)
-    cp = np.empty((batch, max(nb - 1, 1), m, m))
-    dp = np.empty((batch, nb, m, n_rhs))
-    for k in range(nb):
-        mk, rk = diag[:, k], rb[:, k]
-        if k > 0:
-            ut = np.swapaxes(upper[:, k - 1], 1, 2)
-            mk = mk - ut @ cp[:, k - 1]
-            rk = rk - ut @ dp[:, k - 1]
-        if k < nb - 1:
-            sol = np.linalg.solve(mk, np.concatenate([upper[:, k], rk], axis=2))
-            cp[:, k], dp[:, k] = sol[..., :m], sol[..., m:]
-        else:
-            dp[:, k] = np.linalg.solve(mk, rk)
-    x = np.empty_like(dp)
-    x[:, nb - 1] = dp[:, nb - 1]
-    for k in range(nb - 2, -1, -1):
-        x[:, k] = dp[:, k] - cp[:, k] @ x[:, k + 1]
-    x = x.reshape(batch, size, n_rhs)[:, :n]
-    return x[..., 0] if vector else x
+    y = (rhs[..., None] if vector else rhs).copy()
+    cols = np.ascontiguousarray(band.transpose(1, 2, 0))  # (n, w + 1, B): row i's band, batch last
+    low = np.zeros((n, w1, batch))  # low[i, d] = L[i, i - d] (d >= 1)
+    diag = np.empty((n, batch))
+    for i in range(n):
+        top = min(i, w)
+        row = cols[i]
+        for d in range(top, 0, -1):  # L[i, i-d], from the farthest column in
+            k = i - d
+            acc = row[d].copy()
+            for e in range(d + 1, top + 1):  # Σ_j L[i, j] D[j] L[k, j] over j = i - e < k
+                acc -= low[i, e] * diag[i - e] * low[k, e - d]
+            low[i, d] = acc / diag[k]
+        dd = row[0].copy()
+        for d in range(1, top + 1):
+            dd -= low[i, d] * low[i, d] * diag[i - d]
+        diag[i] = dd
+    for i in range(n):  # L z = y
+        for d in range(1, min(i, w) + 1):
+            y[:, i] -= low[i, d][:, None] * y[:, i - d]
+    y /= diag.T[:, :, None]  # D
+    for i in range(n - 1, -1, -1):  # Lᵀ x = z
+        for d in range(1, min(n - 1 - i, w) + 1):
+            y[:, i] -= low[i + d, d][:, None] * y[:, i + d]
+    return y[..., 0] if vector else y
 
 
 @dataclass
@@ -269,17 +253,16 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
     band = np.zeros((n_ch, n_max, w + 1))
     rhs = np.zeros((n_ch, n_max))
     prior = np.zeros((n_ch, n_max))  # the straight-line value of each unknown (the ridge's target)
-    for c, keys in enumerate(keys_per_channel):
-        keys = np.asarray(keys, dtype=np.int64)
+    for keys, cs in _groups(keys_per_channel):  # channels keyed on the same frames share their matrix
         frames, seg, t, length = _segments_of(keys, n_frames)
         b = basis(t)  # (n, 4)
-        y = data[frames, c]
-        va, vb = data[keys[seg], c], data[keys[seg + 1], c]
+        y = data[frames[:, None], cs]  # (n, g)
+        va, vb = data[keys[seg][:, None], cs], data[keys[seg + 1][:, None], cs]
         if handles == "FREE" and fit_values:
             cols, start = b, 3 * seg
         elif handles == "FREE":
             cols, start = b[:, 1:3], 2 * seg
-            y = y - b[:, 0] * va - b[:, 3] * vb
+            y = y - b[:, :1] * va - b[:, 3:] * vb
         elif fit_values:
             third = length / 3.0
             cols = np.stack((b[:, 0] + b[:, 1], b[:, 1] * third, b[:, 2] + b[:, 3], -b[:, 2] * third), -1)
@@ -288,18 +271,21 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
             third = length / 3.0
             cols = np.stack((b[:, 1] * third, -b[:, 2] * third), -1)
             start = seg
-            y = y - (b[:, 0] + b[:, 1]) * va - (b[:, 2] + b[:, 3]) * vb
+            y = y - (b[:, :1] + b[:, 1:2]) * va - (b[:, 2:3] + b[:, 3:]) * vb
         m = cols.shape[1]
-        n = n_unknown[c]
+        n = n_unknown[cs[0]]
+        first = np.flatnonzero(np.diff(start, prepend=-1))  # start is nondecreasing: runs of one segment
         for p in range(m):
             idx = start + p
-            rhs[c, :n] += np.bincount(idx, cols[:, p] * y, minlength=n)[:n]
+            if len(cs) == 1:
+                rhs[cs[0], :n] += np.bincount(idx, cols[:, p] * y[:, 0], minlength=n)[:n]
+            else:
+                rhs[cs[:, None], idx[first]] += np.add.reduceat(cols[:, p, None] * y, first, axis=0).T
             for q in range(p + 1):
-                d = p - q
-                band[c, :n, d] += np.bincount(idx, cols[:, p] * cols[:, q], minlength=n)[:n]
-        prior[c, :n] = _straight_line(data[keys, c], keys, handles, fit_values)
-        if n < n_max:  # padding: identity rows
-            band[c, n:, 0] = 1.0
+                band[cs, :n, p - q] += np.bincount(idx, cols[:, p] * cols[:, q], minlength=n)[:n]
+        for c in cs:
+            prior[c, :n] = _straight_line(data[keys, c], keys, handles, fit_values)
+        band[cs, n:, 0] = 1.0  # padding: identity rows
     scale = np.maximum(band[:, :, 0].max(axis=1, keepdims=True), 1.0)
     band[:, :, 0] += ridge * scale
     rhs += ridge * scale * prior
@@ -326,6 +312,15 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
         right.append(r)
         left.append(lft)
     return Fit(values, right, left)
+
+
+def _groups(keys_per_channel):
+    """``(keys, channels)`` for each distinct key array, channels an index array (in first-seen order)."""
+    groups: dict = {}
+    for c, keys in enumerate(keys_per_channel):
+        keys = np.asarray(keys, dtype=np.int64)
+        groups.setdefault(keys.tobytes(), (keys, []))[1].append(c)
+    return [(keys, np.asarray(cs)) for keys, cs in groups.values()]
 
 
 def _straight_line(v: np.ndarray, keys: np.ndarray, handles: str, fit_values: bool) -> np.ndarray:
@@ -367,11 +362,12 @@ def curves_from_fit(
 def evaluate_fit(keys_per_channel: list[np.ndarray], fitted: Fit, n_frames: int) -> np.ndarray:
     """The fitted curves ``(F, C)`` at frames ``0..F-1`` (handles at thirds: ``t`` linear, exact)."""
     out = np.empty((n_frames, len(keys_per_channel)))
-    for c, keys in enumerate(keys_per_channel):
-        keys = np.asarray(keys, dtype=np.int64)
+    for keys, cs in _groups(keys_per_channel):
         frames, seg, t, _ = _segments_of(keys, n_frames)
-        v, r, lft = fitted.values[c], fitted.right[c], fitted.left[c]
-        out[frames, c] = _bernstein(t, v[seg], r[seg], lft[seg], v[seg + 1])
-        out[: keys[0], c] = v[0]
-        out[keys[-1] :, c] = v[-1]
+        v, r, lft = (
+            np.stack([part[c] for c in cs], axis=-1) for part in (fitted.values, fitted.right, fitted.left)
+        )
+        out[frames[:, None], cs] = _bernstein(t[:, None], v[seg], r[seg], lft[seg], v[seg + 1])
+        out[: keys[0], cs] = v[0]
+        out[keys[-1] :, cs] = v[-1]
     return out
