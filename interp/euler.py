@@ -313,7 +313,13 @@ def refill(quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = Fa
     or turn, switches to the run continued backwards from the key after
     where the two are closest.  ``loop``: the plain per-frame reference.
     """
-    seg = schedule.segment[schedule.dropped]
+    return refill_runs(quats, schedule.segment[schedule.dropped], key_euler, orders, dof_mask, loop=loop)
+
+
+def refill_runs(quats, seg, key_euler, orders, dof_mask=None, *, loop: bool = False) -> np.ndarray:
+    """:func:`refill` of dropped frames given by their segments ``seg`` ``(D,)`` (key before: ``seg``,
+    after: ``seg + 1``), increasing; every run of frames must be whole: runs are independent, so a
+    clip can be refilled a block of runs at a time."""
     firsts = np.flatnonzero(np.diff(seg, prepend=-1))
     lengths = np.diff(np.append(firsts, len(seg)))
     key_a = np.asarray(key_euler, dtype=np.float64)[seg[firsts]]

@@ -256,9 +256,29 @@ class Method:
         return METHODS[self.fallback] if self.fallback is not None and n_keys < 3 else self
 
 
+#: Dropped frames per block (whole runs of frames between two keys): a block's rotations and their
+#: Euler angles are computed together, so the working arrays stay this size, not the clip's.
+BLOCK = 2048
+_ALL = slice(None)
+
+
+def blocks(seg, size: int = BLOCK) -> list[slice]:
+    """Slices of the dropped frames (their segments ``seg`` ``(D,)``, increasing) into blocks of whole
+    runs: each holds the runs starting in ``size`` consecutive dropped frames."""
+    firsts = np.flatnonzero(np.diff(seg, prepend=-1))
+    cuts = firsts[np.flatnonzero(np.diff(firsts // size, prepend=-1))]
+    bounds = np.append(cuts, len(seg)).tolist()
+    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
 @dataclass
 class Interpolation:
-    """The result of one method on one clip: rotations, translation, Euler on demand."""
+    """The result of one method on one clip: rotations, translation, Euler on demand.
+
+    A quaternion method keeps its rotation curve (``_curve``) and evaluates it on the dropped
+    frames when asked, a block at a time for the Euler channels; ``_dropped_quats`` holds them
+    when they come from elsewhere (a baseline).
+    """
 
     method: str
     source: Channels
@@ -266,6 +286,18 @@ class Interpolation:
     translation: np.ndarray  # (F, 3)
     _euler: np.ndarray | None = None  # (F, B, 3) degrees, Euler methods
     _dropped_quats: np.ndarray | None = None  # (D, B, 4), quaternion methods
+    _curve: Curve | None = None  # quaternion methods: the rotation curve, called at dropped frames
+
+    @property
+    def dropped_quats(self) -> np.ndarray:
+        """The rotations ``(D, B, 4)`` of all dropped frames, as the method computed them."""
+        return self._dropped()
+
+    def _dropped(self, part: slice = _ALL) -> np.ndarray:
+        """The rotations ``(d, B, 4)`` of the dropped frames ``part`` (slice of the dropped frames)."""
+        if self._curve is None:
+            return self._dropped_quats[part]
+        return self._curve(np.flatnonzero(self.schedule.dropped)[part])
 
     @cached_property
     def rotations(self) -> np.ndarray:
@@ -277,7 +309,7 @@ class Interpolation:
         q = np.empty(ch.euler.shape[:-1] + (4,))
         kept = ~d
         q[kept] = euler_to_quats(ch.euler[kept], ch.orders)  # the keys and copied frames only
-        q[d] = self._dropped_quats
+        q[d] = self._dropped()
         return rot.quat_continuous(q, axis=0)
 
     def channels(self, *, full_3dof: bool = False) -> Channels:
@@ -299,8 +331,11 @@ class Interpolation:
             if full_3dof:
                 mask[mask.sum(axis=1) > 1] = True
             keys = np.radians(ch.euler[s.keys])
-            dropped = euler_angles.refill(self._dropped_quats, s, keys, ch.orders, mask)
-            euler[s.dropped] = np.degrees(dropped)
+            frames = np.flatnonzero(s.dropped)
+            seg = s.segment[frames]
+            for part in blocks(seg):
+                dropped = euler_angles.refill_runs(self._dropped(part), seg[part], keys, ch.orders, mask)
+                euler[frames[part]] = np.degrees(dropped)
         return replace(ch, euler=euler, translation=self.translation)
 
 
@@ -315,11 +350,12 @@ def _compute(method: Method, ch: Channels, schedule: KeySchedule) -> Interpolati
     trans[frames] = method.root_curve(keys, ch.translation[keys], EUCLID)(frames)
     if method.rotation_space == "euler":
         euler = ch.euler.copy()
-        euler[frames] = method.curve(keys, ch.euler[keys], EUCLID)(frames)
+        curve = method.curve(keys, ch.euler[keys], EUCLID)
+        for part in blocks(schedule.segment[frames]):
+            euler[frames[part]] = curve(frames[part])
         return Interpolation(method.id, ch, schedule, trans, _euler=euler)
-    Q = euler_to_quats(ch.euler[keys], ch.orders)
-    dropped = method.curve(keys, Q, SPHERE)(frames)
-    return Interpolation(method.id, ch, schedule, trans, _dropped_quats=dropped)
+    curve = method.curve(keys, euler_to_quats(ch.euler[keys], ch.orders), SPHERE)
+    return Interpolation(method.id, ch, schedule, trans, _curve=curve)
 
 
 METHODS: dict[str, Method] = {

@@ -147,7 +147,7 @@ def test_continuous_and_refill_equal_the_loops_on_clips(gen_folder, clip):
         s = keyframes.uniform(ch.n_frames, n)
         r = methods.run(ch, s, method)
         mask = ch.dof_mask | (three & (ch.dof_mask.sum(axis=1) > 1))[:, None]
-        args = (r._dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders, mask)
+        args = (r.dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders, mask)
         assert np.abs(E.refill(*args) - E.refill(*args, loop=True)).max() < TOL
 
 
@@ -156,7 +156,7 @@ def test_refill_equals_the_loop_on_generated_clips(gen_folder):
         ch = channels_of(*generated_clip(gen_folder, seed))
         for method, n in (("BEZIER_SLERP", 40), ("SQUAD", 5)):
             s = keyframes.uniform(ch.n_frames, n)
-            args = (methods.run(ch, s, method)._dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders)
+            args = (methods.run(ch, s, method).dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders)
             assert np.abs(E.refill(*args) - E.refill(*args, loop=True)).max() < TOL
 
 
