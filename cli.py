@@ -295,7 +295,9 @@ def run_interpolate(args) -> int:
                 "(--project-dofs: plain layout, projected)"
             )
     result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
+    del channels  # the source's angles: the result holds its own (peak memory: one clip's less)
     out = result.to_motion(skeleton, motion, force_3dof=three)
+    del result, motion  # the text is written from ``out`` alone
     # 10 digits (6 for mocapPlayer's %g) are far below any visible or float32 F-curve difference and
     # write twice as fast as the exact text; the keys must stay exact copies, or all goes out exact.
     digits = args.digits if args.digits is not None else (6 if args.mocapplayer else 10)
