@@ -262,9 +262,10 @@ BLOCK = 2048
 _ALL = slice(None)
 
 
-def blocks(seg, size: int = BLOCK) -> list[slice]:
+def blocks(seg, size: int | None = None) -> list[slice]:
     """Slices of the dropped frames (their segments ``seg`` ``(D,)``, increasing) into blocks of whole
-    runs: each holds the runs starting in ``size`` consecutive dropped frames."""
+    runs: each holds the runs starting in ``size`` (default :data:`BLOCK`) consecutive dropped frames."""
+    size = BLOCK if size is None else size
     firsts = np.flatnonzero(np.diff(seg, prepend=-1))
     cuts = firsts[np.flatnonzero(np.diff(firsts // size, prepend=-1))]
     bounds = np.append(cuts, len(seg)).tolist()
