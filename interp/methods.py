@@ -57,6 +57,13 @@ class Space:
             return rot.quat_multiply(p, rot.quat_exp(v))
         return p + v
 
+    def arcs(self, a, b, shortest: bool = True):
+        """``a[i] → b[i]`` evaluated as ``arcs(index, t)``: ``lerp(a[index], b[index], t)``, the same
+        values, with the sphere's arc angles computed once per pair (:class:`rotations.Arcs`)."""
+        if self.is_sphere:
+            return rot.Arcs(a, b, shortest=shortest)
+        return lambda index, t: a[index] * (1.0 - t) + b[index] * t
+
     def per_frame(self, t, values):
         """``t`` ``(D,)`` shaped to broadcast over values ``(D, ..., n)`` (the last axis a point's)."""
         return np.reshape(t, (-1,) + (1,) * (np.ndim(values) - 2 if self.is_sphere else np.ndim(values) - 1))
@@ -101,13 +108,22 @@ class LinearCurve(Curve):
 
     def evaluate(self, frames, seg, t):
         sp, P = self.space, self.P
-        return sp.lerp(P[seg], P[seg + 1], sp.per_frame(t, P))
+        return self._arcs(seg, sp.per_frame(t, P))
+
+    @cached_property
+    def _arcs(self):
+        return self.space.arcs(self.P[:-1], self.P[1:])
 
 
 def _de_casteljau(sp: Space, p0, p1, p2, p3, t):
     """Cubic Bezier by three levels of ``lerp`` (slerp on the sphere)."""
     a, b, c = sp.lerp(p0, p1, t), sp.lerp(p1, p2, t), sp.lerp(p2, p3, t)
     return sp.lerp(sp.lerp(a, b, t), sp.lerp(b, c, t), t)
+
+
+def _segment_arcs(sp: Space, p0, p1, p2, p3):
+    """De Casteljau's first level ``p0 → p1``, ``p1 → p2``, ``p2 → p3`` as arcs (per-segment points)."""
+    return sp.arcs(p0, p1), sp.arcs(p1, p2), sp.arcs(p2, p3)
 
 
 def bezier_controls(sp: Space, P):
@@ -134,9 +150,14 @@ class BezierCurve(Curve):
         self.a, self.b = bezier_controls(space, self.P)
 
     def evaluate(self, frames, seg, t):
+        t = self.space.per_frame(t, self.P)
+        a, b, c = (arc(seg, t) for arc in self._first)
+        return self.space.lerp(self.space.lerp(a, b, t), self.space.lerp(b, c, t), t)
+
+    @cached_property
+    def _first(self):  # De Casteljau's first level, one arc per segment
         P = self.P
-        t = self.space.per_frame(t, P)
-        return _de_casteljau(self.space, P[seg], self.a[seg], self.b[seg + 1], P[seg + 1], t)
+        return _segment_arcs(self.space, P[:-1], self.a[:-1], self.b[1:], P[1:])
 
 
 class SquadCurve(Curve):
@@ -150,11 +171,15 @@ class SquadCurve(Curve):
         self.s[1:-1] = sp.exp_at(cur, -0.25 * (sp.log_at(cur, P[2:]) + sp.log_at(cur, P[:-2])))
 
     def evaluate(self, frames, seg, t):
-        sp, P, s = self.space, self.P, self.s
+        sp, P = self.space, self.P
         t = sp.per_frame(t, P)
-        q = sp.lerp(P[seg], P[seg + 1], t, shortest=False)
-        r = sp.lerp(s[seg], s[seg + 1], t, shortest=False)
+        q, r = (arc(seg, t) for arc in self._arcs)
         return sp.lerp(q, r, 2.0 * t * (1.0 - t), shortest=False)
+
+    @cached_property
+    def _arcs(self):  # key to key and control to control, one arc per segment
+        P, s, sp = self.P, self.s, self.space
+        return sp.arcs(P[:-1], P[1:], shortest=False), sp.arcs(s[:-1], s[1:], shortest=False)
 
 
 class CatmullRomCurve(Curve):
@@ -177,9 +202,14 @@ class CatmullRomCurve(Curve):
         self.b = sp.exp_at(P[1:], -tangent[1:] * (h / 3.0).reshape(shape))  # before key n+1
 
     def evaluate(self, frames, seg, t):
+        t = self.space.per_frame(t, self.P)
+        a, b, c = (arc(seg, t) for arc in self._first)
+        return self.space.lerp(self.space.lerp(a, b, t), self.space.lerp(b, c, t), t)
+
+    @cached_property
+    def _first(self):  # De Casteljau's first level, one arc per segment
         P = self.P
-        t = self.space.per_frame(t, P)
-        return _de_casteljau(self.space, P[seg], self.a[seg], self.b[seg], P[seg + 1], t)
+        return _segment_arcs(self.space, P[:-1], self.a, self.b, P[1:])
 
 
 class NaturalCubicCurve(Curve):
@@ -295,10 +325,14 @@ class Interpolation:
         return self._dropped()
 
     def _dropped(self, part: slice = _ALL) -> np.ndarray:
-        """The rotations ``(d, B, 4)`` of the dropped frames ``part`` (slice of the dropped frames)."""
-        if self._curve is None:
-            return self._dropped_quats[part]
-        return self._curve(np.flatnonzero(self.schedule.dropped)[part])
+        """The rotations ``(d, B, 4)`` of the dropped frames ``part`` (slice of the dropped frames); all
+        of them are kept once computed (the rotations and then the Euler channels evaluate it once)."""
+        if self._dropped_quats is None:
+            frames = np.flatnonzero(self.schedule.dropped)
+            if part is not _ALL:
+                return self._curve(frames[part])
+            self._dropped_quats = self._curve(frames)
+        return self._dropped_quats[part]
 
     @cached_property
     def rotations(self) -> np.ndarray:

@@ -141,6 +141,32 @@ def slerp(q0, q1, t, *, shortest: bool = True) -> np.ndarray:
     return w0[..., None] * q0 + w1[..., None] * q1
 
 
+class Arcs:
+    """Great arcs ``q0[i] → q1[i]`` whose points are wanted at many ``t``: :func:`slerp`'s angle and
+    its sine computed once per arc, then ``arcs(index, t)`` is ``slerp(q0[index], q1[index], t)``,
+    the same values (a curve's segments: one arc each, many frames on it)."""
+
+    def __init__(self, q0, q1, *, shortest: bool = True):
+        self.q0 = np.asarray(q0, dtype=np.float64)
+        self.q1 = np.asarray(q1, dtype=np.float64)
+        d = quat_dot(self.q0, self.q1)
+        cos = np.minimum(np.abs(d), 1.0) if shortest else np.clip(d, -1.0, 1.0)
+        self.theta = np.arccos(cos)
+        sin = np.sqrt((1.0 - cos) * (1.0 + cos))
+        self.small = sin < 1e-10
+        self.sin = np.where(self.small, 1.0, sin)
+        self.flip = d < 0.0 if shortest else None
+
+    def __call__(self, index, t) -> np.ndarray:
+        t = np.asarray(t, dtype=np.float64)
+        theta, sin, small = self.theta[index], self.sin[index], self.small[index]
+        w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / sin)
+        w1 = np.where(small, t, np.sin(t * theta) / sin)
+        if self.flip is not None:
+            w1 = np.where(self.flip[index], -w1, w1)
+        return w0[..., None] * self.q0[index] + w1[..., None] * self.q1[index]
+
+
 # --- conversions ----------------------------------------------------------------------
 
 
