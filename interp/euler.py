@@ -220,36 +220,6 @@ def _between(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
     return out
 
 
-#: A run whose forward chain steps (key before, its frames, key after) by less than this (radians,
-#: every angle) is its own backward chain: any other representation of a frame is at least
-#: ``√2·π − 2·√3·SURE_STEP`` farther from its neighbour, so both chains make the same choices.
-SURE_STEP = 0.5
-
-
-def _between_fast(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
-    """:func:`_between`, the same values: the chain forwards, and the two-way :func:`_between` only
-    on the runs and bones whose forward chain takes a step of :data:`SURE_STEP` or more (elsewhere
-    the backward chain, the switch and the repair all leave the forward chain as it is)."""
-    lengths = np.asarray(runs, dtype=np.intp)
-    ends = np.cumsum(lengths) - 1
-    starts = ends - (lengths - 1)
-    fwd = _chain(P, starts, key_a, order)
-    left = np.empty(fwd.shape)
-    left[1:] = fwd[:-1]
-    left[starts] = key_a
-    largest = np.maximum.reduceat(np.abs(fwd - left).max(axis=-1), starts, axis=0)  # (S, N)
-    largest = np.maximum(largest, np.abs(fwd[ends] - key_b).max(axis=-1))
-    unsure = largest >= SURE_STEP
-    if unsure.any():
-        rows, cols = np.flatnonzero(unsure.any(axis=1)), np.flatnonzero(unsure.any(axis=0))
-        frames = np.concatenate([np.arange(starts[r], ends[r] + 1) for r in rows])
-        sub = np.ix_(frames, cols)
-        fwd[sub] = _between(
-            P[sub], lengths[rows], key_a[np.ix_(rows, cols)], key_b[np.ix_(rows, cols)], order
-        )
-    return fwd
-
-
 def _between_loop(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
     """The plain reference of :func:`_between`: per run, frame by frame (over the bones at once)."""
     P = np.asarray(P, dtype=np.float64)
@@ -333,9 +303,7 @@ def _step(a, b):
     return np.abs(_wrap(a - b)).max(axis=-1)
 
 
-def refill(
-    quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = False, two_way: bool = False
-) -> np.ndarray:
+def refill(quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = False) -> np.ndarray:
     """The Euler angles ``(D, B, 3)`` of the dropped frames of ``schedule``, continuous with the keys.
 
     ``quats`` ``(D, B, 4)``: the rotations of the dropped frames (in frame
@@ -343,25 +311,20 @@ def refill(
     output holds them there).  Each run of dropped frames continues from the
     key before and, where that would reach the key after on another branch
     or turn, switches to the run continued backwards from the key after
-    where the two are closest.  ``loop``: the plain per-frame reference; ``two_way``: the
-    vectorised one, both chains on every run.
+    where the two are closest.  ``loop``: the plain per-frame reference.
     """
-    seg = schedule.segment[schedule.dropped]
-    return refill_runs(quats, seg, key_euler, orders, dof_mask, loop=loop, two_way=two_way)
+    return refill_runs(quats, schedule.segment[schedule.dropped], key_euler, orders, dof_mask, loop=loop)
 
 
-def refill_runs(
-    quats, seg, key_euler, orders, dof_mask=None, *, loop: bool = False, two_way: bool = False
-) -> np.ndarray:
+def refill_runs(quats, seg, key_euler, orders, dof_mask=None, *, loop: bool = False) -> np.ndarray:
     """:func:`refill` of dropped frames given by their segments ``seg`` ``(D,)`` (key before: ``seg``,
     after: ``seg + 1``), increasing; every run of frames must be whole: runs are independent, so a
-    clip can be refilled a block of runs at a time.  ``two_way``: both chains on every run (the
-    vectorised reference of the shortcut :func:`_between_fast`); ``loop``: the plain loop."""
+    clip can be refilled a block of runs at a time."""
     firsts = np.flatnonzero(np.diff(seg, prepend=-1))
     lengths = np.diff(np.append(firsts, len(seg)))
     key_a = np.asarray(key_euler, dtype=np.float64)[seg[firsts]]
     key_b = np.asarray(key_euler, dtype=np.float64)[seg[firsts] + 1]
-    between = _between_loop if loop else _between if two_way else _between_fast
+    between = _between_loop if loop else _between
     return _per_group(
         quats,
         orders,
