@@ -57,6 +57,13 @@ class Space:
             return rot.quat_multiply(p, rot.quat_exp(v))
         return p + v
 
+    def arcs(self, a, b, shortest: bool = True):
+        """``a[i] → b[i]`` evaluated as ``arcs(index, t)``: ``lerp(a[index], b[index], t)``, the same
+        values, with the sphere's arc angles computed once per pair (:class:`rotations.Arcs`)."""
+        if self.is_sphere:
+            return rot.Arcs(a, b, shortest=shortest)
+        return lambda index, t: a[index] * (1.0 - t) + b[index] * t
+
     def per_frame(self, t, values):
         """``t`` ``(D,)`` shaped to broadcast over values ``(D, ..., n)`` (the last axis a point's)."""
         return np.reshape(t, (-1,) + (1,) * (np.ndim(values) - 2 if self.is_sphere else np.ndim(values) - 1))
@@ -101,13 +108,22 @@ class LinearCurve(Curve):
 
     def evaluate(self, frames, seg, t):
         sp, P = self.space, self.P
-        return sp.lerp(P[seg], P[seg + 1], sp.per_frame(t, P))
+        return self._arcs(seg, sp.per_frame(t, P))
+
+    @cached_property
+    def _arcs(self):
+        return self.space.arcs(self.P[:-1], self.P[1:])
 
 
 def _de_casteljau(sp: Space, p0, p1, p2, p3, t):
     """Cubic Bezier by three levels of ``lerp`` (slerp on the sphere)."""
     a, b, c = sp.lerp(p0, p1, t), sp.lerp(p1, p2, t), sp.lerp(p2, p3, t)
     return sp.lerp(sp.lerp(a, b, t), sp.lerp(b, c, t), t)
+
+
+def _segment_arcs(sp: Space, p0, p1, p2, p3):
+    """De Casteljau's first level ``p0 → p1``, ``p1 → p2``, ``p2 → p3`` as arcs (per-segment points)."""
+    return sp.arcs(p0, p1), sp.arcs(p1, p2), sp.arcs(p2, p3)
 
 
 def bezier_controls(sp: Space, P):
@@ -134,9 +150,14 @@ class BezierCurve(Curve):
         self.a, self.b = bezier_controls(space, self.P)
 
     def evaluate(self, frames, seg, t):
+        t = self.space.per_frame(t, self.P)
+        a, b, c = (arc(seg, t) for arc in self._first)
+        return self.space.lerp(self.space.lerp(a, b, t), self.space.lerp(b, c, t), t)
+
+    @cached_property
+    def _first(self):  # De Casteljau's first level, one arc per segment
         P = self.P
-        t = self.space.per_frame(t, P)
-        return _de_casteljau(self.space, P[seg], self.a[seg], self.b[seg + 1], P[seg + 1], t)
+        return _segment_arcs(self.space, P[:-1], self.a[:-1], self.b[1:], P[1:])
 
 
 class SquadCurve(Curve):
@@ -150,11 +171,15 @@ class SquadCurve(Curve):
         self.s[1:-1] = sp.exp_at(cur, -0.25 * (sp.log_at(cur, P[2:]) + sp.log_at(cur, P[:-2])))
 
     def evaluate(self, frames, seg, t):
-        sp, P, s = self.space, self.P, self.s
+        sp, P = self.space, self.P
         t = sp.per_frame(t, P)
-        q = sp.lerp(P[seg], P[seg + 1], t, shortest=False)
-        r = sp.lerp(s[seg], s[seg + 1], t, shortest=False)
+        q, r = (arc(seg, t) for arc in self._arcs)
         return sp.lerp(q, r, 2.0 * t * (1.0 - t), shortest=False)
+
+    @cached_property
+    def _arcs(self):  # key to key and control to control, one arc per segment
+        P, s, sp = self.P, self.s, self.space
+        return sp.arcs(P[:-1], P[1:], shortest=False), sp.arcs(s[:-1], s[1:], shortest=False)
 
 
 class CatmullRomCurve(Curve):
@@ -177,9 +202,14 @@ class CatmullRomCurve(Curve):
         self.b = sp.exp_at(P[1:], -tangent[1:] * (h / 3.0).reshape(shape))  # before key n+1
 
     def evaluate(self, frames, seg, t):
+        t = self.space.per_frame(t, self.P)
+        a, b, c = (arc(seg, t) for arc in self._first)
+        return self.space.lerp(self.space.lerp(a, b, t), self.space.lerp(b, c, t), t)
+
+    @cached_property
+    def _first(self):  # De Casteljau's first level, one arc per segment
         P = self.P
-        t = self.space.per_frame(t, P)
-        return _de_casteljau(self.space, P[seg], self.a[seg], self.b[seg], P[seg + 1], t)
+        return _segment_arcs(self.space, P[:-1], self.a, self.b, P[1:])
 
 
 class NaturalCubicCurve(Curve):
@@ -256,9 +286,30 @@ class Method:
         return METHODS[self.fallback] if self.fallback is not None and n_keys < 3 else self
 
 
+#: Dropped frames per block (whole runs of frames between two keys): a block's rotations and their
+#: Euler angles are computed together, so the working arrays stay this size, not the clip's.
+BLOCK = 2048
+_ALL = slice(None)
+
+
+def blocks(seg, size: int | None = None) -> list[slice]:
+    """Slices of the dropped frames (their segments ``seg`` ``(D,)``, increasing) into blocks of whole
+    runs: each holds the runs starting in ``size`` (default :data:`BLOCK`) consecutive dropped frames."""
+    size = BLOCK if size is None else size
+    firsts = np.flatnonzero(np.diff(seg, prepend=-1))
+    cuts = firsts[np.flatnonzero(np.diff(firsts // size, prepend=-1))]
+    bounds = np.append(cuts, len(seg)).tolist()
+    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
 @dataclass
 class Interpolation:
-    """The result of one method on one clip: rotations, translation, Euler on demand."""
+    """The result of one method on one clip: rotations, translation, Euler on demand.
+
+    A quaternion method keeps its rotation curve (``_curve``) and evaluates it on the dropped
+    frames when asked, a block at a time for the Euler channels; ``_dropped_quats`` holds them
+    when they come from elsewhere (a baseline).
+    """
 
     method: str
     source: Channels
@@ -266,6 +317,22 @@ class Interpolation:
     translation: np.ndarray  # (F, 3)
     _euler: np.ndarray | None = None  # (F, B, 3) degrees, Euler methods
     _dropped_quats: np.ndarray | None = None  # (D, B, 4), quaternion methods
+    _curve: Curve | None = None  # quaternion methods: the rotation curve, called at dropped frames
+
+    @property
+    def dropped_quats(self) -> np.ndarray:
+        """The rotations ``(D, B, 4)`` of all dropped frames, as the method computed them."""
+        return self._dropped()
+
+    def _dropped(self, part: slice = _ALL) -> np.ndarray:
+        """The rotations ``(d, B, 4)`` of the dropped frames ``part`` (slice of the dropped frames); all
+        of them are kept once computed (the rotations and then the Euler channels evaluate it once)."""
+        if self._dropped_quats is None:
+            frames = np.flatnonzero(self.schedule.dropped)
+            if part is not _ALL:
+                return self._curve(frames[part])
+            self._dropped_quats = self._curve(frames)
+        return self._dropped_quats[part]
 
     @cached_property
     def rotations(self) -> np.ndarray:
@@ -277,7 +344,7 @@ class Interpolation:
         q = np.empty(ch.euler.shape[:-1] + (4,))
         kept = ~d
         q[kept] = euler_to_quats(ch.euler[kept], ch.orders)  # the keys and copied frames only
-        q[d] = self._dropped_quats
+        q[d] = self._dropped()
         return rot.quat_continuous(q, axis=0)
 
     def channels(self, *, full_3dof: bool = False) -> Channels:
@@ -299,8 +366,11 @@ class Interpolation:
             if full_3dof:
                 mask[mask.sum(axis=1) > 1] = True
             keys = np.radians(ch.euler[s.keys])
-            dropped = euler_angles.refill(self._dropped_quats, s, keys, ch.orders, mask)
-            euler[s.dropped] = np.degrees(dropped)
+            frames = np.flatnonzero(s.dropped)
+            seg = s.segment[frames]
+            for part in blocks(seg):
+                dropped = euler_angles.refill_runs(self._dropped(part), seg[part], keys, ch.orders, mask)
+                euler[frames[part]] = np.degrees(dropped)
         return replace(ch, euler=euler, translation=self.translation)
 
 
@@ -315,11 +385,12 @@ def _compute(method: Method, ch: Channels, schedule: KeySchedule) -> Interpolati
     trans[frames] = method.root_curve(keys, ch.translation[keys], EUCLID)(frames)
     if method.rotation_space == "euler":
         euler = ch.euler.copy()
-        euler[frames] = method.curve(keys, ch.euler[keys], EUCLID)(frames)
+        curve = method.curve(keys, ch.euler[keys], EUCLID)
+        for part in blocks(schedule.segment[frames]):
+            euler[frames[part]] = curve(frames[part])
         return Interpolation(method.id, ch, schedule, trans, _euler=euler)
-    Q = euler_to_quats(ch.euler[keys], ch.orders)
-    dropped = method.curve(keys, Q, SPHERE)(frames)
-    return Interpolation(method.id, ch, schedule, trans, _dropped_quats=dropped)
+    curve = method.curve(keys, euler_to_quats(ch.euler[keys], ch.orders), SPHERE)
+    return Interpolation(method.id, ch, schedule, trans, _curve=curve)
 
 
 METHODS: dict[str, Method] = {
