@@ -117,13 +117,15 @@ def first_frame_bones(path, limit: int = 1 << 16) -> list[str] | None:
 
     For messages that name every bone that does not match at once; None for
     anything but a regular file (never opened: a FIFO would block), an
-    unreadable file, or no frame with bones in ``limit`` bytes.
+    unreadable file, or no whole first frame with bones in ``limit`` bytes.
     """
     try:
         with text_file.open_input(os.fspath(path), limit=1 << 62, kind="AMC") as f:
-            text = decode(f.read(limit))
+            raw = f.read(limit)
+        text = decode(raw)
     except (AcclaimFormatError, OSError):
         return None
+    whole = len(raw) < limit  # else the first frame may go on past what was read: only a whole one counts
     names: list[str] = []
     in_frame = False
     for line in text.splitlines():
@@ -136,7 +138,7 @@ def first_frame_bones(path, limit: int = 1 << 16) -> list[str] | None:
             in_frame = True
         elif in_frame:
             names.append(tokens[0])
-    return names if in_frame and names else None
+    return names if in_frame and names and whole else None
 
 
 def _columns(skeleton: Skeleton, force_3dof: bool) -> dict[str, tuple[str, ...]]:

@@ -19,7 +19,7 @@ import numpy as np
 
 from ...interp.channels import Channels
 from ...interp.joint_space import ASF_TO_BLENDER, metres_per_unit
-from ..amc import read_amc
+from ..amc import first_frame_bones, read_amc
 from ..asf import read_asf
 from ..errors import AcclaimFormatError, AcclaimFormatWarning
 from ..files import same_file
@@ -84,28 +84,6 @@ def _read_motion(path: Path, skeleton: Skeleton, frame_rate: float, target: str)
         raise
     check_bones(needed, motion.bone_names, what=path.name, target=target)
     return motion
-
-
-def first_frame_bones(path, limit: int = 1 << 16) -> list[str] | None:
-    """The bone names of an AMC's first frame (read from its first ``limit`` bytes), or None."""
-    try:
-        with open(path, "rb") as f:
-            text = f.read(limit).decode("utf-8", "replace")
-    except OSError:
-        return None
-    names: list[str] = []
-    in_frame = False
-    for line in text.splitlines():
-        tokens = line.split("#")[0].split()
-        if not tokens or tokens[0].startswith(":"):
-            continue
-        if len(tokens) == 1 and tokens[0].isdigit():
-            if in_frame:
-                return names
-            in_frame = True
-        elif in_frame:
-            names.append(tokens[0])
-    return names if in_frame and names else None
 
 
 def _remove(created: list) -> None:
