@@ -50,14 +50,19 @@ def draw_metrics(layout, action) -> None:
         col.label(text=f"MPJPE: {mpjpe:.2f} cm")
 
 
-class VIEW3D_PT_mocap_resample(bpy.types.Panel):
+class _MocapSidebar:
+    """Where the panels sit: the 3D viewport's sidebar (N), tab "Mocap"."""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Mocap"
+
+
+class VIEW3D_PT_mocap_resample(_MocapSidebar, bpy.types.Panel):
     """Sidebar panel: the interpolation study on the active armature."""
 
     bl_label = "Resample & Interpolate"
     bl_idname = "VIEW3D_PT_mocap_resample"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Mocap"
 
     def draw(self, context):
         layout = self.layout
@@ -107,14 +112,11 @@ class MocapReduceSettings(bpy.types.PropertyGroup, reduce_op.ReduceOptions):
     """The panel's values for the next Reduce Keys run."""
 
 
-class VIEW3D_PT_mocap_reduce(bpy.types.Panel):
+class VIEW3D_PT_mocap_reduce(_MocapSidebar, bpy.types.Panel):
     """Sidebar panel (tab "Mocap", after Resample & Interpolate): Reduce Keys on the active armature."""
 
     bl_label = "Reduce Keys"
     bl_idname = "VIEW3D_PT_mocap_reduce"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Mocap"
 
     def draw(self, context):
         layout = self.layout

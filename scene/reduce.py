@@ -39,6 +39,7 @@ from ..interp import reduce as key_reduction
 from ..interp.rig import EULER_MODES, Rig, RigModel
 from ..io_asf_amc.blender import action as fcurve_io
 from . import resample
+from .resample import Outcome
 
 MODE_ITEMS = (
     ("POSES", "Poses", "The same key frames on every curve: every key is an editable pose"),
@@ -196,15 +197,6 @@ def plan(context, *, mode: str, target: str, ratio: float, tolerance_cm: float, 
 
 def result_name(source_name: str, mode: str, percent: float) -> str:
     return f"{source_name}.reduced.{mode}.{percent:.3g}"
-
-
-@dataclass
-class Outcome:
-    action: object
-    target: object
-    summary: str
-    metrics: dict
-    seconds: float  # reduction + writing the action (the measurement after it excluded)
 
 
 def _reduce(model: RigModel, p: Plan):
