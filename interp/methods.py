@@ -142,12 +142,12 @@ def bezier_controls(sp: Space, P):
     return a, b
 
 
-class BezierCurve(Curve):
-    """The spec's cubic Bezier: segment ``n`` is De Casteljau on ``(p_n, a_n, b_{n+1}, p_{n+1})``."""
+class _CubicSegments(Curve):
+    """A cubic Bezier per segment, De Casteljau on ``(p_n, after_n, before_n, p_{n+1})``; subclasses set
+    the inner controls ``after`` and ``before`` (one per segment)."""
 
-    def __init__(self, key_times, key_values, space: Space = EUCLID):
-        super().__init__(key_times, key_values, space)
-        self.a, self.b = bezier_controls(space, self.P)
+    after: np.ndarray
+    before: np.ndarray
 
     def evaluate(self, frames, seg, t):
         t = self.space.per_frame(t, self.P)
@@ -157,7 +157,16 @@ class BezierCurve(Curve):
     @cached_property
     def _first(self):  # De Casteljau's first level, one arc per segment
         P = self.P
-        return _segment_arcs(self.space, P[:-1], self.a[:-1], self.b[1:], P[1:])
+        return _segment_arcs(self.space, P[:-1], self.after, self.before, P[1:])
+
+
+class BezierCurve(_CubicSegments):
+    """The spec's cubic Bezier: segment ``n`` is De Casteljau on ``(p_n, a_n, b_{n+1}, p_{n+1})``."""
+
+    def __init__(self, key_times, key_values, space: Space = EUCLID):
+        super().__init__(key_times, key_values, space)
+        self.a, self.b = bezier_controls(space, self.P)
+        self.after, self.before = self.a[:-1], self.b[1:]
 
 
 class SquadCurve(Curve):
@@ -182,7 +191,7 @@ class SquadCurve(Curve):
         return sp.arcs(P[:-1], P[1:], shortest=False), sp.arcs(s[:-1], s[1:], shortest=False)
 
 
-class CatmullRomCurve(Curve):
+class CatmullRomCurve(_CubicSegments):
     """Catmull-Rom through the keys at their frame times (log-map tangents, chord tangents at the
     ends), as a cubic Bezier (spherical on the sphere)."""
 
@@ -198,18 +207,8 @@ class CatmullRomCurve(Curve):
         tangent[1:-1] = (fwd[1:] - back[:-1]) / (x[2:] - x[:-2]).reshape(shape)
         tangent[0] = fwd[0] / h[0]
         tangent[-1] = -back[-1] / h[-1]
-        self.a = sp.exp_at(P[:-1], tangent[:-1] * (h / 3.0).reshape(shape))  # after key n
-        self.b = sp.exp_at(P[1:], -tangent[1:] * (h / 3.0).reshape(shape))  # before key n+1
-
-    def evaluate(self, frames, seg, t):
-        t = self.space.per_frame(t, self.P)
-        a, b, c = (arc(seg, t) for arc in self._first)
-        return self.space.lerp(self.space.lerp(a, b, t), self.space.lerp(b, c, t), t)
-
-    @cached_property
-    def _first(self):  # De Casteljau's first level, one arc per segment
-        P = self.P
-        return _segment_arcs(self.space, P[:-1], self.a, self.b, P[1:])
+        self.after = sp.exp_at(P[:-1], tangent[:-1] * (h / 3.0).reshape(shape))  # after key n
+        self.before = sp.exp_at(P[1:], -tangent[1:] * (h / 3.0).reshape(shape))  # before key n+1
 
 
 class NaturalCubicCurve(Curve):

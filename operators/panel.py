@@ -58,6 +58,19 @@ class _MocapSidebar:
     bl_category = "Mocap"
 
 
+def _split(layout):
+    """Labels beside the properties, no animate buttons (the panels' layout)."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    return layout
+
+
+def active_action(context):
+    """The active object and its action (None when it has none)."""
+    obj = context.active_object
+    return obj, (obj.animation_data.action if obj is not None and obj.animation_data else None)
+
+
 class VIEW3D_PT_mocap_resample(_MocapSidebar, bpy.types.Panel):
     """Sidebar panel: the interpolation study on the active armature."""
 
@@ -65,12 +78,9 @@ class VIEW3D_PT_mocap_resample(_MocapSidebar, bpy.types.Panel):
     bl_idname = "VIEW3D_PT_mocap_resample"
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = _split(self.layout)
         settings = context.scene.mocap_resample
-        obj = context.active_object
-        action = obj.animation_data.action if obj is not None and obj.animation_data else None
+        obj, action = active_action(context)
 
         if obj is None or obj.type != "ARMATURE":
             layout.label(text="Select an armature", icon="INFO")
@@ -119,12 +129,9 @@ class VIEW3D_PT_mocap_reduce(_MocapSidebar, bpy.types.Panel):
     bl_idname = "VIEW3D_PT_mocap_reduce"
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = _split(self.layout)
         settings = context.scene.mocap_reduce
-        obj = context.active_object
-        action = obj.animation_data.action if obj is not None and obj.animation_data else None
+        obj, action = active_action(context)
         col = layout.column()
         for name in reduce_op.OPTIONS:
             if name == ("tolerance_cm" if settings.target == "RATIO" else "ratio"):

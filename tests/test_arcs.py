@@ -39,7 +39,7 @@ def test_curves_equal_their_plain_formulas():
     P = bez.P
     plain = methods._de_casteljau(sp, P[seg], bez.a[seg], bez.b[seg + 1], P[seg + 1], t)
     assert np.array_equal(bez(frames), plain)
-    plain = methods._de_casteljau(sp, P[seg], cr.a[seg], cr.b[seg], P[seg + 1], t)
+    plain = methods._de_casteljau(sp, P[seg], cr.after[seg], cr.before[seg], P[seg + 1], t)
     assert np.array_equal(cr(frames), plain)
     q = sp.lerp(P[seg], P[seg + 1], t, shortest=False)
     r = sp.lerp(sq.s[seg], sq.s[seg + 1], t, shortest=False)

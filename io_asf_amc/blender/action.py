@@ -181,6 +181,23 @@ def read_tracks(
 # --- writing ----------------------------------------------------------------------------
 
 
+def _replace_keys(fc, co, interpolation: str):
+    """``fc``'s keys replaced by ``co`` ``(n, 2)`` float32 ``(frame, value)``, all ``interpolation``."""
+    points = fc.keyframe_points
+    if len(points):
+        points.clear()
+    points.add(len(co))
+    points.foreach_set("co", co.ravel())
+    points.foreach_set("interpolation", np.full(len(co), _INTERPOLATION[interpolation], dtype=np.int32))
+    return points
+
+
+def _set_handle_types(points, handle_type: str) -> None:
+    types = np.full(len(points), _HANDLE[handle_type], dtype=np.int32)
+    points.foreach_set("handle_left_type", types)
+    points.foreach_set("handle_right_type", types)
+
+
 def set_keys(fc, frames, values, *, interpolation: str = "LINEAR", handle_type=None, update=None) -> None:
     """Make ``(frames, values)`` the keys of ``fc`` (its old keys removed), one ``foreach_set`` each.
 
@@ -189,20 +206,12 @@ def set_keys(fc, frames, values, *, interpolation: str = "LINEAR", handle_type=N
     ``fcurve.update()``: keys sorted, handles placed by Blender.
     """
     f32 = np.asarray(frames, dtype=np.float32)
-    n = len(f32)
-    points = fc.keyframe_points
-    if len(points):
-        points.clear()
-    points.add(n)
-    co = np.empty(2 * n, dtype=np.float32)
-    co[0::2] = f32
-    co[1::2] = values
-    points.foreach_set("co", co)
-    points.foreach_set("interpolation", np.full(n, _INTERPOLATION[interpolation], dtype=np.int32))
+    co = np.empty((len(f32), 2), dtype=np.float32)
+    co[:, 0] = f32
+    co[:, 1] = values
+    points = _replace_keys(fc, co, interpolation)
     if handle_type is not None:
-        handles = np.full(n, _HANDLE[handle_type], dtype=np.int32)
-        points.foreach_set("handle_left_type", handles)
-        points.foreach_set("handle_right_type", handles)
+        _set_handle_types(points, handle_type)
     if update is None:
         update = interpolation != "LINEAR" or handle_type is not None or bool(np.any(np.diff(f32) <= 0))
     if update:
@@ -457,24 +466,13 @@ def set_bezier_keys(fc, co, handle_left, handle_right, *, handle_type: str = "FR
     and only then given ``handle_type`` on both sides: the stored handles are
     the ones passed here, to float32.  Frames must be increasing.
     """
-    co = np.asarray(co, dtype=np.float32)
-    n = len(co)
-    points = fc.keyframe_points
-    if len(points):
-        points.clear()
-    points.add(n)
-    points.foreach_set("co", co.ravel())
+    points = _replace_keys(fc, np.asarray(co, dtype=np.float32), "BEZIER")
     points.foreach_set("handle_left", np.asarray(handle_left, dtype=np.float32).ravel())
     points.foreach_set("handle_right", np.asarray(handle_right, dtype=np.float32).ravel())
-    points.foreach_set("interpolation", np.full(n, _INTERPOLATION["BEZIER"], dtype=np.int32))
-    free = np.full(n, _HANDLE["FREE"], dtype=np.int32)
-    points.foreach_set("handle_left_type", free)
-    points.foreach_set("handle_right_type", free)
+    _set_handle_types(points, "FREE")
     fc.update()
     if handle_type != "FREE":
-        types = np.full(n, _HANDLE[handle_type], dtype=np.int32)
-        points.foreach_set("handle_left_type", types)
-        points.foreach_set("handle_right_type", types)
+        _set_handle_types(points, handle_type)
 
 
 def bake_values(action, paths, first: int, last: int) -> np.ndarray:
