@@ -152,9 +152,10 @@ def default_lengths(mode: str, n_frames: int, n_ch: int, target: int | None, max
     if mode == "POSES":
         return candidate_lengths(max_length, dense=20, growth=1.08)
     lengths = candidate_lengths(max_length)
-    # Without one-frame segments (two keys on adjacent frames) the CURVES DP settles two end frames
-    # per step; a channel that needs them gets them from the tolerance's key insertion.
-    return lengths[lengths >= 2] if max_length >= 4 else lengths
+    # Without segments of one or two frames (keys one or two frames apart) the CURVES DP settles three
+    # end frames per step, and its budget goes to longer segments, which fit better per key; a channel
+    # that needs closer keys gets them from the tolerance's key insertion.
+    return lengths[lengths >= 3] if max_length >= 6 else lengths
 
 
 def candidate_lengths(max_length: int, *, dense: int = 12, growth: float = 1.12) -> np.ndarray:
@@ -358,28 +359,34 @@ class CurvesDP:
     """Per channel: the key frames minimising cost + λ · keys (Lagrangian DP), for a batch of ``λ``.
 
     ``cost_by_end`` ``(F, L, C)``: the cost of the segment of each length ending at
-    each frame (:func:`segment_costs` with ``by_end``).  The forward pass is a loop over end frames, each
-    step whole ``(lengths, λ, channels)`` arrays; the key count of every
-    channel comes from the envelope theorem (``count = ∂ total / ∂λ``, a twin
-    ``λ (1 + ε)`` beside each ``λ``), and keys from a backtrack of one ``λ``.
+    each frame (:func:`segment_costs` with ``by_end``); the programme runs in its
+    precision (float32 for :func:`segment_costs`' table: half the memory traffic
+    of float64).  The forward pass is a loop over end frames, each step whole
+    ``(lengths, λ, channels)`` arrays; the key count of every channel comes from
+    the envelope theorem (``count = ∂ total / ∂λ``, a twin ``λ / (1 + ε)`` beside
+    each ``λ``), and keys from a backtrack of one ``λ``.
     """
-
-    EPS = 1e-7
 
     def __init__(self, cost_by_end: np.ndarray, lengths: np.ndarray):
         n_frames, _, n_ch = cost_by_end.shape
         self.lengths = np.asarray(lengths)
         self.n_frames, self.n_ch = n_frames, n_ch
         self.by_end = cost_by_end
+        self.dtype = np.float64 if cost_by_end.dtype == np.float64 else np.float32
         self.nvs = np.searchsorted(self.lengths, np.arange(n_frames), side="right")
+
+    @property
+    def eps(self) -> float:
+        """The twin's relative step: exact counts in float64; in float32 a step the rounding cannot hide."""
+        return 1e-7 if self.dtype == np.float64 else 1e-2
 
     def run(self, lam: np.ndarray, *, record: bool = False):
         """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)`` (with ``record``: the lengths chosen)."""
         lam = np.asarray(lam, dtype=np.float64)
-        best = np.full((self.n_frames, len(lam), self.n_ch), np.inf)
+        best = np.full((self.n_frames, len(lam), self.n_ch), np.inf, dtype=self.dtype)
         best[0] = 0.0
         choice = np.zeros((self.n_frames, len(lam), self.n_ch), dtype=np.int16) if record else None
-        lam_col = lam[:, None]
+        lam_col = lam[:, None].astype(self.dtype)
         lengths, by_end, nvs = self.lengths, self.by_end[:, :, None, :], self.nvs
         step = int(lengths[0])  # ends closer than the shortest segment do not depend on each other
         b = 1
@@ -399,11 +406,17 @@ class CurvesDP:
         return (best, choice) if record else best
 
     def counts(self, lam: np.ndarray) -> np.ndarray:
-        """Key counts ``(Λ, C)`` of the optimum at each ``λ`` (first and last frame included)."""
+        """Key counts ``(Λ, C)`` of the optimum at each ``λ`` (first and last frame included).
+
+        Exact for a float64 table; for float32 the mean count over ``[λ / (1 + ε), λ]``, within a few
+        keys per channel and not under the count at ``λ`` (a smaller λ keeps more keys): enough to
+        search λ (:func:`_curves_search`); keys are counted exactly.
+        """
         lam = np.asarray(lam, dtype=np.float64)
-        best = self.run(np.concatenate([lam, lam * (1.0 + self.EPS)]))[-1]
+        twin = lam / (1.0 + self.eps)
+        best = self.run(np.concatenate([lam, twin]))[-1].astype(np.float64)
         n = len(lam)
-        segments = (best[n:] - best[:n]) / (lam * self.EPS)[:, None]
+        segments = (best[:n] - best[n:]) / (lam - twin)[:, None]
         return np.rint(segments).astype(np.int64) + 1
 
     def keys(self, lams) -> list[list[np.ndarray]]:
@@ -529,42 +542,40 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
 # --- budgets and tolerances -----------------------------------------------------------------
 
 
-def _curves_search(dp: CurvesDP, scale: float, target: int, *, first: int = 5, steps: int = 6):
-    """λ just at or under ``target`` total keys and just over it: ``((λ, counts), (λ, counts) | None)``.
+def _curves_search(dp: CurvesDP, scale: float, target: int, *, steps: int = 3, spread: float = 1.15):
+    """λ just at or under ``target`` total keys and just over it: ``((λ, total), (λ, total) | None)``.
 
-    A grid of ``first`` λ brackets the target; then regula falsi on log count
-    against log λ (the count is close to a power of λ), the Illinois way.
+    A grid of λ over the range where budgets of a few % of the keys lie
+    (grown upwards while it keeps too many) brackets the target; then each
+    step evaluates three λ in one run, around the point where log count
+    against log λ (close to a power law) crosses the target, ``spread`` apart.
     """
-    lams = np.logspace(-8.0, 4.0, first) * scale
-    counts = dp.counts(lams)  # (Λ, C), decreasing with λ
-    totals = counts.sum(axis=1)
-    ok = np.flatnonzero(totals <= target)
-    if len(ok) == 0:
+    lams = np.logspace(-9.0, -1.0, 5) * scale
+    totals = dp.counts(lams).sum(axis=1)  # decreasing with λ
+    while totals[-1] > target and lams[-1] < 1e6 * scale:
+        lams = np.append(lams, lams[-1] * 1e2)
+        totals = np.append(totals, dp.counts(lams[-1:]).sum())
+    if totals[-1] > target:
         raise ValueError(f"{target} keys are too few for segments of at most {dp.lengths[-1]} frames")
-    under = (lams[ok[0]], counts[ok[0]])
-    if ok[0] == 0:
-        return under, None
-    over = (lams[ok[0] - 1], counts[ok[0] - 1])
-    side = 0
+    tried = dict(zip(lams.tolist(), totals.tolist(), strict=False))
+
+    def bracket():
+        under = min((target - n, lam) for lam, n in tried.items() if n <= target)[1]
+        over = [(n - target, lam) for lam, n in tried.items() if n > target]
+        return under, (min(over)[1] if over else None)
+
     for _ in range(steps):
-        n_under, n_over = under[1].sum(), over[1].sum()
-        if target - n_under <= 0.004 * target or n_over - n_under <= 1:
+        under, over = bracket()
+        if over is None or target - tried[under] <= 0.004 * target or tried[over] - tried[under] <= 1:
             break
-        x0, x1 = np.log(over[0]), np.log(under[0])
-        y0, y1 = np.log(n_over) - np.log(target), np.log(n_under) - np.log(target)
-        if side == 1:  # Illinois: halve the weight of the end that stayed
-            y0 *= 0.5
-        elif side == -1:
-            y1 *= 0.5
+        x0, x1 = np.log(over), np.log(under)
+        y0, y1 = np.log(tried[over] / target), np.log(tried[under] / target)
         x = x1 - y1 * (x1 - x0) / (y1 - y0)
-        x = min(max(x, x0 + 0.02 * (x1 - x0)), x1 - 0.02 * (x1 - x0))
-        lam = float(np.exp(x))
-        c = dp.counts(np.array([lam]))[0]
-        if c.sum() <= target:
-            under, side = (lam, c), (1 if side == 1 else 1)
-        else:
-            over, side = (lam, c), -1
-    return under, over
+        w = min(np.log(spread), 0.25 * (x1 - x0))
+        new = np.exp(np.clip(x + np.array([-w, 0.0, w]), x0 + 1e-3 * (x1 - x0), x1 - 1e-3 * (x1 - x0)))
+        tried.update(zip(new.tolist(), dp.counts(new).sum(axis=1).tolist(), strict=False))
+    under, over = bracket()
+    return (under, tried[under]), (None if over is None else (over, tried[over]))
 
 
 def _lambda_scale(cost) -> float:
@@ -576,10 +587,15 @@ def _lambda_scale(cost) -> float:
 def _curves_budget(problem: _Problem, cost, lengths, target: int) -> Reduction:
     dp = CurvesDP(cost, lengths)
     under, over = _curves_search(dp, _lambda_scale(cost), target)
-    if over is None:
-        keys = dp.keys(under[0])[0]
-    else:  # channels that the next λ keys more: take the best of them while they fit
-        keys, over_keys = dp.keys([under[0], over[0]])
+    lams = [under[0]] if over is None else [under[0], over[0]]
+    keys, *rest = dp.keys(lams)
+    for _ in range(20):  # the search's counts are estimates: λ up while the exact keys are too many
+        if sum(len(k) for k in keys) <= target:
+            break
+        rest, lams[0] = [keys], lams[0] * 1.05
+        keys = dp.keys(lams[0])[0]
+    if rest:  # channels that the next λ keys more: take the best of them while they fit
+        over_keys = rest[0]
         gain = []
         for c in range(len(keys)):
             extra = len(over_keys[c]) - len(keys[c])
