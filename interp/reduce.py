@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import bezier, blas_threads
+from . import bezier, blas_threads, workers
 
 MODES = ("POSES", "CURVES")
 TOLERANCE_KINDS = ("max_cm", "mean_cm", "max_deg")
@@ -254,56 +254,60 @@ def segment_costs(
         forms = {L: aligned_segment_form(L)[:, 4:] * np.repeat([2.0, 1.0], 4)[:, None] for L in wanted}
     longest = int(lengths.max())
     v2 = v * v
-    z = np.empty((rows, block, n_ch))  # M_0..M_3, v_a, v_b (, m_a, m_b)
-    q = np.empty((block, n_ch))
-    t = np.empty((block, n_ch))
-    hz = np.empty((rows, block * n_ch))
     ones = np.ones(rows)
-    for a0 in range(0, n_frames - 1, block):
-        nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
-        z[:4, :nb] = 0.0
-        z[0, :nb] = v[a0 : a0 + nb]
-        z[4, :nb] = v[a0 : a0 + nb]
-        if slopes is not None:
-            z[6, :nb] = slopes[a0 : a0 + nb]
-        q[:nb] = v2[a0 : a0 + nb]
-        for length in range(1, min(longest, n_frames - 1 - a0) + 1):
-            n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
-            x = v[a0 + length : a0 + length + n]
-            tn = t[:n]  # s^i · v[a + s] into M_i, in place (no temporaries)
-            z[0, :n] += x
-            np.multiply(x, float(length), out=tn)
-            z[1, :n] += tn
-            tn *= float(length)
-            z[2, :n] += tn
-            tn *= float(length)
-            z[3, :n] += tn
-            q[:n] += v2[a0 + length : a0 + length + n]
-            i = wanted.get(length)
-            if i is None:
-                continue
-            form = forms[length]
-            at = a0 + length if by_end else a0  # where the n segments go in the table
-            if form is None:
-                out[at : at + n, i] = 0.0
-                continue
-            z[5, :n] = x
+
+    def fill(first_blocks):  # the blocks of start frames ``first_blocks``, with buffers of their own
+        z = np.empty((rows, block, n_ch))  # M_0..M_3, v_a, v_b (, m_a, m_b)
+        q = np.empty((block, n_ch))
+        t = np.empty((block, n_ch))
+        hz = np.empty((rows, block * n_ch))
+        for a0 in first_blocks:
+            nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
+            z[:4, :nb] = 0.0
+            z[0, :nb] = v[a0 : a0 + nb]
+            z[4, :nb] = v[a0 : a0 + nb]
             if slopes is not None:
-                z[7, :n] = slopes[a0 + length : a0 + length + n]
-            zn = z[:, :n].reshape(rows, n * n_ch)
-            hn = hz[:, : n * n_ch]
-            np.matmul(form, zn if slopes is None else zn[4:], out=hn)
-            hn *= zn  # z_i (H z)_i: the quadratic form is the sum over rows, a matrix-vector product
-            if per_channel:
-                ss = (ones @ hn).reshape(n, n_ch)
-                ss += q[:n]
-                np.maximum(ss, 0.0, out=ss)
-                ss *= weights
-                out[at : at + n, i] = ss
-            else:  # the weighted sum over channels first: rows × starts
-                ss = (hn.reshape(rows * n, n_ch) @ weights).reshape(rows, n).sum(axis=0)
-                ss += q[:n] @ weights
-                out[at : at + n, i] = np.maximum(ss, 0.0)
+                z[6, :nb] = slopes[a0 : a0 + nb]
+            q[:nb] = v2[a0 : a0 + nb]
+            for length in range(1, min(longest, n_frames - 1 - a0) + 1):
+                n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
+                x = v[a0 + length : a0 + length + n]
+                tn = t[:n]  # s^i · v[a + s] into M_i, in place (no temporaries)
+                z[0, :n] += x
+                np.multiply(x, float(length), out=tn)
+                z[1, :n] += tn
+                tn *= float(length)
+                z[2, :n] += tn
+                tn *= float(length)
+                z[3, :n] += tn
+                q[:n] += v2[a0 + length : a0 + length + n]
+                i = wanted.get(length)
+                if i is None:
+                    continue
+                form = forms[length]
+                at = a0 + length if by_end else a0  # where the n segments go in the table
+                if form is None:
+                    out[at : at + n, i] = 0.0
+                    continue
+                z[5, :n] = x
+                if slopes is not None:
+                    z[7, :n] = slopes[a0 + length : a0 + length + n]
+                zn = z[:, :n].reshape(rows, n * n_ch)
+                hn = hz[:, : n * n_ch]
+                np.matmul(form, zn if slopes is None else zn[4:], out=hn)
+                hn *= zn  # z_i (H z)_i: the quadratic form is the sum over rows, a matrix-vector product
+                if per_channel:
+                    ss = (ones @ hn).reshape(n, n_ch)
+                    ss += q[:n]
+                    np.maximum(ss, 0.0, out=ss)
+                    ss *= weights
+                    out[at : at + n, i] = ss
+                else:  # the weighted sum over channels first: rows × starts
+                    ss = (hn.reshape(rows * n, n_ch) @ weights).reshape(rows, n).sum(axis=0)
+                    ss += q[:n] @ weights
+                    out[at : at + n, i] = np.maximum(ss, 0.0)
+
+    workers.run(fill, workers.interleaved(range(0, n_frames - 1, block)))
     return out
 
 
@@ -381,20 +385,38 @@ class CurvesDP:
         return 1e-7 if self.dtype == np.float64 else 1e-2
 
     def run(self, lam: np.ndarray, *, record: bool = False):
-        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)`` (with ``record``: the lengths chosen)."""
+        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)`` (with ``record``: the lengths chosen).
+
+        Channels are independent: groups of them run in threads (:mod:`interp.workers`).
+        """
         lam = np.asarray(lam, dtype=np.float64)
-        best = np.full((self.n_frames, len(lam), self.n_ch), np.inf, dtype=self.dtype)
+        best = np.empty((self.n_frames, len(lam), self.n_ch), dtype=self.dtype)
+        choice = np.empty((self.n_frames, len(lam), self.n_ch), dtype=np.int16) if record else None
+
+        def group(cs: slice) -> None:
+            b, c = self._run(lam, self.by_end[:, :, cs], record)
+            best[:, :, cs] = b
+            if record:
+                choice[:, :, cs] = c
+
+        workers.run(group, workers.slices(self.n_ch, least=16))
+        return (best, choice) if record else best
+
+    def _run(self, lam: np.ndarray, by_end: np.ndarray, record: bool):
+        """:meth:`run` on the channels of ``by_end`` ``(F, L, c)``."""
+        n_ch = by_end.shape[-1]
+        best = np.full((self.n_frames, len(lam), n_ch), np.inf, dtype=self.dtype)
         best[0] = 0.0
-        choice = np.zeros((self.n_frames, len(lam), self.n_ch), dtype=np.int16) if record else None
+        choice = np.zeros((self.n_frames, len(lam), n_ch), dtype=np.int16) if record else None
         lam_col = lam[:, None].astype(self.dtype)
-        lengths, by_end, nvs = self.lengths, self.by_end[:, :, None, :], self.nvs
+        lengths, by_end, nvs = self.lengths, by_end[:, :, None, :], self.nvs
         step = int(lengths[0])  # ends closer than the shortest segment do not depend on each other
         b = 1
         while b < self.n_frames:
             e = min(b + step, self.n_frames)
             nv = nvs[e - 1]
             starts = np.arange(b, e)[:, None] - lengths[None, :nv]
-            cand = best[np.maximum(starts, 0)]  # (k, nv, Λ, C); a start before 0: infinite cost
+            cand = best[np.maximum(starts, 0)]  # (k, nv, Λ, c); a start before 0: infinite cost
             cand += by_end[b:e, :nv]
             if record:
                 j = cand.argmin(axis=1)
@@ -403,7 +425,7 @@ class CurvesDP:
             else:
                 np.add(cand.min(axis=1), lam_col, out=best[b:e])
             b = e
-        return (best, choice) if record else best
+        return best, choice
 
     def counts(self, lam: np.ndarray) -> np.ndarray:
         """Key counts ``(Λ, C)`` of the optimum at each ``λ`` (first and last frame included).

@@ -1,0 +1,68 @@
+"""interp.workers: pieces in threads give what the calling thread alone gives, and errors come through."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import MOCAP, need_shared
+
+from mocap_interp.interp import reduce as R
+from mocap_interp.interp import workers
+from mocap_interp.interp.channels import Channels
+from mocap_interp.interp.error_model import AmcErrorModel
+from mocap_interp.io_asf_amc.amc import read_amc
+from mocap_interp.io_asf_amc.asf import read_asf
+
+
+def test_parts_cover_every_item_once(monkeypatch):
+    monkeypatch.setenv("MOCAP_INTERP_THREADS", "3")
+    assert workers.count() == 3
+    parts = workers.interleaved(range(10))
+    assert parts == [[0, 3, 6, 9], [1, 4, 7], [2, 5, 8]]
+    cuts = workers.slices(100, least=40)
+    assert [(s.start, s.stop) for s in cuts] == [(0, 50), (50, 100)]
+    assert workers.run(sum, parts) == [18, 12, 15]
+
+
+def test_an_error_in_a_part_is_raised(monkeypatch):
+    monkeypatch.setenv("MOCAP_INTERP_THREADS", "2")
+
+    def fail_on_odd(part):
+        if part[0] % 2:
+            raise ValueError(f"part {part}")
+        return part
+
+    with pytest.raises(ValueError, match=r"part \[1, 3\]"):
+        workers.run(fail_on_odd, workers.interleaved(range(4)))
+
+
+def test_threads_give_the_single_thread_tables_and_keys(monkeypatch):
+    """The cost tables (POSES and CURVES, FREE and ALIGNED) and the CURVES programme on 131_04, exactly."""
+    asf, amc = need_shared(MOCAP / "131-dance.asf"), need_shared(MOCAP / "131_04-dance.amc")
+    skeleton = read_asf(asf)
+    channels = Channels.from_motion(skeleton, read_amc(amc, skeleton))
+    values = np.asarray(AmcErrorModel(skeleton, channels).values)[:400]
+    lengths = R.default_lengths("CURVES", *values.shape, target=int(0.048 * values.size))
+    weights = np.linspace(0.5, 2.0, values.shape[1])
+    slopes = np.gradient(values, axis=0)
+
+    def everything():
+        tables = [
+            R.segment_costs(values, lengths, weights, **kw, slopes=s)
+            for kw in ({}, {"per_channel": True, "by_end": True})
+            for s in (None, slopes)
+        ]
+        dp = R.CurvesDP(tables[-1], lengths)
+        lams = np.array([1e-5, 1e-3]) * R._lambda_scale(tables[-1])
+        return tables, dp.counts(lams), dp.keys(lams)
+
+    monkeypatch.setenv("MOCAP_INTERP_THREADS", "1")
+    alone = everything()
+    monkeypatch.setenv("MOCAP_INTERP_THREADS", "3")
+    threaded = everything()
+    for a, b in zip(alone[0], threaded[0], strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(alone[1], threaded[1])
+    for ka, kb in zip(alone[2], threaded[2], strict=True):
+        for a, b in zip(ka, kb, strict=True):
+            np.testing.assert_array_equal(a, b)
