@@ -368,7 +368,7 @@ class CurvesDP:
     of float64).  The forward pass is a loop over end frames, each step whole
     ``(lengths, λ, channels)`` arrays; the key count of every channel comes from
     the envelope theorem (``count = ∂ total / ∂λ``, a twin ``λ / (1 + ε)`` beside
-    each ``λ``), and keys from a backtrack of one ``λ``.
+    each ``λ``), and keys from a backtrack of one ``λ``'s values.
     """
 
     def __init__(self, cost_by_end: np.ndarray, lengths: np.ndarray):
@@ -378,36 +378,30 @@ class CurvesDP:
         self.by_end = cost_by_end
         self.dtype = np.float64 if cost_by_end.dtype == np.float64 else np.float32
         self.nvs = np.searchsorted(self.lengths, np.arange(n_frames), side="right")
+        self._best: dict[float, np.ndarray] = {}  # λ → the forward pass's values (F, C)
 
     @property
     def eps(self) -> float:
         """The twin's relative step: exact counts in float64; in float32 a step the rounding cannot hide."""
         return 1e-7 if self.dtype == np.float64 else 1e-2
 
-    def run(self, lam: np.ndarray, *, record: bool = False):
-        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)`` (with ``record``: the lengths chosen).
-
-        Channels are independent: groups of them run in threads (:mod:`interp.workers`).
+    def run(self, lam: np.ndarray) -> np.ndarray:
+        """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)``, the least cost + λ · segments up to
+        each frame.  Channels are independent: groups of them run in threads (:mod:`interp.workers`).
         """
         lam = np.asarray(lam, dtype=np.float64)
         best = np.empty((self.n_frames, len(lam), self.n_ch), dtype=self.dtype)
-        choice = np.empty((self.n_frames, len(lam), self.n_ch), dtype=np.int16) if record else None
 
         def group(cs: slice) -> None:
-            b, c = self._run(lam, self.by_end[:, :, cs], record)
-            best[:, :, cs] = b
-            if record:
-                choice[:, :, cs] = c
+            best[:, :, cs] = self._run(lam, self.by_end[:, :, cs])
 
         workers.run(group, workers.slices(self.n_ch, least=16))
-        return (best, choice) if record else best
+        return best
 
-    def _run(self, lam: np.ndarray, by_end: np.ndarray, record: bool):
+    def _run(self, lam: np.ndarray, by_end: np.ndarray) -> np.ndarray:
         """:meth:`run` on the channels of ``by_end`` ``(F, L, c)``."""
-        n_ch = by_end.shape[-1]
-        best = np.full((self.n_frames, len(lam), n_ch), np.inf, dtype=self.dtype)
+        best = np.full((self.n_frames, len(lam), by_end.shape[-1]), np.inf, dtype=self.dtype)
         best[0] = 0.0
-        choice = np.zeros((self.n_frames, len(lam), n_ch), dtype=np.int16) if record else None
         lam_col = lam[:, None].astype(self.dtype)
         lengths, by_end, nvs = self.lengths, by_end[:, :, None, :], self.nvs
         step = int(lengths[0])  # ends closer than the shortest segment do not depend on each other
@@ -418,14 +412,9 @@ class CurvesDP:
             starts = np.arange(b, e)[:, None] - lengths[None, :nv]
             cand = best[np.maximum(starts, 0)]  # (k, nv, Λ, c); a start before 0: infinite cost
             cand += by_end[b:e, :nv]
-            if record:
-                j = cand.argmin(axis=1)
-                choice[b:e] = j
-                np.add(np.take_along_axis(cand, j[:, None], axis=1)[:, 0], lam_col, out=best[b:e])
-            else:
-                np.add(cand.min(axis=1), lam_col, out=best[b:e])
+            np.add(cand.min(axis=1), lam_col, out=best[b:e])
             b = e
-        return best, choice
+        return best
 
     def counts(self, lam: np.ndarray) -> np.ndarray:
         """Key counts ``(Λ, C)`` of the optimum at each ``λ`` (first and last frame included).
@@ -436,27 +425,43 @@ class CurvesDP:
         """
         lam = np.asarray(lam, dtype=np.float64)
         twin = lam / (1.0 + self.eps)
-        best = self.run(np.concatenate([lam, twin]))[-1].astype(np.float64)
         n = len(lam)
+        run = self.run(np.concatenate([lam, twin]))
+        for j, value in enumerate(lam.tolist()):  # for keys() at the λ the search ends on
+            self._best[value] = run[:, j].copy()
+        best = run[-1].astype(np.float64)
         segments = (best[:n] - best[n:]) / (lam - twin)[:, None]
         return np.rint(segments).astype(np.int64) + 1
 
     def keys(self, lams) -> list[list[np.ndarray]]:
-        """The optimal key frames of every channel at each of ``lams``: ``keys[j][c]``."""
-        _, choice = self.run(np.atleast_1d(np.asarray(lams, dtype=np.float64)), record=True)
-        lengths = self.lengths.tolist()
-        out = []
-        for j in range(choice.shape[1]):
-            per_channel = []
-            for c in range(self.n_ch):
-                path = choice[:, j, c].tolist()
-                b, keys = self.n_frames - 1, [self.n_frames - 1]
-                while b > 0:
-                    b -= lengths[path[b]]
-                    keys.append(b)
-                per_channel.append(np.asarray(keys[::-1], dtype=np.int64))
-            out.append(per_channel)
-        return out
+        """The optimal key frames of every channel at each of ``lams``: ``keys[j][c]``.
+
+        The forward pass's values of a λ already run are reused; the backtrack
+        re-takes, at each key of every channel at once, the segment that gave its value.
+        """
+        lams = np.atleast_1d(np.asarray(lams, dtype=np.float64))
+        missing = [lam for lam in lams.tolist() if lam not in self._best]
+        if missing:
+            run = self.run(np.asarray(missing))
+            self._best.update((lam, run[:, j]) for j, lam in enumerate(missing))
+        return [self._backtrack(self._best[lam]) for lam in lams.tolist()]
+
+    def _backtrack(self, best: np.ndarray) -> list[np.ndarray]:
+        """Key frames per channel from the forward values ``best`` ``(F, C)`` of one λ."""
+        channels = np.arange(self.n_ch)
+        at = np.full(self.n_ch, self.n_frames - 1)
+        steps = [at]
+        while (at > 0).any():
+            live = channels[at > 0]
+            b = at[live]
+            starts = b[:, None] - self.lengths[None, :]  # (n, L); before 0: infinite cost
+            cand = best[np.maximum(starts, 0), live[:, None]] + self.by_end[b, :, live]
+            j = cand.argmin(axis=1)  # the first of equal values, as the forward pass's minimum
+            at = at.copy()
+            at[live] = starts[np.arange(len(live)), j]
+            steps.append(at)
+        path = np.stack(steps)  # (steps, C): each channel's keys backwards, then 0 repeated
+        return [np.unique(path[:, c]) for c in range(self.n_ch)]
 
 
 # --- the reduction ------------------------------------------------------------------------
