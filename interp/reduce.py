@@ -447,21 +447,31 @@ class CurvesDP:
         return [self._backtrack(self._best[lam]) for lam in lams.tolist()]
 
     def _backtrack(self, best: np.ndarray) -> list[np.ndarray]:
-        """Key frames per channel from the forward values ``best`` ``(F, C)`` of one λ."""
-        channels = np.arange(self.n_ch)
-        at = np.full(self.n_ch, self.n_frames - 1)
-        steps = [at]
-        while (at > 0).any():
-            live = channels[at > 0]
+        """Key frames per channel from the forward values ``best`` ``(F, C)`` of one λ.
+
+        Every channel still short of frame 0 steps back at once: of the
+        segments into its current key, the one that gave the key its value
+        (the first of equal values, as the forward pass's minimum).  Indices
+        into the flat arrays: one gather per step.
+        """
+        n_ch, n_len = self.n_ch, len(self.lengths)
+        best, cost = np.ascontiguousarray(best).reshape(-1), self.by_end.reshape(-1)  # (F·C,), (F·L·C,)
+        along = np.arange(n_len) * n_ch
+        at = np.full(n_ch, self.n_frames - 1)
+        steps = [at.copy()]
+        live = np.arange(n_ch)
+        while len(live):
             b = at[live]
-            starts = b[:, None] - self.lengths[None, :]  # (n, L); before 0: infinite cost
-            cand = best[np.maximum(starts, 0), live[:, None]] + self.by_end[b, :, live]
-            j = cand.argmin(axis=1)  # the first of equal values, as the forward pass's minimum
-            at = at.copy()
-            at[live] = starts[np.arange(len(live)), j]
-            steps.append(at)
+            starts = b[:, None] - self.lengths  # (n, L); before 0: infinite cost
+            cand = (
+                best[np.maximum(starts, 0) * n_ch + live[:, None]]
+                + cost[(b * (n_len * n_ch) + live)[:, None] + along]
+            )
+            at[live] = starts[np.arange(len(live)), cand.argmin(axis=1)]
+            steps.append(at.copy())
+            live = live[at[live] > 0]
         path = np.stack(steps)  # (steps, C): each channel's keys backwards, then 0 repeated
-        return [np.unique(path[:, c]) for c in range(self.n_ch)]
+        return [np.unique(path[:, c]) for c in range(n_ch)]
 
 
 # --- the reduction ------------------------------------------------------------------------
