@@ -1,13 +1,14 @@
-"""Reduce Keys' speed: a git revision (``--before``, default ``master``/``main``) against the working tree.
+"""Reduce Keys' speed: a git revision (``--before``) against the working tree.
 
     python benchmarks/bench_reduce_speed.py [--before REV] [--clip 135_06] [--ratio 0.048]
-        [--modes POSES CURVES] [--handles ALIGNED] [--repeat 2]
+        [--modes POSES CURVES] [--handles ALIGNED] [--repeat 2] [--threads 1 0]
 
 The clip is imported by our importer (Quaternion bones) into a headless
 Blender; both source trees are loaded side by side as packages
 (``mocap_interp_before`` from ``git archive REV``, ``mocap_interp`` from the
 working tree) and run alternately in the same process on the same armature,
-so the machine's load affects both alike.  Per tree, mode and repeat: the
+so the machine's load affects both alike; the working tree once per ``--threads``
+count (``MOCAP_INTERP_THREADS``; 0: its default).  Per tree, mode and repeat: the
 operator's runner (``scene.reduce.run``: bake, reduce, write the action; its
 ``seconds``), its process CPU seconds, and the core alone
 (``interp.reduce.reduce`` on the same values) CPU and wall seconds; the
@@ -60,6 +61,9 @@ def main() -> None:
     parser.add_argument("--modes", nargs="+", default=["POSES", "CURVES"], type=str.upper)
     parser.add_argument("--handles", nargs="+", default=["ALIGNED"], type=str.upper)
     parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument(
+        "--threads", nargs="+", type=int, default=[1, 0], help="the working tree's thread counts"
+    )
     args = parser.parse_args(sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:])
     import bpy
 
@@ -67,12 +71,19 @@ def main() -> None:
     blender_bench.extension.install(bpy, blender_bench.extension.build(tmp))
     ext = blender_bench.Extension("bl_ext.user_default.mocap_interp")
     clip = blender_bench.Clip(bpy, ext, args.clip, "QUATERNION")
-    trees = {
-        f"before ({args.before})": load_tree("mocap_interp_before", export_revision(args.before)),
-        "after (working tree)": load_tree("mocap_interp", ROOT),
+    before = load_tree("mocap_interp_before", export_revision(args.before))
+    after = load_tree("mocap_interp", ROOT)
+    workers = importlib.import_module("mocap_interp.interp.workers")
+    os.environ.pop("MOCAP_INTERP_THREADS", None)
+    trees = {f"before ({args.before})": (before, None)}
+    for n in args.threads:
+        trees[f"after, {n or workers.count()} thread(s)"] = (after, n or None)
+    runners = {
+        label: importlib.import_module(f"{pkg.__name__}.scene.reduce") for label, (pkg, _) in trees.items()
     }
-    runners = {label: importlib.import_module(f"{pkg.__name__}.scene.reduce") for label, pkg in trees.items()}
-    cores = {label: importlib.import_module(f"{pkg.__name__}.interp.reduce") for label, pkg in trees.items()}
+    cores = {
+        label: importlib.import_module(f"{pkg.__name__}.interp.reduce") for label, (pkg, _) in trees.items()
+    }
     print(f"{args.clip}: {clip.n_frames} frames × {len(clip.layout)} curves, ratio {args.ratio}\n")
     print("| tree | mode | handles | run | operator s | operator CPU s | core CPU s | core wall s | keys "
           "| MPJPE cm (Blender) |")  # fmt: skip
@@ -80,8 +91,12 @@ def main() -> None:
     for mode in args.modes:
         for handles in args.handles:
             for r in range(args.repeat):
-                for label in trees:
+                for label, (_, threads) in trees.items():
                     R, core = runners[label], cores[label]
+                    if threads:
+                        os.environ["MOCAP_INTERP_THREADS"] = str(threads)
+                    else:
+                        os.environ.pop("MOCAP_INTERP_THREADS", None)
                     bpy.context.view_layer.objects.active = clip.obj
                     ext.compat.assign_action(clip.obj, clip.source)
                     p = R.plan(bpy.context, mode=mode, target="RATIO", ratio=args.ratio, tolerance_cm=1.0,
