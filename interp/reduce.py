@@ -93,24 +93,28 @@ class Sensitivity:
 
 
 def sensitivities(model, *, samples: int = 24, degrees: bool = False) -> Sensitivity:
-    """Central finite differences of ``model.positions`` (and ``rotations``) on ``samples`` frames."""
+    """Forward finite differences of ``model.positions`` (and ``rotations``) on ``samples`` frames.
+
+    The step is far inside the linear regime (a relative error of the order of
+    the step, 1e-4 of a channel's range) and far above rounding.
+    """
     values = np.asarray(model.values, dtype=np.float64)
     n_frames, n_ch = values.shape
     frames = np.unique(np.linspace(0, n_frames - 1, min(samples, n_frames)).round().astype(int))
     base = values[frames]
     span = values.max(axis=0) - values.min(axis=0)
-    step = 1e-4 * np.maximum(span, 1.0)  # linear regime, far above rounding
-    eye = np.eye(n_ch) * step
-    probe = np.concatenate([base[:, None, :] + eye, base[:, None, :] - eye], axis=0)  # (2S, C, C)
-    probe = probe.reshape(-1, n_ch)
-    pos = model.positions(probe).reshape(2, len(frames), n_ch, -1, 3)
-    d = (pos[0] - pos[1]) / (2.0 * step[None, :, None, None])  # (S, C, J, 3) cm per unit
+    step = 1e-4 * np.maximum(span, 1.0)
+    probe = np.concatenate([base, (base[:, None, :] + np.eye(n_ch) * step).reshape(-1, n_ch)])  # S + S·C
+    n = len(frames)
+    pos = model.positions(probe)
+    d = (pos[n:].reshape(n, n_ch, -1, 3) - pos[:n, None]) / step[None, :, None, None]  # (S, C, J, 3) cm/unit
     weights = (d**2).sum(-1).mean(-1).mean(0)
     angle = None
     if degrees:
-        rot = model.rotations(probe).reshape(2, len(frames), n_ch, -1, 4)
-        dot = np.abs((rot[0] * rot[1]).sum(-1)).clip(0.0, 1.0)
-        angle = (np.degrees(2.0 * np.arccos(dot)) / (2.0 * step[None, :, None])).mean(0)  # (C, B)
+        rot = model.rotations(probe)
+        moved, at = rot[n:].reshape(n, n_ch, -1, 4), rot[:n, None]
+        dot = np.abs((moved * at).sum(-1)).clip(0.0, 1.0)
+        angle = (np.degrees(2.0 * np.arccos(dot)) / step[None, :, None]).mean(0)  # (C, B)
     return Sensitivity(weights, angle)
 
 
