@@ -24,6 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from ..io_asf_amc.skeleton import Skeleton
+from . import euler as euler_angles
 from . import rotations
 from .channels import Channels
 from .kinematics import cm_per_unit, forward_kinematics
@@ -84,9 +85,14 @@ class AmcErrorModel:
             euler[:, self.dofs[:, 0], self.dofs[:, 1]] = values[:, 3:]
         else:
             q = self._quats(values)
-            for b in self.rotating:  # onto the bone's dofs, the branch nearest the source angles
-                near = np.radians(t.euler[:, b]) if len(values) == t.n_frames else None
-                rad = rotations.quat_to_euler(q[:, b], t.orders[b], dof_mask=t.dof_mask[b], near=near)
+            same_frames = len(values) == t.n_frames
+            for b in self.rotating:  # onto the bone's dofs: nearest the source angles (or continuous)
+                order, mask = t.orders[b], t.dof_mask[b]
+                if same_frames:
+                    p = rotations.quat_to_euler(q[:, b], order, dof_mask=mask)
+                    rad = euler_angles.nearest(p, np.radians(t.euler[:, b]), order if mask.all() else None)
+                else:
+                    rad = euler_angles.continuous(q[:, b : b + 1], [order], mask[None])[:, 0]
                 euler[:, b] = np.degrees(rad)
         return Channels(list(t.names), euler, t.dof_mask.copy(), list(t.orders), values[:, :3].copy())
 

@@ -245,6 +245,23 @@ def test_quaternion_channels_are_normalised_when_posing(run_clip):
     np.testing.assert_allclose(model.positions(model.values), euler.positions(euler.values), atol=1e-6)
 
 
+def test_quaternion_channels_go_back_to_the_source_angles(run_clip):
+    """The quaternion model's channels written as AMC angles: the source's own (same frames), and a
+    continuous decomposition of the same rotations (another frame count), checked by the independent FK."""
+    asf, amc, skeleton, motion, channels, _ = run_clip
+    model = AmcErrorModel(skeleton, channels, rotation="quaternion")
+    back = model.to_channels(model.values)
+    np.testing.assert_allclose(back.euler, channels.euler, atol=1e-9)
+    part = model.to_channels(model.values[:60])
+    assert np.abs(np.diff(part.euler, axis=0)).max() < 60.0
+    full = np.concatenate([part.euler, channels.euler[60:]])
+    values = AmcErrorModel(
+        skeleton, Channels(back.names, full, back.dof_mask, back.orders, back.translation)
+    ).values
+    euler_model = AmcErrorModel(skeleton, channels)
+    assert reference_mpjpe(asf, amc, skeleton, motion, euler_model, values).max() < 1e-6
+
+
 @pytest.mark.parametrize("mode", ["POSES", "CURVES"])
 def test_quaternion_channels_reduce_within_tolerance(run_clip, mode):
     *_, skeleton, _, channels, _ = run_clip
