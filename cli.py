@@ -684,7 +684,7 @@ def run_reduce(args) -> int:
     e = red.errors["mpjpe"]
     share = 100.0 * red.ratio
     if red.mode == "POSES":
-        kept = f"{len(red.keys[0])} keys of {red.n_frames} frames ({share:.1f} %)"
+        kept = f"{len(red.poses)} keys of {red.n_frames} frames ({share:.1f} %)"
     else:
         kept = f"{red.n_keys} keys on {red.n_channels} curves of {red.n_frames} frames ({share:.1f} %)"
     print(f"{red.mode}: {kept}; MPJPE {e.mean():.2f} cm, max {e.max():.2f} cm vs source", file=sys.stderr)

@@ -7,6 +7,10 @@ fitted handles (ordinary Blender Bezier keys, :mod:`interp.bezier`).
 
 * ``POSES``: the same key frames on every channel (every key an editable
   pose); ``CURVES``: keys chosen per channel, as Blender's Decimate does.
+  POSES keys a flat channel (:func:`flat_channels`: constant on the clip,
+  such as the quaternion components a 1-dof joint never moves) at its first
+  and last frame only: its value is the same at every pose, and the budget
+  goes to the channels that move.
 * Targets: a budget (``ratio`` of frames × channels, or ``count`` keyframe
   points, hit exactly) or a tolerance (``max_cm``: every frame's mean joint
   error; ``mean_cm``: the clip's; ``max_deg``: every joint angle on every
@@ -39,6 +43,7 @@ from . import bezier, blas_threads
 
 MODES = ("POSES", "CURVES")
 TOLERANCE_KINDS = ("max_cm", "mean_cm", "max_deg")
+FLAT_SPAN = 1e-6  # relative: a channel whose values differ by less is constant (see flat_channels)
 
 
 # --- the result -------------------------------------------------------------------------
@@ -64,6 +69,11 @@ class Reduction:
     @property
     def n_channels(self) -> int:
         return len(self.keys)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """POSES: the pose key frames (those of the channels keyed most; flat channels keep two)."""
+        return max(self.keys, key=len)
 
     @property
     def ratio(self) -> float:
@@ -129,6 +139,23 @@ def frame_errors(model, values: np.ndarray, *, truth_positions=None, truth_rotat
         dot = np.abs((qa * model.rotations(values)).sum(-1)).clip(0.0, 1.0)
         out["deg"] = np.degrees(2.0 * np.arccos(dot)).max(-1)
     return out
+
+
+def flat_channels(values: np.ndarray) -> np.ndarray:
+    """``(C,)``: the channels constant on the clip, within ``FLAT_SPAN`` of their magnitude.
+
+    Such a channel is exact with two keys (its first and last frame), so POSES
+    keys it there only.  ``FLAT_SPAN`` is a few float32 steps (F-curves store
+    float32): the noise left on a component that a joint's dofs never move.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    return np.ptp(v, axis=0) <= FLAT_SPAN * np.maximum(np.abs(v).max(axis=0), 1.0)
+
+
+def pose_keys(poses: np.ndarray, flat: np.ndarray, n_frames: int) -> list[np.ndarray]:
+    """Per channel: the pose frames ``poses``, or the first and last frame for a flat channel."""
+    ends = np.array([0, n_frames - 1], dtype=np.int64)
+    return [ends if f else poses for f in flat]
 
 
 # --- segment costs ------------------------------------------------------------------------
@@ -436,6 +463,11 @@ class _Problem:
     fit_values: bool
     truth: np.ndarray  # (F, J, 3) cm
     truth_rotations: np.ndarray | None  # (F, B, 4), for a joint angle tolerance
+    flat: np.ndarray | None = None  # (C,) bool: the channels POSES keys at their ends only
+
+    def poses(self, frames: np.ndarray) -> Reduction:
+        """The POSES result keyed at ``frames`` (flat channels at their ends)."""
+        return self.build("POSES", pose_keys(frames, self.flat, len(self.values)))
 
     def build(self, mode: str, keys: list[np.ndarray]) -> Reduction:
         fitted = bezier.fit(self.values, keys, handles=self.handles, fit_values=self.fit_values)
@@ -450,7 +482,12 @@ class _Problem:
         return red
 
 
-def _check_target(n_frames, n_ch, mode, ratio, count, tolerance) -> int | None:
+def _check_target(n_frames, n_ch, mode, ratio, count, tolerance, n_flat: int = 0) -> int | None:
+    """The target: POSES poses, CURVES keyframe points, None for a tolerance (raises on bad ones).
+
+    POSES: the pose count whose keyframe points come nearest the count, flat
+    channels keyed twice (``n_flat`` of the ``n_ch``).
+    """
     given = [x is not None for x in (ratio, count, tolerance)]
     if sum(given) != 1:
         raise ValueError("give exactly one of ratio, count, tolerance")
@@ -467,11 +504,13 @@ def _check_target(n_frames, n_ch, mode, ratio, count, tolerance) -> int | None:
         if not 0 < ratio < 1:
             raise ValueError(f"ratio must be in (0, 1), not {ratio}")
         count = int(round(ratio * n_frames * n_ch))
-    per = n_ch if mode == "POSES" else 1
     lowest = 2 * n_ch
     if count < lowest or count > n_frames * n_ch:
         raise ValueError(f"count must be in [{lowest}, {n_frames * n_ch}] keyframe points, not {count}")
-    return max(int(round(count / per)), 2) if mode == "POSES" else count
+    if mode != "POSES":
+        return count
+    moving = n_ch - n_flat
+    return min(max(int(round((count - 2 * n_flat) / moving)), 2), n_frames) if moving else 2
 
 
 def reduce(
@@ -488,9 +527,10 @@ def reduce(
     """Reduce ``model.values`` to Bezier keys: a budget (``ratio``/``count``) or a ``tolerance``.
 
     ``tolerance = (kind, value)``, kind ``max_cm`` / ``mean_cm`` / ``max_deg``.
-    POSES counts keys per pose: ``count`` keyframe points are ``count // C``
-    poses.  ``max_length``: the longest segment the DP considers (default
-    grows with the budget).
+    POSES counts keys per pose: ``count`` keyframe points are the nearest
+    number of poses keyed on the moving channels, two keys on each flat one
+    (about ``count / C`` poses when none is flat).  ``max_length``: the
+    longest segment the DP considers (default grows with the budget).
     """
     with blas_threads.single_thread():  # many small products: threads that spin cost more than they save
         return _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_length)
@@ -502,7 +542,8 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
         raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
     values = np.asarray(model.values, dtype=np.float64)
     n_frames, n_ch = values.shape
-    target = _check_target(n_frames, n_ch, mode, ratio, count, tolerance)
+    flat = flat_channels(values) if mode == "POSES" else np.zeros(n_ch, dtype=bool)
+    target = _check_target(n_frames, n_ch, mode, ratio, count, tolerance, int(flat.sum()))
     degrees = tolerance is not None and tolerance[0] == "max_deg"
     problem = _Problem(
         model,
@@ -512,13 +553,21 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
         fit_values,
         model.positions(values),
         model.rotations(values) if degrees else None,
+        flat,
     )
     lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
     slopes = np.gradient(values, axis=0) if handles == "ALIGNED" else None  # the capture's own tangents
     if mode == "POSES":
-        dp = PosesDP(segment_costs(values, lengths, problem.sens.weights, slopes=slopes), lengths)
+        moving = ~flat
+        if not moving.any():  # every channel constant: its two ends are exact
+            return problem.poses(np.array([0, n_frames - 1], dtype=np.int64))
+        cost = segment_costs(
+            values[:, moving], lengths, problem.sens.weights[moving],
+            slopes=None if slopes is None else slopes[:, moving],
+        )  # fmt: skip
+        dp = PosesDP(cost, lengths)
         if target is not None:
-            return problem.build(mode, [dp.keys(target)] * n_ch)
+            return problem.poses(dp.keys(target))
         return _poses_tolerance(problem, dp, tolerance)
     cost = segment_costs(values, lengths, problem.sens.weights, per_channel=True, by_end=True, slopes=slopes)
     if target is not None:
@@ -679,19 +728,19 @@ def _error_of(red: Reduction, kind: str) -> np.ndarray:
 
 
 def _poses_tolerance(problem: _Problem, dp: PosesDP, tolerance) -> Reduction:
-    n_frames, n_ch = problem.values.shape
+    n_frames = len(problem.values)
     lo, hi = 2, None
     k = max(8, int(np.ceil((n_frames - 1) / dp.lengths[-1])) + 1)  # the fewest keys the lengths allow
     while hi is None:  # grow the key count geometrically until the tolerance holds
         k = min(k, n_frames)
-        red = problem.build("POSES", [dp.keys(k)] * n_ch)
+        red = problem.poses(dp.keys(k))
         if _holds(red, tolerance) or k == n_frames:
             hi, best = k, red
         else:
             lo, k = k, 2 * k
     while hi - lo > 1:  # then bisect (the DP's optimum is near monotone in K)
         mid = (lo + hi) // 2
-        red = problem.build("POSES", [dp.keys(mid)] * n_ch)
+        red = problem.poses(dp.keys(mid))
         if _holds(red, tolerance):
             hi, best = mid, red
         else:

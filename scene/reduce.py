@@ -233,7 +233,7 @@ def run(context, p: Plan, progress=None) -> Outcome:
     existing = bpy.data.actions.get(p.name)
     if existing is not None and (existing.get(resample.SOURCE_TAG) != p.source.name or existing.library):
         raise ReduceError(f"An action {p.name!r} exists and is not a result of {p.source.name}: rename it")
-    pose_keys = np.asarray(red.keys[0] if p.mode == "POSES" else np.zeros(0), dtype=np.int64)
+    pose_keys = np.asarray(red.poses if p.mode == "POSES" else np.zeros(0), dtype=np.int64)
     p.schedule = SimpleNamespace(keys=pose_keys, n_keys=len(pose_keys))
     # Everything is computed: from here on the file changes.
     curves = red.curves()
@@ -277,7 +277,7 @@ def run(context, p: Plan, progress=None) -> Outcome:
 def _summary(p: Plan, red, metrics: dict) -> str:
     n_frames = len(p.frames)
     if p.mode == "POSES":
-        head = f"POSES: {len(red.keys[0])} keys of {n_frames} frames ({metrics['keys_percent']:.1f} %)"
+        head = f"POSES: {len(red.poses)} keys of {n_frames} frames ({metrics['keys_percent']:.1f} %)"
     else:
         head = (
             f"CURVES: {red.n_keys} keys on {len(p.layout)} curves of {n_frames} frames "

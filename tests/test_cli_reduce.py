@@ -58,8 +58,13 @@ def test_reduce_writes_the_dense_curves_and_their_keys(tmp_path, run_clip, mode,
         assert channel["co"][0][0] == frames[0] and channel["co"][-1][0] == frames[-1]
         curve = bezier.evaluate(channel["co"], channel["handle_left"], channel["handle_right"], frames)
         np.testing.assert_allclose(model.values[:, c], curve, rtol=1e-8, atol=1e-7)
-    if mode == "poses":
-        assert len({tuple(k[0] for k in ch["co"]) for ch in doc["channels"]}) == 1
+    if mode == "poses":  # one set of pose frames; a flat (constant) channel keyed at its two ends only
+        sets = {tuple(k[0] for k in ch["co"]) for ch in doc["channels"]}
+        poses = max(sets, key=len)
+        assert sets <= {poses, (frames[0], frames[-1])} and len(poses) > 2
+        for c, channel in enumerate(doc["channels"]):
+            if len(channel["co"]) == 2:
+                assert np.ptp(model.values[:, c]) <= 1e-6 * max(1.0, np.abs(model.values[:, c]).max())
 
 
 def test_reduce_tolerance(tmp_path, run_clip):

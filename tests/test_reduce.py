@@ -161,10 +161,18 @@ def test_dp_with_bounded_lengths_is_near_the_unbounded_optimum(run_clip):
 def test_poses_keys_are_identical_on_every_channel_and_the_ratio_is_hit(run_clip, handles):
     *_, model = run_clip
     red = R.reduce(model, mode="POSES", handles=handles, ratio=0.048)
-    n_poses = round(0.048 * 141)
-    assert all(np.array_equal(k, red.keys[0]) for k in red.keys)
-    assert len(red.keys[0]) == n_poses and red.n_keys == n_poses * model.n_channels
-    assert red.keys[0][0] == 0 and red.keys[0][-1] == 140
+    v = model.values
+    flat = np.ptp(v, axis=0) <= 1e-6 * np.maximum(np.abs(v).max(axis=0), 1.0)  # constant channels
+    assert flat.any() and not flat.all()
+    for k, f in zip(red.keys, flat, strict=True):  # flat channels: their two ends only
+        assert np.array_equal(k, [0, 140] if f else red.poses)
+    np.testing.assert_allclose(red.evaluate()[:, flat], v[:, flat], atol=1e-5)  # and still exact
+    budget = round(0.048 * 141 * model.n_channels)
+    n_poses = len(red.poses)
+    assert red.n_keys == n_poses * (~flat).sum() + 2 * flat.sum()
+    per_pose = (~flat).sum()
+    assert abs(red.n_keys - budget) <= per_pose / 2  # the pose count nearest the budget
+    assert red.poses[0] == 0 and red.poses[-1] == 140
     curves = red.curves()
     assert all(c.handle_type == handles for c in curves)
     # Blender's evaluation of the keys (general x(t) solve) is the dense reconstruction
