@@ -153,14 +153,14 @@ def test_reduced_action_blender_evaluation_and_handles(blender, handles, rotate_
     assert set(bag) == set(paths)
     ours = np.empty((len(frames), len(paths)))
     theirs = np.empty_like(ours)
-    n_keys = set()
+    n_keys = []
     for c, path in enumerate(paths):
         fc = bag[path]
         kp = fc.keyframe_points
         assert {k.interpolation for k in kp} == {"BEZIER"}
         assert {k.handle_left_type for k in kp} == {k.handle_right_type for k in kp} == {handles}
         co, hl, hr = stored_keys(fc)
-        n_keys.add(len(co))
+        n_keys.append(len(co))
         ours[:, c] = bezier.evaluate(co, hl, hr, frames)
         theirs[:, c] = [fc.evaluate(f) for f in frames]
         fc.update()  # an edit in Blender: the handles stay where they were written (to float32)
@@ -169,7 +169,14 @@ def test_reduced_action_blender_evaluation_and_handles(blender, handles, rotate_
         for before, after in ((hl, hl2), (hr, hr2)):  # ALIGNED: re-aligned in float32, to a few ulps
             ulps = 0.0 if handles == "FREE" else 8 * F32 * (np.abs(before).sum(axis=1, keepdims=True) + 1.0)
             assert np.all(np.abs(after - before) <= ulps), float(np.abs(after - before).max())
-    assert len(n_keys) == 1  # POSES: the same keys on every curve
+    # POSES: the same keys on every curve but the flat ones (constant: their two ends)
+    n_keys = np.array(n_keys)
+    flat = n_keys == 2
+    assert len(set(n_keys[~flat])) == 1 and n_keys.max() > 2
+    v = model.values
+    assert np.all(np.ptp(v[:, flat], axis=0) <= 1e-6 * np.maximum(np.abs(v[:, flat]).max(axis=0), 1.0))
+    if rotate_mode == "QUATERNION":  # 1-dof joints leave two quaternion components flat
+        assert flat.sum() >= 10
     assert curve_degrees(ext, model, ours, theirs) <= TOL_DEG
     baked = fio.bake_values(action, paths, first, last)
     assert np.abs(baked - theirs).max() <= 1e-6  # the bake used for the summary is Blender's evaluation
