@@ -293,3 +293,36 @@ def test_fewer_than_three_frames(run_clip):
     )
     with pytest.raises(ValueError, match="at least 3 frames"):
         R.reduce(AmcErrorModel(skeleton, short), ratio=0.5)
+
+
+def test_poses_of_a_still_clip_keep_two_exact_keys_per_channel(run_clip):
+    """Every channel flat (the clip's first pose held): its two ends on every curve, exact, at any budget."""
+    *_, skeleton, _, _, model = run_clip
+    held = np.repeat(model.values[:1], len(model.values), axis=0)
+    still = AmcErrorModel(skeleton, model.to_channels(held))
+    for handles in ("FREE", "ALIGNED"):
+        red = R.reduce(still, mode="POSES", handles=handles, ratio=0.048)
+        assert all(np.array_equal(k, [0, 140]) for k in red.keys)
+        np.testing.assert_allclose(red.evaluate(), still.values, atol=1e-9)
+        assert red.errors["mpjpe"].max() <= 1e-6
+
+
+def test_poses_budget_goes_to_the_moving_channels(run_clip):
+    """At equal keyframe points, keying the flat channels at their ends buys poses: the error is lower."""
+    *_, skeleton, _, channels, _ = run_clip
+    model = AmcErrorModel(skeleton, channels, rotation="quaternion")  # 1-dof joints: two flat components
+    v = model.values
+    flat = np.ptp(v, axis=0) <= 1e-6 * np.maximum(np.abs(v).max(axis=0), 1.0)
+    for ratio in (0.025, 0.048, 0.091):
+        red = R.reduce(model, mode="POSES", handles="ALIGNED", ratio=ratio)
+        every = round(red.n_keys / model.n_channels)  # the poses the same points buy on every channel
+        assert len(red.poses) > every
+        lengths = R.default_lengths("POSES", len(v), model.n_channels, every)
+        slopes = np.gradient(v, axis=0)
+        cost = R.segment_costs(v, lengths, R.sensitivities(model).weights, slopes=slopes)
+        keys = R.PosesDP(cost, lengths).keys(every)
+        fitted = bezier.fit(v, [keys] * model.n_channels, handles="ALIGNED")
+        same_everywhere = bezier.evaluate_fit([keys] * model.n_channels, fitted, len(v))
+        e_flat = red.errors["mpjpe"].mean()  # the model's FK: both key sets measured alike
+        e_every = R.frame_errors(model, same_everywhere, degrees=False)["mpjpe"].mean()
+        assert flat.sum() >= 10 and e_flat < e_every, (ratio, e_flat, e_every)
