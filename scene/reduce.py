@@ -8,7 +8,8 @@ The runner of ``anim.mocap_reduce_keys``.  It never touches the source action:
 2. :class:`interp.rig.RigModel` — bone-space forward kinematics exactly as
    Blender poses the armature — is the error model (heads and tails in cm);
 3. :func:`interp.reduce.reduce` picks the keys (``POSES``: the same frames on
-   every curve, every key an editable pose; ``CURVES``: per curve) for a
+   every curve that moves, every key an editable pose, a constant curve keyed
+   at its ends; ``CURVES``: per curve) for a
    budget (``ratio`` of the frames) or a tolerance (every frame's MPJPE ≤
    ``tolerance_cm``) and fits FREE or ALIGNED handles;
 4. the new action ``"<source>.reduced.<MODE>.<percent>"`` gets only the kept
@@ -42,7 +43,7 @@ from . import resample
 from .resample import Outcome
 
 MODE_ITEMS = (
-    ("POSES", "Poses", "The same key frames on every curve: every key is an editable pose"),
+    ("POSES", "Poses", "The same key frames on every curve that moves: every key is an editable pose"),
     ("CURVES", "Curves", "Key frames chosen per curve (as Graph Editor > Decimate): fewer keys, no poses"),
 )
 TARGET_ITEMS = (
