@@ -8,7 +8,8 @@ The runner of ``anim.mocap_reduce_keys``.  It never touches the source action:
 2. :class:`interp.rig.RigModel` — bone-space forward kinematics exactly as
    Blender poses the armature — is the error model (heads and tails in cm);
 3. :func:`interp.reduce.reduce` picks the keys (``POSES``: the same frames on
-   every curve, every key an editable pose; ``CURVES``: per curve) for a
+   every curve that moves, every key an editable pose, a constant curve keyed
+   at its ends; ``CURVES``: per curve) for a
    budget (``ratio`` of the frames) or a tolerance (every frame's MPJPE ≤
    ``tolerance_cm``) and fits FREE or ALIGNED handles;
 4. the new action ``"<source>.reduced.<MODE>.<percent>"`` gets only the kept
@@ -42,7 +43,7 @@ from . import resample
 from .resample import Outcome
 
 MODE_ITEMS = (
-    ("POSES", "Poses", "The same key frames on every curve: every key is an editable pose"),
+    ("POSES", "Poses", "The same key frames on every curve that moves: every key is an editable pose"),
     ("CURVES", "Curves", "Key frames chosen per curve (as Graph Editor > Decimate): fewer keys, no poses"),
 )
 TARGET_ITEMS = (
@@ -233,7 +234,7 @@ def run(context, p: Plan, progress=None) -> Outcome:
     existing = bpy.data.actions.get(p.name)
     if existing is not None and (existing.get(resample.SOURCE_TAG) != p.source.name or existing.library):
         raise ReduceError(f"An action {p.name!r} exists and is not a result of {p.source.name}: rename it")
-    pose_keys = np.asarray(red.keys[0] if p.mode == "POSES" else np.zeros(0), dtype=np.int64)
+    pose_keys = np.asarray(red.poses if p.mode == "POSES" else np.zeros(0), dtype=np.int64)
     p.schedule = SimpleNamespace(keys=pose_keys, n_keys=len(pose_keys))
     # Everything is computed: from here on the file changes.
     curves = red.curves()
@@ -277,7 +278,7 @@ def run(context, p: Plan, progress=None) -> Outcome:
 def _summary(p: Plan, red, metrics: dict) -> str:
     n_frames = len(p.frames)
     if p.mode == "POSES":
-        head = f"POSES: {len(red.keys[0])} keys of {n_frames} frames ({metrics['keys_percent']:.1f} %)"
+        head = f"POSES: {len(red.poses)} keys of {n_frames} frames ({metrics['keys_percent']:.1f} %)"
     else:
         head = (
             f"CURVES: {red.n_keys} keys on {len(p.layout)} curves of {n_frames} frames "
