@@ -29,6 +29,9 @@ a chain, but branch and turn changes are isometries that map the set of
 representations of a rotation onto itself, so the move from one frame to
 the next does not depend on the representation chosen for the previous
 one: the branch is a running parity and the turns a running sum.
+:func:`refill` takes the chain forwards alone on the runs where it cannot
+differ from the one backwards (:data:`SURE_STEP`); the two-way chain
+(``two_way=True``) is that shortcut's reference, bit for bit.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import numpy as np
 from . import rotations as rot
 
 _TAU = 2.0 * np.pi
+_ALL = slice(None)
 
 #: ``|cos β|`` (middle angle) below which a frame is "near gimbal lock" for :func:`through_gimbal_lock`.
 LOCK = 0.05
@@ -59,6 +63,16 @@ def other_branch(euler, order: str) -> np.ndarray:
 def _wrap(x):
     """Into ``[-π, π]`` by whole turns."""
     return x - _TAU * np.round(x / _TAU)
+
+
+def _squares(x):
+    """``np.sum(x * x, axis=-1)`` of ``(..., 3)``, written out: numpy reduces a short last axis slowly."""
+    return x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2]
+
+
+def _max3(x):
+    """``x.max(axis=-1)`` of ``(..., 3)``, written out (as :func:`_squares`)."""
+    return np.maximum(np.maximum(x[..., 0], x[..., 1]), x[..., 2])
 
 
 def groups(orders, dof_mask) -> dict[tuple[str, tuple[bool, ...]], np.ndarray]:
@@ -103,13 +117,23 @@ def nearest(p, near, order: str | None) -> np.ndarray:
     return np.where(pick[..., None], b, a)
 
 
+#: A step whose squared length (less whole turns) is below this keeps its branch: the other branch
+#: of any frame is at least ``√2·π`` from every representation of the frame (its first and third
+#: angles differ by π plus whole turns), so it is nearer the frame before only after a step of
+#: ``√2·π / 2`` or more (a squared length of ``π² / 2`` ≈ 4.93).  Below, no comparison is needed.
+_SAME_BRANCH = 4.0
+
+
 def _chain(P, starts, start_values, order: str | None) -> np.ndarray:
     """The nearest-previous chain of principal angles ``P`` ``(D, N, 3)``, in runs.
 
     Runs begin at the frames ``starts`` (increasing, the first 0); the value
     before run ``r`` is ``start_values[r]`` ``(S, N, 3)``.  Vectorised: the
     branch is a running parity of "the other branch is nearer" and the turns
-    a running sum of each step's whole turns (see the module notes).
+    a running sum of each step's whole turns (see the module notes).  The
+    other branch is tried only on the steps that could take it
+    (:data:`_SAME_BRANCH`), and only the bones that change branch are
+    chained again on their new branches.
     """
     P = np.asarray(P, dtype=np.float64)
     if not len(P):
@@ -117,23 +141,37 @@ def _chain(P, starts, start_values, order: str | None) -> np.ndarray:
     starts = np.asarray(starts, dtype=np.intp)
     start_values = np.asarray(start_values, dtype=np.float64)
 
-    def minus_previous(values, base):  # values[f] - base[f - 1], the start value at the starts
+    def minus_previous(values, base, cols=_ALL):  # values[f] - base[f - 1], the start value at the starts
         out = np.empty(values.shape)
         np.subtract(values[1:], base[:-1], out=out[1:])
-        out[starts] = values[starts] - start_values
+        out[starts] = values[starts] - start_values[:, cols]
         return out
 
     def run_sum(v):  # running sum along the frames, restarting at every run (whole numbers: exact)
         v[starts[1:]] -= np.add.reduceat(v, starts, axis=0)[:-1]
         return np.cumsum(v, axis=0)
 
+    step = minus_previous(P, P)
+    turns = -np.round(step / _TAU)
     if order is not None:
-        flip = other_branch(P, order)
-        own = np.sum(_wrap(minus_previous(P, P)) ** 2, axis=-1)
-        other = np.sum(_wrap(minus_previous(flip, P)) ** 2, axis=-1)
-        parity = run_sum((other < own).astype(np.int64)) % 2 == 1
-        P = np.where(parity[..., None], flip, P)
-    turns = -np.round(minus_previous(P, P) / _TAU)
+        step += _TAU * turns  # each step less whole turns
+        own = _squares(step)
+        f, n = np.nonzero(own >= _SAME_BRANCH)  # the steps the other branch could win
+        if len(f):
+            run = np.searchsorted(starts, f, side="right") - 1
+            before = np.where((f == starts[run])[:, None], start_values[run, n], P[f - 1, n])
+            other = _squares(_wrap(other_branch(P[f, n], order) - before))
+            won = other < own[f, n]
+            cols = np.unique(n[won])
+            if len(cols):  # those bones: the branch a running parity, their turns on it
+                flips = np.zeros((len(P), len(cols)), dtype=np.int64)
+                flips[f[won], np.searchsorted(cols, n[won])] = 1
+                parity = run_sum(flips) % 2 == 1
+                sub = P[:, cols]
+                sub = np.where(parity[..., None], other_branch(sub, order), sub)
+                P = P.copy()
+                P[:, cols] = sub
+                turns[:, cols] = -np.round(minus_previous(sub, sub, cols) / _TAU)
     return P + _TAU * run_sum(turns)
 
 
@@ -156,7 +194,7 @@ def _per_group(quats, orders, dof_mask, convert):
     out = np.zeros(q.shape[:-1] + (3,))
     for (order, m), idx in groups(orders, mask).items():
         if any(m):
-            p = rot.quat_to_euler(q[:, idx], order, dof_mask=np.asarray(m))
+            p = rot.quat_to_euler(np.take(q, idx, axis=1), order, dof_mask=np.asarray(m))
             out[:, idx] = convert(p, order if all(m) else None, idx)
     return out
 
@@ -205,8 +243,8 @@ def _between(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
     before = np.abs(left - bwd)
     never = np.abs(fwd[ends] - key_b)
     if order is not None:
-        before = before.max(axis=-1, keepdims=True)
-        never = never.max(axis=-1, keepdims=True)
+        before = _max3(before)[..., None]
+        never = _max3(never)[..., None]
     run = np.repeat(np.arange(len(lengths)), lengths)
     position = np.arange(n) - starts[run]
     best = np.minimum.reduceat(before, starts, axis=0)
@@ -218,6 +256,36 @@ def _between(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
     if order is not None:
         _repair(out, starts, lengths, key_a, key_b, order)
     return out
+
+
+#: A run whose forward chain steps (key before, its frames, key after) by less than this (radians,
+#: every angle) is its own backward chain: any other representation of a frame is at least
+#: ``√2·π − 2·√3·SURE_STEP`` farther from its neighbour, so both chains make the same choices.
+SURE_STEP = 0.5
+
+
+def _between_fast(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
+    """:func:`_between`, the same values: the chain forwards, and the two-way :func:`_between` only
+    on the runs and bones whose forward chain takes a step of :data:`SURE_STEP` or more (elsewhere
+    the backward chain, the switch and the repair all leave the forward chain as it is)."""
+    lengths = np.asarray(runs, dtype=np.intp)
+    ends = np.cumsum(lengths) - 1
+    starts = ends - (lengths - 1)
+    fwd = _chain(P, starts, key_a, order)
+    left = np.empty(fwd.shape)
+    left[1:] = fwd[:-1]
+    left[starts] = key_a
+    largest = np.maximum.reduceat(_max3(np.abs(fwd - left)), starts, axis=0)  # (S, N)
+    largest = np.maximum(largest, _max3(np.abs(fwd[ends] - key_b)))
+    unsure = largest >= SURE_STEP
+    if unsure.any():
+        rows, cols = np.flatnonzero(unsure.any(axis=1)), np.flatnonzero(unsure.any(axis=0))
+        frames = np.concatenate([np.arange(starts[r], ends[r] + 1) for r in rows])
+        sub = np.ix_(frames, cols)
+        fwd[sub] = _between(
+            P[sub], lengths[rows], key_a[np.ix_(rows, cols)], key_b[np.ix_(rows, cols)], order
+        )
+    return fwd
 
 
 def _between_loop(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
@@ -300,10 +368,12 @@ def _repair(x, starts, lengths, key_a, key_b, order: str) -> None:
 
 def _step(a, b):
     """The largest angle of ``a - b`` less whole turns (last axis)."""
-    return np.abs(_wrap(a - b)).max(axis=-1)
+    return _max3(np.abs(_wrap(a - b)))
 
 
-def refill(quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = False) -> np.ndarray:
+def refill(
+    quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = False, two_way: bool = False
+) -> np.ndarray:
     """The Euler angles ``(D, B, 3)`` of the dropped frames of ``schedule``, continuous with the keys.
 
     ``quats`` ``(D, B, 4)``: the rotations of the dropped frames (in frame
@@ -311,12 +381,17 @@ def refill(quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = Fa
     output holds them there).  Each run of dropped frames continues from the
     key before and, where that would reach the key after on another branch
     or turn, switches to the run continued backwards from the key after
-    where the two are closest.  ``loop``: the plain per-frame reference.
+    where the two are closest.  ``loop``: the plain per-frame reference;
+    ``two_way``: both chains on every run (the reference of the forward-chain
+    shortcut, :func:`_between_fast`).
     """
-    return refill_runs(quats, schedule.segment[schedule.dropped], key_euler, orders, dof_mask, loop=loop)
+    seg = schedule.segment[schedule.dropped]
+    return refill_runs(quats, seg, key_euler, orders, dof_mask, loop=loop, two_way=two_way)
 
 
-def refill_runs(quats, seg, key_euler, orders, dof_mask=None, *, loop: bool = False) -> np.ndarray:
+def refill_runs(
+    quats, seg, key_euler, orders, dof_mask=None, *, loop: bool = False, two_way: bool = False
+) -> np.ndarray:
     """:func:`refill` of dropped frames given by their segments ``seg`` ``(D,)`` (key before: ``seg``,
     after: ``seg + 1``), increasing; every run of frames must be whole: runs are independent, so a
     clip can be refilled a block of runs at a time."""
@@ -324,7 +399,7 @@ def refill_runs(quats, seg, key_euler, orders, dof_mask=None, *, loop: bool = Fa
     lengths = np.diff(np.append(firsts, len(seg)))
     key_a = np.asarray(key_euler, dtype=np.float64)[seg[firsts]]
     key_b = np.asarray(key_euler, dtype=np.float64)[seg[firsts] + 1]
-    between = _between_loop if loop else _between
+    between = _between_loop if loop else _between if two_way else _between_fast
     return _per_group(
         quats,
         orders,

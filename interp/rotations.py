@@ -276,7 +276,9 @@ def quat_to_euler(q, order: str = "XYZ", *, dof_mask=None) -> np.ndarray:
         out = _euler3(qc, order)
     elif len(present) == 1:
         (a,) = present
-        out[a] = _wrap(2.0 * np.arctan2(qc[1 + a], qc[0]))
+        # Contiguous copies: on strided views numpy's arctan2 takes its SIMD or its scalar loop (an
+        # ulp apart) by whether the output happens to lie just past the input's memory.
+        out[a] = _wrap(2.0 * np.arctan2(np.ascontiguousarray(qc[1 + a]), np.ascontiguousarray(qc[0])))
     elif len(present) == 2:
         a, b = present  # R = Rb(β) · Ra(α), a applied first
         c = 3 - a - b

@@ -160,6 +160,60 @@ def test_refill_equals_the_loop_on_generated_clips(gen_folder):
             assert np.abs(E.refill(*args) - E.refill(*args, loop=True)).max() < TOL
 
 
+def test_principal_angles_do_not_depend_on_where_the_arrays_lie():
+    """The same quaternions give the same bits, call after call, wherever numpy places the arrays
+    (numpy's arctan2 on strided views takes its SIMD or its scalar loop by where its output lies, an
+    ulp apart: the refill's shortcut and its two-way reference would then differ by an ulp)."""
+    rng = np.random.default_rng(7)
+    q = R.quat_normalize(rng.normal(size=(1000, 8, 4)))
+    orders = list(R.ORDERS) + ["XYZ", "ZYX"]
+    mask = np.array(
+        [[0, 1, 0], [1, 0, 0], [0, 0, 1], [1, 1, 0], [0, 1, 1], [1, 1, 1], [0, 1, 0], [1, 0, 0]], bool
+    )
+    first = E.principal(q, orders, mask)
+    held = []
+    for k in range(300):
+        held.append(np.empty(int(rng.integers(1, 4000))))  # the heap, moved between the calls
+        assert np.array_equal(E.principal(q, orders, mask), first), f"call {k}"
+
+
+def test_refill_shortcut_equals_the_two_way_chain(gen_folder):
+    """The refill's shortcut (forward chain, both ways only where a step is large) gives exactly the
+    two-way chain's angles, on every shared clip, the sample and generated clips (gimbal lock,
+    spins), every quaternion method, N 5 and 40, also with a tiny step bound (every run both ways)."""
+    both_ways = 0
+    for clip in all_clips(gen_folder):
+        ch = channels_of(*clip)
+        for method in QUAT:
+            for n, three in ((5, True), (40, False)):
+                s = keyframes.uniform(ch.n_frames, n)
+                mask = ch.dof_mask | (three & (ch.dof_mask.sum(axis=1) > 1))[:, None]
+                args = (
+                    methods.run(ch, s, method).dropped_quats,
+                    s,
+                    np.radians(ch.euler[s.keys]),
+                    ch.orders,
+                    mask,
+                )
+                want = E.refill(*args, two_way=True)
+                for bound in (E.SURE_STEP, 1e-9, 0.0):
+                    with pytest.MonkeyPatch.context() as mp:
+                        mp.setattr(E, "SURE_STEP", bound)
+                        got = E.refill(*args)
+                    where = np.argwhere(got != want)[:3].tolist()
+                    assert not len(where), f"{clip[1].name} {method} N={n} bound {bound}: {where}"
+
+                def counting(P, *rest, _inner=E._between):
+                    nonlocal both_ways
+                    both_ways += 1
+                    return _inner(P, *rest)
+
+                with pytest.MonkeyPatch.context() as mp:
+                    mp.setattr(E, "_between", counting)
+                    E.refill(*args)
+    assert both_ways > 0  # the clips have runs that need both ways
+
+
 def test_blocks_of_runs_give_the_whole_clip(gen_folder):
     """Interpolation.channels a block of whole runs at a time: the same angles as one block, any size."""
     ch = channels_of(*all_clips(gen_folder)[-1])
