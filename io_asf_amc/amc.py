@@ -242,11 +242,13 @@ class _FrameReader:
     def block(self, text: bytes, *, cut_short: bool = False) -> None:
         """Read a block; ``cut_short``: it ends the file, whose last line has no end (an error there
         is reported as a file cut in the middle of its last frame)."""
-        if not self.regular(text):
+        lines = self.regular(text)
+        if lines is None:
+            lines = text.count(b"\n")
             try:
                 self.lines(text)
             except AcclaimFormatError as e:
-                if cut_short and e.line == self.line + text.count(b"\n") - 1 and self.n:
+                if cut_short and e.line == self.line + lines - 1 and self.n:
                     e = AcclaimFormatError(
                         f"file ends in the middle of frame {self.numbers[self.n - 1]} ({e.message})",
                         path=e.path,
@@ -255,7 +257,7 @@ class _FrameReader:
                         expected=e.expected,
                     )
                 raise e from None
-        self.line += text.count(b"\n")
+        self.line += lines
 
     def finish(self, unterminated: bool) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Frame numbers and per-bone arrays; ``unterminated``: the file's last line has no end."""
@@ -327,23 +329,25 @@ class _FrameReader:
 
     # -- regular frames, all at once ----------------------------------------------
 
-    def regular(self, text: bytes) -> bool:
-        """Read ``text`` if it is whole frames listing the same bones in the same order; else False.
+    def regular(self, text: bytes) -> int | None:
+        """Read ``text`` if it is whole frames listing the same bones in the same order: its number
+        of lines; else None.
 
-        Checks everything before writing anything: on False, :meth:`lines`
+        Checks everything before writing anything: on None, :meth:`lines`
         reads the block again and reports what is wrong, with its line.
         """
         buf = np.frombuffer(text, np.uint8)
         st, en = _token_bounds(buf)
         if len(st) < 2:
-            return False
+            return None
         newlines = np.flatnonzero(buf == 10)
-        line_of = np.searchsorted(newlines, st)  # each token's line in the block
-        head = np.ones(len(st), bool)  # the token starts its line
-        head[1:] = line_of[1:] != line_of[:-1]
+        head = np.zeros(len(st) + 1, bool)  # the token starts its line: the first after a newline
+        head[np.searchsorted(st, newlines)] = True
+        head[0] = True
+        head = head[:-1]
         heads = np.flatnonzero(head)
         if len(heads) < 2 or heads[1] != 1 or not _is_frame_number(text[st[0] : en[0]]):
-            return False
+            return None
         per_frame = len(st)  # tokens per frame: up to the second frame number
         for j in heads[2 : len(self.columns) + 3].tolist():
             if _is_frame_number(text[st[j] : en[j]]):
@@ -352,7 +356,7 @@ class _FrameReader:
         n_frames = len(st) // per_frame
         layout = head[:per_frame]
         if len(st) % per_frame or not (head.reshape(n_frames, per_frame) == layout).all():
-            return False
+            return None
 
         # the bones of the first frame, then the same names at the same places in every frame
         bone_heads = np.flatnonzero(layout)[1:]
@@ -361,28 +365,28 @@ class _FrameReader:
         for j, end in zip(bone_heads.tolist(), line_ends, strict=True):
             name = self.by_bytes.get(text[st[j] : en[j]])
             if name is None or name in bones or end - j - 1 != len(self.columns[name]):
-                return False
+                return None
             bones[name] = None
         name_tokens = (np.arange(n_frames)[:, None] * per_frame + bone_heads).ravel()
         if not _same_words(buf, st[name_tokens], en[name_tokens], n_frames):
-            return False
+            return None
 
         frame_tokens = np.arange(0, len(st), per_frame)
         numbers = _frame_numbers(text, buf, st[frame_tokens], en[frame_tokens])
         if numbers is None:
-            return False
+            return None
         first = self.numbers[self.n - 1] + 1 if self.n else numbers[0]
         if not np.array_equal(numbers, first + np.arange(n_frames)):
-            return False
+            return None
         is_value = ~head
         values, bad = parse_floats(text, st[is_value], en[is_value])
         if bad >= 0:
-            return False
+            return None
 
         self.reserve(n_frames, len(text) / n_frames)
         rows = slice(self.n, self.n + n_frames)
         self.numbers[rows] = numbers
-        self.frame_lines[rows] = self.line + line_of[frame_tokens]
+        self.frame_lines[rows] = self.line + np.searchsorted(newlines, st[frame_tokens])
         values = values.reshape(n_frames, -1)
         col = 0
         for name in bones:
@@ -393,7 +397,7 @@ class _FrameReader:
             col += k
         self.n += n_frames
         self.previous = self.seen = set(bones)
-        return True
+        return len(newlines)
 
     # -- any frames, line by line -------------------------------------------------
 

@@ -135,6 +135,11 @@ def _ends(text: bytes) -> int:
 def _check_line_lengths(text: bytes, path: str | None, lines: int, kind: str) -> None:
     if len(text) <= MAX_LINE_BYTES:
         return
+    # A longer line holds a whole aligned window of half that length without a line end: when every
+    # window has one (``find``: a memchr), no line is too long; else every line end is measured.
+    half = MAX_LINE_BYTES // 2
+    if all(text.find(b"\n", p, p + half) >= 0 for p in range(0, len(text), half)):
+        return
     ends = np.flatnonzero(np.frombuffer(text, np.uint8) == 10)
     long = np.flatnonzero(np.diff(ends, prepend=-1) > MAX_LINE_BYTES + 1)
     if len(long):
