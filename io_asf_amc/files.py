@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 
 TMP_SUFFIX = ".tmp"
 
@@ -102,7 +101,9 @@ def atomic_write(path, mode: str = "wb", *, encoding: str | None = "utf-8", newl
     folder = os.path.dirname(target) or "."
     fd = _open_unnamed(folder)
     named = None
-    if fd is None:
+    if fd is None:  # no O_TMPFILE here: a named temporary file (tempfile: loaded only then)
+        import tempfile
+
         fd, named = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=TMP_SUFFIX, dir=folder)
     try:
         kwargs = {} if mode == "wb" else {"encoding": encoding, "newline": newline}
@@ -146,6 +147,8 @@ def _name_unnamed(fd: int, folder: str, name: str) -> str:
 
             if ctypes.get_errno() != 17:  # EEXIST: try the next name; anything else: copy
                 break
+    import tempfile
+
     out, link = tempfile.mkstemp(prefix=f".{name}.", suffix=TMP_SUFFIX, dir=folder)
     try:
         offset, size = 0, os.fstat(fd).st_size
