@@ -60,11 +60,14 @@ def quat_conjugate(q) -> np.ndarray:
 def quat_normalize(q) -> np.ndarray:
     """Unit length along the last axis."""
     q = np.asarray(q, dtype=np.float64)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return q / np.sqrt(quat_dot(q, q))[..., None]
 
 
 def quat_dot(a, b) -> np.ndarray:
-    return np.sum(np.asarray(a) * np.asarray(b), axis=-1)
+    """``np.sum(a * b, axis=-1)`` of quaternions, the same sum written out (numpy reduces a short
+    last axis slowly)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2] + a[..., 3] * b[..., 3]
 
 
 def quat_align(q, ref) -> np.ndarray:
