@@ -11,6 +11,7 @@ import functools
 import warnings
 
 import numpy as np
+import pytest
 from conftest import MOCAP, need_shared
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -164,3 +165,23 @@ def test_small_blocks_read_the_same(monkeypatch):
     assert np.array_equal(small.frame_numbers, regular.frame_numbers)
     for bone, block in regular.channels.items():
         assert np.array_equal(small.channels[bone], block), bone
+
+
+def test_line_length_limit_exact_wherever_the_line_lies():
+    """A line of MAX_LINE_BYTES passes and one byte more is reported with its line, wherever it lies
+    among short lines (the check's half-windows start anywhere relative to it)."""
+    from mocap_interp.io_asf_amc import text_file
+
+    limit = text_file.MAX_LINE_BYTES
+    for before in (0, 1, 7, limit // 2 - 3, limit // 2, limit // 2 + 5, limit - 1, limit + 3):
+        head = b"x\n" * (before // 2) + b"y" * (before % 2) + b"\n"  # ``before`` bytes of short lines
+        lines_before = head.count(b"\n")
+        for extra, too_long in ((0, False), (1, True)):
+            data = head + b"a" * (limit + extra) + b"\n" + b"1 2 3\n" * 30000
+            chunks = text_file.LineChunks(text_file.memory_chunks(data), "x.amc", kind="AMC")
+            if too_long:
+                with pytest.raises(AcclaimFormatError, match="line longer than") as err:
+                    list(chunks)
+                assert err.value.line == lines_before + 1, (before, extra)
+            else:
+                assert b"".join(chunks) == data, (before, extra)
