@@ -60,11 +60,14 @@ def quat_conjugate(q) -> np.ndarray:
 def quat_normalize(q) -> np.ndarray:
     """Unit length along the last axis."""
     q = np.asarray(q, dtype=np.float64)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return q / np.sqrt(quat_dot(q, q))[..., None]
 
 
 def quat_dot(a, b) -> np.ndarray:
-    return np.sum(np.asarray(a) * np.asarray(b), axis=-1)
+    """``np.sum(a * b, axis=-1)`` of quaternions, the same sum written out (numpy reduces a short
+    last axis slowly)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2] + a[..., 3] * b[..., 3]
 
 
 def quat_align(q, ref) -> np.ndarray:
@@ -276,7 +279,9 @@ def quat_to_euler(q, order: str = "XYZ", *, dof_mask=None) -> np.ndarray:
         out = _euler3(qc, order)
     elif len(present) == 1:
         (a,) = present
-        out[a] = _wrap(2.0 * np.arctan2(qc[1 + a], qc[0]))
+        # Contiguous copies: on strided views numpy's arctan2 takes its SIMD or its scalar loop (an
+        # ulp apart) by whether the output happens to lie just past the input's memory.
+        out[a] = _wrap(2.0 * np.arctan2(np.ascontiguousarray(qc[1 + a]), np.ascontiguousarray(qc[0])))
     elif len(present) == 2:
         a, b = present  # R = Rb(β) · Ra(α), a applied first
         c = 3 - a - b
