@@ -418,30 +418,19 @@ class CurvesDP:
 
     def run(self, lam: np.ndarray) -> np.ndarray:
         """Forward pass for ``lam`` ``(Λ,)``: ``best`` ``(F, Λ, C)``, the least cost + λ · segments up to
-        each frame.  Channels are independent: groups of them run in threads (:mod:`interp.workers`).
-        """
+        each frame."""
         lam = np.asarray(lam, dtype=np.float64)
-        best = np.empty((self.n_frames, len(lam), self.n_ch), dtype=self.dtype)
-
-        def group(cs: slice) -> None:
-            best[:, :, cs] = self._run(lam, self.by_end[:, :, cs])
-
-        workers.run(group, workers.slices(self.n_ch, least=16))
-        return best
-
-    def _run(self, lam: np.ndarray, by_end: np.ndarray) -> np.ndarray:
-        """:meth:`run` on the channels of ``by_end`` ``(F, L, c)``."""
-        best = np.full((self.n_frames, len(lam), by_end.shape[-1]), np.inf, dtype=self.dtype)
+        best = np.full((self.n_frames, len(lam), self.n_ch), np.inf, dtype=self.dtype)
         best[0] = 0.0
         lam_col = lam[:, None].astype(self.dtype)
-        lengths, by_end, nvs = self.lengths, by_end[:, :, None, :], self.nvs
+        lengths, by_end, nvs = self.lengths, self.by_end[:, :, None, :], self.nvs
         step = int(lengths[0])  # ends closer than the shortest segment do not depend on each other
         b = 1
         while b < self.n_frames:
             e = min(b + step, self.n_frames)
             nv = nvs[e - 1]
             starts = np.arange(b, e)[:, None] - lengths[None, :nv]
-            cand = best[np.maximum(starts, 0)]  # (k, nv, Λ, c); a start before 0: infinite cost
+            cand = best[np.maximum(starts, 0)]  # (k, nv, Λ, C); a start before 0: infinite cost
             cand += by_end[b:e, :nv]
             np.add(cand.min(axis=1), lam_col, out=best[b:e])
             b = e

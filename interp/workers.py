@@ -1,9 +1,9 @@
 """Independent pieces of one numpy computation run on the machine's cores, in threads.
 
 numpy releases the GIL inside its loops over arrays, so pieces that work on
-large arrays (blocks of start frames of the segment cost table, groups of
-channels of the CURVES programme) run side by side in one process, sharing
-their inputs and writing disjoint parts of one output.
+large arrays (the blocks of start frames of the segment cost table) run side
+by side in one process, sharing their inputs and writing disjoint parts of one
+output.  Pieces of many small operations gain nothing: the GIL serialises them.
 """
 
 from __future__ import annotations
@@ -31,13 +31,6 @@ def interleaved(items) -> list[list]:
     items = list(items)
     n = max(1, min(count(), len(items)))
     return [items[i::n] for i in range(n)]
-
-
-def slices(n_items: int, *, least: int = 1) -> list[slice]:
-    """``range(n_items)`` in at most :func:`count` contiguous slices of at least ``least`` items."""
-    n = max(1, min(count(), n_items // max(least, 1)))
-    bounds = [round(i * n_items / n) for i in range(n + 1)]
-    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
 def run(fn, parts) -> list:

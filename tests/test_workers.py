@@ -19,8 +19,6 @@ def test_parts_cover_every_item_once(monkeypatch):
     assert workers.count() == 3
     parts = workers.interleaved(range(10))
     assert parts == [[0, 3, 6, 9], [1, 4, 7], [2, 5, 8]]
-    cuts = workers.slices(100, least=40)
-    assert [(s.start, s.stop) for s in cuts] == [(0, 50), (50, 100)]
     assert workers.run(sum, parts) == [18, 12, 15]
 
 
@@ -37,7 +35,7 @@ def test_an_error_in_a_part_is_raised(monkeypatch):
 
 
 def test_threads_give_the_single_thread_tables_and_keys(monkeypatch):
-    """The cost tables (POSES and CURVES, FREE and ALIGNED) and the CURVES programme on 131_04, exactly."""
+    """The cost tables (POSES, CURVES; FREE, ALIGNED) on 131_04 and the CURVES keys on them, exactly."""
     asf, amc = need_shared(MOCAP / "131-dance.asf"), need_shared(MOCAP / "131_04-dance.amc")
     skeleton = read_asf(asf)
     channels = Channels.from_motion(skeleton, read_amc(amc, skeleton))
