@@ -35,7 +35,9 @@ are then refitted globally (key values and handles, :func:`bezier.fit`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -59,7 +61,15 @@ class Reduction:
     names: list[str]
     keys: list[np.ndarray]  # per channel: increasing key frames (0-based)
     fitted: bezier.Fit
-    errors: dict = field(default_factory=dict)  # exact errors of the result (see :func:`frame_errors`)
+    measure: Callable[[np.ndarray], dict] | None = field(default=None, repr=False)  # values → errors
+    _errors: dict | None = field(default=None, repr=False)
+
+    @property
+    def errors(self) -> dict:
+        """Exact errors of the result (:func:`frame_errors`), measured when first asked for."""
+        if self._errors is None:
+            self._errors = self.measure(self.evaluate()) if self.measure is not None else {}
+        return self._errors
 
     @property
     def n_keys(self) -> int:
@@ -514,15 +524,14 @@ class _Problem:
 
     def build(self, mode: str, keys: list[np.ndarray]) -> Reduction:
         fitted = bezier.fit(self.values, keys, handles=self.handles, fit_values=self.fit_values)
-        red = Reduction(mode, self.handles, len(self.values), list(self.model.names), keys, fitted)
-        red.errors = frame_errors(
+        measure = partial(
+            frame_errors,
             self.model,
-            red.evaluate(),
             truth_positions=self.truth,
             truth_rotations=self.truth_rotations,
             degrees=self.truth_rotations is not None,
         )
-        return red
+        return Reduction(mode, self.handles, len(self.values), list(self.model.names), keys, fitted, measure)
 
 
 def _check_target(n_frames, n_ch, mode, ratio, count, tolerance, n_flat: int = 0) -> int | None:
