@@ -101,20 +101,22 @@ def test_free_fit_is_the_least_squares_optimum():
     np.testing.assert_allclose([fitted.right[0][0], fitted.left[0][0]], want, rtol=1e-7)
 
 
-def test_banded_solver_matches_dense():
+@pytest.mark.parametrize(
+    ("n", "w", "columns"), [(30, 3, 0), (31, 3, 2), (29, 2, 0), (7, 1, 1), (5, 0, 0), (2, 3, 0)]
+)
+def test_banded_solver_matches_dense(n, w, columns):
     rng = np.random.default_rng(2)
-    n, w = 30, 3
     band_mask = np.abs(np.subtract.outer(np.arange(n), np.arange(n))) <= w
     a = np.where(band_mask, rng.normal(size=(2, n, n)), 0.0)
     a = a + a.transpose(0, 2, 1)
     a[:, np.arange(n), np.arange(n)] = np.abs(a).sum(axis=2) + 1.0  # diagonally dominant: SPD
     band = np.zeros((2, n, w + 1))
-    for d in range(w + 1):
+    for d in range(min(w, n - 1) + 1):
         band[:, d:, d] = np.diagonal(a, offset=-d, axis1=1, axis2=2)
-    rhs = rng.normal(size=(2, n))
+    rhs = rng.normal(size=(2, n, columns) if columns else (2, n))
     got = bezier.solve_banded_spd(band, rhs)
-    want = np.linalg.solve(a, rhs[..., None])[..., 0]
-    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+    want = np.linalg.solve(a, rhs if columns else rhs[..., None])
+    np.testing.assert_allclose(got, want if columns else want[..., 0], rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("handles", bezier.HANDLE_TYPES)
