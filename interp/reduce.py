@@ -537,8 +537,9 @@ class _Problem:
 def _check_target(n_frames, n_ch, mode, ratio, count, tolerance, n_flat: int = 0) -> int | None:
     """The target: POSES poses, CURVES keyframe points, None for a tolerance (raises on bad ones).
 
-    POSES: the pose count whose keyframe points come nearest the count, flat
-    channels keyed twice (``n_flat`` of the ``n_ch``).
+    POSES: the most poses whose keyframe points stay within the count (a budget,
+    never exceeded, as CURVES hits it exactly), flat channels keyed twice
+    (``n_flat`` of the ``n_ch``).
     """
     given = [x is not None for x in (ratio, count, tolerance)]
     if sum(given) != 1:
@@ -562,7 +563,7 @@ def _check_target(n_frames, n_ch, mode, ratio, count, tolerance, n_flat: int = 0
     if mode != "POSES":
         return count
     moving = n_ch - n_flat
-    return min(max(int(round((count - 2 * n_flat) / moving)), 2), n_frames) if moving else 2
+    return min(max((count - 2 * n_flat) // moving, 2), n_frames) if moving else 2
 
 
 def reduce(

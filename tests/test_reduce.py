@@ -171,7 +171,7 @@ def test_poses_keys_are_identical_on_every_channel_and_the_ratio_is_hit(run_clip
     n_poses = len(red.poses)
     assert red.n_keys == n_poses * (~flat).sum() + 2 * flat.sum()
     per_pose = (~flat).sum()
-    assert abs(red.n_keys - budget) <= per_pose / 2  # the pose count nearest the budget
+    assert budget - per_pose < red.n_keys <= budget  # the most poses within the budget
     assert red.poses[0] == 0 and red.poses[-1] == 140
     curves = red.curves()
     assert all(c.handle_type == handles for c in curves)
