@@ -32,10 +32,16 @@ from mocap_interp.io_asf_amc.asf import read_asf
 OLD = b"the user's earlier result: must survive\n"
 
 
+def _interruptible() -> None:
+    """SIGINT as a terminal delivers it: a shell's background job (``make test &``) ignores it, and a
+    child inherits that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def cli(*args, **kwargs):
     return subprocess.Popen(
         [sys.executable, str(ROOT / "cli.py"), *map(str, args)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_interruptible, **kwargs,
     )  # fmt: skip
 
 
