@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -44,6 +45,18 @@ CMU_CLIPS = [
     ("135-martialArts.asf", "135_06-martialArts.amc", 3261),
 ]
 CMU_IDS = [amc.split("-")[0] for _, amc, _ in CMU_CLIPS]
+
+
+def run_cli(*args, check: bool = True, **kwargs) -> subprocess.CompletedProcess:
+    """``python cli.py ARGS`` in a new process from the folder above the repository, output captured as
+    text; with ``check`` a non-zero exit fails the test with the command's stderr."""
+    kwargs.setdefault("cwd", ROOT.parent)
+    command = [sys.executable, str(ROOT / "cli.py"), *map(str, args)]
+    r = subprocess.run(command, capture_output=True, text=True, **kwargs)
+    assert not check or r.returncode == 0, (
+        f"cli.py {' '.join(map(str, args))} exited {r.returncode}: {r.stderr}"
+    )
+    return r
 
 
 def need_shared(path: Path) -> Path:

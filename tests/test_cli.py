@@ -1,27 +1,14 @@
 """cli.py as a user runs it (subprocess, plain python)."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
-from conftest import MOCAP, ROOT, need_shared
+from conftest import MOCAP, need_shared, run_cli
 
 from mocap_interp.interp import keyframes, methods
 from mocap_interp.interp import rotations as R
 from mocap_interp.interp.channels import Channels
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
-
-
-def run_cli(*args, check=True):
-    return subprocess.run(
-        [sys.executable, str(ROOT / "cli.py"), *map(str, args)],
-        capture_output=True,
-        text=True,
-        check=check,
-        cwd=ROOT.parent,
-    )
 
 
 @pytest.fixture
@@ -125,9 +112,5 @@ def test_blender_style_arguments(tmp_path, run_clip):
     """Arguments after "--" are the CLI's (blender -b --python cli.py -- ...)."""
     asf, amc = run_clip
     out = tmp_path / "b.amc"
-    subprocess.run(
-        [sys.executable, str(ROOT / "cli.py"), "--", "interpolate", asf, amc, "-N", "20", "-o", str(out)],
-        check=True,
-        capture_output=True,
-    )
+    run_cli("--", "interpolate", asf, amc, "-N", "20", "-o", out)
     assert out.exists()

@@ -4,27 +4,16 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from conftest import MOCAP, ROOT, need_shared
+from conftest import MOCAP, need_shared, run_cli
 
 from mocap_interp.interp import bezier
 from mocap_interp.interp.channels import Channels
 from mocap_interp.interp.error_model import AmcErrorModel
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
-
-
-def run_cli(*args):
-    return subprocess.run(
-        [sys.executable, str(ROOT / "cli.py"), *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT.parent,
-    )
 
 
 @pytest.fixture
@@ -88,7 +77,7 @@ def test_reduce_tolerance(tmp_path, run_clip):
 def test_bad_arguments_are_one_line(tmp_path, run_clip, options, message):
     asf, amc = run_clip
     out = tmp_path / "o.amc"
-    r = run_cli("reduce", asf, amc, *options, "-o", out)
+    r = run_cli("reduce", asf, amc, *options, "-o", out, check=False)
     assert r.returncode != 0
     assert r.stderr.strip() == f"reduce: {message}" or r.stderr.strip().startswith(f"reduce: {message}")
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
@@ -100,7 +89,7 @@ def test_refuses_to_write_over_an_input(tmp_path, run_clip):
     copy = tmp_path / "m.amc"
     copy.write_bytes(amc.read_bytes())
     before = copy.read_bytes()
-    r = run_cli("reduce", asf, copy, "--ratio", 0.05, "-o", copy)
+    r = run_cli("reduce", asf, copy, "--ratio", 0.05, "-o", copy, check=False)
     assert r.returncode != 0 and "is an input file" in r.stderr and "Traceback" not in r.stderr
     assert copy.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["m.amc"]  # no temporary left behind
@@ -111,7 +100,7 @@ def test_fewer_than_three_frames(tmp_path, run_clip):
     text = amc.read_text()
     short = tmp_path / "short.amc"
     short.write_text(text[: re.search(r"^3\s*$", text, re.M).start()])
-    r = run_cli("reduce", asf, short, "--ratio", 0.5, "-o", tmp_path / "o.amc")
+    r = run_cli("reduce", asf, short, "--ratio", 0.5, "-o", tmp_path / "o.amc", check=False)
     assert r.returncode != 0
     assert r.stderr.strip() == f"reduce: {short} has 2 frame(s); key reduction needs at least 3"
 
@@ -119,5 +108,5 @@ def test_fewer_than_three_frames(tmp_path, run_clip):
 def test_missing_output_folder_is_one_line(tmp_path, run_clip):
     asf, amc = run_clip
     out = tmp_path / "no" / "such" / "o.amc"
-    r = run_cli("reduce", asf, amc, "--ratio", 0.05, "-o", out)
+    r = run_cli("reduce", asf, amc, "--ratio", 0.05, "-o", out, check=False)
     assert r.returncode != 0 and r.stderr.strip() == f"reduce: the folder of {out} does not exist"

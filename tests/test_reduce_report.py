@@ -11,13 +11,11 @@ from __future__ import annotations
 import csv
 import importlib.util
 import math
-import subprocess
-import sys
 
 import fk_reference as ref
 import numpy as np
 import pytest
-from conftest import MOCAP, ROOT, SAMPLES, need_shared
+from conftest import MOCAP, SAMPLES, need_shared, run_cli
 
 from mocap_interp.interp import keyframes, methods
 from mocap_interp.interp import reduce as R
@@ -30,14 +28,6 @@ from mocap_interp.report import reduction
 ASF, AMC = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
 BUDGETS = (0.05, 0.1)
 HAS_BPY = importlib.util.find_spec("bpy") is not None
-
-
-def run_cli(*args):
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "cli.py"), *map(str, args)], capture_output=True, text=True
-    )
-    assert r.returncode == 0, r.stderr
-    return r
 
 
 def read_csv(path):
@@ -125,8 +115,7 @@ def test_uniform_n_matches_the_budget():
 
 
 def test_report_refuses_a_bad_budget(tmp_path):
-    r = subprocess.run([sys.executable, str(ROOT / "cli.py"), "report", ASF, AMC, "--reduce", "1.5",
-                        "--out", tmp_path], capture_output=True, text=True)  # fmt: skip
+    r = run_cli("report", ASF, AMC, "--reduce", "1.5", "--out", tmp_path, check=False)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--reduce 1.5" in r.stderr
 
 

@@ -16,13 +16,11 @@ import importlib.util
 import math
 import re
 import struct
-import subprocess
-import sys
 import zlib
 
 import numpy as np
 import pytest
-from conftest import ROOT, SAMPLES
+from conftest import SAMPLES, run_cli
 
 from mocap_interp.interp import keyframes, methods, rotations
 from mocap_interp.interp.channels import Channels
@@ -41,12 +39,6 @@ HAS_BPY = importlib.util.find_spec("bpy") is not None
 ALL = [m.lower() for m in methods.METHODS] + (["blender_fcurve"] if HAS_BPY else [])
 #: PNG sizes: the figure sizes of tools/report.py (inches) × 100 dpi.
 CHANNEL_PX, ERROR_PX, JOINT_PX = (1000, 450), (800, 500), (1400, 500)
-
-
-def run_cli(*args, check=True):
-    return subprocess.run(
-        [sys.executable, str(ROOT / "cli.py"), *map(str, args)], capture_output=True, text=True, check=check
-    )
 
 
 @pytest.fixture(scope="module")

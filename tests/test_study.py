@@ -20,6 +20,7 @@ import fk_reference as ref
 import numpy as np
 import pytest
 from conftest import CMU_CLIPS, MOCAP, ROOT, SAMPLES, need_shared
+from conftest import run_cli as cli
 
 from mocap_interp.console import ProgressBar
 from mocap_interp.interp.metrics import SUMMARY_COLUMNS
@@ -46,17 +47,6 @@ INDEX = "\n".join(
         "135_06\tmartial arts - punches, kicks",
     ]
 )
-
-
-def cli(*args, check=True, **kw):
-    return subprocess.run(
-        [sys.executable, str(ROOT / "cli.py"), *map(str, args)],
-        capture_output=True,
-        text=True,
-        check=check,
-        cwd=ROOT.parent,
-        **kw,
-    )
 
 
 def make_database(folder: Path, *, with_martial_arts: bool = True) -> Path:
