@@ -35,9 +35,10 @@ are then refitted globally (key values and handles, :func:`bezier.fit`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
+from functools import cached_property
 
 import numpy as np
 
@@ -276,9 +277,13 @@ def segment_costs(
     of its first.  Infinite where the segment leaves the clip.  With ``slopes``
     ``(F, C)`` (per frame): the ALIGNED segment through the keys with those
     slopes instead (:func:`aligned_segment_form`), placement for ALIGNED handles.
-    The moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]`` grow by one term per length, for
-    blocks of start frames whose arrays stay in cache, and each length's costs
-    are one quadratic form (:func:`segment_form`); no loop over frames or channels.
+
+    Each length's costs are one quadratic form (:func:`segment_form`) of the
+    moments ``M_i[a] = Σ_{s≤L} s^i v[a+s]``, for blocks of start frames whose
+    arrays stay in cache; no loop over frames or channels.  The moments grow
+    from one wanted length to the next by the moments of the frames between
+    (:func:`_gap_moments`, re-centred by :func:`_shift_moments`), so lengths
+    the table does not want cost nothing.
     """
     v = np.asarray(values, dtype=np.float64)
     v = v - v.mean(axis=0)  # the Bernstein basis sums to 1: residuals do not change, numbers shrink
@@ -287,69 +292,103 @@ def segment_costs(
     weights = np.ones(n_ch) if weights is None else np.asarray(weights, dtype=np.float64)
     shape = (n_frames, len(lengths), n_ch) if per_channel else (n_frames, len(lengths))
     out = np.full(shape, np.inf, dtype=np.float32 if per_channel else np.float64)
-    wanted = {int(L): i for i, L in enumerate(lengths)}
-    rows = 6 if slopes is None else 8
-    if slopes is None:
-        forms = {L: segment_form(L) for L in wanted}
-    else:  # no M·M terms: zᵀHz = Σ_i z_i (H' k)_i, H' = H[:, 4:] with its M rows doubled (k = z[4:])
-        forms = {L: aligned_segment_form(L)[:, 4:] * np.repeat([2.0, 1.0], 4)[:, None] for L in wanted}
     longest = int(lengths.max())
-    v2 = v * v
-    ones = np.ones(rows)
+    previous = np.concatenate([[0], lengths[:-1]])
+    gaps = sorted(set((lengths - previous).tolist()))
+    shifts = {int(L): _shift_moments(int(L)) for L in previous}
+    if slopes is None:  # SS = Σ v² + zᵀ H z, z = (M_0..M_3, v_a, v_b)
+        rows, forms = 6, [segment_form(int(L)) for L in lengths]
+    else:  # SS = Σ v² + kᵀ (K z), k = (v_a, v_b, m_a, m_b): the M·M block of H is zero
+        rows = 8
+        forms = [aligned_segment_form(int(L))[4:] * np.repeat([2.0, 1.0], 4) for L in lengths]
+    pad = np.zeros((n_frames + block + longest + 1, n_ch))  # zeros past the clip: starts that do not fit
+    pad[:n_frames] = v
+    pad2 = pad * pad
 
     def fill(first_blocks):  # the blocks of start frames ``first_blocks``, with buffers of their own
         z = np.empty((rows, block, n_ch))  # M_0..M_3, v_a, v_b (, m_a, m_b)
-        q = np.empty((block, n_ch))
-        t = np.empty((block, n_ch))
+        q = np.empty((block, n_ch))  # Σ v²
         hz = np.empty((rows, block * n_ch))
         for a0 in first_blocks:
             nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
-            z[:4, :nb] = 0.0
-            z[0, :nb] = v[a0 : a0 + nb]
-            z[4, :nb] = v[a0 : a0 + nb]
+            window = _gap_moments(pad, pad2, a0, nb + longest, gaps)
+            z[:, :nb] = 0.0
+            z[0, :nb] = z[4, :nb] = v[a0 : a0 + nb]
             if slopes is not None:
                 z[6, :nb] = slopes[a0 : a0 + nb]
-            q[:nb] = v2[a0 : a0 + nb]
-            for length in range(1, min(longest, n_frames - 1 - a0) + 1):
+            q[:nb] = pad2[a0 : a0 + nb]
+            for i, (length, before) in enumerate(zip(lengths.tolist(), previous.tolist(), strict=True)):
                 n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
-                x = v[a0 + length : a0 + length + n]
-                tn = t[:n]  # s^i · v[a + s] into M_i, in place (no temporaries)
-                z[0, :n] += x
-                np.multiply(x, float(length), out=tn)
-                z[1, :n] += tn
-                tn *= float(length)
-                z[2, :n] += tn
-                tn *= float(length)
-                z[3, :n] += tn
-                q[:n] += v2[a0 + length : a0 + length + n]
-                i = wanted.get(length)
-                if i is None:
-                    continue
-                form = forms[length]
+                if n <= 0:
+                    break
+                w = window[length - before][:, before : before + n]  # frames before+1 .. length
+                zm = z[:4, :n].reshape(4, n * n_ch)
+                zm += shifts[before] @ w[:4].reshape(4, n * n_ch)
+                q[:n] += w[4]
                 at = a0 + length if by_end else a0  # where the n segments go in the table
-                if form is None:
+                form = forms[i]
+                if form is None:  # at most two inner frames: the two handles fit them exactly
                     out[at : at + n, i] = 0.0
                     continue
-                z[5, :n] = x
+                z[5, :n] = v[a0 + length : a0 + length + n]
                 if slopes is not None:
                     z[7, :n] = slopes[a0 + length : a0 + length + n]
                 zn = z[:, :n].reshape(rows, n * n_ch)
-                hn = hz[:, : n * n_ch]
-                np.matmul(form, zn if slopes is None else zn[4:], out=hn)
-                hn *= zn  # z_i (H z)_i: the quadratic form is the sum over rows, a matrix-vector product
+                hn = hz[: len(form), : n * n_ch]
+                np.matmul(form, zn, out=hn)
+                k = zn if slopes is None else zn[4:]
                 if per_channel:
-                    ss = (ones @ hn).reshape(n, n_ch)
+                    ss = np.einsum("ij,ij->j", hn, k).reshape(n, n_ch)
                     ss += q[:n]
                     np.maximum(ss, 0.0, out=ss)
                     ss *= weights
                     out[at : at + n, i] = ss
                 else:  # the weighted sum over channels first: rows × starts
-                    ss = (hn.reshape(rows * n, n_ch) @ weights).reshape(rows, n).sum(axis=0)
+                    hn *= k
+                    ss = (hn.reshape(len(form) * n, n_ch) @ weights).reshape(len(form), n).sum(axis=0)
                     ss += q[:n] @ weights
                     out[at : at + n, i] = np.maximum(ss, 0.0)
 
     workers.run(fill, workers.interleaved(range(0, n_frames - 1, block)))
     return out
+
+
+def _gap_moments(v: np.ndarray, v2: np.ndarray, a0: int, span: int, gaps) -> dict[int, np.ndarray]:
+    """``{g: W}``, ``W[i, x] = Σ_{r=1..g} r^i v[a0 + x + r]`` (``i = 0..3``), ``W[4, x] = Σ v²`` there.
+
+    The moments of the ``g`` frames after frame ``a0 + x``, for the ``span``
+    frames ``x`` of a block: a length ``L`` following ``L'`` adds those of the
+    ``L - L'`` frames after ``a + L'``.  Small powers of ``r``: no cancellation.
+    """
+    acc = np.zeros((5, span, v.shape[1]))
+    t = np.empty((span, v.shape[1]))
+    out = {}
+    for r in range(1, max(gaps) + 1):
+        x = v[a0 + r : a0 + r + span]
+        acc[0] += x
+        np.multiply(x, float(r), out=t)
+        acc[1] += t
+        t *= r
+        acc[2] += t
+        t *= r
+        acc[3] += t
+        acc[4] += v2[a0 + r : a0 + r + span]
+        if r in gaps:
+            out[r] = acc.copy()
+    return out
+
+
+def _shift_moments(offset: int) -> np.ndarray:
+    """``S`` ``(4, 4)``: moments about frame ``a + offset`` to moments about ``a``.
+
+    ``(offset + r)^i = Σ_k C(i, k) offset^(i-k) r^k`` (the binomial theorem), so
+    ``Σ (offset + r)^i v = Σ_k S[i, k] Σ r^k v``.
+    """
+    s = np.zeros((4, 4))
+    for i in range(4):
+        for k in range(i + 1):
+            s[i, k] = math.comb(i, k) * float(offset) ** (i - k)
+    return s
 
 
 # --- dynamic programmes -------------------------------------------------------------------
@@ -514,24 +553,38 @@ class _Problem:
     sens: Sensitivity
     handles: str
     fit_values: bool
-    truth: np.ndarray  # (F, J, 3) cm
-    truth_rotations: np.ndarray | None  # (F, B, 4), for a joint angle tolerance
-    flat: np.ndarray | None = None  # (C,) bool: the channels POSES keys at their ends only
+    degrees: bool  # joint angle errors too (a joint angle tolerance)
+    flat: np.ndarray  # (C,) bool: the channels keyed at their ends only
+
+    @cached_property
+    def truth(self) -> np.ndarray:
+        """The capture's joint positions ``(F, J, 3)`` cm, computed when an error is first measured."""
+        return self.model.positions(self.values)
+
+    @cached_property
+    def truth_rotations(self) -> np.ndarray | None:
+        """The capture's bone rotations ``(F, B, 4)`` for a joint angle tolerance, else None."""
+        return self.model.rotations(self.values) if self.degrees else None
+
+    def measure(self, values: np.ndarray) -> dict:
+        """Exact errors of ``values`` against the capture (:func:`frame_errors`)."""
+        return frame_errors(self.model, values, truth_positions=self.truth,
+                            truth_rotations=self.truth_rotations, degrees=self.degrees)  # fmt: skip
 
     def poses(self, frames: np.ndarray) -> Reduction:
         """The POSES result keyed at ``frames`` (flat channels at their ends)."""
         return self.build("POSES", pose_keys(frames, self.flat, len(self.values)))
 
+    def curves(self, moving_keys: list[np.ndarray]) -> Reduction:
+        """The CURVES result with ``moving_keys`` on the moving channels (flat channels at their ends)."""
+        ends = np.array([0, len(self.values) - 1], dtype=np.int64)
+        it = iter(moving_keys)
+        return self.build("CURVES", [ends if f else next(it) for f in self.flat])
+
     def build(self, mode: str, keys: list[np.ndarray]) -> Reduction:
         fitted = bezier.fit(self.values, keys, handles=self.handles, fit_values=self.fit_values)
-        measure = partial(
-            frame_errors,
-            self.model,
-            truth_positions=self.truth,
-            truth_rotations=self.truth_rotations,
-            degrees=self.truth_rotations is not None,
-        )
-        return Reduction(mode, self.handles, len(self.values), list(self.model.names), keys, fitted, measure)
+        names = list(self.model.names)
+        return Reduction(mode, self.handles, len(self.values), names, keys, fitted, self.measure)
 
 
 def _check_target(n_frames, n_ch, mode, ratio, count, tolerance, n_flat: int = 0) -> int | None:
@@ -595,7 +648,7 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
         raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
     values = np.asarray(model.values, dtype=np.float64)
     n_frames, n_ch = values.shape
-    flat = flat_channels(values) if mode == "POSES" else np.zeros(n_ch, dtype=bool)
+    flat = flat_channels(values)
     target = _check_target(n_frames, n_ch, mode, ratio, count, tolerance, int(flat.sum()))
     degrees = tolerance is not None and tolerance[0] == "max_deg"
     problem = _Problem(
@@ -604,16 +657,15 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
         sensitivities(model, degrees=degrees),
         handles,
         fit_values,
-        model.positions(values),
-        model.rotations(values) if degrees else None,
+        degrees,
         flat,
     )
-    lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
+    moving = ~flat
+    if not moving.any():  # every channel constant: its two ends are exact
+        return problem.poses(np.array([0, n_frames - 1], dtype=np.int64))
     slopes = np.gradient(values, axis=0) if handles == "ALIGNED" else None  # the capture's own tangents
     if mode == "POSES":
-        moving = ~flat
-        if not moving.any():  # every channel constant: its two ends are exact
-            return problem.poses(np.array([0, n_frames - 1], dtype=np.int64))
+        lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
         cost = segment_costs(
             values[:, moving], lengths, problem.sens.weights[moving],
             slopes=None if slopes is None else slopes[:, moving],
@@ -622,7 +674,14 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
         if target is not None:
             return problem.poses(dp.keys(target))
         return _poses_tolerance(problem, dp, tolerance)
-    cost = segment_costs(values, lengths, problem.sens.weights, per_channel=True, by_end=True, slopes=slopes)
+    # CURVES: the DP places keys on the moving channels only; the flat ones take their two ends
+    n_moving = int(moving.sum())
+    target = None if target is None else target - 2 * (n_ch - n_moving)
+    lengths = default_lengths(mode, n_frames, n_moving, target, max_length)
+    cost = segment_costs(
+        values[:, moving], lengths, problem.sens.weights[moving], per_channel=True, by_end=True,
+        slopes=None if slopes is None else slopes[:, moving],
+    )  # fmt: skip
     if target is not None:
         return _curves_budget(problem, cost, lengths, target)
     return _curves_tolerance(problem, cost, lengths, tolerance)
@@ -697,9 +756,10 @@ def _curves_budget(problem: _Problem, cost, lengths, target: int) -> Reduction:
                 keys[c] = over_keys[c]
                 room -= extra
     keys = _split_costliest(cost, lengths, keys, target - sum(len(k) for k in keys))
-    red = problem.build("CURVES", keys)
-    while red.n_keys < target:  # splits the table could not place (lengths outside it)
-        red = problem.build("CURVES", _insert_worst(problem, red, target - red.n_keys))
+    red = problem.curves(keys)
+    total = target + 2 * int(problem.flat.sum())  # the flat channels' two keys each
+    while red.n_keys < total:  # splits the table could not place (lengths outside it)
+        red = problem.build("CURVES", _insert_worst(problem, red, total - red.n_keys))
     return red
 
 
@@ -811,11 +871,11 @@ def _curves_tolerance(problem: _Problem, cost, lengths, tolerance, *, refine: in
     lams = np.logspace(-8, 4, 7) * _lambda_scale(cost)
     lo, hi = 0, len(lams) - 1  # λ index: a small λ keeps more keys
     runs = dp.keys(lams)
-    best = problem.build("CURVES", runs[lo])
+    best = problem.curves(runs[lo])
     if _holds(best, tolerance):
         while hi - lo > 1:  # the largest λ of the grid whose keys hold (near monotone)
             mid = (lo + hi) // 2
-            cand = problem.build("CURVES", runs[mid])
+            cand = problem.curves(runs[mid])
             if _holds(cand, tolerance):
                 lo, best = mid, cand
             else:
@@ -823,7 +883,7 @@ def _curves_tolerance(problem: _Problem, cost, lengths, tolerance, *, refine: in
         x0, x1 = np.log(lams[lo]), np.log(lams[hi])
         for _ in range(refine):  # bisection in log λ between the holding and the failing λ
             mid = 0.5 * (x0 + x1)
-            cand = problem.build("CURVES", dp.keys(float(np.exp(mid)))[0])
+            cand = problem.curves(dp.keys(float(np.exp(mid)))[0])
             if _holds(cand, tolerance):
                 x0, best = mid, cand
             else:
