@@ -693,16 +693,20 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
 def _curves_search(dp: CurvesDP, scale: float, target: int, *, steps: int = 3, spread: float = 1.15):
     """λ just at or under ``target`` total keys and just over it: ``((λ, total), (λ, total) | None)``.
 
-    A grid of λ over the range where budgets of a few % of the keys lie
-    (grown upwards while it keeps too many) brackets the target; then each
-    step evaluates three λ in one run, around the point where log count
-    against log λ (close to a power law) crosses the target, ``spread`` apart.
+    Three λ a hundredfold apart around those of budgets of a few % of the keys
+    (``scale`` × 1e-8, 1e-6, 1e-4), grown by a hundredfold at either end while
+    the target lies beyond, bracket it; then each step evaluates three λ in
+    one run, around the point where log count against log λ (close to a power
+    law) crosses the target, ``spread`` apart.
     """
-    lams = np.logspace(-9.0, -1.0, 5) * scale
+    lams = np.logspace(-8.0, -4.0, 3) * scale
     totals = dp.counts(lams).sum(axis=1)  # decreasing with λ
     while totals[-1] > target and lams[-1] < 1e6 * scale:
         lams = np.append(lams, lams[-1] * 1e2)
         totals = np.append(totals, dp.counts(lams[-1:]).sum())
+    while totals[0] < target and lams[0] > 1e-9 * scale:  # more keys: a smaller λ (float32 ends near 1e-10)
+        lams = np.insert(lams, 0, lams[0] * 1e-2)
+        totals = np.insert(totals, 0, dp.counts(lams[:1]).sum())
     if totals[-1] > target:
         raise ValueError(f"{target} keys are too few for segments of at most {dp.lengths[-1]} frames")
     tried = dict(zip(lams.tolist(), totals.tolist(), strict=False))
