@@ -172,37 +172,40 @@ def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     or ``(B, n, R)``.  Banded ``L D Lᵀ`` (Cholesky without square roots; no
     pivoting: SPD), then the two triangular sweeps: loops over the ``n`` rows,
     each step whole ``(B,)`` arrays of the batch, ``O(n w²)`` work per matrix.
+    Row ``i`` keeps ``U[i, d] = L[i, i-d] D[i-d]`` beside ``L``, so that each
+    entry is one dot product over the band: ``U[i, d] = A[i, i-d] - Σ_e U[i, e] L[i-d, e-d]``.
     """
     band = np.asarray(band, dtype=np.float64)
     batch, n, w1 = band.shape
     w = w1 - 1
     rhs = np.asarray(rhs, dtype=np.float64)
     vector = rhs.ndim == 2
-    y = (rhs[..., None] if vector else rhs).copy()
+    y = np.ascontiguousarray((rhs[..., None] if vector else rhs).transpose(1, 2, 0))  # (n, R, B)
     cols = np.ascontiguousarray(band.transpose(1, 2, 0))  # (n, w + 1, B): row i's band, batch last
     low = np.zeros((n, w1, batch))  # low[i, d] = L[i, i - d] (d >= 1)
+    up = np.zeros((n, w1, batch))  # up[i, d] = L[i, i - d] D[i - d]
     diag = np.empty((n, batch))
     for i in range(n):
         top = min(i, w)
-        row = cols[i]
-        for d in range(top, 0, -1):  # L[i, i-d], from the farthest column in
+        row, li, ui = cols[i], low[i], up[i]
+        for d in range(top, 0, -1):  # from the farthest column in: U[i, e > d] are known
             k = i - d
-            acc = row[d].copy()
-            for e in range(d + 1, top + 1):  # Σ_j L[i, j] D[j] L[k, j] over j = i - e < k
-                acc -= low[i, e] * diag[i - e] * low[k, e - d]
-            low[i, d] = acc / diag[k]
-        dd = row[0].copy()
-        for d in range(1, top + 1):
-            dd -= low[i, d] * low[i, d] * diag[i - d]
-        diag[i] = dd
-    for i in range(n):  # L z = y
-        for d in range(1, min(i, w) + 1):
-            y[:, i] -= low[i, d][:, None] * y[:, i - d]
-    y /= diag.T[:, :, None]  # D
-    for i in range(n - 1, -1, -1):  # Lᵀ x = z
-        for d in range(1, min(n - 1 - i, w) + 1):
-            y[:, i] -= low[i + d, d][:, None] * y[:, i + d]
-    return y[..., 0] if vector else y
+            acc = row[d] - np.einsum("eb,eb->b", ui[d + 1 : top + 1], low[k, 1 : top - d + 1])
+            ui[d] = acc
+            li[d] = acc / diag[k]
+        diag[i] = row[0] - np.einsum("db,db->b", ui[1 : top + 1], li[1 : top + 1])
+    for i in range(1, n):  # L z = y
+        top = min(i, w)
+        y[i] -= np.einsum("db,drb->rb", low[i, 1 : top + 1], y[i - 1 : i - top - 1 if i > top else None : -1])
+    y /= diag[:, None, :]  # D
+    column = np.zeros_like(low)  # column[i, d] = L[i + d, i]: row i of Lᵀ
+    for d in range(1, min(w1, n)):
+        column[: n - d, d] = low[d:, d]
+    for i in range(n - 2, -1, -1):  # Lᵀ x = z
+        top = min(n - 1 - i, w)
+        y[i] -= np.einsum("db,drb->rb", column[i, 1 : top + 1], y[i + 1 : i + top + 1])
+    x = y.transpose(2, 0, 1)
+    return x[..., 0] if vector else x
 
 
 @dataclass
