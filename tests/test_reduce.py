@@ -312,16 +312,32 @@ def test_fewer_than_three_frames(run_clip):
         R.reduce(AmcErrorModel(skeleton, short), ratio=0.5)
 
 
-def test_poses_of_a_still_clip_keep_two_exact_keys_per_channel(run_clip):
+@pytest.mark.parametrize("mode", R.MODES)
+def test_a_still_clip_keeps_two_exact_keys_per_channel(run_clip, mode):
     """Every channel flat (the clip's first pose held): its two ends on every curve, exact, at any budget."""
     *_, skeleton, _, _, model = run_clip
     held = np.repeat(model.values[:1], len(model.values), axis=0)
     still = AmcErrorModel(skeleton, model.to_channels(held))
     for handles in ("FREE", "ALIGNED"):
-        red = R.reduce(still, mode="POSES", handles=handles, ratio=0.048)
+        red = R.reduce(still, mode=mode, handles=handles, ratio=0.048)
         assert all(np.array_equal(k, [0, 140]) for k in red.keys)
         np.testing.assert_allclose(red.evaluate(), still.values, atol=1e-9)
         assert red.errors["mpjpe"].max() <= 1e-6
+
+
+@pytest.mark.parametrize("handles", ["FREE", "ALIGNED"])
+def test_curves_key_flat_channels_at_their_ends_and_hit_the_budget(run_clip, handles):
+    """CURVES keys a constant curve at its two ends (exact), and the rest of the budget exactly elsewhere."""
+    *_, skeleton, _, channels, _ = run_clip
+    model = AmcErrorModel(skeleton, channels, rotation="quaternion")
+    v = model.values
+    flat = np.ptp(v, axis=0) <= 1e-6 * np.maximum(np.abs(v).max(axis=0), 1.0)
+    assert flat.sum() >= 10 and not flat.all()
+    red = R.reduce(model, mode="CURVES", handles=handles, ratio=0.048, max_length=40)  # not one segment
+    assert all(np.array_equal(k, [0, 140]) for k, f in zip(red.keys, flat, strict=True) if f)
+    assert any(len(k) > 2 for k, f in zip(red.keys, flat, strict=True) if not f)
+    assert red.n_keys == round(0.048 * v.size)
+    np.testing.assert_allclose(red.evaluate()[:, flat], v[:, flat], atol=1e-5)
 
 
 def test_poses_budget_goes_to_the_moving_channels(run_clip):
