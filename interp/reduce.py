@@ -7,10 +7,10 @@ fitted handles (ordinary Blender Bezier keys, :mod:`interp.bezier`).
 
 * ``POSES``: the same key frames on every channel (every key an editable
   pose); ``CURVES``: keys chosen per channel, as Blender's Decimate does.
-  POSES keys a flat channel (:func:`flat_channels`: constant on the clip,
+  Both key a flat channel (:func:`flat_channels`: constant on the clip,
   such as the quaternion components a 1-dof joint never moves) at its first
-  and last frame only: its value is the same at every pose, and the budget
-  goes to the channels that move.
+  and last frame only: two keys are exact there, and the budget goes to the
+  channels that move.
 * Targets: a budget (``ratio`` of frames × channels, or ``count`` keyframe
   points, hit exactly) or a tolerance (``max_cm``: every frame's mean joint
   error; ``mean_cm``: the clip's; ``max_deg``: every joint angle on every
@@ -26,7 +26,7 @@ Bezier with the key values on the data (for ALIGNED handles: of the C1
 segment with the capture's own tangents at its keys) — independent of the
 other segments.
 The cost of every segment ``(start, length)`` for a set of lengths comes from
-running moments ``Σ s^i v[a + s]`` (one whole-array update per length).
+running moments ``Σ s^i v[a + s]`` (one whole-array update per wanted length).
 POSES: exactly ``K`` keys by a DP over the number of segments; CURVES: one
 Lagrangian DP per channel (cost + λ per key) with one common λ for every
 channel, which allocates the budget where it buys the most.  The chosen keys
@@ -159,8 +159,8 @@ def frame_errors(model, values: np.ndarray, *, truth_positions=None, truth_rotat
 def flat_channels(values: np.ndarray) -> np.ndarray:
     """``(C,)``: the channels constant on the clip, within ``FLAT_SPAN`` of their magnitude.
 
-    Such a channel is exact with two keys (its first and last frame), so POSES
-    keys it there only.  ``FLAT_SPAN`` is a few float32 steps (F-curves store
+    Such a channel is exact with two keys (its first and last frame), so both
+    modes key it there only.  ``FLAT_SPAN`` is a few float32 steps (F-curves store
     float32): the noise left on a component that a joint's dofs never move.
     """
     v = np.asarray(values, dtype=np.float64)
