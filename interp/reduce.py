@@ -113,29 +113,36 @@ class Sensitivity:
     degrees: np.ndarray | None  # (C, B) joint angle (degrees) per unit of channel c, per bone
 
 
-def sensitivities(model, *, samples: int = 24, degrees: bool = False) -> Sensitivity:
+def sensitivities(model, *, samples: int = 24, degrees: bool = False, channels=None) -> Sensitivity:
     """Forward finite differences of ``model.positions`` (and ``rotations``) on ``samples`` frames.
 
     The step is far inside the linear regime (a relative error of the order of
-    the step, 1e-4 of a channel's range) and far above rounding.
+    the step, 1e-4 of a channel's range) and far above rounding.  ``channels``
+    ``(C,)`` bool: the channels to probe (default all); the others get zero (a
+    flat channel, keyed exactly, never needs its weight).
     """
     values = np.asarray(model.values, dtype=np.float64)
     n_frames, n_ch = values.shape
+    probed = np.ones(n_ch, dtype=bool) if channels is None else np.asarray(channels, dtype=bool)
     frames = np.unique(np.linspace(0, n_frames - 1, min(samples, n_frames)).round().astype(int))
     base = values[frames]
     span = values.max(axis=0) - values.min(axis=0)
     step = 1e-4 * np.maximum(span, 1.0)
-    probe = np.concatenate([base, (base[:, None, :] + np.eye(n_ch) * step).reshape(-1, n_ch)])  # S + S·C
-    n = len(frames)
+    moves = np.eye(n_ch)[probed] * step  # (P, C): one probed channel stepped per row
+    probe = np.concatenate([base, (base[:, None, :] + moves).reshape(-1, n_ch)])  # S + S·P frames
+    n, p = len(frames), len(moves)
+    at = step[probed][None, :, None, None]
     pos = model.positions(probe)
-    d = (pos[n:].reshape(n, n_ch, -1, 3) - pos[:n, None]) / step[None, :, None, None]  # (S, C, J, 3) cm/unit
-    weights = (d**2).sum(-1).mean(-1).mean(0)
+    d = (pos[n:].reshape(n, p, *pos.shape[1:]) - pos[:n, None]) / at  # (S, P, J, 3) cm/unit
+    weights = np.zeros(n_ch)
+    weights[probed] = (d**2).sum(-1).mean(-1).mean(0)
     angle = None
     if degrees:
         rot = model.rotations(probe)
-        moved, at = rot[n:].reshape(n, n_ch, -1, 4), rot[:n, None]
-        dot = np.abs((moved * at).sum(-1)).clip(0.0, 1.0)
-        angle = (np.degrees(2.0 * np.arccos(dot)) / step[None, :, None]).mean(0)  # (C, B)
+        moved, still = rot[n:].reshape(n, p, *rot.shape[1:]), rot[:n, None]
+        dot = np.abs((moved * still).sum(-1)).clip(0.0, 1.0)
+        angle = np.zeros((n_ch, rot.shape[1]))
+        angle[probed] = (np.degrees(2.0 * np.arccos(dot)) / at[..., 0]).mean(0)  # (C, B)
     return Sensitivity(weights, angle)
 
 
@@ -654,7 +661,7 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
     problem = _Problem(
         model,
         values,
-        sensitivities(model, degrees=degrees),
+        sensitivities(model, degrees=degrees, channels=~flat),
         handles,
         fit_values,
         degrees,
