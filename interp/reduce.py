@@ -520,34 +520,35 @@ class CurvesDP:
         if missing:
             run = self.run(np.asarray(missing))
             self._best.update((lam, run[:, j]) for j, lam in enumerate(missing))
-        return [self._backtrack(self._best[lam]) for lam in lams.tolist()]
+        return self._backtrack(np.stack([self._best[lam] for lam in lams.tolist()], axis=1))
 
-    def _backtrack(self, best: np.ndarray) -> list[np.ndarray]:
-        """Key frames per channel from the forward values ``best`` ``(F, C)`` of one λ.
+    def _backtrack(self, best: np.ndarray) -> list[list[np.ndarray]]:
+        """Key frames per λ and channel from the forward values ``best`` ``(F, Λ, C)``.
 
-        Every channel still short of frame 0 steps back at once: of the
-        segments into its current key, the one that gave the key its value
+        Every channel of every λ still short of frame 0 steps back at once: of
+        the segments into its current key, the one that gave the key its value
         (the first of equal values, as the forward pass's minimum).  Indices
         into the flat arrays: one gather per step.
         """
-        n_ch, n_len = self.n_ch, len(self.lengths)
-        best, cost = np.ascontiguousarray(best).reshape(-1), self.by_end.reshape(-1)  # (F·C,), (F·L·C,)
+        n_lam, n_ch, n_len = best.shape[1], self.n_ch, len(self.lengths)
+        width = n_lam * n_ch  # one path per (λ, channel)
+        best, cost = np.ascontiguousarray(best).reshape(-1), self.by_end.reshape(-1)  # (F·Λ·C,), (F·L·C,)
         along = np.arange(n_len) * n_ch
-        at = np.full(n_ch, self.n_frames - 1)
+        at = np.full(width, self.n_frames - 1)
         steps = [at.copy()]
-        live = np.arange(n_ch)
+        live = np.arange(width)
         while len(live):
-            b = at[live]
+            b, channel = at[live], live % n_ch
             starts = b[:, None] - self.lengths  # (n, L); before 0: infinite cost
             cand = (
-                best[np.maximum(starts, 0) * n_ch + live[:, None]]
-                + cost[(b * (n_len * n_ch) + live)[:, None] + along]
+                best[np.maximum(starts, 0) * width + live[:, None]]
+                + cost[(b * (n_len * n_ch) + channel)[:, None] + along]
             )
             at[live] = starts[np.arange(len(live)), cand.argmin(axis=1)]
             steps.append(at.copy())
             live = live[at[live] > 0]
-        path = np.stack(steps)  # (steps, C): each channel's keys backwards, then 0 repeated
-        return [np.unique(path[:, c]) for c in range(n_ch)]
+        path = np.stack(steps)  # (steps, Λ·C): each path's keys backwards, then 0 repeated
+        return [[np.unique(path[:, j * n_ch + c]) for c in range(n_ch)] for j in range(n_lam)]
 
 
 # --- the reduction ------------------------------------------------------------------------
