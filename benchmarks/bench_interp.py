@@ -1,6 +1,6 @@
 """Interpolation speed on 135_06 (3261 frames × 31 bones), N = 40.
 
-    python benchmarks/bench_interp.py [--repeat 7] [--process-repeat 7] [-N 40]
+    python benchmarks/bench_interp.py [--repeat 7] [--process-repeat 7] [-N 40] [--before REV]
 
 Per method:
 
@@ -10,6 +10,11 @@ Per method:
   parse, interpolate, write), default options and ``--mocapplayer``: median
   wall time of ``--process-repeat`` runs, and its CPU time (user + sys, less
   sensitive to a loaded machine);
+* the same process of git revision ``--before`` (default 8196126, the code
+  of the issue that set the target: its process took 0.22–0.26 s when
+  the C++ mocapPlayer's ``interpolate`` took 0.30–0.39 s on this machine; no
+  mocapPlayer binary is here to run), interleaved, and the CPU ratio
+  now / before (median of the per-round ratios);
 * the floor, ``python -c 'import numpy'``, run between them (this machine's speed varies by
   ~1.5x over minutes: the process time less the floor is the share of this project's code);
 * the split of one ``cli.py interpolate`` run: python start, imports (cli.py,
@@ -40,7 +45,7 @@ import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _timing import median_ms  # noqa: E402
+from _timing import export_revision, median_ms  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
@@ -103,6 +108,7 @@ def main() -> int:
     p.add_argument("--repeat", type=int, default=7)
     p.add_argument("--process-repeat", type=int, default=7, help="runs per process median (>= 5)")
     p.add_argument("-N", type=int, default=40)
+    p.add_argument("--before", default="8196126", help="git revision to run side by side ('' for none)")
     args = p.parse_args()
     sys.path.insert(0, str(ROOT / "tools"))  # not at module level: the split child times its imports
     import extension
@@ -124,6 +130,7 @@ def main() -> int:
         f"PYTHONDONTWRITEBYTECODE={env.get('PYTHONDONTWRITEBYTECODE', '')!r}, load {os.getloadavg()[0]:.1f}"
     )
     rows, splits = [], []
+    before_cli = [sys.executable, str(export_revision(args.before) / "cli.py")] if args.before else None
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "out.amc")
         cached = dict(env, PYTHONPYCACHEPREFIX=str(Path(tmp) / "pycache"))
@@ -138,17 +145,23 @@ def main() -> int:
             )
             t_rot = median_ms(lambda: methods.interpolate_rotations(channels, default, mid), args.repeat)  # noqa: B023
             cli = [sys.executable, str(ROOT / "cli.py")]
-            runs = {"default": [], "mocapplayer": [], "cached": [], "floor": []}
+            runs = {"default": [], "mocapplayer": [], "cached": [], "floor": [], "before": []}
             run_process(cli + _cli_args(name, args.N, out), cached)  # fill the bytecode cache
             for _ in range(args.process_repeat):  # interleaved: the same load for each variant
                 runs["floor"].append(run_process(FLOOR, floor_env))
+                if before_cli:
+                    runs["before"].append(run_process(before_cli + _cli_args(name, args.N, out)))
                 runs["default"].append(run_process(cli + _cli_args(name, args.N, out)))
                 runs["mocapplayer"].append(run_process(cli + _cli_args(name, args.N, out, ["--mocapplayer"])))
                 runs["cached"].append(run_process(cli + _cli_args(name, args.N, out), cached))
             med = {
                 k: (statistics.median(r[0] for r in v), statistics.median(r[1] for r in v))
                 for k, v in runs.items()
+                if v
             }
+            if runs["before"]:  # CPU now / before, per round (each pair ran under the same load)
+                pairs = zip(runs["default"], runs["before"], strict=True)
+                med["ratio"] = statistics.median(a[1] / b[1] for a, b in pairs)
             rows.append((name, t_default, t_player, t_rot, med))
             child = [
                 sys.executable,
@@ -170,6 +183,15 @@ def main() -> int:
         share = f"{floor:.3f} | {med['default'][0] - floor:.3f}"
         print(f"| {name} | {t_default:.1f} | {t_player:.1f} | {t_rot:.1f} | {cells} | {share} |")
     print("floor: `python -c 'import numpy'` (python start, numpy import, exit), run between the others")
+    if before_cli:
+        print()
+        print(f"Side by side with revision {args.before} (the same command, interleaved):")
+        print("| method | now s (CPU s) | before s (CPU s) | CPU now / before |")
+        print("|---|---:|---:|---:|")
+        for name, *_, med in rows:
+            now, then = med["default"], med["before"]
+            cells = f"{now[0]:.3f} ({now[1]:.3f}) | {then[0]:.3f} ({then[1]:.3f}) | {med['ratio']:.2f}"
+            print(f"| {name} | {cells} |")
     print()
     print("One `cli.py interpolate` run (default options), seconds:")
     print("| method | " + " | ".join(PHASES) + " | total |")

@@ -20,11 +20,8 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import io
 import os
-import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -33,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "mocap"
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench_reduce_blender as blender_bench  # noqa: E402
+from _timing import export_revision  # noqa: E402
 
 
 def load_tree(name: str, folder: Path):
@@ -43,14 +41,6 @@ def load_tree(name: str, folder: Path):
     sys.modules[name] = module
     spec.loader.exec_module(module)
     return module
-
-
-def export_revision(rev: str) -> Path:
-    out = Path(tempfile.mkdtemp(prefix="mocap_interp_before_"))
-    data = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True, capture_output=True).stdout
-    with tarfile.open(fileobj=io.BytesIO(data)) as tar:
-        tar.extractall(out, filter="data")
-    return out
 
 
 def main() -> None:
