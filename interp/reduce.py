@@ -301,7 +301,9 @@ def segment_costs(
     out = np.full(shape, np.inf, dtype=np.float32 if per_channel else np.float64)
     longest = int(lengths.max())
     previous = np.concatenate([[0], lengths[:-1]])
-    gaps = sorted(set((lengths - previous).tolist()))
+    gaps: dict[int, list[int]] = {}  # gap → the lengths it follows (whose frames x it is needed at)
+    for length, before in zip(lengths.tolist(), previous.tolist(), strict=True):
+        gaps.setdefault(length - before, []).append(before)
     shifts = {int(L): _shift_moments(int(L)) for L in previous}
     if slopes is None:  # SS = Σ v² + zᵀ H z, z = (M_0..M_3, v_a, v_b)
         rows, forms = 6, [segment_form(int(L)) for L in lengths]
@@ -318,7 +320,7 @@ def segment_costs(
         hz = np.empty((rows, block * n_ch))
         for a0 in first_blocks:
             nb = min(block, n_frames - 1 - a0)  # starts a0 .. a0 + nb - 1 (a segment ends by F - 1)
-            window = _gap_moments(pad, pad2, a0, nb + longest, gaps)
+            window = _gap_moments(pad, pad2, a0, nb, gaps)
             z[:, :nb] = 0.0
             z[0, :nb] = z[4, :nb] = v[a0 : a0 + nb]
             if slopes is not None:
@@ -328,7 +330,8 @@ def segment_costs(
                 n = min(nb, n_frames - length - a0)  # starts whose segment of this length fits
                 if n <= 0:
                     break
-                w = window[length - before][:, before : before + n]  # frames before+1 .. length
+                first, moments = window[length - before]
+                w = moments[:, before - first : before - first + n]  # frames before+1 .. length
                 zm = z[:4, :n].reshape(4, n * n_ch)
                 zm += shifts[before] @ w[:4].reshape(4, n * n_ch)
                 q[:n] += w[4]
@@ -360,18 +363,22 @@ def segment_costs(
     return out
 
 
-def _gap_moments(v: np.ndarray, v2: np.ndarray, a0: int, span: int, gaps) -> dict[int, np.ndarray]:
-    """``{g: W}``, ``W[i, x] = Σ_{r=1..g} r^i v[a0 + x + r]`` (``i = 0..3``), ``W[4, x] = Σ v²`` there.
+def _gap_moments(v: np.ndarray, v2: np.ndarray, a0: int, nb: int, gaps: dict) -> dict:
+    """``{g: (x0, W)}``, ``W[i, x - x0] = Σ_{r=1..g} r^i v[a0 + x + r]`` (``i = 0..3``), ``W[4]``: of ``v²``.
 
-    The moments of the ``g`` frames after frame ``a0 + x``, for the ``span``
-    frames ``x`` of a block: a length ``L`` following ``L'`` adds those of the
-    ``L - L'`` frames after ``a + L'``.  Small powers of ``r``: no cancellation.
+    The moments of the ``g`` frames after frame ``a0 + x``: a length ``L``
+    following ``L'`` adds those of the ``L - L'`` frames after ``a + L'``, for
+    the ``nb`` starts ``a`` of a block.  ``gaps``: ``{g: [L', …]}``; each ``W``
+    covers the frames ``x`` its lengths need (from ``x0 = min L'``).  Small
+    powers of ``r``: no cancellation.
     """
+    lo = min(min(after) for after in gaps.values())
+    span = max(max(after) for after in gaps.values()) + nb - lo
     acc = np.zeros((5, span, v.shape[1]))
     t = np.empty((span, v.shape[1]))
     out = {}
     for r in range(1, max(gaps) + 1):
-        x = v[a0 + r : a0 + r + span]
+        x = v[a0 + lo + r : a0 + lo + r + span]
         acc[0] += x
         np.multiply(x, float(r), out=t)
         acc[1] += t
@@ -379,9 +386,10 @@ def _gap_moments(v: np.ndarray, v2: np.ndarray, a0: int, span: int, gaps) -> dic
         acc[2] += t
         t *= r
         acc[3] += t
-        acc[4] += v2[a0 + r : a0 + r + span]
+        acc[4] += v2[a0 + lo + r : a0 + lo + r + span]
         if r in gaps:
-            out[r] = acc.copy()
+            first, last = min(gaps[r]), max(gaps[r])
+            out[r] = first, acc[:, first - lo : last - lo + nb].copy()
     return out
 
 
