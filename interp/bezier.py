@@ -172,8 +172,8 @@ def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     or ``(B, n, R)``.  Banded ``L D Lᵀ`` (Cholesky without square roots; no
     pivoting: SPD), then the two triangular sweeps: loops over the ``n`` rows,
     each step whole ``(B,)`` arrays of the batch, ``O(n w²)`` work per matrix.
-    Row ``i`` keeps ``U[i, d] = L[i, i-d] D[i-d]`` beside ``L``, so that each
-    entry is one dot product over the band: ``U[i, d] = A[i, i-d] - Σ_e U[i, e] L[i-d, e-d]``.
+    Row ``i`` keeps ``U[d] = L[i, i-d] D[i-d]`` while it is factored:
+    ``U[d] = A[i, i-d] - Σ_{e>d} U[e] L[i-d, i-e]`` and ``D[i] = A[i, i] - Σ_d U[d] L[i, i-d]``.
     """
     band = np.asarray(band, dtype=np.float64)
     batch, n, w1 = band.shape
@@ -183,27 +183,31 @@ def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     y = np.ascontiguousarray((rhs[..., None] if vector else rhs).transpose(1, 2, 0))  # (n, R, B)
     cols = np.ascontiguousarray(band.transpose(1, 2, 0))  # (n, w + 1, B): row i's band, batch last
     low = np.zeros((n, w1, batch))  # low[i, d] = L[i, i - d] (d >= 1)
-    up = np.zeros((n, w1, batch))  # up[i, d] = L[i, i - d] D[i - d]
     diag = np.empty((n, batch))
     for i in range(n):
         top = min(i, w)
-        row, li, ui = cols[i], low[i], up[i]
-        for d in range(top, 0, -1):  # from the farthest column in: U[i, e > d] are known
-            k = i - d
-            acc = row[d] - np.einsum("eb,eb->b", ui[d + 1 : top + 1], low[k, 1 : top - d + 1])
-            ui[d] = acc
-            li[d] = acc / diag[k]
-        diag[i] = row[0] - np.einsum("db,db->b", ui[1 : top + 1], li[1 : top + 1])
-    for i in range(1, n):  # L z = y
+        row, li = cols[i], low[i]
+        u = [None] * (top + 1)
+        for d in range(top, 0, -1):  # from the farthest column in: U[e > d] are known
+            acc = row[d].copy()
+            for e in range(d + 1, top + 1):
+                acc -= u[e] * low[i - d, e - d]
+            u[d] = acc
+            np.divide(acc, diag[i - d], out=li[d])
+        dd = row[0].copy()
+        for d in range(1, top + 1):
+            dd -= u[d] * li[d]
+        diag[i] = dd
+    for i in range(1, n):  # L z = y: y[i] -= Σ_d L[i, i-d] y[i-d]
         top = min(i, w)
-        y[i] -= np.einsum("db,drb->rb", low[i, 1 : top + 1], y[i - 1 : i - top - 1 if i > top else None : -1])
+        y[i] -= (low[i, top:0:-1, None] * y[i - top : i]).sum(axis=0)
     y /= diag[:, None, :]  # D
     column = np.zeros_like(low)  # column[i, d] = L[i + d, i]: row i of Lᵀ
     for d in range(1, min(w1, n)):
         column[: n - d, d] = low[d:, d]
     for i in range(n - 2, -1, -1):  # Lᵀ x = z
         top = min(n - 1 - i, w)
-        y[i] -= np.einsum("db,drb->rb", column[i, 1 : top + 1], y[i + 1 : i + top + 1])
+        y[i] -= (column[i, 1 : top + 1, None] * y[i + 1 : i + top + 1]).sum(axis=0)
     x = y.transpose(2, 0, 1)
     return x[..., 0] if vector else x
 
