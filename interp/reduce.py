@@ -378,15 +378,18 @@ def _gap_moments(v: np.ndarray, v2: np.ndarray, a0: int, nb: int, gaps: dict) ->
     t = np.empty((span, v.shape[1]))
     out = {}
     for r in range(1, max(gaps) + 1):
-        x = v[a0 + lo + r : a0 + lo + r + span]
-        acc[0] += x
-        np.multiply(x, float(r), out=t)
-        acc[1] += t
-        t *= r
-        acc[2] += t
-        t *= r
-        acc[3] += t
-        acc[4] += v2[a0 + lo + r : a0 + lo + r + span]
+        # only the frames that gaps of r or more frames are needed at (long gaps follow long lengths)
+        s0 = min(min(after) for g, after in gaps.items() if g >= r) - lo
+        x = v[a0 + lo + s0 + r : a0 + lo + r + span]
+        a, tn = acc[:, s0:], t[: span - s0]
+        a[0] += x
+        np.multiply(x, float(r), out=tn)
+        a[1] += tn
+        tn *= r
+        a[2] += tn
+        tn *= r
+        a[3] += tn
+        a[4] += v2[a0 + lo + s0 + r : a0 + lo + r + span]
         if r in gaps:
             first, last = min(gaps[r]), max(gaps[r])
             out[r] = first, acc[:, first - lo : last - lo + nb].copy()
