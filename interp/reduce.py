@@ -174,10 +174,12 @@ def flat_channels(values: np.ndarray) -> np.ndarray:
     return np.ptp(v, axis=0) <= FLAT_SPAN * np.maximum(np.abs(v).max(axis=0), 1.0)
 
 
-def pose_keys(poses: np.ndarray, flat: np.ndarray, n_frames: int) -> list[np.ndarray]:
-    """Per channel: the pose frames ``poses``, or the first and last frame for a flat channel."""
+def with_flat_ends(moving_keys, flat: np.ndarray, n_frames: int) -> list[np.ndarray]:
+    """Per channel: the next of ``moving_keys`` (one per moving channel, in order), or the first and
+    last frame for a flat channel."""
     ends = np.array([0, n_frames - 1], dtype=np.int64)
-    return [ends if f else poses for f in flat]
+    it = iter(moving_keys)
+    return [ends if f else next(it) for f in flat]
 
 
 # --- segment costs ------------------------------------------------------------------------
@@ -592,13 +594,12 @@ class _Problem:
 
     def poses(self, frames: np.ndarray) -> Reduction:
         """The POSES result keyed at ``frames`` (flat channels at their ends)."""
-        return self.build("POSES", pose_keys(frames, self.flat, len(self.values)))
+        n_moving = int((~self.flat).sum())
+        return self.build("POSES", with_flat_ends([frames] * n_moving, self.flat, len(self.values)))
 
     def curves(self, moving_keys: list[np.ndarray]) -> Reduction:
         """The CURVES result with ``moving_keys`` on the moving channels (flat channels at their ends)."""
-        ends = np.array([0, len(self.values) - 1], dtype=np.int64)
-        it = iter(moving_keys)
-        return self.build("CURVES", [ends if f else next(it) for f in self.flat])
+        return self.build("CURVES", with_flat_ends(moving_keys, self.flat, len(self.values)))
 
     def build(self, mode: str, keys: list[np.ndarray]) -> Reduction:
         fitted = bezier.fit(self.values, keys, handles=self.handles, fit_values=self.fit_values)
@@ -682,25 +683,19 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
     moving = ~flat
     if not moving.any():  # every channel constant: its two ends are exact
         return problem.poses(np.array([0, n_frames - 1], dtype=np.int64))
-    slopes = np.gradient(values, axis=0) if handles == "ALIGNED" else None  # the capture's own tangents
+    # the DP places keys on the moving channels only; the flat ones take their two ends
+    placed, weights = values[:, moving], problem.sens.weights[moving]
+    slopes = np.gradient(placed, axis=0) if handles == "ALIGNED" else None  # the capture's own tangents
     if mode == "POSES":
         lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
-        cost = segment_costs(
-            values[:, moving], lengths, problem.sens.weights[moving],
-            slopes=None if slopes is None else slopes[:, moving],
-        )  # fmt: skip
-        dp = PosesDP(cost, lengths)
+        dp = PosesDP(segment_costs(placed, lengths, weights, slopes=slopes), lengths)
         if target is not None:
             return problem.poses(dp.keys(target))
         return _poses_tolerance(problem, dp, tolerance)
-    # CURVES: the DP places keys on the moving channels only; the flat ones take their two ends
     n_moving = int(moving.sum())
     target = None if target is None else target - 2 * (n_ch - n_moving)
     lengths = default_lengths(mode, n_frames, n_moving, target, max_length)
-    cost = segment_costs(
-        values[:, moving], lengths, problem.sens.weights[moving], per_channel=True, by_end=True,
-        slopes=None if slopes is None else slopes[:, moving],
-    )  # fmt: skip
+    cost = segment_costs(placed, lengths, weights, per_channel=True, by_end=True, slopes=slopes)
     if target is not None:
         return _curves_budget(problem, cost, lengths, target)
     return _curves_tolerance(problem, cost, lengths, tolerance)
