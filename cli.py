@@ -97,7 +97,7 @@ def method_names() -> list[str]:
 
 
 def _methods_arg(values: list[str]) -> list[str]:
-    from mocap_interp.interp.arguments import method_ids
+    from mocap_interp.arguments import method_ids
 
     try:
         return method_ids(values, method_names())
@@ -106,8 +106,8 @@ def _methods_arg(values: list[str]) -> list[str]:
 
 
 def _frame_range(text: str) -> tuple[int, int]:
-    """argparse type of ``--frames``-like options (:func:`interp.arguments.parse_frame_range`)."""
-    from mocap_interp.interp.arguments import parse_frame_range
+    """argparse type of ``--frames``-like options (:func:`arguments.parse_frame_range`)."""
+    from mocap_interp.arguments import parse_frame_range
 
     try:
         return parse_frame_range(text)
@@ -116,7 +116,7 @@ def _frame_range(text: str) -> tuple[int, int]:
 
 
 def _digits(text: str) -> int:
-    from mocap_interp.interp.arguments import check_digits
+    from mocap_interp.arguments import check_digits
 
     try:
         return check_digits(int(text))
@@ -143,7 +143,7 @@ def _check_budgets(budgets) -> None:
 
 def _check_frames(frames, channels, what: str):
     """``frames`` (AMC frames from 1) inside the clip ``what``, or a :class:`UsageError`; None passes."""
-    from mocap_interp.interp.arguments import check_frame_range
+    from mocap_interp.arguments import check_frame_range
 
     if frames is None:
         return None
@@ -190,7 +190,7 @@ def _open_blender():
 def blender_baseline_factory():
     """``(asf, amc) -> BlenderClip`` (Blender's own F-curves, the ``blender_fcurve`` row); starts bpy."""
     _open_blender()
-    from mocap_interp.scene.baseline import BlenderClip
+    from mocap_interp.blender.baseline import BlenderClip
 
     return BlenderClip
 
@@ -461,7 +461,7 @@ def add_render(sub) -> None:
 
 
 def run_render(args) -> int:
-    from mocap_interp.scene.render import run_cli
+    from mocap_interp.blender.render import run_cli
 
     return run_cli(args)
 
@@ -720,9 +720,9 @@ def add_study(sub) -> None:
 
 
 def run_study(args) -> int:
-    from mocap_interp.report.clip_task import StudyOptions
-    from mocap_interp.report.database import run_study as study
-    from mocap_interp.report.engines import EngineError
+    from mocap_interp.study.engines import EngineError
+    from mocap_interp.study.runner import run_study as study
+    from mocap_interp.study.task import StudyOptions
 
     if args.workers is not None and args.workers < 1:
         raise SystemExit("study: --workers must be at least 1")

@@ -7,7 +7,7 @@ Per clip (imported by our importer into a factory scene, the extension built
 and installed in a temporary user folder as a user gets it) and per budget:
 
 * Decimate (``mode='RATIO'``, ``factor = 1 - keep``) on a copy of the action;
-* POSES and CURVES (``scene.reduce``) at Decimate's keyframe-point count;
+* POSES and CURVES (``blender.reduce``) at Decimate's keyframe-point count;
 
 keyframe points counted the same way for all (every rotation and location
 F-curve of the pose bones), MPJPE (heads and tails, cm) on every frame by
@@ -73,14 +73,14 @@ class Clip:
         )  # fmt: skip
         assert result == {"FINISHED"}, result
         self.bpy, self.ext, self.id = bpy, ext, clip_id
-        self.R = ext.sub("scene.reduce")
-        self.fio = ext.sub("io_asf_amc.blender.action")
+        self.R = ext.sub("blender.reduce")
+        self.fio = ext.sub("blender.fcurves")
         self.obj = bpy.context.view_layer.objects.active
         self.source = self.obj.animation_data.action
         curves = self.fio.pose_curves(self.source)
         self.layout = self.R.channel_layout(curves)
         self.paths = self.R.curve_paths(self.layout)
-        frames = ext.sub("scene.resample").clip_frames(self.source, curves, bpy.context.scene, "ACTION")
+        frames = ext.sub("blender.resample").clip_frames(self.source, curves, bpy.context.scene, "ACTION")
         self.first, self.last = int(frames[0]), int(frames[-1])
         self.n_frames = len(frames)
         values = self.fio.bake_values(self.source, self.paths, self.first, self.last)
@@ -95,7 +95,7 @@ class Clip:
         return self.R.keyframe_points(action, self.layout), float(per_frame.mean()), float(per_frame.max())
 
     def decimate(self, **options):
-        dec = self.ext.sub("scene.decimate")
+        dec = self.ext.sub("blender.decimate")
         peak_reset()
         copy, seconds = dec.decimate(self.obj, self.source, **options)
         mem = peak_mb()
@@ -217,7 +217,7 @@ def clip_tolerance(clip: Clip, args) -> str:
 
 
 class Extension:
-    """The installed package: ``ext.sub("scene.reduce")``, ``ext.compat``."""
+    """The installed package: ``ext.sub("blender.reduce")``, ``ext.compat``."""
 
     def __init__(self, name: str):
         import importlib
@@ -229,7 +229,7 @@ class Extension:
 
     @property
     def compat(self):
-        return self.sub("compat")
+        return self.sub("blender.compat")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ Blender; both source trees are loaded side by side as packages
 working tree) and run alternately in the same process on the same armature,
 so the machine's load affects both alike; the working tree once per ``--threads``
 count (``MOCAP_INTERP_THREADS``; 0: its default).  Per tree, mode and repeat: the
-operator's runner (``scene.reduce.run``: bake, reduce, write the action; its
+operator's runner (``blender.reduce.run``: bake, reduce, write the action; its
 ``seconds``), its process CPU seconds, and the core alone
 (``interp.reduce.reduce`` on the same values) CPU and wall seconds; the
 MPJPE by Blender's evaluation, so that quality can be compared too.  Prints a
@@ -63,13 +63,13 @@ def main() -> None:
     clip = blender_bench.Clip(bpy, ext, args.clip, "QUATERNION")
     before = load_tree("mocap_interp_before", export_revision(args.before))
     after = load_tree("mocap_interp", ROOT)
-    workers = importlib.import_module("mocap_interp.interp.workers")
+    workers = importlib.import_module("mocap_interp.parallel.workers")
     os.environ.pop("MOCAP_INTERP_THREADS", None)
     trees = {f"before ({args.before})": (before, None)}
     for n in args.threads:
         trees[f"after, {n or workers.count()} thread(s)"] = (after, n or None)
     runners = {
-        label: importlib.import_module(f"{pkg.__name__}.scene.reduce") for label, (pkg, _) in trees.items()
+        label: importlib.import_module(f"{pkg.__name__}.blender.reduce") for label, (pkg, _) in trees.items()
     }
     cores = {
         label: importlib.import_module(f"{pkg.__name__}.interp.reduce") for label, (pkg, _) in trees.items()

@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     extension.load_source_package()
     import bpy
 
-    from mocap_interp.scene import render
+    from mocap_interp.blender import render
 
     out = Path(tempfile.mkdtemp(prefix="bench_render_"))
     cases = [

@@ -45,10 +45,10 @@ def main() -> None:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     extension.load_source_package()
     from mocap_interp.interp.methods import METHODS
-    from mocap_interp.report import clips as clip_files
-    from mocap_interp.report.clip_task import StudyOptions, noop, study_clip
-    from mocap_interp.report.database import largest_first, tasks_of
-    from mocap_interp.report.engines import DaskCluster, ProcessPool
+    from mocap_interp.study import clips as clip_files
+    from mocap_interp.study.engines import DaskCluster, ProcessPool
+    from mocap_interp.study.runner import largest_first, tasks_of
+    from mocap_interp.study.task import StudyOptions, noop, study_clip
 
     methods = [m.lower() for m in METHODS] if args.methods == ["all"] else args.methods
     options = StudyOptions(tuple(methods), tuple(args.ns))

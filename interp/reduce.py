@@ -42,7 +42,8 @@ from functools import cached_property
 
 import numpy as np
 
-from . import bezier, blas_threads, workers
+from ..parallel import blas_threads, workers
+from . import bezier
 
 MODES = ("POSES", "CURVES")
 TOLERANCE_KINDS = ("max_cm", "mean_cm", "max_deg")

@@ -20,7 +20,7 @@ index)`` F-curve — and is what :mod:`interp.reduce` asks for:
 ``positions(values) -> (F, 2B, 3)`` (heads then tails, world space, cm) and
 ``rotations(values) -> (F, B, 4)`` (each bone's unit basis rotation).
 
-No bpy here: the Blender side (:mod:`scene.reduce`) builds the :class:`Rig`
+No bpy here: the Blender side (:mod:`blender.reduce`) builds the :class:`Rig`
 from an armature object.  Vectorised over frames; the only Python loop is over
 bones in hierarchy order.
 """

@@ -2,7 +2,7 @@
 
 ``skeleton`` and ``motion`` hold the data model, ``asf`` and ``amc`` read and
 write the files, ``errors`` has the one exception they raise.  The Blender
-side (armature and action building, bpy only) lives in ``io_asf_amc.blender``
+side (armature and action building, bpy only) lives in the package ``blender``
 and is never imported from here.
 """
 

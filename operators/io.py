@@ -1,7 +1,7 @@
 """File > Import / Export of Acclaim ASF/AMC, and drag-and-drop onto the 3D viewport.
 
 Thin operators in the style of Blender's BVH add-on: properties and the
-file-browser side panels here, the work in ``io_asf_amc.blender``
+file-browser side panels here, the work in ``blender``
 (``import_asf_amc.load``, ``export_amc.save``).
 """
 
@@ -87,7 +87,7 @@ class _ImportOptions:
         return self.invoke_popup(context)  # drag-and-drop: options popup; else the file browser
 
     def execute(self, context):
-        from ..io_asf_amc.blender import import_asf_amc
+        from ..blender import import_asf_amc
 
         keywords = self.as_keywords(ignore=("axis_forward", "axis_up", "filter_glob", "filepath", "files"))
         keywords["axis_matrix"] = [list(r) for r in axis_conversion(self.axis_forward, self.axis_up)]
@@ -174,7 +174,7 @@ class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
         return obj is not None and obj.type == "ARMATURE" and "asf_scale" in obj.data
 
     def execute(self, context):
-        from ..io_asf_amc.blender import export_amc
+        from ..blender import export_amc
 
         return export_amc.save(
             context,

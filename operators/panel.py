@@ -11,7 +11,7 @@ other operations of the extension that are registered.
 import bpy
 from bpy.props import PointerProperty
 
-from ..scene import reduce, resample
+from ..blender import reduce, resample
 from . import reduce as reduce_op
 from .resample import ANIM_OT_mocap_resample, ResampleOptions
 

@@ -1,10 +1,10 @@
-"""The "Reduce Keys" operator: plan the run, refuse bad cases, run it (:mod:`scene.reduce`)."""
+"""The "Reduce Keys" operator: plan the run, refuse bad cases, run it (:mod:`blender.reduce`)."""
 
 import bpy
 from bpy.props import EnumProperty, FloatProperty
 
-from ..scene.reduce import HANDLE_ITEMS, MODE_ITEMS, TARGET_ITEMS, ReduceError, plan, run
-from ..scene.resample import COMPARE_ITEMS, RANGE_ITEMS
+from ..blender.reduce import HANDLE_ITEMS, MODE_ITEMS, TARGET_ITEMS, ReduceError, plan, run
+from ..blender.resample import COMPARE_ITEMS, RANGE_ITEMS
 
 
 class ReduceOptions:

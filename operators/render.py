@@ -1,7 +1,7 @@
 """The "Render Comparison Video" operator: the scene's comparison set-up to MP4 (and PNG frames).
 
 The work (checks before anything renders, the temporary-then-rename output,
-progress, the scene's settings restored) is :func:`scene.render.render`.
+progress, the scene's settings restored) is :func:`blender.render.render`.
 """
 
 from pathlib import Path
@@ -9,9 +9,9 @@ from pathlib import Path
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
-from ..scene import comparison as cmp
-from ..scene import figures as fig
-from ..scene.render import DEFAULT_RESOLUTION, RenderError, check, default_every, render
+from ..blender import comparison as cmp
+from ..blender import figures as fig
+from ..blender.render import DEFAULT_RESOLUTION, RenderError, check, default_every, render
 
 
 def _scene_figures(context):

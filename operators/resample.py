@@ -1,9 +1,9 @@
-"""The "Resample & Interpolate" operator: plan the run, refuse bad cases, run it (:mod:`scene.resample`)."""
+"""The "Resample & Interpolate" operator: plan the run, refuse bad cases, run it (:mod:`blender.resample`)."""
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
-from ..scene.resample import COMPARE_ITEMS, RANGE_ITEMS, ResampleError, method_items, plan, run
+from ..blender.resample import COMPARE_ITEMS, RANGE_ITEMS, ResampleError, method_items, plan, run
 
 
 class ResampleOptions:

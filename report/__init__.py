@@ -1,7 +1,7 @@
-"""The analysis report of the study, bpy-free (numpy + matplotlib; not part of the extension zip).
+"""``cli.py report`` and ``cli.py evaluate``: one run's analysis, bpy-free (numpy + matplotlib, not zipped).
 
-``study`` computes the graph data (channel graphs, error curves, per-joint
-errors) from the interpolators' results; ``document`` runs the evaluation
-loop, draws the graphs (PNG + SVG) and writes ``report.md`` and
-``report.csv``.  ``python cli.py report`` is its command line.
+``evaluation`` is the error table (one row per clip, N and method; numpy
+only, so a study worker can use it), ``reduction`` the key-reduction points
+against uniform keys, ``graphs`` the data behind the report's graphs, and
+``document`` draws them (PNG + SVG) and writes ``report.md`` and ``report.csv``.
 """

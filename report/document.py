@@ -2,7 +2,7 @@
 
 Run through ``python cli.py report ASF AMC [ASF AMC …] --out DIR`` (the
 command line is there); this module is the report's computation loop and its
-drawing.  The graph data comes from :mod:`mocap_interp.interp.study` (numpy,
+drawing.  The graph data comes from :mod:`.graphs` (numpy,
 tested); only this file imports matplotlib, and it is not part of the
 extension zip (``tools/`` is excluded from the build).
 """
@@ -25,10 +25,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..interp import keyframes, methods, palette  # noqa: E402
+from ..interp import keyframes, methods  # noqa: E402
 from ..interp.metrics import ROW_COLUMNS, SUMMARY_COLUMNS, Evaluator  # noqa: E402
 from ..io_asf_amc.files import atomic_write, write_text  # noqa: E402
-from . import reduction, study  # noqa: E402
+from ..view import palette  # noqa: E402
+from . import graphs as graph_data  # noqa: E402
+from . import reduction  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
 BLENDER_LABEL = "Blender F-curves"
@@ -59,7 +61,7 @@ class ClipStudy:
     name: str
     n_frames: int
     rows: list[dict] = field(default_factory=list)
-    graphs: list[study.ChannelGraph] = field(default_factory=list)
+    graphs: list[graph_data.ChannelGraph] = field(default_factory=list)
     joints: list[str] = field(default_factory=list)
     joint_errors: dict[str, np.ndarray] = field(default_factory=dict)  # method → (J,) cm at N = n_graph
     #: (N, method as in rows) → (geodesic degrees (D, B'), per-frame MPJPE (D,) cm): what rows summarise
@@ -109,7 +111,7 @@ def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=No
                graph_options=None, progress=None) -> ClipStudy:  # fmt: skip
     """Evaluate every method (and ``baseline(schedule)``, Blender's) at every N; graph data at ``n_graph``."""
     evaluator = Evaluator(skeleton, channels)
-    out = ClipStudy(name, channels.n_frames, joints=study.joint_names(skeleton))
+    out = ClipStudy(name, channels.n_frames, joints=graph_data.joint_names(skeleton))
     graph_options, out.notes = graph_ranges(graph_options, name, channels.n_frames)
     all_ns = sorted(set(ns) | {n_graph})
     for n in all_ns:
@@ -132,10 +134,10 @@ def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=No
         if n == n_graph:
             extra = (BLENDER,) if BLENDER in results else ()
             labels = {m: label(m) for m in results}
-            out.graphs = study.study_graphs(
+            out.graphs = graph_data.study_graphs(
                 name, channels, results, schedule, extra=extra, labels=labels, **graph_options
             )
-            out.joint_errors = {m: study.joint_errors(evaluator, r) for m, r in results.items()}
+            out.joint_errors = {m: graph_data.joint_errors(evaluator, r) for m, r in results.items()}
     return out
 
 
@@ -191,7 +193,7 @@ def _save(fig, stem: Path) -> list[Path]:
     return paths
 
 
-def draw_channel(graph: study.ChannelGraph, stem: Path) -> list[Path]:
+def draw_channel(graph: graph_data.ChannelGraph, stem: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=CHANNEL_SIZE, dpi=DPI, layout="constrained")
     for k in graph.key_frames:
         ax.axvline(k, color="0.85", lw=0.8, zorder=0)
@@ -355,7 +357,7 @@ def summary_rows(rows: list[dict], samples: list[dict] | None = None) -> list[di
 
 def best_per_n(summary: list[dict]) -> list[str]:
     lines = []
-    for (_, n), best in sorted(study.best_rows(summary).items(), key=lambda kv: kv[0][1]):
+    for (_, n), best in sorted(graph_data.best_rows(summary).items(), key=lambda kv: kv[0][1]):
         ratio = best.get("mpjpe_vs_blender", float("nan"))
         vs = f", {ratio:.2f}× Blender's F-curves" if math.isfinite(ratio) else ""
         lines.append(f"- N = {n}: **{label(best['method'])}**, {best['mpjpe_mean_cm']:.3f} cm{vs}")
@@ -504,7 +506,7 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
     if len(clips) > 1:
         summary = summary_rows(rows, [c.samples for c in clips])
         stem = graphs_dir / "all_mpjpe_vs_N"
-        draw_error_curves(study.error_curves(summary), "MPJPE against N, mean of the clips", stem)
+        draw_error_curves(graph_data.error_curves(summary), "MPJPE against N, mean of the clips", stem)
         md += [
             "## All clips",
             "",
@@ -529,7 +531,7 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
         md += best_per_n(c.rows)
         md += ["", markdown_table(c.rows), ""]
         stem = graphs_dir / f"{c.name}_mpjpe_vs_N"
-        draw_error_curves(study.error_curves(c.rows), f"{c.name}: MPJPE against N", stem)
+        draw_error_curves(graph_data.error_curves(c.rows), f"{c.name}: MPJPE against N", stem)
         md += [f"![MPJPE against N]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))", ""]
         stem = graphs_dir / f"{c.name}_joint_errors_N{n_graph}"
         draw_joint_errors(c, n_graph, stem)
@@ -564,7 +566,7 @@ def make_report(
 
     ``baseline_factory(asf, amc)`` opens Blender's baseline for one clip: a
     context manager with ``interpolate(channels, schedule)``
-    and ``describe()``, the report's note on it (:class:`scene.baseline.BlenderClip`); ``None``: no
+    and ``describe()``, the report's note on it (:class:`blender.baseline.BlenderClip`); ``None``: no
     baseline.  ``budgets``: the key-reduction section's fractions of keys kept
     (:mod:`.reduction`); ``decimate_factory(asf, amc)``: the same kind of
     context manager with ``decimate(channels, keep)`` and ``describe_decimate()``

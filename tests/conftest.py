@@ -114,7 +114,7 @@ def installed_extension(extension_zip):
 
 
 class InstalledExtension:
-    """The installed package; ``ext.compat``, ``ext.io_asf_amc.blender.armature``… import on access."""
+    """The installed package; ``ext.sub("blender.armature")``… import on access."""
 
     def __init__(self, module):
         self.module = module
@@ -127,7 +127,7 @@ class InstalledExtension:
             return getattr(self.module, name)
 
     def sub(self, dotted: str):
-        """A submodule by dotted path, e.g. ``ext.sub("io_asf_amc.blender.armature")``."""
+        """A submodule by dotted path, e.g. ``ext.sub("blender.armature")``."""
         return importlib.import_module(f"{self.__name__}.{dotted}")
 
 

@@ -1,8 +1,9 @@
-"""The argument checks the command line and Blender share (keyframes.check_n_skip, interp.arguments)."""
+"""The argument checks the command line and Blender share (keyframes.check_n_skip, arguments)."""
 
 import pytest
 
-from mocap_interp.interp import arguments, keyframes
+from mocap_interp import arguments
+from mocap_interp.interp import keyframes
 
 
 def test_check_n_skip():

@@ -1,11 +1,11 @@
-"""interp.blas_threads: one OpenBLAS thread inside the block, the count restored after (also on an error)."""
+"""parallel.blas_threads: one OpenBLAS thread inside the block, the count restored after (also on error)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from mocap_interp.interp import blas_threads
+from mocap_interp.parallel import blas_threads
 
 
 def test_single_thread_inside_and_restored_after():

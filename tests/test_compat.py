@@ -10,7 +10,7 @@ def _armature(bpy):
 
 def test_fcurves_on_a_new_action(blender):
     bpy, ext = blender
-    compat = ext.compat
+    compat = ext.sub("blender.compat")
     obj = _armature(bpy)
     action = bpy.data.actions.new("Walk")
     assert compat.fcurves(action) == []
@@ -30,7 +30,7 @@ def test_fcurves_on_a_new_action(blender):
 
 def test_video_and_engine_settings(blender):
     bpy, ext = blender
-    compat = ext.compat
+    compat = ext.sub("blender.compat")
     scene = bpy.context.scene
     compat.set_video_output(scene)
     assert scene.render.image_settings.file_format == "FFMPEG"

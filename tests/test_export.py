@@ -100,7 +100,7 @@ def test_export_needs_an_acclaim_armature(blender, tmp_path):
 def test_read_write_channels_api(blender):
     """read_channels → write_action into a new action reproduces the keys (the resampler's path)."""
     bpy, ext = blender
-    action_mod = ext.sub("io_asf_amc.blender.action")
+    action_mod = ext.sub("blender.fcurves")
     assert import_files(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc") == {"FINISHED"}
     obj = armature(bpy)
     first = obj.animation_data.action

@@ -132,7 +132,7 @@ def test_axes_and_scale_options(blender):
 
 def test_armature_and_action_layout(blender):
     bpy, ext = blender
-    compat = ext.compat
+    compat = ext.sub("blender.compat")
     asf, amc = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
     assert import_files(bpy, asf, amc) == {"FINISHED"}
     obj = armature(bpy)
@@ -178,7 +178,7 @@ def test_frame_step_and_scene_options(blender):
         bpy, asf, amc, frame_step=4, frame_start=5, update_scene_fps=True, update_scene_duration=True
     ) == {"FINISHED"}
     obj = armature(bpy)
-    fc = ext.compat.fcurves(obj.animation_data.action)[0]
+    fc = ext.sub("blender.compat").fcurves(obj.animation_data.action)[0]
     assert len(fc.keyframe_points) == 120
     assert fc.keyframe_points[0].co[0] == 5.0
     assert scene.render.fps / scene.render.fps_base == pytest.approx(30.0)
@@ -211,7 +211,7 @@ def test_skeleton_only(blender):
 
 def test_report_line(blender):
     bpy, ext = blender
-    load = ext.sub("io_asf_amc.blender.import_asf_amc").load
+    load = ext.sub("blender.import_asf_amc").load
     reports = []
     result = load(
         bpy.context,
@@ -330,10 +330,10 @@ def test_motion_skeleton_mismatch_names_bones(blender, tmp_path):
 def test_failure_cleans_up_after_building(blender, tmp_path, monkeypatch):
     """A failure after the armature and action exist (here: while keying) removes them."""
     bpy, ext = blender
-    mod = ext.sub("io_asf_amc.blender.import_asf_amc")
+    mod = ext.sub("blender.import_asf_amc")
 
     def boom(*args, **kwargs):
-        raise ext.sub("io_asf_amc.blender.action").BoneMismatchError("injected failure")
+        raise ext.sub("blender.fcurves").BoneMismatchError("injected failure")
 
     monkeypatch.setattr(mod, "write_action", boom)
     _assert_fails_cleanly(bpy, "injected failure", SAMPLES / "sample.asf", SAMPLES / "sample.amc")

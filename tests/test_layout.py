@@ -5,7 +5,7 @@ imports resolved to modules of the tree — module-level and function-level
 alike, since a deferred import is still a dependency.  The packages form one
 chain, each importing only those before it:
 
-    console | io_asf_amc (format) → interp → report | compat → io_asf_amc.blender → scene → operators → root
+    console | arguments | io_asf_amc | parallel → interp → view → report → study → blender → operators → root
 
 and ``bpy``/``mathutils``/``bpy_extras`` are never reached, directly or
 through other modules, from ``console``, the format layer, ``interp`` or ``report``.
@@ -19,20 +19,22 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE_ROOTS = ("io_asf_amc", "interp", "report", "scene", "operators")
+PACKAGE_ROOTS = ("io_asf_amc", "parallel", "interp", "view", "report", "study", "blender", "operators")
 #: The chain: a module may import modules of its own package or of a package with a lower rank.
 RANK = {
     "console": 0,  # the console progress bar (no imports of the tree)
+    "arguments": 0,  # checks of what a user asks for (no imports of the tree)
     "io_asf_amc": 0,
+    "parallel": 0,
     "interp": 1,
-    "report": 2,
-    "compat": 2,
-    "io_asf_amc.blender": 3,
-    "scene": 4,
-    "operators": 5,
-    "": 6,  # the package root (__init__.py: register / unregister)
+    "view": 2,
+    "report": 3,
+    "study": 4,
+    "blender": 5,
+    "operators": 6,
+    "": 7,  # the package root (__init__.py: register / unregister)
 }
-BPY_FREE = ("console", "io_asf_amc", "interp", "report")
+BPY_FREE = ("console", "arguments", "io_asf_amc", "parallel", "interp", "view", "report", "study")
 BLENDER_MODULES = {"bpy", "mathutils", "bpy_extras", "bl_math", "gpu", "blf"}
 
 
@@ -50,8 +52,6 @@ def module_files() -> dict[str, Path]:
 
 
 def package_of(module: str) -> str:
-    if module.startswith("io_asf_amc.blender") or module == "io_asf_amc.blender":
-        return "io_asf_amc.blender"
     return module.split(".")[0]
 
 
@@ -175,10 +175,10 @@ def test_blender_packages_import_bpy_and_bpy_free_ones_do_not_sit_there(graph):
     plain = [
         m
         for m, (inner, outer) in graph.items()
-        if package_of(m) in ("io_asf_amc.blender", "scene", "operators")
-        and not m.endswith(("blender", "scene", "operators"))  # package docstrings
+        if package_of(m) in ("blender", "operators")
+        and m not in ("blender", "operators")  # package docstrings
         and not outer & BLENDER_MODULES
-        and not any(package_of(t) in ("compat", "io_asf_amc.blender", "scene") for t in inner)
+        and not any(package_of(t) == "blender" for t in inner)
     ]
     assert not plain, f"modules of a Blender folder that use no Blender API: {plain}"
 

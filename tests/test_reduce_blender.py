@@ -60,8 +60,8 @@ def blender_points(bpy, obj, names, frames) -> np.ndarray:
 
 
 def model_of(ext, obj, action, scene):
-    R = ext.sub("scene.reduce")
-    fio = ext.sub("io_asf_amc.blender.action")
+    R = ext.sub("blender.reduce")
+    fio = ext.sub("blender.fcurves")
     layout = R.channel_layout(fio.pose_curves(action))
     first, last = (int(round(x)) for x in action.frame_range)
     values = fio.bake_values(action, R.curve_paths(layout), first, last)
@@ -137,7 +137,7 @@ def curve_degrees(ext, model, a, b) -> float:
 def test_reduced_action_blender_evaluation_and_handles(blender, handles, rotate_mode):
     bpy, ext = blender
     bezier = ext.sub("interp.bezier")
-    fio = ext.sub("io_asf_amc.blender.action")
+    fio = ext.sub("blender.fcurves")
     obj = run_clip(bpy, rotate_mode)
     source = obj.animation_data.action
     before = action_hash(ext, source)
@@ -148,8 +148,8 @@ def test_reduced_action_blender_evaluation_and_handles(blender, handles, rotate_
     assert source.use_fake_user
     model, _, first, last = model_of(ext, obj, source, bpy.context.scene)
     frames = np.arange(first, last + 1, dtype=np.float64)
-    paths = ext.sub("scene.reduce").curve_paths(model.layout)
-    bag = {(fc.data_path, fc.array_index): fc for fc in ext.compat.fcurves(action)}
+    paths = ext.sub("blender.reduce").curve_paths(model.layout)
+    bag = {(fc.data_path, fc.array_index): fc for fc in ext.sub("blender.compat").fcurves(action)}
     assert set(bag) == set(paths)
     ours = np.empty((len(frames), len(paths)))
     theirs = np.empty_like(ours)
@@ -185,7 +185,7 @@ def test_reduced_action_blender_evaluation_and_handles(blender, handles, rotate_
 
 def test_handles_written_are_stored(blender):
     bpy, ext = blender
-    fio = ext.sub("io_asf_amc.blender.action")
+    fio = ext.sub("blender.fcurves")
     action = bpy.data.actions.new("handles")
     rng = np.random.default_rng(3)
     x = np.array([1.0, 7.0, 20.0, 33.0])
@@ -193,7 +193,7 @@ def test_handles_written_are_stored(blender):
     third = np.diff(x) / 3
     hl = np.c_[x - np.r_[third[0], third], rng.normal(size=4)]
     hr = np.c_[x + np.r_[third, third[-1]], rng.normal(size=4)]
-    fc = ext.compat.new_fcurve(action, 'pose.bones["b"].location', 0, "b")
+    fc = ext.sub("blender.compat").new_fcurve(action, 'pose.bones["b"].location', 0, "b")
     fio.set_bezier_keys(fc, co, hl, hr, handle_type="FREE")
     got = stored_keys(fc)
     for want, have in zip((co, hl, hr), got, strict=True):
@@ -266,13 +266,13 @@ def test_tolerance_holds_on_every_frame(blender):
     source = obj.animation_data.action
     for mode in ("POSES", "CURVES"):
         bpy.context.view_layer.objects.active = obj
-        ext.compat.assign_action(obj, source)
+        ext.sub("blender.compat").assign_action(obj, source)
         assert reduce(bpy, mode=mode, target="ERROR", tolerance_cm=0.4) == {"FINISHED"}
         action = obj.animation_data.action
         model, values, first, last = model_of(ext, obj, source, bpy.context.scene)
-        new = ext.sub("io_asf_amc.blender.action").bake_values(action, ext.sub("scene.reduce").curve_paths(
+        new = ext.sub("blender.fcurves").bake_values(action, ext.sub("blender.reduce").curve_paths(
             model.layout), first, last)  # fmt: skip
-        per_frame = ext.sub("scene.reduce").frame_mpjpe(model, model.positions(values), new)
+        per_frame = ext.sub("blender.reduce").frame_mpjpe(model, model.positions(values), new)
         assert per_frame.max() <= 0.4 * (1 + 1e-6), (mode, per_frame.max())
         assert abs(per_frame.max() - action["mocap_mpjpe_max_cm"]) < 1e-9
 
@@ -306,7 +306,7 @@ def test_panel_draws_reduce_settings_and_summary(blender):
     source = obj.animation_data.action
     assert reduce(bpy, mode="POSES", ratio=0.1) == {"FINISHED"}
     for action in (obj.animation_data.action, source):
-        ext.compat.assign_action(obj, action)
+        ext.sub("blender.compat").assign_action(obj, action)
         log = []
         panel.VIEW3D_PT_mocap_reduce.draw(
             SimpleNamespace(layout=_Layout(log)), SimpleNamespace(scene=bpy.context.scene, active_object=obj)
@@ -321,8 +321,8 @@ def test_panel_draws_reduce_settings_and_summary(blender):
 
 def test_decimate_baseline_runs(blender):
     bpy, ext = blender
-    dec = ext.sub("scene.decimate")
-    R = ext.sub("scene.reduce")
+    dec = ext.sub("blender.decimate")
+    R = ext.sub("blender.reduce")
     bpy.ops.wm.read_homefile(use_factory_startup=True)  # a screen with areas
     obj = run_clip(bpy)
     source = obj.animation_data.action
@@ -330,7 +330,7 @@ def test_decimate_baseline_runs(blender):
     win = bpy.context.window_manager.windows[0]
     area_type, scene = win.screen.areas[0].type, win.scene
     counts = {n: len(getattr(bpy.data, n)) for n in ("objects", "scenes", "actions")}
-    layout = R.channel_layout(ext.sub("io_asf_amc.blender.action").pose_curves(source))
+    layout = R.channel_layout(ext.sub("blender.fcurves").pose_curves(source))
     copy, seconds = dec.decimate(obj, source, keep=0.2)
     assert seconds > 0.0
     n_source, n_copy = R.keyframe_points(source, layout), R.keyframe_points(copy, layout)

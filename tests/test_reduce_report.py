@@ -165,13 +165,13 @@ def test_render_with_a_reduced_figure(blender, tmp_path):
     from test_render import _check_render
 
     bpy, ext = blender
-    render = ext.sub("scene.render")
+    render = ext.sub("blender.render")
     result, _ = render.render_files(
         ASF, AMC, methods=[], reductions=[("POSES", 0.05)], layout="superimposed",
         video=tmp_path / "reduced.mp4", png_dir=tmp_path / "png", frames=(101, 149), every=8,
         resolution=(320, 180), progress=False, log=lambda *a: None,
     )  # fmt: skip
-    figs, _ = ext.sub("scene.comparison").figures_from_scene(bpy.context.scene)
+    figs, _ = ext.sub("blender.comparison").figures_from_scene(bpy.context.scene)
     assert [f.method for f in figs] == [None, "reduce_poses"]
     assert figs[1].label.startswith("Reduced POSES ") and figs[1].label.endswith(" %")
     action = figs[1].armature.animation_data.action

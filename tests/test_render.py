@@ -193,7 +193,11 @@ def hue_pixels(rgb, target, tol_deg=20.0, min_sat=0.2) -> np.ndarray:
 
 
 def _two_performers(bpy, ext, layout, frames=48):
-    compat, figures, cmp = ext.compat, ext.sub("scene.figures"), ext.sub("scene.comparison")
+    compat, figures, cmp = (
+        ext.sub("blender.compat"),
+        ext.sub("blender.figures"),
+        ext.sub("blender.comparison"),
+    )
     a = make_performer(bpy, compat, "Capture", frames=frames)
     b = make_performer(bpy, compat, "Method", frames=frames, phase=0.7)
     figs = [
@@ -205,7 +209,7 @@ def _two_performers(bpy, ext, layout, frames=48):
 
 def test_arrange_side_by_side_and_superimposed(blender):
     bpy, ext = blender
-    cmp = ext.sub("scene.comparison")
+    cmp = ext.sub("blender.comparison")
     figs = _two_performers(bpy, ext, "side")
     width = cmp.skeleton_width(figs[0].armature)
     assert width == pytest.approx(1.4, abs=0.01)  # hand span of the rest pose
@@ -226,7 +230,7 @@ def test_arrange_side_by_side_and_superimposed(blender):
 
 def test_proxy_follows_the_pose(blender):
     bpy, ext = blender
-    figures = ext.sub("scene.figures")
+    figures = ext.sub("blender.figures")
     (f, _) = _two_performers(bpy, ext, "side")
     proxy = figures.build_proxy(f)
     assert len(proxy.data.vertices) == 6 * len(f.armature.data.bones)
@@ -248,7 +252,7 @@ def test_proxy_follows_the_pose(blender):
 @pytest.mark.parametrize("layout", ["superimposed", "side"])
 def test_camera_keeps_every_figure_in_frame(blender, layout):
     bpy, ext = blender
-    cmp, cam_mod = ext.sub("scene.comparison"), ext.sub("scene.camera")
+    cmp, cam_mod = ext.sub("blender.comparison"), ext.sub("blender.camera")
     figs = _two_performers(bpy, ext, layout, frames=96)
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 320, 180
@@ -269,7 +273,7 @@ def test_camera_keeps_every_figure_in_frame(blender, layout):
 
 def test_key_marks_follow_the_kept_keys(blender):
     bpy, ext = blender
-    cmp = ext.sub("scene.comparison")
+    cmp = ext.sub("blender.comparison")
     on = cmp.key_windows({10, 20}, 0, 30, hold=2)
     assert np.flatnonzero(on).tolist() == [8, 9, 10, 11, 12, 18, 19, 20, 21, 22]
     figs = _two_performers(bpy, ext, "side")
@@ -296,13 +300,13 @@ def _check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
     assert (info["width"], info["height"]) == size and info["entry_size"] == size
     assert info["samples"] == frames
     assert not list(result.video.parent.glob(".*partial*"))
-    cmp = ext.sub("scene.comparison")
+    cmp = ext.sub("blender.comparison")
     figs, _ = cmp.figures_from_scene(bpy.context.scene)
     proxies = [bpy.data.objects[f.armature.name + ".proxy"] for f in figs]
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
-    palette = ext.sub("interp.palette")
+    palette = ext.sub("view.palette")
     for frame in check_frames:
         png = load_rgb(bpy, result.png_dir / f"frame_{frame:04d}.png")
         assert png.shape == (size[1], size[0], 3)
@@ -318,7 +322,7 @@ def _check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
 @pytest.mark.parametrize("layout", ["superimposed", "side"])
 def test_render_embedded_sample(blender, layout, tmp_path):
     bpy, ext = blender
-    render = ext.sub("scene.render")
+    render = ext.sub("blender.render")
     result, timings = render.render_files(
         SAMPLES / "sample.asf", SAMPLES / "sample.amc", n_skip=40, methods=["bezier_slerp"],
         layout=layout, video=tmp_path / "out" / f"{layout}.mp4", png_dir=tmp_path / "png",
@@ -345,7 +349,7 @@ def _figure_state(bpy, ext):
         tags = {k: (v.to_dict() if hasattr(v, "to_dict") else v.to_list() if hasattr(v, "to_list") else v)
                 for k, v in action.items() if k.startswith("mocap_")}  # fmt: skip
         pb = obj.pose.bones[-1]
-        curves = ext.compat.fcurves(action)
+        curves = ext.sub("blender.compat").fcurves(action)
         out[obj.name] = dict(
             action=action.name, tags=tags, keys=sorted(obj.get("mocap_keys", [])),
             source_object=obj.get("mocap_source_object"), data=obj.data.name,
@@ -361,7 +365,7 @@ def _figure_state(bpy, ext):
 def test_setup_files_is_the_panel_set_up(blender, layout):
     """``cli.py render``'s set-up is what Import + Resample & Interpolate (panel) make, for the render."""
     bpy, ext = blender
-    render, cmp = ext.sub("scene.render"), ext.sub("scene.comparison")
+    render, cmp = ext.sub("blender.render"), ext.sub("blender.comparison")
     asf, amc = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
     methods = ["SLERP", "BEZIER_SLERP"]
     comparison, _, _ = render.setup_files(
@@ -395,7 +399,7 @@ def test_setup_files_is_the_panel_set_up(blender, layout):
 def test_render_martial_arts(blender, martial_arts, tmp_path):
     bpy, ext = blender
     asf, amc = martial_arts
-    render = ext.sub("scene.render")
+    render = ext.sub("blender.render")
     result, timings = render.render_files(
         asf, amc, n_skip=40, methods=["bezier_slerp", "slerp"], layout="side",
         video=tmp_path / "ma.mp4", png_dir=tmp_path / "png", frames=(600, 648), every=2,
@@ -422,7 +426,7 @@ def test_operator_renders_the_scene_set_up(blender, tmp_path):
 
 def test_bad_cases_fail_before_rendering(blender, tmp_path, monkeypatch):
     bpy, ext = blender
-    render, cmp = ext.sub("scene.render"), ext.sub("scene.comparison")
+    render, cmp = ext.sub("blender.render"), ext.sub("blender.comparison")
     figs = _two_performers(bpy, ext, "side", frames=16)
     scene = bpy.context.scene
     cmp.build_scene(scene, figs, "side", every=2)
@@ -443,7 +447,7 @@ def test_bad_cases_fail_before_rendering(blender, tmp_path, monkeypatch):
             render.render(scene, resolution=(64, 36), **kwargs)
     with pytest.raises(render.RenderError, match="unknown method"):
         render.render_files(SAMPLES / "sample.asf", SAMPLES / "sample.amc", methods=["cubic_euler"])
-    monkeypatch.setattr(ext.compat, "has_ffmpeg", lambda: False)
+    monkeypatch.setattr(ext.sub("blender.compat"), "has_ffmpeg", lambda: False)
     with pytest.raises(render.RenderError, match="no FFmpeg"):
         render.render(scene, video=tmp_path / "v.mp4", resolution=(64, 36))
     assert rendered == []
@@ -451,7 +455,7 @@ def test_bad_cases_fail_before_rendering(blender, tmp_path, monkeypatch):
 
 def test_interrupted_render_leaves_no_file(blender, tmp_path, monkeypatch):
     bpy, ext = blender
-    render, cmp = ext.sub("scene.render"), ext.sub("scene.comparison")
+    render, cmp = ext.sub("blender.render"), ext.sub("blender.comparison")
     figs = _two_performers(bpy, ext, "side", frames=16)
     scene = bpy.context.scene
     cmp.build_scene(scene, figs, "side", every=2)
@@ -471,14 +475,14 @@ def test_interrupted_render_leaves_no_file(blender, tmp_path, monkeypatch):
 
 def test_rebuilding_the_set_up_leaves_nothing_behind(blender):
     bpy, ext = blender
-    cmp = ext.sub("scene.comparison")
+    cmp = ext.sub("blender.comparison")
     figs = _two_performers(bpy, ext, "side", frames=16)
     scene = bpy.context.scene
     cmp.build_scene(scene, figs, "side", every=2, title="clip  N = 10")
     counts = [len(c) for c in (bpy.data.objects, bpy.data.meshes, bpy.data.curves, bpy.data.actions)]
     cmp.build_scene(scene, figs, "side", every=2, title="clip  N = 10")
     assert [len(c) for c in (bpy.data.objects, bpy.data.meshes, bpy.data.curves, bpy.data.actions)] == counts
-    helpers = {o.name for o in bpy.data.collections[ext.sub("scene.figures").COLLECTION].objects}
+    helpers = {o.name for o in bpy.data.collections[ext.sub("blender.figures").COLLECTION].objects}
     expected = {"Capture.proxy", "Method.proxy", "Comparison camera", "Ground", "Key mark 1", "Title"}
     assert helpers >= expected
 
@@ -493,7 +497,7 @@ def test_operator_renders_the_resample_set_up(blender, tmp_path):
     for method in ("SLERP", "BEZIER_SLERP"):
         bpy.context.view_layer.objects.active = source
         assert bpy.ops.anim.mocap_resample(n_skip=20, method=method, compare="SIDE_BY_SIDE") == {"FINISHED"}
-    cmp = ext.sub("scene.comparison")
+    cmp = ext.sub("blender.comparison")
     figs, layout = cmp.figures_from_scene(bpy.context.scene)
     assert layout == "SIDE" and [f.method for f in figs] == [None, "SLERP", "BEZIER_SLERP"]
     scene = bpy.context.scene

@@ -28,7 +28,7 @@ from mocap_interp.interp.kinematics import forward_kinematics
 from mocap_interp.interp.metrics import SUMMARY_COLUMNS, Summary, geodesic_degrees, joint_errors_cm
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
-from mocap_interp.report import study
+from mocap_interp.report import graphs as study
 
 ASF, AMC = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
 CLIP = "sample"
@@ -227,7 +227,7 @@ def independent_baseline(bpy, ext, channels, schedule):
     )
     assert result == {"FINISHED"}
     obj = bpy.context.view_layer.objects.active
-    curves = ext.compat.fcurves(obj.animation_data.action)
+    curves = ext.sub("blender.compat").fcurves(obj.animation_data.action)
     keys = schedule.keys + 1.0  # scene frame = AMC frame
     for fc in curves:
         values = [fc.evaluate(k) for k in keys]
@@ -240,7 +240,7 @@ def independent_baseline(bpy, ext, channels, schedule):
             "AUTO_CLAMPED",
             "AUTO_CLAMPED",
         )
-    frames_of = ext.sub("io_asf_amc.blender.armature").joint_frames(obj)
+    frames_of = ext.sub("blender.armature").joint_frames(obj)
     names = frames_of.names
     assert names == channels.names
     bone_euler = np.zeros((channels.n_frames, len(names), 3))
@@ -287,7 +287,7 @@ def test_blender_row_equals_the_evaluated_fcurves(blender, rows, clip, n):
 def test_installed_baseline_module(blender, clip):
     """The extension's own module (from the zip) gives the same curves; the clip leaves nothing behind."""
     bpy, ext = blender
-    baseline = ext.sub("scene.baseline")
+    baseline = ext.sub("blender.baseline")
     _skeleton, _motion, channels = clip
     schedule = keyframes.uniform(channels.n_frames, N_GRAPH)
     with baseline.BlenderClip(ASF, AMC) as bc:

@@ -38,7 +38,7 @@ def import_clip(bpy, asf, amc, **options):
 def action_hash(ext, action) -> str:
     """Hash of every key coordinate, handle, interpolation of ``action``'s curves."""
     h = hashlib.sha256()
-    for fc in sorted(ext.compat.fcurves(action), key=lambda f: (f.data_path, f.array_index)):
+    for fc in sorted(ext.sub("blender.compat").fcurves(action), key=lambda f: (f.data_path, f.array_index)):
         h.update(f"{fc.data_path}[{fc.array_index}]".encode())
         points = fc.keyframe_points
         for prop, n, dtype in (("co", 2, np.float32), ("handle_left", 2, np.float32),
@@ -69,7 +69,7 @@ def reference(asf, amc, method, n_skip):
 
 def evaluated_pose(bpy, ext, obj, frames):
     """Joint-space rotations (F', B, 4) and root head (F', 3) of ``obj`` as Blender evaluates it."""
-    arm = ext.sub("io_asf_amc.blender.armature")
+    arm = ext.sub("blender.armature")
     rot = ext.sub("interp.rotations")
     jf = arm.joint_frames(obj)
     names = jf.names
@@ -197,7 +197,7 @@ def test_euler_armature_and_metrics(blender):
 
 def key_values(ext, action, frames):
     out = {}
-    for fc in ext.compat.fcurves(action):
+    for fc in ext.sub("blender.compat").fcurves(action):
         co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
         fc.keyframe_points.foreach_get("co", co)
         t, v = co[0::2], co[1::2]
@@ -285,9 +285,12 @@ def matrix_fk(kin, rot, skeleton, channels, quats):
 def evaluated_read(bpy, ext, obj, frames):
     """The joint-space read the slow way: Blender evaluates every curve at every frame, per-frame
     continuity (what ``action.read_channels`` did before it was vectorised); quaternion bones."""
-    arm, rot = ext.sub("io_asf_amc.blender.armature"), ext.sub("interp.rotations")
+    arm, rot = ext.sub("blender.armature"), ext.sub("interp.rotations")
     jf = arm.joint_frames(obj)
-    curves = {(fc.data_path, fc.array_index): fc for fc in ext.compat.fcurves(obj.animation_data.action)}
+    curves = {
+        (fc.data_path, fc.array_index): fc
+        for fc in ext.sub("blender.compat").fcurves(obj.animation_data.action)
+    }
 
     def values(name, prop, n, default):
         out = np.empty((len(frames), n))
@@ -306,9 +309,9 @@ def test_fast_helpers_equal_the_reference_ones(blender):
     """Vectorised continuity = the per-frame loop; interp FK (quaternions) = the matrix FK;
     the resampler's joint-space read = action.read_channels = Blender's evaluation, per frame."""
     bpy, ext = blender
-    rs = ext.sub("scene.resample")
+    rs = ext.sub("blender.resample")
     js = ext.sub("interp.euler")
-    act = ext.sub("io_asf_amc.blender.action")
+    act = ext.sub("blender.fcurves")
     kin = ext.sub("interp.kinematics")
     obj = import_clip(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc")
     curves = act.pose_curves(obj.animation_data.action)
@@ -378,7 +381,7 @@ def test_comparison_copies(blender, compare):
 def test_rerun_keeps_the_key_marks_of_earlier_copies(blender, compare):
     """Each run re-arranges every copy: the earlier ones keep their kept-key marks."""
     bpy, ext = blender
-    cmp = ext.sub("scene.comparison")
+    cmp = ext.sub("blender.comparison")
     obj = import_clip(bpy, SAMPLES / "sample.asf", SAMPLES / "sample.amc")
     runs = {"SLERP": 10, "BEZIER_SLERP": 15}
     for method, n_skip in runs.items():
@@ -460,7 +463,7 @@ def test_refuses_linked_action(blender, tmp_path):
     with bpy.data.libraries.load(str(lib), link=True) as (src, dst):
         dst.actions = [name]
     linked = next(a for a in bpy.data.actions if a.library is not None)
-    ext.compat.assign_action(obj, linked)
+    ext.sub("blender.compat").assign_action(obj, linked)
     assert_refused(bpy, ext, "linked from")
 
 

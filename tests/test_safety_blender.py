@@ -65,7 +65,7 @@ def test_amc_on_another_skeleton_warns(blender, tmp_path):
     longer = ASF.read_text().replace("length 7\n", "length 9\n", 1)  # lfemur 7 -> 9
     (tmp_path / "sample.asf").write_text(longer)
     (tmp_path / "sample.amc").write_bytes(AMC.read_bytes())
-    loader = ext.sub("io_asf_amc.blender.import_asf_amc")
+    loader = ext.sub("blender.import_asf_amc")
     reports = []
     path = str(tmp_path / "sample.amc")
     assert loader.load(bpy.context, path, report=lambda k, m: reports.append((k, m))) == {"FINISHED"}
@@ -81,7 +81,7 @@ def test_skeleton_differences_by_name(blender):
     _bpy, ext = blender
     from mocap_interp.io_asf_amc.asf import parse_asf
 
-    differences = ext.sub("io_asf_amc.blender.import_asf_amc").skeleton_differences
+    differences = ext.sub("blender.import_asf_amc").skeleton_differences
     text = ASF.read_text()
     a = parse_asf(text)
     assert differences(a, parse_asf(text)) == []

@@ -24,11 +24,11 @@ from conftest import run_cli as cli
 
 from mocap_interp.console import ProgressBar
 from mocap_interp.interp.metrics import SUMMARY_COLUMNS
-from mocap_interp.report import clips as clip_files
-from mocap_interp.report import database_report
-from mocap_interp.report.clip_task import StudyOptions, study_clip
-from mocap_interp.report.database import run_study
-from mocap_interp.report.results import clip_key, read_rows
+from mocap_interp.study import clips as clip_files
+from mocap_interp.study import document as study_document
+from mocap_interp.study.results import clip_key, read_rows
+from mocap_interp.study.runner import run_study
+from mocap_interp.study.task import StudyOptions, study_clip
 
 METHODS = ("slerp", "cubic_quat")
 NS = (10, 40)
@@ -384,13 +384,13 @@ def test_category_table_and_winners():
         row("01_03", 10, "slerp", 1.5), row("01_03", 10, "squad", 1.0),
         row("02_01", 10, "slerp", 4.0), row("02_01", 10, "squad", 1.0),
     ]  # fmt: skip
-    assert database_report.win_counts(rows) == {10: {"slerp": 1, "squad": 3}}
+    assert study_document.win_counts(rows) == {10: {"slerp": 1, "squad": 3}}
     index = {"01_01": "jump - up", "01_02": "jump - far", "01_03": "jump", "02_01": "walk - slow"}
-    table = database_report.category_table(rows, index)
+    table = study_document.category_table(rows, index)
     assert [(e["category"], e["clips"]) for e in table] == [("jump", 3), ("walk", 1)]
     assert table[0]["best"][10] == ("squad", 1.0)  # medians: slerp 1.5, squad 1.0
     assert table[1]["best"][10] == ("squad", 1.0)
-    ns, q = database_report.quartiles(rows)["slerp"]
+    ns, q = study_document.quartiles(rows)["slerp"]
     assert list(ns) == [10] and list(q[:, 0]) == [1.375, 1.75, 2.5]
 
 

@@ -1,4 +1,4 @@
-"""interp.workers: pieces in threads give what the calling thread alone gives, and errors come through."""
+"""parallel.workers: pieces in threads give what the calling thread alone gives, and errors come through."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import pytest
 from conftest import MOCAP, need_shared
 
 from mocap_interp.interp import reduce as R
-from mocap_interp.interp import workers
 from mocap_interp.interp.channels import Channels
 from mocap_interp.interp.error_model import AmcErrorModel
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
+from mocap_interp.parallel import workers
 
 
 def test_parts_cover_every_item_once(monkeypatch):

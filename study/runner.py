@@ -21,9 +21,9 @@ from pathlib import Path
 
 from ..console import ProgressBar
 from . import clips as clip_files
-from .clip_task import ClipTask, StudyOptions, study_clip
 from .engines import make_engine
 from .results import ResultStore, clip_key
+from .task import ClipTask, StudyOptions, study_clip
 
 
 @dataclass
@@ -117,7 +117,7 @@ def run_study(
     store.write_failures(run.failures)
     if parquet:
         store.write_parquet(run.rows)
-    from .database_report import write_study_report  # matplotlib: only once the results are safe
+    from .document import write_study_report  # matplotlib: only once the results are safe
 
     write_study_report(
         run.rows, store.out, failures=run.failures, descriptions=descriptions, reductions=run.reductions,

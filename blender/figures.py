@@ -6,7 +6,7 @@ shape) with one vertex group per bone and an Armature modifier: it follows
 the pose exactly, costs ~6 vertices per bone, and is built with numpy +
 ``foreach_set``.  Workbench draws it in the figure's object colour
 (``shading.color_type = 'OBJECT'``): the capture grey, each method the colour
-of :mod:`..interp.palette` (the same as in the report's plots); an alpha
+of :mod:`..view.palette` (the same as in the report's plots); an alpha
 below 1 draws it semi-transparent (the method figure of a superimposed
 layout).  An optional ground plane with a grid gives the travel a reference.
 """
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from ..interp import palette
+from ..view import palette
 
 COLLECTION = "Mocap Comparison"  # every generated helper object lives here
 PROXY_SUFFIX = ".proxy"

@@ -12,11 +12,11 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..amc import write_amc
-from ..files import atomic_write, check_output
-from ..motion import DEFAULT_FRAME_RATE
-from .action import action_key_times, read_channels
+from ..io_asf_amc.amc import write_amc
+from ..io_asf_amc.files import atomic_write, check_output
+from ..io_asf_amc.motion import DEFAULT_FRAME_RATE
 from .armature import is_acclaim_armature, skeleton_from_armature
+from .fcurves import action_key_times, read_channels
 
 
 def save(

@@ -1,7 +1,7 @@
 """Checks of what a user asks for, shared by the command line and Blender: frame ranges, method names.
 
 Each check raises ``ValueError`` with the message to show; callers wrap it
-in their own error (argparse, :class:`scene.render.RenderError`, an
+in their own error (argparse, :class:`blender.render.RenderError`, an
 operator report).  N has its rule in :func:`interp.keyframes.check_n_skip`.
 """
 

@@ -18,7 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..interp import keyframes, methods, palette  # noqa: E402
+from ..interp import keyframes, methods  # noqa: E402
+from ..view import palette  # noqa: E402
 from . import clips as clip_files  # noqa: E402
 from .results import write_atomic  # noqa: E402
 

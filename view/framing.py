@@ -4,7 +4,7 @@ The closed-form fit of a camera position that keeps sampled points inside a
 frustum (with margins, more at the top where labels are), and the smoothing
 that turns those positions into a path that never cuts anyone off
 (Gaussian sideways and vertically, a running maximum on the distance).
-``scene.camera`` samples the figures in Blender and keys the result.
+``blender.camera`` samples the figures in Blender and keys the result.
 """
 
 from __future__ import annotations

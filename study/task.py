@@ -110,7 +110,7 @@ def study_clip(task: ClipTask) -> ClipOutcome:
     from ..interp.channels import Channels
     from ..io_asf_amc.amc import read_amc
     from ..io_asf_amc.asf import read_asf
-    from .evaluation import evaluate_rows
+    from ..report.evaluation import evaluate_rows
 
     started = time.perf_counter()
     try:

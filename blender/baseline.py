@@ -26,13 +26,13 @@ from types import SimpleNamespace
 import bpy
 import numpy as np
 
-from .. import compat
 from ..interp.channels import Channels
 from ..interp.keyframes import KeySchedule
 from ..interp.methods import Interpolation
 from ..interp.tracks import EULER_MODES
-from ..io_asf_amc.blender.action import joint_clip, pose_curves, read_tracks, sample, set_keys
-from ..io_asf_amc.blender.armature import ROOT, joint_frames
+from . import compat
+from .armature import ROOT, joint_frames
+from .fcurves import joint_clip, pose_curves, read_tracks, sample, set_keys
 
 METHOD = "BLENDER_FCURVE"
 LABEL = "Blender F-curves"
@@ -112,7 +112,7 @@ class BlenderClip:
     """
 
     def __init__(self, asf, amc, *, context=None, frame_start: int = 1):
-        from ..io_asf_amc.blender.import_asf_amc import load
+        from .import_asf_amc import load
 
         context = context or bpy.context
         messages: list[str] = []

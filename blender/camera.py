@@ -8,7 +8,7 @@ labels are) is solved in closed form, the sideways/vertical path is smoothed
 with a Gaussian, the distance is smoothed over a running maximum (so that
 smoothing never cuts anyone off), and the result is keyed with
 ``foreach_set`` (Bezier, auto-clamped).  The fit is pure numpy
-(:func:`interp.framing.fit_positions`), testable without Blender.
+(:func:`view.framing.fit_positions`), testable without Blender.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from typing import NamedTuple
 import bpy
 import numpy as np
 
-from .. import compat
-from ..interp.framing import dolly_track, view_rotation
+from ..view.framing import dolly_track, view_rotation
+from . import compat
 
 CAMERA_NAME = "Comparison camera"
 

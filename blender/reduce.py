@@ -15,7 +15,7 @@ The runner of ``anim.mocap_reduce_keys``.  It never touches the source action:
 4. the new action ``"<source>.reduced.<MODE>.<percent>"`` gets only the kept
    keys, ordinary Bezier keys with the fitted handles
    (:func:`action.set_bezier_keys`), on the active armature or on the linked
-   duplicate of a comparison (:mod:`scene.resample`'s copy and arrangement);
+   duplicate of a comparison (:mod:`blender.resample`'s copy and arrangement);
 5. the result is measured by Blender's evaluation of both actions at every
    frame (baked, then the same FK): MPJPE mean and worst frame, in the
    summary on the action and in the panel.
@@ -35,11 +35,10 @@ from types import SimpleNamespace
 import bpy
 import numpy as np
 
-from .. import compat
 from ..interp import reduce as key_reduction
 from ..interp.rig import EULER_MODES, Rig, RigModel
-from ..io_asf_amc.blender import action as fcurve_io
-from . import resample
+from . import compat, resample
+from . import fcurves as fcurve_io
 from .resample import Outcome
 
 MODE_ITEMS = (

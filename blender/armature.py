@@ -34,9 +34,9 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ...interp import rotations
-from ...interp.joint_space import JointFrames, axis_frame, rest_frame
-from ..skeleton import ROTATION_DOFS, Bone, Root, Skeleton
+from ..interp import rotations
+from ..interp.joint_space import JointFrames, axis_frame, rest_frame
+from ..io_asf_amc.skeleton import ROTATION_DOFS, Bone, Root, Skeleton
 
 ROOT = "root"
 TINY = 0.01  # zero-length bones: this fraction of the median bone length

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from .. import compat
 from . import camera as camera_mod
+from . import compat
 from . import figures as fig
 
 LAYOUTS = ("SUPERIMPOSED", "SIDE")

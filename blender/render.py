@@ -28,11 +28,11 @@ from pathlib import Path
 
 import bpy
 
-from .. import compat
+from ..arguments import check_frame_range, method_ids, parse_frame_range
 from ..console import ProgressBar
-from ..interp.arguments import check_frame_range, method_ids, parse_frame_range
 from ..io_asf_amc.files import refuse_inputs
 from . import comparison as cmp
+from . import compat
 from . import figures as fig
 
 ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
@@ -135,8 +135,8 @@ def check(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None, 
 
 
 def _method_ids():
-    from ..interp import palette
     from ..interp.methods import METHODS
+    from ..view import palette
 
     return set(METHODS) | set(palette.METHOD_COLORS)
 
@@ -309,7 +309,7 @@ def render(scene, *, video=None, png_dir=None, frame_start=None, frame_end=None,
 
 
 def parse_frames(text):
-    """``"600-800"`` → ``(600, 800)`` (:func:`interp.arguments.parse_frame_range`); a pair passes;
+    """``"600-800"`` → ``(600, 800)`` (:func:`arguments.parse_frame_range`); a pair passes;
     ``None`` → ``None`` (the whole clip)."""
     if not text:
         return None
@@ -387,8 +387,7 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
     :func:`reduce.run`, the panel's defaults: Ratio target, Aligned handles,
     the action's range, the same comparison), after the methods.
     """
-    from ..io_asf_amc.blender import import_asf_amc
-    from . import resample
+    from . import import_asf_amc, resample
 
     methods, layout = _check_methods(methods, layout)
     reductions = _check_reductions(reductions, methods, layout)
@@ -428,7 +427,7 @@ def setup_files(asf, amc, *, n_skip=40, methods=("bezier_slerp",), layout="super
                 raise RenderError(str(exc)) from None
         resample.run(context, p)
     if reductions:  # (imported here: a render without them does not load the reduction)
-        from ..io_asf_amc.blender import action as fcurve_io
+        from . import fcurves as fcurve_io
         from . import reduce as reduce_keys
     if reductions and first is None:
         lo, hi = (int(v) for v in resample.clip_frames(

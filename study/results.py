@@ -19,7 +19,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .clip_task import REDUCTION_COLUMNS, STUDY_COLUMNS
+from .task import REDUCTION_COLUMNS, STUDY_COLUMNS
 
 FAILURE_COLUMNS = ("clip", "amc", "asf", "error")
 _INTEGER_COLUMNS = {"N", "frames", "keys"}

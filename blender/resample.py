@@ -19,7 +19,7 @@ Two spaces:
   curves in its own mode and its location curves.
 
 Kept keys are the source key values bit for bit.  The curves are read and
-written by :mod:`io_asf_amc.blender.action` (one ``foreach_get`` /
+written by :mod:`blender.fcurves` (one ``foreach_get`` /
 ``foreach_set`` per F-curve); this module only plans, runs, tags and arranges.
 """
 
@@ -31,12 +31,13 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from .. import compat
-from ..interp import keyframes, methods, palette
+from ..interp import keyframes, methods
 from ..interp.metrics import TruthCache, dropped_errors
 from ..interp.tracks import curve_of, interpolate_tracks
-from ..io_asf_amc.blender import action as fcurve_io
-from ..io_asf_amc.blender import armature as asf_armature
+from ..view import palette
+from . import armature as asf_armature
+from . import compat
+from . import fcurves as fcurve_io
 
 SOURCE_TAG = "mocap_source"  # on a result action: the source action's name
 SOURCE_OBJECT_TAG = "mocap_source_object"  # on a comparison copy: the source armature's name

@@ -17,16 +17,16 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ...interp.channels import Channels
-from ...interp.joint_space import ASF_TO_BLENDER, metres_per_unit
-from ..amc import first_frame_bones, read_amc
-from ..asf import read_asf
-from ..errors import AcclaimFormatError, AcclaimFormatWarning
-from ..files import same_file
-from ..motion import DEFAULT_FRAME_RATE
-from ..skeleton import Skeleton
-from .action import BoneMismatchError, check_bones, write_action
+from ..interp.channels import Channels
+from ..interp.joint_space import ASF_TO_BLENDER, metres_per_unit
+from ..io_asf_amc.amc import first_frame_bones, read_amc
+from ..io_asf_amc.asf import read_asf
+from ..io_asf_amc.errors import AcclaimFormatError, AcclaimFormatWarning
+from ..io_asf_amc.files import same_file
+from ..io_asf_amc.motion import DEFAULT_FRAME_RATE
+from ..io_asf_amc.skeleton import Skeleton
 from .armature import build_armature, is_acclaim_armature, skeleton_from_armature
+from .fcurves import BoneMismatchError, check_bones, write_action
 
 
 class _Progress:

@@ -19,7 +19,7 @@ import time
 
 import bpy
 
-from .. import compat
+from . import compat
 
 
 class DecimateError(RuntimeError):

@@ -37,12 +37,12 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from ... import compat
-from ...interp import euler as euler_angles
-from ...interp import methods
-from ...interp import rotations as rot
-from ...interp.channels import Channels, euler_to_quats
-from ...interp.tracks import EULER_MODES, Track
+from ..interp import euler as euler_angles
+from ..interp import methods
+from ..interp import rotations as rot
+from ..interp.channels import Channels, euler_to_quats
+from ..interp.tracks import EULER_MODES, Track
+from . import compat
 from .armature import ROOT, joint_frames, skeleton_from_armature
 
 _PROPS = bpy.types.Keyframe.bl_rna.properties

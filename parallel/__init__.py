@@ -1,0 +1,2 @@
+"""Threads and processes, bpy-free: how many workers to use and a thread map (:mod:`.workers`), one
+BLAS thread inside a block of threaded numpy work (:mod:`.blas_threads`)."""
