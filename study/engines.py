@@ -21,8 +21,8 @@ from pathlib import Path
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 #: The parts of the source tree a worker needs (bpy-free): shipped to Dask workers as a zip.
-WORKER_PACKAGES = ("io_asf_amc", "interp", "report")
-WORKER_MODULES = ("__init__.py", "console.py")  # the root modules the bpy-free packages use
+WORKER_PACKAGES = ("io_asf_amc", "parallel", "interp", "view", "report", "study")
+WORKER_MODULES = ("__init__.py", "console.py", "arguments.py")  # the root modules the bpy-free packages use
 
 
 class EngineError(Exception):
@@ -121,8 +121,6 @@ def package_zip(directory) -> Path:
         for package in WORKER_PACKAGES:
             for f in sorted((PACKAGE_ROOT / package).rglob("*.py")):
                 rel = f.relative_to(PACKAGE_ROOT)
-                if "blender" in rel.parts:
-                    continue
                 z.write(f, f"mocap_interp/{rel.as_posix()}")
     return path
 
@@ -160,8 +158,12 @@ class DaskCluster:
                 self.client = Client(self.cluster)
             else:
                 self.client = Client(self.scheduler, timeout="10s")
+            # to the workers only (Client.upload_file also loads it into the scheduler, which for a
+            # LocalCluster is this process: it would replace the package this process runs from)
+            from distributed.diagnostics.plugin import UploadFile
+
             with tempfile.TemporaryDirectory(prefix="mocap_interp_study_") as tmp:
-                self.client.upload_file(str(package_zip(tmp)), load=True)
+                self.client.register_plugin(UploadFile(str(package_zip(tmp)), load=True), name="mocap_interp")
         except OSError as exc:
             self.__exit__(None, None, None)
             raise EngineError(
