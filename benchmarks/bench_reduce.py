@@ -37,8 +37,11 @@ import extension  # noqa: E402
 
 extension.load_source_package()
 
+from mocap_interp.interp import key_placement as KP  # noqa: E402
 from mocap_interp.interp import keyframes, methods  # noqa: E402
 from mocap_interp.interp import reduce as R  # noqa: E402
+from mocap_interp.interp import segment_costs as SC  # noqa: E402
+from mocap_interp.interp import sensitivity as S  # noqa: E402
 from mocap_interp.interp.channels import Channels  # noqa: E402
 from mocap_interp.interp.error_model import AmcErrorModel  # noqa: E402
 from mocap_interp.interp.kinematics import forward_kinematics  # noqa: E402
@@ -97,13 +100,13 @@ def optimality(clip: str = "09_06") -> list[str]:
     skeleton, channels = load(clip)
     model = AmcErrorModel(skeleton, channels)
     n = channels.n_frames
-    sens = R.sensitivities(model)
+    sens = S.sensitivities(model)
     full = np.arange(1, n)
-    exact = R.PosesDP(R.segment_costs(model.values, full, sens.weights), full)
+    exact = KP.PosesDP(SC.pose_costs(model.values, full, sens.weights), full)
     rows = []
     for k in (4, 7, 13, 20, 30):
-        lengths = R.default_lengths("POSES", n, model.n_channels, k)
-        bounded = R.PosesDP(R.segment_costs(model.values, lengths, sens.weights), lengths)
+        lengths = SC.default_lengths("POSES", n, model.n_channels, k)
+        bounded = KP.PosesDP(SC.pose_costs(model.values, lengths, sens.weights), lengths)
         rows.append(f"K = {k:>2}: {bounded.total(k) / exact.total(k):.4f}")
     return rows
 

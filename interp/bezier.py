@@ -230,6 +230,123 @@ def _segments_of(keys: np.ndarray, n_frames: int):
     return frames, seg, t, length
 
 
+class _Unknowns:
+    """What a fit solves for, per channel: how many unknowns, the design columns of each frame, the band
+    width of the normal matrix, the curve back from a solution and the straight line (the ridge's
+    target).  One subclass per (handle type, key values fitted or given)."""
+
+    width = 1  # the normal matrix's bandwidth above the diagonal
+
+    def count(self, k: int) -> int:
+        raise NotImplementedError
+
+    def columns(self, b, length, seg, y, va, vb):
+        """``(cols (n, m), first unknown of each frame (n,), y minus what the given values explain)``."""
+        raise NotImplementedError
+
+    def curve(self, u, data_keys, seg_len):
+        """``(values, right, left)`` of one channel from its solution ``u``."""
+        raise NotImplementedError
+
+    def straight_line(self, v, keys):
+        raise NotImplementedError
+
+
+def _thirds_of_line(v):
+    return v[:-1] + (v[1:] - v[:-1]) / 3.0, v[1:] - (v[1:] - v[:-1]) / 3.0
+
+
+class _FreeFitted(_Unknowns):
+    """FREE, key values fitted: ``[v0, r0, l1, v1, r1, l2, …]``."""
+
+    width = 3
+
+    def count(self, k):
+        return 3 * k - 2
+
+    def columns(self, b, length, seg, y, va, vb):
+        return b, 3 * seg, y
+
+    def curve(self, u, data_keys, seg_len):
+        return u[0::3], u[1::3], u[2::3]
+
+    def straight_line(self, v, keys):
+        r, lft = _thirds_of_line(v)
+        out = np.empty(3 * len(v) - 2)
+        out[0::3], out[1::3], out[2::3] = v, r, lft
+        return out
+
+
+class _FreeHandles(_Unknowns):
+    """FREE, key values given: ``[r0, l1, r1, l2, …]``."""
+
+    def count(self, k):
+        return 2 * (k - 1)
+
+    def columns(self, b, length, seg, y, va, vb):
+        return b[:, 1:3], 2 * seg, y - b[:, :1] * va - b[:, 3:] * vb
+
+    def curve(self, u, data_keys, seg_len):
+        return data_keys.copy(), u[0::2], u[1::2]
+
+    def straight_line(self, v, keys):
+        return np.stack(_thirds_of_line(v), -1).ravel()
+
+
+def _aligned_curve(v, slope, seg_len):
+    return v, v[:-1] + slope[:-1] * seg_len / 3.0, v[1:] - slope[1:] * seg_len / 3.0
+
+
+def _key_slopes(v, keys):
+    return np.gradient(v, keys) if len(v) > 1 else np.zeros(1)
+
+
+class _AlignedFitted(_Unknowns):
+    """ALIGNED, key values fitted: ``[v0, m0, v1, m1, …]`` (values and slopes per frame)."""
+
+    width = 3
+
+    def count(self, k):
+        return 2 * k
+
+    def columns(self, b, length, seg, y, va, vb):
+        third = length / 3.0
+        cols = np.stack((b[:, 0] + b[:, 1], b[:, 1] * third, b[:, 2] + b[:, 3], -b[:, 2] * third), -1)
+        return cols, 2 * seg, y
+
+    def curve(self, u, data_keys, seg_len):
+        return _aligned_curve(u[0::2], u[1::2], seg_len)
+
+    def straight_line(self, v, keys):
+        return np.stack((v, _key_slopes(v, keys)), -1).ravel()
+
+
+class _AlignedSlopes(_Unknowns):
+    """ALIGNED, key values given: ``[m0, m1, …]``."""
+
+    def count(self, k):
+        return k
+
+    def columns(self, b, length, seg, y, va, vb):
+        third = length / 3.0
+        cols = np.stack((b[:, 1] * third, -b[:, 2] * third), -1)
+        return cols, seg, y - (b[:, :1] + b[:, 1:2]) * va - (b[:, 2:3] + b[:, 3:]) * vb
+
+    def curve(self, u, data_keys, seg_len):
+        return _aligned_curve(data_keys.copy(), u, seg_len)
+
+    def straight_line(self, v, keys):
+        return _key_slopes(v, keys)
+
+
+_UNKNOWNS = {
+    ("FREE", True): _FreeFitted(),
+    ("FREE", False): _FreeHandles(),
+    ("ALIGNED", True): _AlignedFitted(),
+    ("ALIGNED", False): _AlignedSlopes(),
+}
+
+
 def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = "FREE",
         fit_values: bool = True, ridge: float = 1e-9) -> Fit:  # fmt: skip
     """Least-squares key values and handle values of every channel, handle x at 1/3 and 2/3.
@@ -246,39 +363,19 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
     handles = handles.upper()
     if handles not in HANDLE_TYPES:
         raise ValueError(f"handles must be one of {HANDLE_TYPES}, not {handles!r}")
+    unknowns = _UNKNOWNS[handles, bool(fit_values)]
     data = np.asarray(data, dtype=np.float64)
     n_frames, n_ch = data.shape
-    n_unknown = []
-    for keys in keys_per_channel:
-        k = len(keys)
-        if handles == "FREE":
-            n_unknown.append(3 * k - 2 if fit_values else 2 * (k - 1))
-        else:
-            n_unknown.append(2 * k if fit_values else k)
+    n_unknown = [unknowns.count(len(keys)) for keys in keys_per_channel]
     n_max = max(n_unknown)
-    w = 3 if fit_values else 1
-    band = np.zeros((n_ch, n_max, w + 1))
+    band = np.zeros((n_ch, n_max, unknowns.width + 1))
     rhs = np.zeros((n_ch, n_max))
     prior = np.zeros((n_ch, n_max))  # the straight-line value of each unknown (the ridge's target)
     for keys, cs in _groups(keys_per_channel):  # channels keyed on the same frames share their matrix
         frames, seg, t, length = _segments_of(keys, n_frames)
-        b = basis(t)  # (n, 4)
         y = data[frames[:, None], cs]  # (n, g)
         va, vb = data[keys[seg][:, None], cs], data[keys[seg + 1][:, None], cs]
-        if handles == "FREE" and fit_values:
-            cols, start = b, 3 * seg
-        elif handles == "FREE":
-            cols, start = b[:, 1:3], 2 * seg
-            y = y - b[:, :1] * va - b[:, 3:] * vb
-        elif fit_values:
-            third = length / 3.0
-            cols = np.stack((b[:, 0] + b[:, 1], b[:, 1] * third, b[:, 2] + b[:, 3], -b[:, 2] * third), -1)
-            start = 2 * seg
-        else:
-            third = length / 3.0
-            cols = np.stack((b[:, 1] * third, -b[:, 2] * third), -1)
-            start = seg
-            y = y - (b[:, :1] + b[:, 1:2]) * va - (b[:, 2:3] + b[:, 3:]) * vb
+        cols, start, y = unknowns.columns(basis(t), length, seg, y, va, vb)
         m = cols.shape[1]
         n = n_unknown[cs[0]]
         first = np.flatnonzero(np.diff(start, prepend=-1))  # start is nondecreasing: runs of one segment
@@ -291,7 +388,7 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
             for q in range(p + 1):
                 band[cs, :n, p - q] += np.bincount(idx, cols[:, p] * cols[:, q], minlength=n)[:n]
         for c in cs:
-            prior[c, :n] = _straight_line(data[keys, c], keys, handles, fit_values)
+            prior[c, :n] = unknowns.straight_line(data[keys, c], keys)
         band[cs, n:, 0] = 1.0  # padding: identity rows
     scale = np.maximum(band[:, :, 0].max(axis=1, keepdims=True), 1.0)
     band[:, :, 0] += ridge * scale
@@ -300,21 +397,7 @@ def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = 
     values, right, left = [], [], []
     for c, keys in enumerate(keys_per_channel):
         keys = np.asarray(keys, dtype=np.int64)
-        seg_len = np.diff(keys).astype(np.float64)
-        u = x[c, : n_unknown[c]]
-        if handles == "FREE" and fit_values:
-            v = u[0::3]
-            r, lft = u[1::3], u[2::3]
-        elif handles == "FREE":
-            v = data[keys, c].copy()
-            r, lft = u[0::2], u[1::2]
-        else:
-            if fit_values:
-                v, slope = u[0::2], u[1::2]
-            else:
-                v, slope = data[keys, c].copy(), u
-            r = v[:-1] + slope[:-1] * seg_len / 3.0
-            lft = v[1:] - slope[1:] * seg_len / 3.0
+        v, r, lft = unknowns.curve(x[c, : n_unknown[c]], data[keys, c], np.diff(keys).astype(np.float64))
         values.append(v)
         right.append(r)
         left.append(lft)
@@ -328,22 +411,6 @@ def _groups(keys_per_channel):
         keys = np.asarray(keys, dtype=np.int64)
         groups.setdefault(keys.tobytes(), (keys, []))[1].append(c)
     return [(keys, np.asarray(cs)) for keys, cs in groups.values()]
-
-
-def _straight_line(v: np.ndarray, keys: np.ndarray, handles: str, fit_values: bool) -> np.ndarray:
-    """The unknowns of the piecewise-linear curve through the key values (the ridge's target)."""
-    r = v[:-1] + (v[1:] - v[:-1]) / 3.0
-    lft = v[1:] - (v[1:] - v[:-1]) / 3.0
-    if handles == "FREE":
-        if not fit_values:
-            return np.stack((r, lft), -1).ravel()
-        out = np.empty(3 * len(v) - 2)
-        out[0::3], out[1::3], out[2::3] = v, r, lft
-        return out
-    slope = np.gradient(v, keys) if len(v) > 1 else np.zeros(1)
-    if not fit_values:
-        return slope
-    return np.stack((v, slope), -1).ravel()
 
 
 def curves_from_fit(

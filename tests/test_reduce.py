@@ -11,7 +11,10 @@ import pytest
 from conftest import MOCAP, need_shared
 
 from mocap_interp.interp import bezier
+from mocap_interp.interp import key_placement as KP
 from mocap_interp.interp import reduce as R
+from mocap_interp.interp import segment_costs as SC
+from mocap_interp.interp import sensitivity as S
 from mocap_interp.interp.channels import Channels
 from mocap_interp.interp.error_model import AmcErrorModel
 from mocap_interp.io_asf_amc.amc import read_amc
@@ -52,10 +55,9 @@ def test_segment_costs_are_the_least_squares_residuals():
     rng = np.random.default_rng(5)
     values = np.cumsum(rng.normal(size=(70, 3)), axis=0) * [1.0, 30.0, 0.01] + [0.0, 900.0, 5.0]
     lengths = np.array([1, 2, 3, 4, 7, 13, 30, 69])
-    by_start = R.segment_costs(values, lengths, per_channel=True)
-    by_end = R.segment_costs(values, lengths, per_channel=True, by_end=True)
+    by_end = SC.curve_costs(values, lengths)
     weights = np.array([1.0, 0.5, 3.0])
-    weighted = R.segment_costs(values, lengths, weights)
+    weighted = SC.pose_costs(values, lengths, weights)
     for i, length in enumerate(lengths):
         for a in range(0, len(values) - length, 5):
             window = values[a : a + length + 1]
@@ -65,10 +67,9 @@ def test_segment_costs_are_the_least_squares_residuals():
             )
             ss = ((bezier.evaluate_fit(keys, fitted, length + 1) - window) ** 2).sum(axis=0)
             scale = (window - window.mean(0)).var(axis=0) * (length + 1) + 1e-9
-            np.testing.assert_allclose(by_start[a, i], ss, atol=1e-6 * scale.max(), rtol=1e-4)
             np.testing.assert_allclose(by_end[a + length, i], ss, atol=1e-6 * scale.max(), rtol=1e-4)
             assert math.isclose(weighted[a, i], float(ss @ weights), rel_tol=1e-4, abs_tol=1e-6 * scale.max())
-    assert np.isinf(by_start[len(values) - 1, 0]).all()  # a segment never leaves the clip
+    assert np.isinf(by_end[0]).all() and np.isinf(weighted[len(values) - 1]).all()  # never outside the clip
 
 
 def test_aligned_segment_costs_are_the_residuals_of_the_given_slopes():
@@ -77,7 +78,7 @@ def test_aligned_segment_costs_are_the_residuals_of_the_given_slopes():
     values = np.cumsum(rng.normal(size=(50, 2)), axis=0) + [0.0, 400.0]
     slopes = np.gradient(values, axis=0)
     lengths = np.array([1, 3, 8, 21, 49])
-    table = R.segment_costs(values, lengths, per_channel=True, slopes=slopes)
+    table = SC.curve_costs(values, lengths, segments=SC.Aligned(slopes))
     for i, length in enumerate(lengths):
         for a in range(0, len(values) - length, 3):
             b = a + length
@@ -90,7 +91,7 @@ def test_aligned_segment_costs_are_the_residuals_of_the_given_slopes():
                 + t[:, None] ** 3 * vb
             )
             ss = ((values[a : b + 1] - y) ** 2).sum(axis=0)
-            np.testing.assert_allclose(table[a, i], ss, rtol=1e-4, atol=1e-6)
+            np.testing.assert_allclose(table[b, i], ss, rtol=1e-4, atol=1e-6)
 
 
 def test_poses_dp_is_optimal_against_exhaustive_search():
@@ -98,8 +99,8 @@ def test_poses_dp_is_optimal_against_exhaustive_search():
     rng = np.random.default_rng(7)
     values = np.cumsum(rng.normal(size=(26, 4)), axis=0)
     lengths = np.arange(1, 26)
-    cost = R.segment_costs(values, lengths, np.ones(4))
-    dp = R.PosesDP(cost, lengths)
+    cost = SC.pose_costs(values, lengths, np.ones(4))
+    dp = KP.PosesDP(cost, lengths)
     for n_keys in (3, 4, 5, 6):
         best = min(
             sum(cost[a, b - a - 1] for a, b in itertools.pairwise((0, *inner, 25)))
@@ -115,9 +116,9 @@ def test_curves_dp_is_optimal_against_exhaustive_search():
     rng = np.random.default_rng(8)
     values = np.cumsum(rng.normal(size=(16, 3)), axis=0)
     lengths = np.arange(1, 16)
-    cost = R.segment_costs(values, lengths, np.ones(3), per_channel=True, by_end=True).astype(np.float64)
+    cost = SC.curve_costs(values, lengths, np.ones(3)).astype(np.float64)
     lam = 0.5
-    dp = R.CurvesDP(cost, lengths)
+    dp = KP.CurvesDP(cost, lengths)
     keys = dp.keys(lam)[0]
     counts = dp.counts(np.array([lam]))[0]
     for c in range(3):
@@ -138,18 +139,17 @@ def test_dp_with_bounded_lengths_is_near_the_unbounded_optimum(run_clip):
     of the frames); CURVES: the Lagrangian objective at the λ of those budgets at most 4 % over.
     """
     *_, model = run_clip
-    sens = R.sensitivities(model)
+    sens = S.sensitivities(model)
     full = np.arange(1, 141)
-    exact = R.PosesDP(R.segment_costs(model.values, full, sens.weights), full)
+    exact = KP.PosesDP(SC.pose_costs(model.values, full, sens.weights), full)
     for k in (4, 7, 13, 20, 30):
-        lengths = R.default_lengths("POSES", 141, model.n_channels, k)
-        bounded = R.PosesDP(R.segment_costs(model.values, lengths, sens.weights), lengths)
+        lengths = SC.default_lengths("POSES", 141, model.n_channels, k)
+        bounded = KP.PosesDP(SC.pose_costs(model.values, lengths, sens.weights), lengths)
         assert 1.0 - 1e-9 <= bounded.total(k) / exact.total(k) <= 1.04, (k, bounded.total(k) / exact.total(k))
-    per_channel = dict(weights=sens.weights, per_channel=True, by_end=True)
-    exact = R.CurvesDP(R.segment_costs(model.values, full, **per_channel).astype(np.float64), full)
-    lengths = R.default_lengths("CURVES", 141, model.n_channels, 420)
-    bounded = R.CurvesDP(R.segment_costs(model.values, lengths, **per_channel).astype(np.float64), lengths)
-    lams = np.logspace(-3, 1, 5) * R._lambda_scale(bounded.by_end)
+    exact = KP.CurvesDP(SC.curve_costs(model.values, full, sens.weights).astype(np.float64), full)
+    lengths = SC.default_lengths("CURVES", 141, model.n_channels, 420)
+    bounded = KP.CurvesDP(SC.curve_costs(model.values, lengths, sens.weights).astype(np.float64), lengths)
+    lams = np.logspace(-3, 1, 5) * KP.lambda_scale(bounded.by_end)
     ratio = bounded.run(lams)[-1].sum(axis=1) / exact.run(lams)[-1].sum(axis=1)
     assert np.all((ratio >= 1.0 - 1e-6) & (ratio <= 1.04)), ratio
 
@@ -275,7 +275,7 @@ def test_quaternion_channels_reduce_within_tolerance(run_clip, mode):
     *_, skeleton, _, channels, _ = run_clip
     model = AmcErrorModel(skeleton, channels, rotation="quaternion")
     red = R.reduce(model, mode=mode, tolerance=("max_cm", 0.6))
-    exact = R.frame_errors(model, red.evaluate(), degrees=False)["mpjpe"]
+    exact = S.frame_errors(model, red.evaluate(), degrees=False)["mpjpe"]
     assert exact.max() <= 0.6 and red.ratio < 0.3
     budget = R.reduce(model, mode=mode, ratio=0.05)
     assert budget.errors["mpjpe"].mean() < 1.0
@@ -350,12 +350,12 @@ def test_poses_budget_goes_to_the_moving_channels(run_clip):
         red = R.reduce(model, mode="POSES", handles="ALIGNED", ratio=ratio)
         every = round(red.n_keys / model.n_channels)  # the poses the same points buy on every channel
         assert len(red.poses) > every
-        lengths = R.default_lengths("POSES", len(v), model.n_channels, every)
+        lengths = SC.default_lengths("POSES", len(v), model.n_channels, every)
         slopes = np.gradient(v, axis=0)
-        cost = R.segment_costs(v, lengths, R.sensitivities(model).weights, slopes=slopes)
-        keys = R.PosesDP(cost, lengths).keys(every)
+        cost = SC.pose_costs(v, lengths, S.sensitivities(model).weights, segments=SC.Aligned(slopes))
+        keys = KP.PosesDP(cost, lengths).keys(every)
         fitted = bezier.fit(v, [keys] * model.n_channels, handles="ALIGNED")
         same_everywhere = bezier.evaluate_fit([keys] * model.n_channels, fitted, len(v))
         e_flat = red.errors["mpjpe"].mean()  # the model's FK: both key sets measured alike
-        e_every = R.frame_errors(model, same_everywhere, degrees=False)["mpjpe"].mean()
+        e_every = S.frame_errors(model, same_everywhere, degrees=False)["mpjpe"].mean()
         assert flat.sum() >= 10 and e_flat < e_every, (ratio, e_flat, e_every)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from conftest import MOCAP, need_shared
 
-from mocap_interp.interp import reduce as R
+from mocap_interp.interp import key_placement as KP
+from mocap_interp.interp import segment_costs as SC
 from mocap_interp.interp.channels import Channels
 from mocap_interp.interp.error_model import AmcErrorModel
 from mocap_interp.io_asf_amc.amc import read_amc
@@ -40,18 +41,18 @@ def test_threads_give_the_single_thread_tables_and_keys(monkeypatch):
     skeleton = read_asf(asf)
     channels = Channels.from_motion(skeleton, read_amc(amc, skeleton))
     values = np.asarray(AmcErrorModel(skeleton, channels).values)[:400]
-    lengths = R.default_lengths("CURVES", *values.shape, target=int(0.048 * values.size))
+    lengths = SC.default_lengths("CURVES", *values.shape, target=int(0.048 * values.size))
     weights = np.linspace(0.5, 2.0, values.shape[1])
     slopes = np.gradient(values, axis=0)
 
     def everything():
         tables = [
-            R.segment_costs(values, lengths, weights, **kw, slopes=s)
-            for kw in ({}, {"per_channel": True, "by_end": True})
-            for s in (None, slopes)
+            table(values, lengths, weights, segments=segments)
+            for table in (SC.pose_costs, SC.curve_costs)
+            for segments in (SC.FREE, SC.Aligned(slopes))
         ]
-        dp = R.CurvesDP(tables[-1], lengths)
-        lams = np.array([1e-5, 1e-3]) * R._lambda_scale(tables[-1])
+        dp = KP.CurvesDP(tables[-1], lengths)
+        lams = np.array([1e-5, 1e-3]) * KP.lambda_scale(tables[-1])
         return tables, dp.counts(lams), dp.keys(lams)
 
     monkeypatch.setenv("MOCAP_INTERP_THREADS", "1")
