@@ -62,22 +62,12 @@ def _keep_freed_memory() -> None:
         pass
 
 
-def _load_source_package():
-    # The twin of tools/extension.py's load_source_package, kept here on purpose: the entry point
-    # must find the package before anything else is importable, and tools/extension.py is the build
-    # tooling (subprocess, tomllib: ~20 ms more on every start, against bench_interp's 0.3 s budget).
-    if "mocap_interp" in sys.modules:
-        return sys.modules["mocap_interp"]
-    spec = importlib.util.spec_from_file_location(
-        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["mocap_interp"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-_load_source_package()
+sys.path.insert(0, str(ROOT / "tools"))
+try:
+    from source_package import load_source_package
+finally:
+    sys.path.pop(0)
+load_source_package()
 
 
 # --- helpers ---------------------------------------------------------------------------

@@ -21,6 +21,8 @@ import sys
 import tomllib
 from pathlib import Path
 
+from source_package import load_source_package  # noqa: F401 - the tests' and benchmarks' entry
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -58,19 +60,6 @@ def build(out: Path) -> Path:
     blender_ext("build", "--source-dir", str(ROOT), "--output-dir", str(out))
     blender_ext("validate", str(target))
     return target
-
-
-def load_source_package():
-    """The source tree as the package ``mocap_interp`` (no install needed); once per process."""
-    if "mocap_interp" in sys.modules:
-        return sys.modules["mocap_interp"]
-    spec = importlib.util.spec_from_file_location(
-        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["mocap_interp"] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def install(bpy, zip_path: Path) -> None:
