@@ -528,27 +528,24 @@ def run_report(args) -> int:
         _check_frames(args.frames, channels, Path(amc_path).name)
         _check_frames(args.root_frames, channels, Path(amc_path).name)
         clips.append((Path(amc_path).stem, skeleton, channels, asf_path, amc_path))
-    graph_options = dict(
-        joint=args.joint,
-        axis=args.axis,
-        frames=args.frames,
-        root_axis=args.root_axis,
-        root_frames=args.root_frames,
-    )
-    factory = blender_baseline_factory() if use_blender else None
+    options = report.ReportOptions(
+        methods=method_ids,
+        ns=args.ns,
+        n_graph=args.n_skip,
+        keep_last=args.keep_last,
+        budgets=args.reduce or [],
+        graphs=dict(
+            joint=args.joint, axis=args.axis, frames=args.frames, root_axis=args.root_axis,
+            root_frames=args.root_frames,
+        ),
+        argv=getattr(args, "argv", None),
+    )  # fmt: skip
     path = report.make_report(
         clips,
-        method_ids,
-        args.ns,
-        args.n_skip,
+        options,
         Path(args.out),
-        baseline_factory=factory,
-        budgets=args.reduce,
-        decimate_factory=factory if args.reduce else None,
-        keep_last=args.keep_last,
-        graph_options=graph_options,
+        blender=blender_baseline_factory() if use_blender else None,
         progress_factory=lambda total: Progress(total, enabled=args.progress),
-        argv=getattr(args, "argv", None),
     )
     print(path)
     return 0

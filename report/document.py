@@ -74,6 +74,19 @@ class ClipStudy:
 DEFAULT_GRAPH_FRAMES = {"frames": (600, 800), "root_frames": (200, 500)}
 
 
+@dataclass
+class ReportOptions:
+    """What a report studies: the methods, the N of the error table and of the graphs, and more."""
+
+    methods: list[str]
+    ns: list[int]
+    n_graph: int  # the N of the channel graphs and per-joint errors
+    keep_last: bool = True  # the last frame stays a key
+    budgets: list[float] = field(default_factory=list)  # the key-reduction section's fractions of keys kept
+    graphs: dict | None = None  # graph ranges: joint, axis, frames, root_axis, root_frames (graph_ranges)
+    argv: list[str] | None = None  # the command line, quoted in the report
+
+
 def graph_ranges(options: dict | None, name: str, n_frames: int) -> tuple[dict, list[str]]:
     """``options`` with every graph range set for a clip of ``n_frames`` frames, and notes for the report.
 
@@ -107,17 +120,18 @@ def _ratios(group: list[dict]) -> None:
             r[col] = r["mpjpe_mean_cm"] / ref[m] if ref.get(m) else float("nan")
 
 
-def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=None, keep_last=True,
-               graph_options=None, progress=None) -> ClipStudy:  # fmt: skip
+def study_clip(
+    name, skeleton, channels, options: ReportOptions, *, baseline=None, progress=None
+) -> ClipStudy:
     """Evaluate every method (and ``baseline(schedule)``, Blender's) at every N; graph data at ``n_graph``."""
     evaluator = Evaluator(skeleton, channels)
     out = ClipStudy(name, channels.n_frames, joints=graph_data.joint_names(skeleton))
-    graph_options, out.notes = graph_ranges(graph_options, name, channels.n_frames)
-    all_ns = sorted(set(ns) | {n_graph})
-    for n in all_ns:
-        schedule = keyframes.uniform(channels.n_frames, n, keep_last=keep_last)
+    graph_options, out.notes = graph_ranges(options.graphs, name, channels.n_frames)
+    ns, n_graph = options.ns, options.n_graph
+    for n in sorted(set(ns) | {n_graph}):
+        schedule = keyframes.uniform(channels.n_frames, n, keep_last=options.keep_last)
         results = {}
-        for m in method_ids:
+        for m in options.methods:
             results[m.upper()] = methods.run(channels, schedule, m)
             if progress:
                 progress.step(f"{name} N={n} {m}")
@@ -141,22 +155,13 @@ def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=No
     return out
 
 
-def _clip_reduction(name, skeleton, channels, asf, amc, budgets, method_ids, clip, baseline_factory,
-                    decimate_factory, keep_last, progress) -> list[dict]:  # fmt: skip
-    """The clip's key-reduction points; Decimate on the baseline's clip when it is the same factory."""
-    if decimate_factory is None:
-        return reduction.reduction_points(name, skeleton, channels, budgets, method_ids=method_ids,
-                                          keep_last=keep_last, progress=progress)  # fmt: skip
-    own = None if (decimate_factory is baseline_factory and clip is not None) else decimate_factory(asf, amc)
-    target = clip if own is None else own
-    try:
-        return reduction.reduction_points(
-            name, skeleton, channels, budgets, method_ids=method_ids, keep_last=keep_last, progress=progress,
-            decimate=lambda keep: target.decimate(channels, keep),
-        )  # fmt: skip
-    finally:
-        if own is not None:
-            own.remove()
+def _clip_reduction(name, skeleton, channels, options: ReportOptions, clip, progress) -> list[dict]:
+    """The clip's key-reduction points; Blender's Decimate on ``clip`` (the baseline's) if there is one."""
+    decimate = None if clip is None else (lambda keep: clip.decimate(channels, keep))
+    return reduction.reduction_points(
+        name, skeleton, channels, sorted(options.budgets), method_ids=options.methods,
+        keep_last=options.keep_last, progress=progress, decimate=decimate,
+    )  # fmt: skip
 
 
 # --- drawing -------------------------------------------------------------------------------------
@@ -547,44 +552,27 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
     return path
 
 
-def make_report(
-    clips_in,
-    method_ids,
-    ns,
-    n_graph,
-    out,
-    *,
-    baseline_factory=None,
-    keep_last=True,
-    graph_options=None,
-    progress_factory=None,
-    argv=None,
-    budgets=(),
-    decimate_factory=None,
-) -> Path:
+def make_report(clips_in, options: ReportOptions, out, *, blender=None, progress_factory=None) -> Path:
     """The whole report; ``clips_in`` are ``(name, skeleton, channels, asf path, amc path)``.
 
-    ``baseline_factory(asf, amc)`` opens Blender's baseline for one clip: a
-    context manager with ``interpolate(channels, schedule)``
-    and ``describe()``, the report's note on it (:class:`blender.baseline.BlenderClip`); ``None``: no
-    baseline.  ``budgets``: the key-reduction section's fractions of keys kept
-    (:mod:`.reduction`); ``decimate_factory(asf, amc)``: the same kind of
-    context manager with ``decimate(channels, keep)`` and ``describe_decimate()``
-    (Blender's Decimate; the same object as ``baseline_factory`` shares its clip).
+    ``blender(asf, amc)`` opens Blender's side of one clip
+    (:class:`blender.baseline.BlenderClip`): a context with
+    ``interpolate(channels, schedule)`` (the baseline), ``decimate(channels,
+    keep)`` (the key-reduction section's Decimate) and ``remove()``;
+    ``blender.describe()`` / ``describe_decimate()`` are the report's notes on
+    them.  ``None``: neither.
     """
     started = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    steps_per_n = len(method_ids) + (1 if baseline_factory else 0)
-    total = len(clips_in) * len(set(ns) | {n_graph}) * steps_per_n
-    budgets = sorted(budgets)
-    total += len(clips_in) * reduction.steps(len(budgets), len(method_ids), decimate_factory is not None)
+    n_methods = len(options.methods)
+    total = len(clips_in) * len(set(options.ns) | {options.n_graph}) * (n_methods + (blender is not None))
+    total += len(clips_in) * reduction.steps(len(options.budgets), n_methods, blender is not None)
     progress = progress_factory(total) if progress_factory else None
     studies = []
     notes = []
-    options = dict(keep_last=keep_last, graph_options=graph_options, progress=progress)
     for name, skeleton, channels, asf, amc in clips_in:
-        clip = baseline_factory(asf, amc) if baseline_factory is not None else None
+        clip = blender(asf, amc) if blender is not None else None
         try:
             baseline = None
             if clip is not None:
@@ -592,33 +580,33 @@ def make_report(
                 def baseline(schedule, clip=clip, channels=channels):
                     return clip.interpolate(channels, schedule)
 
-            one = study_clip(name, skeleton, channels, method_ids, ns, n_graph, baseline=baseline, **options)
-            if budgets:
-                one.reduction = _clip_reduction(
-                    name, skeleton, channels, asf, amc, budgets, method_ids, clip, baseline_factory,
-                    decimate_factory, keep_last, progress,
-                )  # fmt: skip
+            one = study_clip(name, skeleton, channels, options, baseline=baseline, progress=progress)
+            if options.budgets:
+                one.reduction = _clip_reduction(name, skeleton, channels, options, clip, progress)
             studies.append(one)
         finally:
             if clip is not None:
                 clip.remove()
-    if baseline_factory is not None:
-        notes += [baseline_factory.describe(), ""]
+    if blender is not None:
+        notes += [blender.describe(), ""]
     else:
         notes += [
             "*Blender F-curves*: not included (no `bpy` in this Python, or `--no-blender-baseline`).",
             "",
         ]
     reduction_notes = []
-    if budgets:
+    if options.budgets:
         reduction_notes.append(
-            decimate_factory.describe_decimate()
-            if decimate_factory is not None
+            blender.describe_decimate()
+            if blender is not None
             else "*Blender Decimate*: not included (no `bpy` in this Python, or `--no-blender-baseline`)."
         )
+    argv = options.argv
     command = "python cli.py " + " ".join(shlex.quote(a) for a in argv) if argv else ""
-    path = write_report(studies, out, n_graph=n_graph, ns=sorted(ns), command=command, notes=notes,
-                        reduction_notes=reduction_notes)  # fmt: skip
+    path = write_report(
+        studies, out, n_graph=options.n_graph, ns=sorted(options.ns), command=command, notes=notes,
+        reduction_notes=reduction_notes,
+    )  # fmt: skip
     print(
         f"[report] {len(studies)} clip(s), {time.perf_counter() - started:.1f} s -> {path}", file=sys.stderr
     )

@@ -24,7 +24,8 @@ def test_all_clips_max_and_p95_against_a_direct_computation():
     direct = {}
     for k, (asf, amc) in enumerate(files):
         skeleton, channels = _clip(asf, amc)
-        studies.append(document.study_clip(f"c{k}", skeleton, channels, ids, ns, 20))
+        options = document.ReportOptions(methods=ids, ns=ns, n_graph=20)
+        studies.append(document.study_clip(f"c{k}", skeleton, channels, options))
         truth = channels.quaternions()
         for n in ns:
             schedule = keyframes.uniform(channels.n_frames, n)
