@@ -68,9 +68,11 @@ class Clip:
         for o in list(bpy.data.objects):
             bpy.data.objects.remove(o)
         result = bpy.ops.import_anim.asf(
-            filepath=str(asf), directory=str(MOCAP), files=[{"name": asf.name}, {"name": amc.name}],
+            filepath=str(asf),
+            directory=str(MOCAP),
+            files=[{"name": asf.name}, {"name": amc.name}],
             rotate_mode=rotate_mode,
-        )  # fmt: skip
+        )
         assert result == {"FINISHED"}, result
         self.bpy, self.ext, self.id = bpy, ext, clip_id
         self.R = ext.sub("blender.reduce")
@@ -156,8 +158,10 @@ def main() -> None:
     extension.install(bpy, extension.build(tmp))
     ext = Extension("bl_ext.user_default.mocap_interp")
     print(f"bpy {bpy.app.version_string}, {args.rotate_mode} bones, {args.handles} handles\n")
-    print("| clip | kept | Decimate keys | MPJPE | max | s | MB | POSES keys | MPJPE | max | s | MB "
-          "| CURVES keys | MPJPE | max | s | MB | POSES/Dec | CURVES/Dec |")  # fmt: skip
+    print(
+        "| clip | kept | Decimate keys | MPJPE | max | s | MB | POSES keys | MPJPE | max | s | MB "
+        "| CURVES keys | MPJPE | max | s | MB | POSES/Dec | CURVES/Dec |"
+    )
     print("|---|---:|" + "---:|" * 17)
     ratios = {"POSES": [], "CURVES": []}
     tolerance_rows = []
@@ -187,8 +191,10 @@ def main() -> None:
         print(
             f"\nTolerance: every frame's MPJPE ≤ {args.tolerance} cm (worst frame by Blender's evaluation)\n"
         )
-        print("| clip | POSES keys | max | holds | s | CURVES keys | max | holds | s | Decimate ERROR margin "
-              "| keys | max |")  # fmt: skip
+        print(
+            "| clip | POSES keys | max | holds | s | CURVES keys | max | holds | s | Decimate ERROR margin "
+            "| keys | max |"
+        )
         print("|---|" + "---:|" * 11)
         for clip_id, cells in tolerance_rows:
             print(f"| {clip_id} | {cells} |")

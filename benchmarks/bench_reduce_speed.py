@@ -35,8 +35,9 @@ from _timing import export_revision  # noqa: E402
 
 def load_tree(name: str, folder: Path):
     """The source tree ``folder`` as the package ``name``."""
-    spec = importlib.util.spec_from_file_location(name, folder / "__init__.py", submodule_search_locations=[
-        str(folder)])  # fmt: skip
+    spec = importlib.util.spec_from_file_location(
+        name, folder / "__init__.py", submodule_search_locations=[str(folder)]
+    )
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
@@ -75,8 +76,10 @@ def main() -> None:
         label: importlib.import_module(f"{pkg.__name__}.interp.reduce") for label, (pkg, _) in trees.items()
     }
     print(f"{args.clip}: {clip.n_frames} frames × {len(clip.layout)} curves, ratio {args.ratio}\n")
-    print("| tree | mode | handles | run | operator s | operator CPU s | core CPU s | core wall s | keys "
-          "| MPJPE cm (Blender) |")  # fmt: skip
+    print(
+        "| tree | mode | handles | run | operator s | operator CPU s | core CPU s | core wall s | keys "
+        "| MPJPE cm (Blender) |"
+    )
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for mode in args.modes:
         for handles in args.handles:
@@ -89,8 +92,16 @@ def main() -> None:
                         os.environ.pop("MOCAP_INTERP_THREADS", None)
                     bpy.context.view_layer.objects.active = clip.obj
                     ext.compat.assign_action(clip.obj, clip.source)
-                    p = R.plan(bpy.context, mode=mode, target="RATIO", ratio=args.ratio, tolerance_cm=1.0,
-                               handles=handles, frame_range="ACTION", compare="NONE")  # fmt: skip
+                    p = R.plan(
+                        bpy.context,
+                        mode=mode,
+                        target="RATIO",
+                        ratio=args.ratio,
+                        tolerance_cm=1.0,
+                        handles=handles,
+                        frame_range="ACTION",
+                        compare="NONE",
+                    )
                     cpu = time.process_time()
                     outcome = R.run(bpy.context, p)
                     cpu = time.process_time() - cpu

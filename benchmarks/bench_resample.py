@@ -33,9 +33,11 @@ os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_ben
 
 def import_ours(bpy, rotate_mode: str):
     result = bpy.ops.import_anim.asf(
-        filepath=str(ASF), directory=str(ASF.parent), files=[{"name": ASF.name}, {"name": AMC.name}],
+        filepath=str(ASF),
+        directory=str(ASF.parent),
+        files=[{"name": ASF.name}, {"name": AMC.name}],
         rotate_mode=rotate_mode,
-    )  # fmt: skip
+    )
     assert result == {"FINISHED"}, result
     return bpy.context.view_layer.objects.active
 
@@ -87,8 +89,10 @@ def main() -> None:
         for method in METHODS:
             times[method].append(resample(obj, source, method))
     med_bvh = statistics.median(bvh_t)
-    print(f"bpy {bpy.app.version_string}, 135_06-martialArts: {n_frames} frames, 31 bones, N = {args.n}, "
-          f"{args.rotate_mode.lower()} pose bones, {args.repeat} runs")  # fmt: skip
+    print(
+        f"bpy {bpy.app.version_string}, 135_06-martialArts: {n_frames} frames, 31 bones, N = {args.n}, "
+        f"{args.rotate_mode.lower()} pose bones, {args.repeat} runs"
+    )
     print(f"Blender BVH import: median {med_bvh * 1000:7.1f} ms (min {min(bvh_t) * 1000:.1f})")
     worst = 0.0
     for method, ts in times.items():
@@ -96,8 +100,10 @@ def main() -> None:
         ratio = med / med_bvh
         worst = max(worst, ratio)
         flag = "" if med <= TARGET_S and ratio <= TARGET_RATIO else "  <- above target"
-        print(f"  {method:17s} median {med * 1000:6.1f} ms (min {min(ts) * 1000:6.1f})  "
-              f"ratio to BVH {ratio:.3f}{flag}")  # fmt: skip
+        print(
+            f"  {method:17s} median {med * 1000:6.1f} ms (min {min(ts) * 1000:6.1f})  "
+            f"ratio to BVH {ratio:.3f}{flag}"
+        )
     print(f"worst ratio {worst:.3f} (targets: <= {TARGET_S} s and <= {TARGET_RATIO} x BVH import)")
 
 

@@ -347,8 +347,14 @@ _UNKNOWNS = {
 }
 
 
-def fit(data: np.ndarray, keys_per_channel: list[np.ndarray], *, handles: str = "FREE",
-        fit_values: bool = True, ridge: float = 1e-9) -> Fit:  # fmt: skip
+def fit(
+    data: np.ndarray,
+    keys_per_channel: list[np.ndarray],
+    *,
+    handles: str = "FREE",
+    fit_values: bool = True,
+    ridge: float = 1e-9,
+) -> Fit:
     """Least-squares key values and handle values of every channel, handle x at 1/3 and 2/3.
 
     ``data`` ``(F, C)``: the values at frames ``0..F-1``; ``keys_per_channel[c]``:

@@ -121,8 +121,12 @@ class AmcErrorModel:
         half = np.radians(angles) * 0.5
         c, s = np.cos(half), np.sin(half)
         for bones, steps in self._groups.values():
-            q = (np.ones((n, len(bones))), np.zeros((n, len(bones))), np.zeros((n, len(bones))),
-                 np.zeros((n, len(bones))))  # fmt: skip
+            q = (
+                np.ones((n, len(bones))),
+                np.zeros((n, len(bones))),
+                np.zeros((n, len(bones))),
+                np.zeros((n, len(bones))),
+            )
             for axis, col, rows in steps:  # first axis of the order first: q = q_axis · q
                 ca = np.ones((n, len(bones)))
                 sa = np.zeros((n, len(bones)))

@@ -147,8 +147,13 @@ class _Problem:
 
     def measure(self, values: np.ndarray) -> dict:
         """Exact errors of ``values`` against the capture (:func:`frame_errors`)."""
-        return frame_errors(self.model, values, truth_positions=self.truth,
-                            truth_rotations=self.truth_rotations, degrees=self.degrees)  # fmt: skip
+        return frame_errors(
+            self.model,
+            values,
+            truth_positions=self.truth,
+            truth_rotations=self.truth_rotations,
+            degrees=self.degrees,
+        )
 
     def poses(self, frames: np.ndarray) -> Reduction:
         """The POSES result keyed at ``frames`` (flat channels at their ends)."""

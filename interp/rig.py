@@ -62,13 +62,19 @@ class Rig:
         for mode in self.modes:
             if mode != "QUATERNION" and mode not in EULER_MODES:
                 raise ValueError(f"rotation mode {mode} is not supported (quaternion or Euler)")
-        rest = {"location": (0, 0, 0), "rotation_quaternion": (1, 0, 0, 0), "rotation_euler": (0, 0, 0),
-                "scale": (1, 1, 1)}  # fmt: skip
+        rest = {
+            "location": (0, 0, 0),
+            "rotation_quaternion": (1, 0, 0, 0),
+            "rotation_euler": (0, 0, 0),
+            "scale": (1, 1, 1),
+        }
         for prop in PROPERTIES:
             given = self.base.get(prop)
-            self.base[prop] = np.tile(rest[prop], (n, 1)).astype(np.float64) if given is None else (
-                np.asarray(given, dtype=np.float64).reshape(n, WIDTH[prop])
-            )  # fmt: skip
+            self.base[prop] = (
+                np.tile(rest[prop], (n, 1)).astype(np.float64)
+                if given is None
+                else (np.asarray(given, dtype=np.float64).reshape(n, WIDTH[prop]))
+            )
         offsets = self.matrix_local.copy()
         child = self.parents >= 0
         offsets[child] = np.linalg.inv(self.matrix_local[self.parents[child]]) @ self.matrix_local[child]
@@ -218,8 +224,10 @@ class RigModel:
             else:
                 pr, pt = rots[p], trans[p]
                 rots[b] = _times(pr, local_r)
-                trans[b] = [pr[i][0] * local_t[0] + pr[i][1] * local_t[1] + pr[i][2] * local_t[2] + pt[i]
-                            for i in range(3)]  # fmt: skip
+                trans[b] = [
+                    pr[i][0] * local_t[0] + pr[i][1] * local_t[1] + pr[i][2] * local_t[2] + pt[i]
+                    for i in range(3)
+                ]
         heads = np.array(trans)  # (B, 3, F)
         tails = heads + np.array([[r[i][1] for i in range(3)] for r in rots]) * rig.lengths[:, None, None]
         points = np.concatenate([heads, tails], axis=0)  # (2B, 3, F)

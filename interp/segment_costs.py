@@ -206,15 +206,17 @@ class _CurveTable:
         self.out[at : at + n, i] = ss
 
 
-def pose_costs(values: np.ndarray, lengths: np.ndarray, weights=None, *, segments=FREE,
-               block: int = 192) -> np.ndarray:  # fmt: skip
+def pose_costs(
+    values: np.ndarray, lengths: np.ndarray, weights=None, *, segments=FREE, block: int = 192
+) -> np.ndarray:
     """``cost[a, l]`` ``(F, L)``: the weighted sum over channels of the best segment from key ``a`` to key
     ``a + lengths[l]``, ``values`` ``(F, C)``, ``weights`` ``(C,)``; infinite where it leaves the clip."""
     return _table(_PoseTable, values, lengths, weights, segments, block)
 
 
-def curve_costs(values: np.ndarray, lengths: np.ndarray, weights=None, *, segments=FREE,
-                block: int = 192) -> np.ndarray:  # fmt: skip
+def curve_costs(
+    values: np.ndarray, lengths: np.ndarray, weights=None, *, segments=FREE, block: int = 192
+) -> np.ndarray:
     """``cost[b, l, c]`` ``(F, L, C)`` float32: channel ``c``'s (weighted) best segment of
     ``lengths[l]`` frames ending at key ``b``; infinite where it starts before the clip."""
     return _table(_CurveTable, values, lengths, weights, segments, block)

@@ -55,8 +55,9 @@ def sensitivities(model, *, samples: int = 24, degrees: bool = False, channels=N
     return Sensitivity(weights, angle)
 
 
-def frame_errors(model, values: np.ndarray, *, truth_positions=None, truth_rotations=None,
-                 degrees: bool = True) -> dict:  # fmt: skip
+def frame_errors(
+    model, values: np.ndarray, *, truth_positions=None, truth_rotations=None, degrees: bool = True
+) -> dict:
     """Exact errors of ``values`` against ``model.values``, per frame.
 
     ``mpjpe`` ``(F,)``: mean over joints of the joint distance (cm);

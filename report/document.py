@@ -159,9 +159,15 @@ def _clip_reduction(name, skeleton, channels, options: ReportOptions, clip, prog
     """The clip's key-reduction points; Blender's Decimate on ``clip`` (the baseline's) if there is one."""
     decimate = None if clip is None else (lambda keep: clip.decimate(channels, keep))
     return reduction.reduction_points(
-        name, skeleton, channels, sorted(options.budgets), method_ids=options.methods,
-        keep_last=options.keep_last, progress=progress, decimate=decimate,
-    )  # fmt: skip
+        name,
+        skeleton,
+        channels,
+        sorted(options.budgets),
+        method_ids=options.methods,
+        keep_last=options.keep_last,
+        progress=progress,
+        decimate=decimate,
+    )
 
 
 # --- drawing -------------------------------------------------------------------------------------
@@ -172,7 +178,7 @@ _REDUCTION_STYLE = {
     "reduce_curves": dict(color=palette.hex_color("reduce_curves"), lw=2.6, marker="s", ms=6, zorder=4),
     reduction.DECIMATE: dict(
         color=palette.hex_color(reduction.DECIMATE), lw=2.2, ls=(0, (5, 2)), marker="D", ms=6, zorder=3
-    ),  # fmt: skip
+    ),
 }
 
 
@@ -205,8 +211,17 @@ def draw_channel(graph: graph_data.ChannelGraph, stem: Path) -> list[Path]:
     ax.plot(graph.frames, graph.capture.values, label="Input (capture)", **_style(None))
     for s in graph.results:
         ax.plot(graph.frames, s.values, label=s.label, **_style(s.method))
-    ax.plot(graph.key_frames, graph.key_values, "o", ms=5.5, mfc="white", mec="black", mew=1.2, zorder=4,
-            label=f"keys (1 frame in {graph.n_skip + 1})")  # fmt: skip
+    ax.plot(
+        graph.key_frames,
+        graph.key_values,
+        "o",
+        ms=5.5,
+        mfc="white",
+        mec="black",
+        mew=1.2,
+        zorder=4,
+        label=f"keys (1 frame in {graph.n_skip + 1})",
+    )
     ax.set_title(graph.title, fontsize=11)
     ax.set_xlabel("frame")
     ax.set_ylabel(f"{graph.joint} r{graph.axis} (degrees, unwrapped)")
@@ -257,8 +272,10 @@ def reduction_curves(points: list[dict]) -> dict[str, tuple[np.ndarray, np.ndarr
     for m in dict.fromkeys(p["method"] for p in points):
         budgets = sorted({p["budget"] for p in points if p["method"] == m})
         group = [[p for p in points if p["method"] == m and p["budget"] == b] for b in budgets]
-        out[m] = (np.array([np.mean([p["kept"] for p in g]) for g in group]),
-                  np.array([np.mean([p["mpjpe_mean_cm"] for p in g]) for g in group]))  # fmt: skip
+        out[m] = (
+            np.array([np.mean([p["kept"] for p in g]) for g in group]),
+            np.array([np.mean([p["mpjpe_mean_cm"] for p in g]) for g in group]),
+        )
     return out
 
 
@@ -375,10 +392,21 @@ def _fmt(value, spec: str) -> str:
 
 def reduction_table(points: list[dict], *, with_clip: bool = True) -> str:
     """Every method at every budget: keyframe points, fraction kept, MPJPE over every frame, vs Decimate."""
-    head = (["clip"] if with_clip else []) + ["budget", "method", "N", "keys", "kept %", "MPJPE mean cm",
-                                              "p95 cm", "max cm", "vs Decimate"]  # fmt: skip
-    lines = ["| " + " | ".join(head) + " |",
-             "|" + "|".join("---" if h in ("clip", "method") else "---:" for h in head) + "|"]  # fmt: skip
+    head = (["clip"] if with_clip else []) + [
+        "budget",
+        "method",
+        "N",
+        "keys",
+        "kept %",
+        "MPJPE mean cm",
+        "p95 cm",
+        "max cm",
+        "vs Decimate",
+    ]
+    lines = [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join("---" if h in ("clip", "method") else "---:" for h in head) + "|",
+    ]
     groups: dict[tuple, list[dict]] = {}
     for p in points:
         groups.setdefault((p["clip"], p["budget"]), []).append(p)
@@ -389,12 +417,16 @@ def reduction_table(points: list[dict], *, with_clip: bool = True) -> str:
             name = label(p["method"])
             mean = f"{p['mpjpe_mean_cm']:.3f}"
             cells = ([p["clip"]] if with_clip else []) + [
-                f"{100 * p['budget']:.1f} %", f"**{name}**" if p["mpjpe_mean_cm"] == best else name,
-                str(p["N"]), str(p["keys"]), f"{100 * p['kept']:.2f}",
+                f"{100 * p['budget']:.1f} %",
+                f"**{name}**" if p["mpjpe_mean_cm"] == best else name,
+                str(p["N"]),
+                str(p["keys"]),
+                f"{100 * p['kept']:.2f}",
                 f"**{mean}**" if p["mpjpe_mean_cm"] == best else mean,
-                _fmt(p["mpjpe_p95_cm"], "{:.3f}"), _fmt(p["mpjpe_max_cm"], "{:.2f}"),
+                _fmt(p["mpjpe_p95_cm"], "{:.3f}"),
+                _fmt(p["mpjpe_max_cm"], "{:.2f}"),
                 _fmt(p["mpjpe_mean_cm"] / dec if dec else float("nan"), "{:.3f}"),
-            ]  # fmt: skip
+            ]
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -406,8 +438,13 @@ def mean_points(points: list[dict]) -> list[dict]:
         acc.setdefault((p["budget"], p["method"]), []).append(p)
     out = []
     for (budget, m), group in acc.items():
-        row = {"clip": "all clips", "budget": budget, "method": m, "N": group[0]["N"],
-               "keys": sum(p["keys"] for p in group)}  # fmt: skip
+        row = {
+            "clip": "all clips",
+            "budget": budget,
+            "method": m,
+            "N": group[0]["N"],
+            "keys": sum(p["keys"] for p in group),
+        }
         for c in ("kept", "mpjpe_mean_cm", "mpjpe_p95_cm", "mpjpe_max_cm", "geo_mean_deg", "seconds"):
             row[c] = float(np.mean([p[c] for p in group]))
         out.append(row)
@@ -469,8 +506,9 @@ def _link(path: Path, out: Path) -> str:
     return path.relative_to(out).as_posix()
 
 
-def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command: str = "", notes=(),
-                 reduction_notes=()) -> Path:  # fmt: skip
+def write_report(
+    clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command: str = "", notes=(), reduction_notes=()
+) -> Path:
     """Graphs into ``out/graphs``, ``out/report.md``, ``out/report.csv``; returns the report path."""
     graphs_dir = out / "graphs"
     graphs_dir.mkdir(parents=True, exist_ok=True)
@@ -499,15 +537,27 @@ def write_report(clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command
             stem = graphs_dir / "all_reduction"
             draw_reduction(points, "MPJPE against the keys kept, mean of the clips", stem)
             link = f"![MPJPE against keys kept]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))"
-            md += ["Mean of the clips (each clip weighing the same):", "",
-                   reduction_summary(mean_points(points)), "", link, ""]  # fmt: skip
+            md += [
+                "Mean of the clips (each clip weighing the same):",
+                "",
+                reduction_summary(mean_points(points)),
+                "",
+                link,
+                "",
+            ]
         for c in clips:
             stem = graphs_dir / f"{c.name}_reduction"
             draw_reduction(c.reduction, f"{c.name}: MPJPE against the keys kept", stem)
-            md += [f"### {c.name}: key reduction", "", reduction_summary(c.reduction), "",
-                   reduction_table(c.reduction, with_clip=False), "",
-                   f"![MPJPE against keys kept]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))",
-                   ""]  # fmt: skip
+            md += [
+                f"### {c.name}: key reduction",
+                "",
+                reduction_summary(c.reduction),
+                "",
+                reduction_table(c.reduction, with_clip=False),
+                "",
+                f"![MPJPE against keys kept]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))",
+                "",
+            ]
     if len(clips) > 1:
         summary = summary_rows(rows, [c.samples for c in clips])
         stem = graphs_dir / "all_mpjpe_vs_N"
@@ -604,9 +654,14 @@ def make_report(clips_in, options: ReportOptions, out, *, blender=None, progress
     argv = options.argv
     command = "python cli.py " + " ".join(shlex.quote(a) for a in argv) if argv else ""
     path = write_report(
-        studies, out, n_graph=options.n_graph, ns=sorted(options.ns), command=command, notes=notes,
+        studies,
+        out,
+        n_graph=options.n_graph,
+        ns=sorted(options.ns),
+        command=command,
+        notes=notes,
         reduction_notes=reduction_notes,
-    )  # fmt: skip
+    )
     print(
         f"[report] {len(studies)} clip(s), {time.perf_counter() - started:.1f} s -> {path}", file=sys.stderr
     )

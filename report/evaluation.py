@@ -18,8 +18,9 @@ from .reduction import reduction_points
 CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp")
 
 
-def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, baseline=None, budgets=(),
-                  decimate=None) -> list[dict]:  # fmt: skip
+def evaluate_rows(
+    clips, method_ids, n_skips, *, keep_last=True, progress=None, baseline=None, budgets=(), decimate=None
+) -> list[dict]:
     """One row per (clip, N, method); ``clips`` are ``(name, skeleton, channels)``.
 
     Each row also has ``seconds``: the wall time of that method's refill and

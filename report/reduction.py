@@ -36,8 +36,11 @@ from ..interp.metrics import Evaluator, Summary, geodesic_degrees, joint_errors_
 
 REDUCE_METHODS = ("reduce_poses", "reduce_curves")
 DECIMATE = "blender_decimate"
-LABELS = {"reduce_poses": "Reduce Keys, POSES", "reduce_curves": "Reduce Keys, CURVES",
-          DECIMATE: "Blender Decimate (ratio)"}  # fmt: skip
+LABELS = {
+    "reduce_poses": "Reduce Keys, POSES",
+    "reduce_curves": "Reduce Keys, CURVES",
+    DECIMATE: "Blender Decimate (ratio)",
+}
 #: One point: a method at a budget on a clip; ``keys`` keyframe points, ``kept`` their fraction.
 POINT_COLUMNS = (
     "clip", "budget", "method", "N", "keys", "kept", "geo_mean_deg", "geo_p95_deg", "geo_max_deg",
@@ -90,8 +93,9 @@ def reduced_channels(model: AmcErrorModel, red: key_reduction.Reduction):
     return model.to_channels(red.evaluate())
 
 
-def reduction_points(name, skeleton, channels, budgets, *, method_ids=(), decimate=None, keep_last=True,
-                     progress=None) -> list[dict]:  # fmt: skip
+def reduction_points(
+    name, skeleton, channels, budgets, *, method_ids=(), decimate=None, keep_last=True, progress=None
+) -> list[dict]:
     """:data:`POINT_COLUMNS` rows of one clip per budget: uniform keys per method, POSES, CURVES, Decimate."""
     model = AmcErrorModel(skeleton, channels)
     n_ch = model.n_channels
@@ -105,8 +109,8 @@ def reduction_points(name, skeleton, channels, budgets, *, method_ids=(), decima
             r = methods.run(channels, schedule, m)
             errors = errors_of(r.rotations, r.translation)
             kept = schedule.n_keys / channels.n_frames
-            out.append(_point(name, budget, m.lower(), n, schedule.n_keys * n_ch, kept, errors,
-                              time.perf_counter() - started))  # fmt: skip
+            keys = schedule.n_keys * n_ch
+            out.append(_point(name, budget, m.lower(), n, keys, kept, errors, time.perf_counter() - started))
             if progress is not None:
                 progress.step(f"{name} {100 * budget:.1f}% {m.lower()}")
         for method in REDUCE_METHODS:
@@ -114,8 +118,9 @@ def reduction_points(name, skeleton, channels, budgets, *, method_ids=(), decima
             red = key_reduction.reduce(model, mode=method[7:].upper(), ratio=budget)
             ch = reduced_channels(model, red)
             errors = errors_of(ch.quaternions(), ch.translation)
-            out.append(_point(name, budget, method, "", red.n_keys, red.ratio, errors,
-                              time.perf_counter() - started))  # fmt: skip
+            out.append(
+                _point(name, budget, method, "", red.n_keys, red.ratio, errors, time.perf_counter() - started)
+            )
             if progress is not None:
                 progress.step(f"{name} {100 * budget:.1f}% {method}")
         if decimate is not None:

@@ -163,8 +163,13 @@ def draw_winners(rows, path: Path) -> Path:
     width = 0.8 / max(len(order), 1)
     x = np.arange(len(ns))
     for i, m in enumerate(order):
-        ax.bar(x + (i - (len(order) - 1) / 2) * width, [counts[n][m] for n in ns], width,
-               color=palette.hex_color(m.upper()), label=label(m))  # fmt: skip
+        ax.bar(
+            x + (i - (len(order) - 1) / 2) * width,
+            [counts[n][m] for n in ns],
+            width,
+            color=palette.hex_color(m.upper()),
+            label=label(m),
+        )
     ax.set_xticks(x, [f"N = {n}" for n in ns])
     ax.set_ylabel("clips won (lowest MPJPE mean)")
     ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
@@ -180,8 +185,15 @@ def draw_reduction(curves, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(10, 5.5), dpi=DPI, layout="constrained")
     for m, (x, y) in curves.items():
         if m.startswith("reduce_"):
-            ax.plot(100 * x, y, marker="s", ms=6, lw=2.6, color="black" if m.endswith("poses") else "0.45",
-                    label=f"key reduction, {m[7:].upper()}")  # fmt: skip
+            ax.plot(
+                100 * x,
+                y,
+                marker="s",
+                ms=6,
+                lw=2.6,
+                color="black" if m.endswith("poses") else "0.45",
+                label=f"key reduction, {m[7:].upper()}",
+            )
         else:
             ax.plot(100 * x, y, marker="o", ms=4, lw=1.2, color=palette.hex_color(m.upper()), label=label(m))
     ax.set_xlabel("keys kept (% of frames × channels)")
@@ -205,8 +217,9 @@ def _fmt(v: float, digits: int = 3) -> str:
     return f"{v:.{digits}f}" if math.isfinite(v) else "–"
 
 
-def write_study_report(rows, out, *, failures=(), descriptions=None, reductions=(), keep_last=True,
-                       argv=None) -> Path:  # fmt: skip
+def write_study_report(
+    rows, out, *, failures=(), descriptions=None, reductions=(), keep_last=True, argv=None
+) -> Path:
     """``out/study.md`` and its graphs (``out/graphs/*.png``); returns the path."""
     out = Path(out)
     graphs = out / "graphs"

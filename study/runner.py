@@ -120,8 +120,13 @@ def run_study(
     from .document import write_study_report  # matplotlib: only once the results are safe
 
     write_study_report(
-        run.rows, store.out, failures=run.failures, descriptions=descriptions, reductions=run.reductions,
-        keep_last=options.keep_last, argv=sys.argv,
-    )  # fmt: skip
+        run.rows,
+        store.out,
+        failures=run.failures,
+        descriptions=descriptions,
+        reductions=run.reductions,
+        keep_last=options.keep_last,
+        argv=sys.argv,
+    )
     run.seconds = time.perf_counter() - started
     return run

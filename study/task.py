@@ -156,11 +156,17 @@ def reduction_rows(name, skeleton, channels, budgets) -> list[dict]:
             error = Summary.of(red.errors["mpjpe"])
             out.append(
                 {
-                    "clip": name, "mode": mode.lower(), "budget": budget, "keys": red.n_keys,
-                    "key_ratio": red.ratio, "mpjpe_mean_cm": error.mean, "mpjpe_p95_cm": error.p95,
-                    "mpjpe_max_cm": error.max, "seconds": time.perf_counter() - started,
+                    "clip": name,
+                    "mode": mode.lower(),
+                    "budget": budget,
+                    "keys": red.n_keys,
+                    "key_ratio": red.ratio,
+                    "mpjpe_mean_cm": error.mean,
+                    "mpjpe_p95_cm": error.p95,
+                    "mpjpe_max_cm": error.max,
+                    "seconds": time.perf_counter() - started,
                 }
-            )  # fmt: skip
+            )
     return out
 
 

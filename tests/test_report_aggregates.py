@@ -17,8 +17,10 @@ def _clip(asf, amc):
 
 
 def test_all_clips_max_and_p95_against_a_direct_computation():
-    files = [(SAMPLES / "sample.asf", SAMPLES / "sample.amc"),
-             (need_shared(MOCAP / "09-run.asf"), need_shared(MOCAP / "09_06-run.amc"))]  # fmt: skip
+    files = [
+        (SAMPLES / "sample.asf", SAMPLES / "sample.amc"),
+        (need_shared(MOCAP / "09-run.asf"), need_shared(MOCAP / "09_06-run.amc")),
+    ]
     ns, ids = [5, 20], ["slerp", "linear_euler"]
     studies = []
     direct = {}

@@ -216,8 +216,15 @@ def test_dask_worker_crash_is_one_failure_and_the_others_finish(tmp_path, evalua
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the crashing task, to the workers
     try:
         with dask.config.set({"distributed.scheduler.allowed-failures": 0}):  # the first death is final
-            run = run_study([database], StudyOptions(METHODS, NS), tmp_path / "results", scheduler="local",
-                            workers=2, task_fn=crash_on_09_06, progress=False)  # fmt: skip
+            run = run_study(
+                [database],
+                StudyOptions(METHODS, NS),
+                tmp_path / "results",
+                scheduler="local",
+                workers=2,
+                task_fn=crash_on_09_06,
+                progress=False,
+            )
     finally:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     assert [f["clip"] for f in run.failures] == ["09_06-run"]
