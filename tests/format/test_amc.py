@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 import pytest
 from conftest import MOCAP, REFERENCE, need_shared
-from test_asf import MINI_AMC, MINI_ASF
+from texts import MINI_AMC, MINI_ASF
 
 from mocap_interp.io_asf_amc import AcclaimFormatError, AcclaimFormatWarning, amc, asf
 
@@ -136,46 +136,6 @@ def test_numbers_as_float_parses_them():
     got = motion.channels["root"][:, 0]
     assert np.array_equal(got, [float(v) for v in spellings])
     assert np.array_equal(np.signbit(got), np.signbit([float(v) for v in spellings]))
-
-
-NUMBER_SPELLINGS = [
-    *(
-        "0",
-        "-0",
-        "+0",
-        "7",
-        "-7",
-        ".5",
-        "-.5",
-        "+.5",
-        "5.",
-        "-5.",
-        "0.000",
-        "00012.5000",
-        "12345678.12345678",
-    ),
-    *("-12345678.12345678", "123456789.5", "1.123456789", "99999999.99999999", "9007199254740993"),
-    *("9007199254740992", "1e5", "1E-05", "-4.15846e-05", "1e+022", "1e22", "1e-22", "1e23", "1e-23"),
-    *("2.5e-3", "1e0", "1e000", "1e0001", "7.62852e-016", "-0.0e-0", "1234567890123456", "0.1", "0.3"),
-    *("-17.8071", "89.6453", "1.91563e-15", "2.2250738585072014e-308", "1e-320", "123456.7e-10"),
-]
-BAD_SPELLINGS = [
-    "e5",
-    "-",
-    "+",
-    ".",
-    "-.",
-    "1e",
-    "1e+",
-    "1-2",
-    "1.2.3",
-    "--1",
-    "1e5.0",
-    "nan",
-    "inf",
-    "1e999",
-]
-BAD_SPELLINGS += ["0x10", "1,5", "1.5e-", "12345678901234567890e", ".e1", "1ee5", "1e5e5"]
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import random
 import numpy as np
 import pytest
 from conftest import SAMPLES
-from test_asf import MINI_AMC, MINI_ASF
+from texts import MINI_AMC, MINI_ASF
 
 from mocap_interp.io_asf_amc import AcclaimFormatError, AcclaimFormatWarning, amc, asf
 

@@ -7,7 +7,7 @@ import random
 import numpy as np
 import pytest
 from conftest import CMU_CLIPS, MOCAP, need_shared
-from test_amc import BAD_SPELLINGS, NUMBER_SPELLINGS
+from texts import BAD_SPELLINGS, NUMBER_SPELLINGS
 
 from mocap_interp.io_asf_amc import _numbers
 from mocap_interp.io_asf_amc._numbers import parse_floats, parse_floats_plain

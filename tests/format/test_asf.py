@@ -7,81 +7,12 @@ import warnings
 import numpy as np
 import pytest
 from conftest import CMU_CLIPS, MOCAP, need_shared
+from texts import MINI_ASF
 
 from mocap_interp.io_asf_amc import AcclaimFormatWarning, asf
 
+
 # A three-bone skeleton in the CMU layout; other tests edit it line by line.
-MINI_ASF = """\
-# test skeleton
-:version 1.10
-:name mini
-:units
-  mass 1.0
-  length 0.45
-  angle deg
-:documentation
-   two lines
-   of text
-:root
-   order TX TY TZ RX RY RZ
-   axis XYZ
-   position 0 0 0
-   orientation 0 0 0
-:bonedata
-  begin
-     id 1
-     name hip
-     direction 0 1 0
-     length 2
-     axis 0 0 0  XYZ
-    dof rx ry rz
-    limits (-160.0 20.0)
-           (-70.0 70.0)
-           (-60.0 70.0)
-  end
-  begin
-     id 2
-     name knee
-     direction 0 -1 0
-     length 3
-     axis 0 0 20 XYZ
-    dof rx
-    limits (-10.0 170.0)
-  end
-  begin
-     id 3
-     name toe
-     direction 0 0 1
-     length 1
-     axis 0 0 0 XYZ
-  end
-:hierarchy
-  begin
-    root hip
-    hip knee
-    knee toe
-  end
-"""
-
-MINI_AMC = """\
-#!OML:ASF mini.asf
-:FULLY-SPECIFIED
-:DEGREES
-1
-root 1 2 3 4 5 6
-hip 10 20 30
-knee 45
-2
-root 1.5 2.5 3.5 4.5 5.5 6.5
-hip 11 21 31
-knee 46
-3
-root 2 3 4 5 6 7
-hip 12 22 32
-knee 47
-"""
-
-
 @pytest.mark.parametrize("clip", CMU_CLIPS, ids=[c[0] for c in CMU_CLIPS])
 def test_cmu_skeletons(clip):
     path = need_shared(MOCAP / clip[0])
