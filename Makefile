@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-bpy-$(BPY)
 # The version matrix (make test-all): latest 4.2 LTS and 4.5 LTS besides $(BPY).
 MATRIX := 4.2.23 4.5.15
 
-.PHONY: demo test test-all test-blender lint format zip validate bench videos report clean
+.PHONY: demo check test test-all test-blender lint format zip validate bench videos report clean
 
 $(STAMP): requirements/dev.txt requirements/study.txt
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,10 @@ validate: $(STAMP)
 
 zip: $(STAMP)
 	$(BIN)/python tools/extension.py build
+
+# The edit-test loop: lint and the fast bpy-free tests (format, interp, the layout), no Blender, no CLI processes.
+check: lint
+	$(BIN)/python -m pytest -q tests/test_layout.py tests/format tests/interp -m "not blender and not slow"
 
 test: lint zip
 	$(BIN)/python -m pytest

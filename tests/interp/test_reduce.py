@@ -209,6 +209,7 @@ def test_errors_reported_are_the_independent_fk_errors(run_clip):
 # --- tolerances -----------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["POSES", "CURVES"])
 def test_tolerance_holds_on_every_frame_of_every_clip(cmu_clip, mode):
     asf, amc, _ = cmu_clip
