@@ -6,17 +6,17 @@ order's application order), each up to whole turns of every angle; a bone
 with fewer dofs has one decomposition, up to whole turns.  Decomposing a
 clip frame by frame (principal angles) gives 360° and 180° jumps that are
 not motion, so every output takes, frame after frame, the representation
-*nearest the previous frame* (sum of the squared angle differences):
+*nearest the previous frame* (Euclidean length of the raw step): no written
+angle takes a turn or a branch change its rotations do not ask for.  Where
+continuations are equally short (within :data:`TIE`), and at the first
+frame with none before, the one nearest the capture's own angles wins.
 
 * :func:`continuous`: a whole clip (import, export, bone-space Euler
   tracks), from a start value before the first frame;
-* :func:`refill`: the dropped frames of an interpolation, where the frames
-  next to a key continue from the key's own values.  Each run of dropped
-  frames is continued forwards from the key before and backwards from the
-  key after, and switches from the first to the second where they are
-  closest, so that the run reaches the key after without a false jump;
-  a 3-dof run that still changes branch on the way (near gimbal lock) has
-  the change put where it is smallest (:func:`_repair`);
+* :func:`refill`: the dropped frames of an interpolation, each run continued
+  from the key before; where the rotations reach the key after on another
+  turn or branch than the key's text, the difference is the step into the
+  key (whose text is the capture's);
 * :func:`smooth`: :func:`continuous`, then captured angles kept on their
   smooth path through gimbal lock (:func:`through_gimbal_lock`), what the
   AMC exporter reads back from float32 quaternions;
@@ -29,9 +29,6 @@ a chain, but branch and turn changes are isometries that map the set of
 representations of a rotation onto itself, so the move from one frame to
 the next does not depend on the representation chosen for the previous
 one: the branch is a running parity and the turns a running sum.
-:func:`refill` takes the chain forwards alone on the runs where it cannot
-differ from the one backwards (:data:`SURE_STEP`); the two-way chain
-(``two_way=True``) is that shortcut's reference, bit for bit.
 """
 
 from __future__ import annotations
@@ -70,11 +67,6 @@ def _squares(x):
     return x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2]
 
 
-def _max3(x):
-    """``x.max(axis=-1)`` of ``(..., 3)``, written out (as :func:`_squares`)."""
-    return np.maximum(np.maximum(x[..., 0], x[..., 1]), x[..., 2])
-
-
 def groups(orders, dof_mask) -> dict[tuple[str, tuple[bool, ...]], np.ndarray]:
     """Bone indices per (Euler order, dof mask): the bones one vectorised call can take together."""
     out: dict[tuple[str, tuple[bool, ...]], list[int]] = {}
@@ -106,7 +98,6 @@ def nearest(p, near, order: str | None) -> np.ndarray:
     """Of the representations of the principal angles ``p`` ``(..., 3)``, the one nearest ``near``.
 
     ``order`` for 3-dof bones (both branches); None: whole turns per angle only.
-    The step of every loop reference here.
     """
     a = near + _wrap(p - near)
     if order is None:
@@ -117,6 +108,34 @@ def nearest(p, near, order: str | None) -> np.ndarray:
     return np.where(pick[..., None], b, a)
 
 
+#: Steps whose lengths (radians, all angles) differ by less than this are equally short: of those
+#: continuations the one nearest the capture's angles is written.
+TIE = np.radians(0.5)
+
+
+def _candidates(p, near, order: str | None) -> np.ndarray:
+    """``(..., C, 3)``: the representations of ``p`` ``(..., 3)`` that can be (or tie with) the nearest
+    ``near``: each branch with, per angle, its two nearest whole turns."""
+    branches = [p] if order is None else [p, other_branch(p, order)]
+    out = []
+    for x in branches:
+        one = near + _wrap(x - near)
+        two = one - _TAU * np.where(one >= near, 1.0, -1.0)
+        for pick in np.ndindex(2, 2, 2):
+            out.append(np.stack([(one, two)[c][..., i] for i, c in enumerate(pick)], axis=-1))
+    return np.stack(out, axis=-2)
+
+
+def nearest_tied(p, near, order: str | None, capture) -> np.ndarray:
+    """:func:`nearest`, and of the continuations as short within :data:`TIE`, the one nearest
+    ``capture`` (raw angles, no whole turns taken off): the step of every loop reference here."""
+    c = _candidates(p, near, order)
+    length = np.sqrt(_squares(c - near[..., None, :]))
+    far = _squares(c - capture[..., None, :])
+    far = np.where(length <= length.min(axis=-1, keepdims=True) + TIE, far, np.inf)
+    return np.take_along_axis(c, np.argmin(far, axis=-1)[..., None, None], axis=-2)[..., 0, :]
+
+
 #: A step whose squared length (less whole turns) is below this keeps its branch: the other branch
 #: of any frame is at least ``√2·π`` from every representation of the frame (its first and third
 #: angles differ by π plus whole turns), so it is nearer the frame before only after a step of
@@ -124,7 +143,7 @@ def nearest(p, near, order: str | None) -> np.ndarray:
 _SAME_BRANCH = 4.0
 
 
-def _chain(P, starts, start_values, order: str | None) -> np.ndarray:
+def _chain(P, starts, start_values, order: str | None, capture=None) -> np.ndarray:
     """The nearest-previous chain of principal angles ``P`` ``(D, N, 3)``, in runs.
 
     Runs begin at the frames ``starts`` (increasing, the first 0); the value
@@ -133,7 +152,8 @@ def _chain(P, starts, start_values, order: str | None) -> np.ndarray:
     a running sum of each step's whole turns (see the module notes).  The
     other branch is tried only on the steps that could take it
     (:data:`_SAME_BRANCH`), and only the bones that change branch are
-    chained again on their new branches.
+    chained again on their new branches.  ``capture`` ``(D, N, 3)``: the
+    tie-break (:func:`_break_ties`).
     """
     P = np.asarray(P, dtype=np.float64)
     if not len(P):
@@ -153,9 +173,10 @@ def _chain(P, starts, start_values, order: str | None) -> np.ndarray:
 
     step = minus_previous(P, P)
     turns = -np.round(step / _TAU)
-    if order is not None:
+    if order is not None or capture is not None:
         step += _TAU * turns  # each step less whole turns
         own = _squares(step)
+    if order is not None:
         f, n = np.nonzero(own >= _SAME_BRANCH)  # the steps the other branch could win
         if len(f):
             run = np.searchsorted(starts, f, side="right") - 1
@@ -172,18 +193,48 @@ def _chain(P, starts, start_values, order: str | None) -> np.ndarray:
                 P = P.copy()
                 P[:, cols] = sub
                 turns[:, cols] = -np.round(minus_previous(sub, sub, cols) / _TAU)
-    return P + _TAU * run_sum(turns)
+                own[f[won], n[won]] = other[won]
+    out = P + _TAU * run_sum(turns)
+    if capture is not None:  # two representations are √2·π apart or more: ties only on long steps
+        tie_from = ((np.sqrt(2.0) * np.pi - TIE) / 2.0) ** 2
+        _break_ties(out, starts, start_values, order, capture, np.nonzero(own >= tie_from))
+    return out
 
 
-def _chain_loop(P, starts, start_values, order: str | None) -> np.ndarray:
-    """The plain reference of :func:`_chain`: one :func:`nearest` step per frame."""
+def _break_ties(x, starts, start_values, order: str | None, capture, where) -> None:
+    """The chain ``x`` ``(D, N, 3)`` with every tie (:data:`TIE`) taken nearest ``capture``, in place.
+
+    ``where``: ``(frames, bones)`` of the steps long enough to tie.  A
+    different choice at frame ``f`` is a branch change and whole turns, an
+    isometry of every frame's representations: the rest of the run takes it
+    too.  Ties are rare: a loop over them, in frame order per bone.
+    """
+    ends = np.append(starts[1:], len(x))
+    for f, n in sorted(zip(*where, strict=True), key=lambda fn: (fn[1], fn[0])):
+        r = np.searchsorted(starts, f, side="right") - 1
+        before = start_values[r, n] if f == starts[r] else x[f - 1, n]
+        y = nearest_tied(x[f, n], before, order, capture[f, n])
+        turns = (y - x[f, n]) / _TAU
+        rest = x[f : ends[r], n]  # a view: changed in place
+        if np.abs(turns - np.round(turns)).max() < 1e-6:
+            rest += _TAU * np.round(turns)
+        else:
+            flipped = other_branch(rest, order)
+            rest[:] = flipped + _TAU * np.round((y - flipped[0]) / _TAU)
+
+
+def _chain_loop(P, starts, start_values, order: str | None, capture=None) -> np.ndarray:
+    """The plain reference of :func:`_chain`: one :func:`nearest` (:func:`nearest_tied`) step per frame."""
     out = np.empty(np.shape(P))
     run = -1
     for f in range(len(P)):
         if run + 1 < len(starts) and f == starts[run + 1]:
             run += 1
             prev = np.asarray(start_values[run], dtype=np.float64)
-        prev = out[f] = nearest(P[f], prev, order)
+        if capture is None:
+            prev = out[f] = nearest(P[f], prev, order)
+        else:
+            prev = out[f] = nearest_tied(P[f], prev, order, capture[f])
     return out
 
 
@@ -199,212 +250,65 @@ def _per_group(quats, orders, dof_mask, convert):
     return out
 
 
-def continuous(quats, orders, dof_mask=None, *, start=None, loop: bool = False) -> np.ndarray:
+def continuous(quats, orders, dof_mask=None, *, start=None, capture=None, loop: bool = False) -> np.ndarray:
     """Quaternions ``(F, B, 4)`` → Euler angles ``(F, B, 3)``, each frame nearest the frame before.
 
     Bone ``b`` in ``orders[b]`` restricted to ``dof_mask[b]``; the first frame
-    nearest ``start`` ``(B, 3)`` (default 0): raw-looking, unwrapped angles such
-    as a root spin past 360° or a wrist past ±180°.  ``loop``: the plain
-    per-frame reference.
+    nearest ``start`` ``(B, 3)`` (default: the capture's first frame, else 0):
+    raw-looking, unwrapped angles such as a root spin past 360° or a wrist
+    past ±180°.  ``capture`` ``(F, B, 3)`` radians: the capture's own angles,
+    the tie-break (:data:`TIE`).  ``loop``: the plain per-frame reference.
     """
     q = np.asarray(quats, dtype=np.float64)
-    start = np.zeros((q.shape[1], 3)) if start is None else np.asarray(start, dtype=np.float64)
+    cap = None if capture is None else np.asarray(capture, dtype=np.float64)
+    if start is None:
+        start = np.zeros((q.shape[1], 3)) if cap is None or not len(cap) else cap[0]
+    start = np.asarray(start, dtype=np.float64)
     chain = _chain_loop if loop else _chain
-    return _per_group(q, orders, dof_mask, lambda p, order, idx: chain(p, [0], start[None, idx], order))
+    return _per_group(
+        q,
+        orders,
+        dof_mask,
+        lambda p, order, idx: chain(p, [0], start[None, idx], order, None if cap is None else cap[:, idx]),
+    )
 
 
 # --- the dropped frames between keys ----------------------------------------------------
 
 
-def _between(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
-    """:func:`refill` on principal angles ``P`` ``(D, N, 3)`` of runs ``runs`` (``(S,)`` lengths).
-
-    ``key_a``/``key_b`` ``(S, N, 3)``: the angles of the key before / after
-    each run.  Vectorised over runs and bones.
-    """
-    lengths = np.asarray(runs, dtype=np.intp)
-    ends = np.cumsum(lengths) - 1
-    starts = ends - (lengths - 1)
-    n = len(P)
-    # The chain forwards from the key before, and backwards from the key after, in one call.
-    both = _chain(
-        np.concatenate((P, P[::-1])),
-        np.concatenate((starts, 2 * n - 1 - ends[::-1])),
-        np.concatenate((key_a, key_b[::-1])),
-        order,
-    )
-    fwd, bwd = both[:n], both[n:][::-1]
-    # The jump of a switch from fwd to bwd before each frame (from the key before at a run's start),
-    # and of no switch (fwd into the key after): max over the angles for a 3-dof bone (its angles
-    # go together), per angle otherwise.
-    left = np.empty(fwd.shape)
-    left[1:] = fwd[:-1]
-    left[starts] = key_a
-    before = np.abs(left - bwd)
-    never = np.abs(fwd[ends] - key_b)
-    if order is not None:
-        before = _max3(before)[..., None]
-        never = _max3(never)[..., None]
-    run = np.repeat(np.arange(len(lengths)), lengths)
-    position = np.arange(n) - starts[run]
-    best = np.minimum.reduceat(before, starts, axis=0)
-    # The last of the best switch positions; the whole run from fwd when it arrives as well.
-    at = np.where(before <= best[run], position[:, None, None], -1)
-    switch = np.maximum.reduceat(at, starts, axis=0)
-    switch = np.where(never <= best, lengths[:, None, None], switch)
-    out = np.where(position[:, None, None] >= switch[run], bwd, fwd)
-    if order is not None:
-        _repair(out, starts, lengths, key_a, key_b, order)
-    return out
-
-
-#: A run whose forward chain steps (key before, its frames, key after) by less than this (radians,
-#: every angle) is its own backward chain: any other representation of a frame is at least
-#: ``√2·π − 2·√3·SURE_STEP`` farther from its neighbour, so both chains make the same choices.
-SURE_STEP = 0.5
-
-
-def _between_fast(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
-    """:func:`_between`, the same values: the chain forwards, and the two-way :func:`_between` only
-    on the runs and bones whose forward chain takes a step of :data:`SURE_STEP` or more (elsewhere
-    the backward chain, the switch and the repair all leave the forward chain as it is)."""
-    lengths = np.asarray(runs, dtype=np.intp)
-    ends = np.cumsum(lengths) - 1
-    starts = ends - (lengths - 1)
-    fwd = _chain(P, starts, key_a, order)
-    left = np.empty(fwd.shape)
-    left[1:] = fwd[:-1]
-    left[starts] = key_a
-    largest = np.maximum.reduceat(_max3(np.abs(fwd - left)), starts, axis=0)  # (S, N)
-    largest = np.maximum(largest, _max3(np.abs(fwd[ends] - key_b)))
-    unsure = largest >= SURE_STEP
-    if unsure.any():
-        rows, cols = np.flatnonzero(unsure.any(axis=1)), np.flatnonzero(unsure.any(axis=0))
-        frames = np.concatenate([np.arange(starts[r], ends[r] + 1) for r in rows])
-        sub = np.ix_(frames, cols)
-        fwd[sub] = _between(
-            P[sub], lengths[rows], key_a[np.ix_(rows, cols)], key_b[np.ix_(rows, cols)], order
-        )
-    return fwd
-
-
-def _between_loop(P, runs, key_a, key_b, order: str | None) -> np.ndarray:
-    """The plain reference of :func:`_between`: per run, frame by frame (over the bones at once)."""
-    P = np.asarray(P, dtype=np.float64)
-    out = np.empty(P.shape)
-    first = 0
-    for r, n in enumerate(runs):
-        p, ka, kb = P[first : first + n], key_a[r], key_b[r]
-        fwd, bwd = np.empty(p.shape), np.empty(p.shape)
-        prev = ka
-        for f in range(n):
-            prev = fwd[f] = nearest(p[f], prev, order)
-        prev = kb
-        for f in range(n - 1, -1, -1):
-            prev = bwd[f] = nearest(p[f], prev, order)
-
-        def jump(a, b):  # per bone (3 dofs) or per angle
-            d = np.abs(a - b)
-            return d.max(axis=-1, keepdims=True) if order is not None else d
-
-        best = np.full(jump(ka, kb).shape, np.inf)
-        switch = np.zeros(best.shape, dtype=int)
-        for f in range(n):
-            cost = jump(fwd[f - 1] if f else ka, bwd[f])
-            switch = np.where(cost <= best, f, switch)  # the last of the cheapest
-            best = np.minimum(best, cost)
-        switch = np.where(jump(fwd[-1], kb) <= best, n, switch)
-        for f in range(n):
-            out[first + f] = np.where(f >= switch, bwd[f], fwd[f])
-        first += n
-    if order is not None:
-        lengths = np.asarray(runs, dtype=np.intp)
-        _repair(out, np.cumsum(lengths) - lengths, lengths, key_a, key_b, order)
-    return out
-
-
-#: A 3-dof run between keys with a step larger than this (radians, any angle, less whole turns) is
-#: re-chosen by :func:`_repair`.
-REPAIR_STEP = np.radians(60.0)
-
-
-def _repair(x, starts, lengths, key_a, key_b, order: str) -> None:
-    """The runs of ``x`` ``(D, N, 3)`` that change branch on the way, re-chosen in place.
-
-    Near gimbal lock the runs from the two keys can arrive on different
-    branches, and the switch between them is then a jump whose size depends
-    on where the branch change goes.  Each frame of such a run (a step
-    larger than :data:`REPAIR_STEP` less whole turns) may take either branch;
-    the path from key to key minimising the sum of the 4th powers of the
-    steps (largest angle, less whole turns) wins: the change where it is
-    smallest.  The turns are then chained from the key before.  Few runs need
-    it: a loop over them, and over their frames.
-    """
-    # The largest step of every run and bone, keys included: (S, N).
-    left = np.empty(x.shape)
-    left[1:] = x[:-1]
-    left[starts] = key_a
-    step = np.maximum.reduceat(_step(x, left), starts, axis=0)
-    step = np.maximum(step, _step(x[starts + lengths - 1], key_b))
-    for r, b in zip(*np.nonzero(step > REPAIR_STEP), strict=True):
-        s, n = starts[r], lengths[r]
-        run = x[s : s + n]  # (n, N, 3), a view: changed in place
-        cand = np.stack((run[:, b], other_branch(run[:, b], order)), axis=1)  # (n, 2, 3)
-        cost = _step(cand[0], key_a[r, b]) ** 4  # (2,)
-        back = np.zeros((n, 2), dtype=np.intp)
-        for f in range(1, n):
-            total = cost[None, :] + _step(cand[f][:, None], cand[f - 1][None, :]) ** 4  # (to, from)
-            back[f] = np.argmin(total, axis=1)
-            cost = total[np.arange(2), back[f]]
-        pick = int(np.argmin(cost + _step(cand[-1], key_b[r, b]) ** 4))
-        chosen = np.empty((n, 3))
-        for f in range(n - 1, -1, -1):
-            chosen[f] = cand[f, pick]
-            pick = back[f, pick]
-        prev = key_a[r, b]
-        for f in range(n):  # whole turns nearest the frame before
-            prev = run[f, b] = nearest(chosen[f], prev, None)
-
-
-def _step(a, b):
-    """The largest angle of ``a - b`` less whole turns (last axis)."""
-    return _max3(np.abs(_wrap(a - b)))
-
-
 def refill(
-    quats, schedule, key_euler, orders, dof_mask=None, *, loop: bool = False, two_way: bool = False
+    quats, schedule, key_euler, orders, dof_mask=None, *, capture=None, loop: bool = False
 ) -> np.ndarray:
-    """The Euler angles ``(D, B, 3)`` of the dropped frames of ``schedule``, continuous with the keys.
+    """The Euler angles ``(D, B, 3)`` of the dropped frames of ``schedule``, continuous from the keys.
 
     ``quats`` ``(D, B, 4)``: the rotations of the dropped frames (in frame
-    order); ``key_euler`` ``(K, B, 3)`` radians: the angles at the keys (the
-    output holds them there).  Each run of dropped frames continues from the
-    key before and, where that would reach the key after on another branch
-    or turn, switches to the run continued backwards from the key after
-    where the two are closest.  ``loop``: the plain per-frame reference;
-    ``two_way``: both chains on every run (the reference of the forward-chain
-    shortcut, :func:`_between_fast`).
+    order); ``key_euler`` ``(K, B, 3)`` radians: the angles at the keys.  Each
+    run of dropped frames is the chain from the key before, every frame the
+    representation nearest the frame before: no step longer than the
+    rotations ask for.  Where the method's rotations reach the key after on
+    another turn or branch than its text, that is the step into the key (its
+    text is the capture's).  ``capture`` ``(D, B, 3)`` radians: the capture's
+    own angles at the dropped frames, the tie-break (:data:`TIE`).  ``loop``:
+    the plain per-frame reference.
     """
     seg = schedule.segment[schedule.dropped]
-    return refill_runs(quats, seg, key_euler, orders, dof_mask, loop=loop, two_way=two_way)
+    return refill_runs(quats, seg, key_euler, orders, dof_mask, capture=capture, loop=loop)
 
 
 def refill_runs(
-    quats, seg, key_euler, orders, dof_mask=None, *, loop: bool = False, two_way: bool = False
+    quats, seg, key_euler, orders, dof_mask=None, *, capture=None, loop: bool = False
 ) -> np.ndarray:
-    """:func:`refill` of dropped frames given by their segments ``seg`` ``(D,)`` (key before: ``seg``,
-    after: ``seg + 1``), increasing; every run of frames must be whole: runs are independent, so a
-    clip can be refilled a block of runs at a time."""
+    """:func:`refill` of dropped frames given by their segments ``seg`` ``(D,)`` (key before: ``seg``),
+    increasing; runs are independent, so a clip can be refilled a block of whole runs at a time."""
     firsts = np.flatnonzero(np.diff(seg, prepend=-1))
-    lengths = np.diff(np.append(firsts, len(seg)))
     key_a = np.asarray(key_euler, dtype=np.float64)[seg[firsts]]
-    key_b = np.asarray(key_euler, dtype=np.float64)[seg[firsts] + 1]
-    between = _between_loop if loop else _between if two_way else _between_fast
+    chain = _chain_loop if loop else _chain
+    cap = None if capture is None else np.asarray(capture, dtype=np.float64)
     return _per_group(
         quats,
         orders,
         dof_mask,
-        lambda p, order, idx: between(p, lengths, key_a[:, idx], key_b[:, idx], order),
+        lambda p, order, idx: chain(p, firsts, key_a[:, idx], order, None if cap is None else cap[:, idx]),
     )
 
 

@@ -368,7 +368,14 @@ class Interpolation:
             frames = np.flatnonzero(s.dropped)
             seg = s.segment[frames]
             for part in blocks(seg):
-                dropped = euler_angles.refill_runs(self._dropped(part), seg[part], keys, ch.orders, mask)
+                dropped = euler_angles.refill_runs(
+                    self._dropped(part),
+                    seg[part],
+                    keys,
+                    ch.orders,
+                    mask,
+                    capture=np.radians(ch.euler[frames[part]]),
+                )
                 euler[frames[part]] = np.degrees(dropped)
         return replace(ch, euler=euler, translation=self.translation)
 

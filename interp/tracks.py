@@ -93,7 +93,11 @@ def interpolate_tracks(tracks: list[Track], schedule, method_id: str) -> tuple[l
             else:  # Euler angles continuous with the source's own angles at the keys
                 value = t.rotation.copy()
                 value[dropped] = euler_angles.refill(
-                    q[dropped, None], schedule, t.rotation[keys, None], [t.mode]
+                    q[dropped, None],
+                    schedule,
+                    t.rotation[keys, None],
+                    [t.mode],
+                    capture=t.rotation[dropped, None],
                 )[:, 0]
         res_qs.append(q)
         value[~dropped] = t.rotation[~dropped]  # keys (and copied frames): the source values

@@ -4,6 +4,7 @@ Euler-continuous (cli.py interpolate, read back) on the shared clips and on gene
 import functools
 import importlib.util
 
+import continuity
 import numpy as np
 import pytest
 from conftest import CMU_CLIPS, MOCAP, ROOT, SAMPLES, need_shared
@@ -148,7 +149,10 @@ def test_continuous_and_refill_equal_the_loops_on_clips(gen_folder, clip):
         r = methods.run(ch, s, method)
         mask = ch.dof_mask | (three & (ch.dof_mask.sum(axis=1) > 1))[:, None]
         args = (r.dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders, mask)
-        assert np.abs(E.refill(*args) - E.refill(*args, loop=True)).max() < TOL
+        capture = np.radians(ch.euler[s.dropped])
+        for cap in (None, capture):
+            fast, slow = E.refill(*args, capture=cap), E.refill(*args, capture=cap, loop=True)
+            assert np.abs(fast - slow).max() < TOL
 
 
 def test_refill_equals_the_loop_on_generated_clips(gen_folder):
@@ -157,7 +161,9 @@ def test_refill_equals_the_loop_on_generated_clips(gen_folder):
         for method, n in (("BEZIER_SLERP", 40), ("SQUAD", 5)):
             s = keyframes.uniform(ch.n_frames, n)
             args = (methods.run(ch, s, method).dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders)
-            assert np.abs(E.refill(*args) - E.refill(*args, loop=True)).max() < TOL
+            capture = np.radians(ch.euler[s.dropped])
+            fast, slow = E.refill(*args, capture=capture), E.refill(*args, capture=capture, loop=True)
+            assert np.abs(fast - slow).max() < TOL
 
 
 def test_principal_angles_do_not_depend_on_where_the_arrays_lie():
@@ -175,43 +181,6 @@ def test_principal_angles_do_not_depend_on_where_the_arrays_lie():
     for k in range(300):
         held.append(np.empty(int(rng.integers(1, 4000))))  # the heap, moved between the calls
         assert np.array_equal(E.principal(q, orders, mask), first), f"call {k}"
-
-
-def test_refill_shortcut_equals_the_two_way_chain(gen_folder):
-    """The refill's shortcut (forward chain, both ways only where a step is large) gives exactly the
-    two-way chain's angles, on every shared clip, the sample and generated clips (gimbal lock,
-    spins), every quaternion method, N 5 and 40, also with a tiny step bound (every run both ways)."""
-    both_ways = 0
-    for clip in all_clips(gen_folder):
-        ch = channels_of(*clip)
-        for method in QUAT:
-            for n, three in ((5, True), (40, False)):
-                s = keyframes.uniform(ch.n_frames, n)
-                mask = ch.dof_mask | (three & (ch.dof_mask.sum(axis=1) > 1))[:, None]
-                args = (
-                    methods.run(ch, s, method).dropped_quats,
-                    s,
-                    np.radians(ch.euler[s.keys]),
-                    ch.orders,
-                    mask,
-                )
-                want = E.refill(*args, two_way=True)
-                for bound in (E.SURE_STEP, 1e-9, 0.0):
-                    with pytest.MonkeyPatch.context() as mp:
-                        mp.setattr(E, "SURE_STEP", bound)
-                        got = E.refill(*args)
-                    where = np.argwhere(got != want)[:3].tolist()
-                    assert not len(where), f"{clip[1].name} {method} N={n} bound {bound}: {where}"
-
-                def counting(P, *rest, _inner=E._between):
-                    nonlocal both_ways
-                    both_ways += 1
-                    return _inner(P, *rest)
-
-                with pytest.MonkeyPatch.context() as mp:
-                    mp.setattr(E, "_between", counting)
-                    E.refill(*args)
-    assert both_ways > 0  # the clips have runs that need both ways
 
 
 def test_blocks_of_runs_give_the_whole_clip(gen_folder):
@@ -232,75 +201,16 @@ def test_blocks_of_runs_give_the_whole_clip(gen_folder):
 
 # --- continuity of what cli.py interpolate writes ------------------------------------------------
 
-#: Consecutive frames whose rotation changes by less than this (degrees) ...
-SMALL_TURN = 30.0
-#: ... have no Euler channel changing by more than this (degrees), except as said in continuity_breaks.
-JUMP = 60.0
 
-
-#: Near gimbal lock (the middle angle within this of ±90°) a rotation path passing the lock at a
-#: small distance swings its first and third angles by up to 180° over the frames where it passes
-#: closest, whatever the representation: the rotations ask for it (no Euler output avoids it).
-LOCK_DEG = 20.0
-
-
-def near_lock(ch: Channels, out: Channels, three) -> np.ndarray:
-    """``(F-1, B)``: frame pairs of 3-angle bones with either frame within :data:`LOCK_DEG` of lock."""
-    middle = np.array(["XYZ".index(o[1]) for o in ch.orders])
-    beta = np.take_along_axis(out.euler, middle[None, :, None], 2)[..., 0]
-    cos = np.abs(np.cos(np.radians(beta)))
-    angles = (ch.dof_mask | three[:, None]).all(axis=1)
-    return (np.minimum(cos[1:], cos[:-1]) < np.sin(np.radians(LOCK_DEG))) & angles
-
-
-def continuity_breaks(ch: Channels, out: Channels, s, three) -> list[str]:
-    """The frame pairs of ``out`` with a small rotation change and a large Euler step.
-
-    Not breaks: the swings near gimbal lock (:data:`LOCK_DEG`), one branch change per
-    segment where the keys force it, and whole turns that the keys force (where a
-    capture winds a turn between two keys and the shortest arc does not, the key
-    after is a turn away): each segment then takes exactly those turns, one way.
-    """
-    q = euler_to_quats(out.euler, ch.orders)
-    turn = np.degrees(R.quat_angle(q[1:], q[:-1]))  # (F-1, B)
-    step = np.diff(out.euler, axis=0)  # (F-1, B, 3)
-    whole = np.round(step / 360.0)
-    off = np.abs(step - 360.0 * whole).max(axis=-1)  # the step less whole turns
-    big = (turn < SMALL_TURN) & (np.abs(step).max(axis=-1) > JUMP)
-    big &= ~near_lock(ch, out, three)
-    bad = []
-    seg = s.segment[:-1]
-    # A branch change that the keys force: the run from the key before reaches the key after on
-    # the other branch (a 2-dof bone's keys, written with all three angles, sit on one branch).
-    # Allowed once per run, where the other branch of the new frame is near the frame before.
-    flip = np.zeros(big.shape, bool)
-    for f, b in zip(*np.nonzero(big & (off > JUMP)), strict=True):
-        order = ch.orders[b]
-        e0, e1 = np.radians(out.euler[f, b]), np.radians(out.euler[f + 1, b])
-        if (ch.dof_mask[b] | three[b]).all() and np.degrees(
-            np.abs(E._wrap(E.other_branch(e1, order) - e0)).max()
-        ) <= JUMP:
-            flip[f, b] = True
-        else:
-            bad.append(f"{ch.names[b]} frame {f}->{f + 1}: {out.euler[f, b]} -> {out.euler[f + 1, b]}")
-    for b in np.unique(np.nonzero(flip)[1]):
-        runs, counts = np.unique(seg[flip[:, b]], return_counts=True)
-        bad += [
-            f"{ch.names[b]}: {c} branch changes in segment {r}"
-            for r, c in zip(runs, counts, strict=True)
-            if c > 1
-        ]
-    for b in np.unique(np.nonzero(big)[1]):  # whole turns: only as many as the keys ask, one way
-        for r in np.unique(seg[big[:, b]]):
-            at = (seg == r) & big[:, b]
-            taken = whole[at, b].sum(axis=0)
-            asked = np.round((ch.euler[s.keys[r + 1], b] - ch.euler[s.keys[r], b]) / 360.0)
-            if (
-                np.abs(whole[at, b]).sum() > np.abs(taken).sum()
-                or np.abs(taken).sum() > np.abs(asked).sum() + 1
-            ):
-                bad.append(f"{ch.names[b]}: turns {whole[at, b].tolist()} in segment {r}")
-    return bad
+def breaks(ch: Channels, out: Channels, s, three) -> list[str]:
+    """The steps of ``out`` (raw angles) that another equivalent triple of the later frame would make
+    more than 1° shorter (:mod:`continuity`), outside one whole turn where the keys force it."""
+    three = three & ch.dof_mask.any(axis=1)
+    written = ch.dof_mask | three[:, None]
+    bad = continuity.violations(
+        out.euler, ch.orders, written, three, ~s.dropped, s.segment, continuity.forced(ch.euler, s.keys)
+    )
+    return [f"{ch.names[int(b.split()[1])]}: {b}" for b in bad]
 
 
 @functools.cache
@@ -318,24 +228,108 @@ def run_cli(*args):
 
 @pytest.mark.parametrize("method", QUAT)
 def test_cli_output_is_euler_continuous(gen_folder, tmp_path, method):
-    """Every clip, N ∈ {5, 20, 40}: the written AMC read back, continuous, keys exact, rotations kept."""
+    """The written AMC read back: keys exact, rotations kept, no step another triple makes shorter.
+
+    The shared clips at N ∈ {5, 10, 20, 40}, both layouts (``--project-dofs``);
+    the sample and the generated clips (gimbal lock, spins) at N ∈ {5, 20, 40}.
+    """
     bad = []
-    for asf, amc in all_clips(gen_folder):
+    for c, (asf, amc) in enumerate(all_clips(gen_folder)):
         skeleton = read_asf(str(asf))
         ch = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
-        for n in (5, 20, 40):
+        shared = c < len(CMU_CLIPS)
+        for n, layout in [
+            (n, lay)
+            for n in ((5, 10, 20, 40) if shared else (5, 20, 40))
+            for lay in ((), ("--project-dofs",))[: 1 + shared]
+        ]:
             out_path = tmp_path / "out.amc"
-            run_cli("interpolate", asf, amc, "--method", method, "-N", n, "-o", out_path, "--digits", "0")
+            args = ("--method", method, "-N", n, "-o", out_path, "--digits", "0", *layout)
+            run_cli("interpolate", asf, amc, *args)
             out_motion = read_amc(str(out_path), skeleton)
             out = Channels.from_motion(skeleton, out_motion)
             s = keyframes.uniform(ch.n_frames, n)
             three = np.full(ch.n_bones, out_motion.force_3dof)
-            bad += [f"{amc.name} N={n}: {b}" for b in continuity_breaks(ch, out, s, three)]
+            bad += [f"{amc.name} N={n} {layout}: {b}" for b in breaks(ch, out, s, three)]
             assert np.array_equal(out.euler[~s.dropped], ch.euler[~s.dropped])
-            want = methods.run(ch, s, method).rotations
-            err = np.degrees(R.quat_angle(euler_to_quats(out.euler, ch.orders), want))
-            assert err[:, ch.dof_mask.any(axis=1)].max() < 1e-6, amc.name
+            if not layout:
+                want = methods.run(ch, s, method).rotations
+                err = np.degrees(R.quat_angle(euler_to_quats(out.euler, ch.orders), want))
+                assert err[:, ch.dof_mask.any(axis=1)].max() < 1e-6, amc.name
     assert not bad, "; ".join(bad[:8])
+
+
+def test_a_refilled_knee_takes_no_turn_it_does_not_need(tmp_path):
+    """131_04 Bezier SLERP, N = 40: rtibia rx runs -89.08 … -116.36 over frames 714–718 and continues
+    at -123.24 on frame 719 (not 236.76, a 346° step): the rotation turns on past -180° while the
+    capture goes 0 → 120.6°, so the run arrives at its key after a turn away and the turn is the
+    step into the key.  Raw steps: every step of the run is the rotation's own (< 10°)."""
+    asf, amc = need_shared(MOCAP / "131-dance.asf"), need_shared(MOCAP / "131_04-dance.amc")
+    out_path = tmp_path / "out.amc"
+    run_cli("interpolate", asf, amc, "--method", "bezier_slerp", "-N", 40, "-o", out_path)
+    skeleton = read_asf(str(asf))
+    motion = read_amc(str(out_path), skeleton)
+    rx = motion.channel("rtibia", "rx")
+    frame = {int(f): i for i, f in enumerate(motion.frame_numbers)}
+    np.testing.assert_allclose(
+        rx[[frame[f] for f in range(714, 720)]],
+        [-89.08, -95.84, -102.65, -109.49, -116.36, -123.24],
+        atol=0.01,
+    )
+    run = [frame[f] for f in range(698, 739)]  # key 698 (0°), then the dropped frames to 738
+    assert np.abs(np.diff(rx[run])).max() < 10.0
+    assert rx[frame[739]] == pytest.approx(120.587)  # the key after: the capture's text
+
+
+def test_ties_go_to_the_capture():
+    """Equally short continuations (a 1-dof step of exactly 180°; both branches as near) take the
+    capture's angle, the loop and the vectorised chain alike; the first frame of a clip is the
+    representation nearest the capture's first frame."""
+    theta = np.radians([90.0, 270.0, 300.0])  # from 90°, 270° is 180° either way
+    q = R.euler_to_quat(np.stack([theta, 0 * theta, 0 * theta], -1), "XYZ")[:, None]
+    mask = np.array([[True, False, False]])
+    for side in (-1.0, 1.0):
+        capture = np.zeros((3, 1, 3))
+        capture[:, 0, 0] = np.radians([90.0, 90.0 + side * 180.0, 0.0])
+        want = [90.0, 90.0 + side * 180.0, 120.0 + side * 180.0]
+        for loop in (False, True):
+            got = E.continuous(q, ["XYZ"], mask, start=np.zeros((1, 3)), capture=capture, loop=loop)
+            np.testing.assert_allclose(np.degrees(got[:, 0, 0]), want, atol=1e-9)
+    # the first frame: nearest the capture's (400° rather than 40°), then continuous
+    e = np.radians(np.stack([[40.0, 50.0], [0.0, 0.0], [0.0, 0.0]], -1))
+    capture = np.radians(np.array([[400.0, 0, 0], [410.0, 0, 0]]))[:, None]
+    for loop in (False, True):
+        got = E.continuous(R.euler_to_quat(e, "XYZ")[:, None], ["XYZ"], mask, capture=capture, loop=loop)
+        np.testing.assert_allclose(np.degrees(got[:, 0, 0]), [400.0, 410.0], atol=1e-9)
+    # a 3-dof tie: both branches of frame 1 as far from frame 0 (α + β + γ = 270°)
+    order = "XYZ"
+    a = np.radians([100.0, 70.0, 100.0])
+    b = np.radians([-80.0, 110.0, -80.0])  # the other branch, nearest turns
+    q = R.euler_to_quat(np.stack([np.zeros(3), a]), order)[:, None]
+    for want in (a, b):
+        capture = np.stack([np.zeros(3), want])[:, None]
+        for loop in (False, True):
+            got = E.continuous(q, [order], capture=capture, loop=loop)[:, 0]
+            np.testing.assert_allclose(got[1], want, atol=1e-9)
+
+
+def test_ties_vectorised_equal_the_loop(gen_folder):
+    """With a wide tie (60°) there are many: the vectorised chain breaks them as the loop does."""
+    rng = np.random.default_rng(11)
+    q = R.quat_normalize(rng.normal(size=(300, 6, 4)))
+    orders = list(R.ORDERS)
+    mask = np.array([[1, 1, 1], [1, 0, 1], [0, 1, 0], [1, 1, 0], [1, 1, 1], [1, 1, 1]], bool)
+    capture = rng.uniform(-9, 9, (300, 6, 3)) * mask
+    ch = channels_of(*generated_clip(gen_folder, 0))
+    s = keyframes.uniform(ch.n_frames, 7)
+    args = (methods.run(ch, s, "SQUAD").dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders)
+    cap = np.radians(ch.euler[s.dropped]) + rng.uniform(-4, 4, (int(s.dropped.sum()), ch.n_bones, 3))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(E, "TIE", np.radians(60.0))
+        fast = E.continuous(q, orders, mask, capture=capture)
+        assert np.abs(fast - E.continuous(q, orders, mask, capture=capture, loop=True)).max() < TOL
+        assert np.abs(E.refill(*args, capture=cap) - E.refill(*args, capture=cap, loop=True)).max() < TOL
+    assert np.abs(fast - E.continuous(q, orders, mask, capture=capture)).max() > 1.0  # ties were broken
 
 
 def test_exported_angles_follow_the_capture(gen_folder):
@@ -378,5 +372,5 @@ def test_bone_space_euler_tracks_are_continuous(gen_folder, method):
             assert np.abs(got[~s.dropped] - full.euler[~s.dropped]).max() < 1e-9  # (degrees ↔ radians)
             result = Channels(full.names, got, full.dof_mask, full.orders, ch.translation)
             three = np.ones(len(rotating), bool)
-            bad += [f"{amc.name} N={n}: {b}" for b in continuity_breaks(full, result, s, three)]
+            bad += [f"{amc.name} N={n}: {b}" for b in breaks(full, result, s, three)]
     assert not bad, "; ".join(bad[:8])

@@ -2,6 +2,7 @@
 
 import functools
 
+import continuity
 import numpy as np
 import pytest
 from conftest import MOCAP, need_shared
@@ -176,9 +177,6 @@ def test_registry():
 
 # --- Euler continuity of quaternion results (AMC output) ------------------------------------
 
-SLACK = 30.0  # degrees beyond the capture's own largest frame-to-frame jump of the bone
-LOCK = np.sin(np.radians(5.0))  # |cos β| below this: within 5° of gimbal lock
-
 
 @functools.cache
 def _cmu_channels(name: str) -> Channels:
@@ -193,40 +191,21 @@ def clip_channels(request):
 
 
 def euler_jump_violations(ch: Channels, s, out: Channels, *, full_3dof: bool) -> list[str]:
-    """Frame-to-frame jumps of ``out`` beyond what the motion forces (see the test)."""
-    bad = []
-    bound = np.abs(np.diff(ch.euler, axis=0)).max(axis=(0, 2)) + SLACK  # (B,) the capture's own, per bone
-    jumps = np.diff(out.euler, axis=0)  # (F-1, B, 3): into frame t + 1
-    seg = s.segment[:-1]
-    inside = (np.arange(s.n_frames - 1) >= s.keys[0]) & (np.arange(s.n_frames - 1) < s.keys[-1])
-    for b, name in enumerate(ch.names):
-        mask = ch.dof_mask[b]
-        j = jumps[:, b]
-        limit = np.full(len(j), bound[b])
-        if mask.all() or (full_3dof and mask.sum() > 1):
-            middle = "XYZ".index(ch.orders[b][1])
-            cos_beta = np.abs(np.cos(np.radians(out.euler[:, b, middle])))
-            # Within 5° of the lock the outer angles are ill-defined: passing it on the other side
-            # than the capture needs a branch change, ~180° there; never more.
-            limit[np.minimum(cos_beta[:-1], cos_beta[1:]) < LOCK] = 190.0
-        # Where the shortest arc leaves the capture's way round (spins, the capture's own jumps),
-        # the run from key to key must take whole turns: allowed, in one direction only.
-        turns = np.round(j / 360.0)
-        over = np.abs(j - 360.0 * turns).max(axis=1) > limit
-        for r in np.unique(seg[inside]):
-            t = turns[inside & (seg == r)]
-            if (np.abs(t).sum(axis=0) > np.abs(t.sum(axis=0))).any():
-                bad.append(f"{name}: back-and-forth whole turns in segment {r}")
-        for t in np.flatnonzero(over)[:3]:
-            bad.append(f"{name} frame {t}->{t + 1}: {out.euler[t, b]} -> {out.euler[t + 1, b]}")
-    return bad
+    """The raw steps of ``out`` that another triple of the later frame makes more than 1° shorter,
+    outside one whole turn where the keys force it (:mod:`continuity`); keys and copied frames are
+    the capture's text, the steps into them not chosen."""
+    three = (ch.dof_mask.all(axis=1) | (full_3dof & (ch.dof_mask.sum(axis=1) > 1))) & ch.dof_mask.any(axis=1)
+    written = ch.dof_mask | three[:, None]
+    forced = continuity.forced(ch.euler, s.keys)
+    bad = continuity.violations(out.euler, ch.orders, written, three, ~s.dropped, s.segment, forced)
+    return [f"{ch.names[int(b.split()[1])]}: {b}" for b in bad]
 
 
 @pytest.mark.parametrize("full_3dof", [False, True])
 @pytest.mark.parametrize("n", [20, 40])
 @pytest.mark.parametrize("method", QUAT)
 def test_quaternion_results_are_euler_continuous(clip_channels, method, n, full_3dof):
-    """Every channel continuous, keys included: no false branch or turn jumps (131_04 root at frame 499)."""
+    """Every channel continuous: no false branch or turn jumps (131_04 root at frame 499)."""
     name, ch = clip_channels
     s = keyframes.uniform(ch.n_frames, n, keep_last=not full_3dof)
     r = methods.run(ch, s, method)

@@ -361,7 +361,11 @@ def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> li
             else:
                 value = t.rotation.copy()
                 value[~keep] = euler_angles.refill(
-                    bone_q[~keep, b, None], result.schedule, t.rotation[result.schedule.keys, None], [t.mode]
+                    bone_q[~keep, b, None],
+                    result.schedule,
+                    t.rotation[result.schedule.keys, None],
+                    [t.mode],
+                    capture=t.rotation[~keep, None],
                 )[:, 0]
         if value is not None:
             value[keep] = t.rotation[keep]
