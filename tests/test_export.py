@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import continuity
 import numpy as np
 import pytest
 from conftest import SAMPLES
@@ -36,6 +37,12 @@ def round_trip(bpy, ext, asf, amc, tmp_path, **options):
     qa = channels.from_motion(skeleton, want).quaternions()
     qb = channels.from_motion(skeleton, got).quaternions()
     geodesic = np.degrees(rot.quat_angle(qa, qb)).max()
+    out = channels.from_motion(skeleton, got)  # raw angles: no step another triple makes shorter
+    no_keys = np.zeros(out.n_frames, bool)
+    bad = continuity.violations(
+        out.euler, out.orders, out.dof_mask, out.dof_mask.all(axis=1), no_keys, no_keys.astype(int), []
+    )
+    assert not bad, f"{amc.name}: " + "; ".join(bad[:6])
     return worst_angle, geodesic, worst_t, where
 
 

@@ -193,6 +193,54 @@ def test_euler_armature_and_metrics(blender):
         assert action["mocap_geodesic_max_deg"] == pytest.approx(e.geodesic.max, abs=1e-2)
         assert action["mocap_keys_kept"] == schedule.n_keys
         assert f"{schedule.n_keys} keys kept of 1086" in action["mocap_summary"]
+    # The Euler curves of a result far from the capture (Bezier SLERP, N = 40: rtibia turns on past
+    # -180° while the capture does not): raw values, no step another triple makes shorter.
+    for method in ("BEZIER_SLERP", "SLERP"):
+        assert resample(bpy, n_skip=40, method=method) == {"FINISHED"}
+        schedule = reference(asf, amc, method, 40)[3]
+        bad = euler_curve_breaks(ext, obj, source, obj.animation_data.action, schedule)
+        assert not bad, f"{method}: " + "; ".join(bad[:6])
+
+
+def euler_curve_breaks(ext, obj, source, result, schedule) -> list[str]:
+    """The continuity violations (tests/continuity.py) of ``result``'s Euler-bone curves, every frame;
+    the capture (``source``) tells where the keys force a turn."""
+    import continuity
+
+    frames = np.arange(schedule.n_frames) + 1
+    src, new = key_values(ext, source, frames), key_values(ext, result, frames)
+    for fc in ext.compat.fcurves(result):  # a key on every frame
+        co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
+        fc.keyframe_points.foreach_get("co", co)
+        assert np.array_equal(co[0::2], frames.astype(np.float32)), fc.data_path
+    bones = [
+        pb for pb in obj.pose.bones if pb.rotation_mode != "QUATERNION" and pb.rotation_mode != "AXIS_ANGLE"
+    ]
+    paths = [f'pose.bones["{pb.name}"].rotation_euler' for pb in bones]
+    written = np.array([[(p, i) in new for i in range(3)] for p in paths])
+    keep = written.any(axis=1)
+    bones, paths, written = (
+        [b for b, k in zip(bones, keep, strict=True) if k],
+        np.array(paths)[keep],
+        written[keep],
+    )
+
+    def angles(values):
+        zero = np.zeros(len(frames), np.float32)
+        return np.degrees(
+            np.stack([np.stack([values.get((p, i), zero) for i in range(3)], -1) for p in paths], 1)
+        ).astype(np.float64)
+
+    bad = continuity.violations(
+        angles(new),
+        [pb.rotation_mode for pb in bones],
+        written,
+        written.all(axis=1),
+        ~schedule.dropped,
+        schedule.segment,
+        continuity.forced(angles(src), schedule.keys),
+    )
+    return [f"{bones[int(b.split()[1])].name}: {b}" for b in bad]
 
 
 def key_values(ext, action, frames):
