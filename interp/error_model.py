@@ -86,14 +86,11 @@ class AmcErrorModel:
         else:
             q = self._quats(values)
             same_frames = len(values) == t.n_frames
-            for b in self.rotating:  # onto the bone's dofs: nearest the source angles (or continuous)
+            for b in self.rotating:  # onto the bone's dofs, continuous (ties: the source angles)
                 order, mask = t.orders[b], t.dof_mask[b]
-                if same_frames:
-                    p = rotations.quat_to_euler(q[:, b], order, dof_mask=mask)
-                    rad = euler_angles.nearest(p, np.radians(t.euler[:, b]), order if mask.all() else None)
-                else:
-                    rad = euler_angles.continuous(q[:, b : b + 1], [order], mask[None])[:, 0]
-                euler[:, b] = np.degrees(rad)
+                capture = np.radians(t.euler[:, b : b + 1]) if same_frames else None
+                rad = euler_angles.continuous(q[:, b : b + 1], [order], mask[None], capture=capture)
+                euler[:, b] = np.degrees(rad[:, 0])
         return Channels(list(t.names), euler, t.dof_mask.copy(), list(t.orders), values[:, :3].copy())
 
     def _quats(self, values: np.ndarray) -> np.ndarray:
