@@ -3,6 +3,7 @@ Euler-continuous (cli.py interpolate, read back) on the shared clips and on gene
 
 import functools
 import importlib.util
+import itertools
 
 import continuity
 import numpy as np
@@ -238,11 +239,8 @@ def test_cli_output_is_euler_continuous(gen_folder, tmp_path, method):
         skeleton = read_asf(str(asf))
         ch = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
         shared = c < len(CMU_CLIPS)
-        for n, layout in [
-            (n, lay)
-            for n in ((5, 10, 20, 40) if shared else (5, 20, 40))
-            for lay in ((), ("--project-dofs",))[: 1 + shared]
-        ]:
+        grid = itertools.product((5, 10, 20, 40), ((), ("--project-dofs",))) if shared else []
+        for n, layout in grid or [(n, ()) for n in (5, 20, 40)]:
             out_path = tmp_path / "out.amc"
             args = ("--method", method, "-N", n, "-o", out_path, "--digits", "0", *layout)
             run_cli("interpolate", asf, amc, *args)
@@ -257,6 +255,28 @@ def test_cli_output_is_euler_continuous(gen_folder, tmp_path, method):
                 err = np.degrees(R.quat_angle(euler_to_quats(out.euler, ch.orders), want))
                 assert err[:, ch.dof_mask.any(axis=1)].max() < 1e-6, amc.name
     assert not bad, "; ".join(bad[:8])
+
+
+def test_the_continuity_checker():
+    """tests/continuity.py on hand-made curves: a needless turn and a needless branch change are
+    found, a turn the keys force is allowed once, not twice; the steps into keys are not checked."""
+    x = np.zeros((6, 2, 3))
+    x[:, 0, 0] = [0.0, -10.0, -20.0, 330.0, 320.0, 400.0]  # 1-dof: 330 where -30 continues
+    x[:, 1] = [10.0, 20.0, 30.0]
+    x[3:5, 1] = np.degrees(E.other_branch(np.radians(x[3:5, 1]), "XYZ"))  # the same rotations
+    written = np.array([[True, False, False], [True, True, True]])
+    kept = np.array([True, False, False, False, False, True])
+    seg = np.zeros(6, int)
+    none = np.zeros((1, 2, 3), bool)
+    bad = continuity.violations(x, ["XYZ", "XYZ"], written, np.array([False, True]), kept, seg, none)
+    assert [b.split()[:4] for b in bad] == [["bone", "0", "frame", "2->3:"], ["bone", "1", "frame", "2->3:"]]
+    forced = none.copy()
+    forced[0, 0, 0] = True  # the keys force a turn on bone 0's x: one allowed, not two
+    bad = continuity.violations(x, ["XYZ", "XYZ"], written, np.array([False, True]), kept, seg, forced)
+    assert [b.split()[1] for b in bad] == ["1"]
+    x[4, 0, 0] = 680.0
+    bad = continuity.violations(x, ["XYZ", "XYZ"], written, np.array([False, True]), kept, seg, forced)
+    assert sorted(b.split()[1] for b in bad) == ["0", "1"]
 
 
 def test_a_refilled_knee_takes_no_turn_it_does_not_need(tmp_path):
