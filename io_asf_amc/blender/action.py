@@ -334,8 +334,9 @@ def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> li
     (``JointFrames.to_bone``), in the source's sign convention frame by frame.
     Euler bones whose frame is a signed axis permutation: the result's ASF
     angles themselves (Euler methods as interpolated, quaternion methods on
-    all three slots, nearest the keys' linear interpolation, as ``cli.py
-    --force-3dof``); other Euler bones: the branch nearest the source angles.
+    all three slots, as ``cli.py --force-3dof``); other Euler bones: the
+    angles continuous from the keys (``interp.euler.refill``, ties to the
+    source angles).
     Root location from the root translation.  Kept keys: the source values.
     """
     frames_of = joint_frames(obj, clip.skeleton)
