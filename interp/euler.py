@@ -24,7 +24,7 @@ frame with none before, the one nearest the capture's own angles wins.
 
 Angles are radians in the ``(x, y, z)`` slots, arrays frames first
 ``(F, N, 3)``.  Every vectorised path here has a plain per-frame loop
-(``*_loop``) that is its test reference: the nearest-previous choice is
+(:func:`continuous_loop`, :func:`refill_loop`) that is its test reference: the nearest-previous choice is
 a chain, but branch and turn changes are isometries that map the set of
 representations of a rotation onto itself, so the move from one frame to
 the next does not depend on the representation chosen for the previous
@@ -250,21 +250,29 @@ def _per_group(quats, orders, dof_mask, convert):
     return out
 
 
-def continuous(quats, orders, dof_mask=None, *, start=None, capture=None, loop: bool = False) -> np.ndarray:
+def continuous(quats, orders, dof_mask=None, *, start=None, capture=None) -> np.ndarray:
     """Quaternions ``(F, B, 4)`` → Euler angles ``(F, B, 3)``, each frame nearest the frame before.
 
     Bone ``b`` in ``orders[b]`` restricted to ``dof_mask[b]``; the first frame
     nearest ``start`` ``(B, 3)`` (default: the capture's first frame, else 0):
     raw-looking, unwrapped angles such as a root spin past 360° or a wrist
     past ±180°.  ``capture`` ``(F, B, 3)`` radians: the capture's own angles,
-    the tie-break (:data:`TIE`).  ``loop``: the plain per-frame reference.
+    the tie-break (:data:`TIE`).
     """
+    return _continuous(_chain, quats, orders, dof_mask, start, capture)
+
+
+def continuous_loop(quats, orders, dof_mask=None, *, start=None, capture=None) -> np.ndarray:
+    """:func:`continuous` by the plain per-frame loop: its test reference."""
+    return _continuous(_chain_loop, quats, orders, dof_mask, start, capture)
+
+
+def _continuous(chain, quats, orders, dof_mask, start, capture) -> np.ndarray:
     q = np.asarray(quats, dtype=np.float64)
     cap = None if capture is None else np.asarray(capture, dtype=np.float64)
     if start is None:
         start = np.zeros((q.shape[1], 3)) if cap is None or not len(cap) else cap[0]
     start = np.asarray(start, dtype=np.float64)
-    chain = _chain_loop if loop else _chain
     return _per_group(
         q,
         orders,
@@ -276,9 +284,7 @@ def continuous(quats, orders, dof_mask=None, *, start=None, capture=None, loop: 
 # --- the dropped frames between keys ----------------------------------------------------
 
 
-def refill(
-    quats, schedule, key_euler, orders, dof_mask=None, *, capture=None, loop: bool = False
-) -> np.ndarray:
+def refill(quats, schedule, key_euler, orders, dof_mask=None, *, capture=None) -> np.ndarray:
     """The Euler angles ``(D, B, 3)`` of the dropped frames of ``schedule``, continuous from the keys.
 
     ``quats`` ``(D, B, 4)``: the rotations of the dropped frames (in frame
@@ -288,21 +294,27 @@ def refill(
     rotations ask for.  Where the method's rotations reach the key after on
     another turn or branch than its text, that is the step into the key (its
     text is the capture's).  ``capture`` ``(D, B, 3)`` radians: the capture's
-    own angles at the dropped frames, the tie-break (:data:`TIE`).  ``loop``:
-    the plain per-frame reference.
+    own angles at the dropped frames, the tie-break (:data:`TIE`).
     """
     seg = schedule.segment[schedule.dropped]
-    return refill_runs(quats, seg, key_euler, orders, dof_mask, capture=capture, loop=loop)
+    return refill_runs(quats, seg, key_euler, orders, dof_mask, capture=capture)
 
 
-def refill_runs(
-    quats, seg, key_euler, orders, dof_mask=None, *, capture=None, loop: bool = False
-) -> np.ndarray:
+def refill_loop(quats, schedule, key_euler, orders, dof_mask=None, *, capture=None) -> np.ndarray:
+    """:func:`refill` by the plain per-frame loop: its test reference."""
+    seg = schedule.segment[schedule.dropped]
+    return _refill_runs(_chain_loop, quats, seg, key_euler, orders, dof_mask, capture)
+
+
+def refill_runs(quats, seg, key_euler, orders, dof_mask=None, *, capture=None) -> np.ndarray:
     """:func:`refill` of dropped frames given by their segments ``seg`` ``(D,)`` (key before: ``seg``),
     increasing; runs are independent, so a clip can be refilled a block of whole runs at a time."""
+    return _refill_runs(_chain, quats, seg, key_euler, orders, dof_mask, capture)
+
+
+def _refill_runs(chain, quats, seg, key_euler, orders, dof_mask, capture) -> np.ndarray:
     firsts = np.flatnonzero(np.diff(seg, prepend=-1))
     key_a = np.asarray(key_euler, dtype=np.float64)[seg[firsts]]
-    chain = _chain_loop if loop else _chain
     cap = None if capture is None else np.asarray(capture, dtype=np.float64)
     return _per_group(
         quats,

@@ -134,7 +134,7 @@ def test_continuous_equals_the_loop_on_generated_paths():
     for q in (noisy, euler_to_quats(generated_euler(3, 400)[:, 1:7], orders)):
         start = rng.uniform(-10, 10, (6, 3)) * mask
         fast = E.continuous(q, orders, mask, start=start)
-        slow = E.continuous(q, orders, mask, start=start, loop=True)
+        slow = E.continuous_loop(q, orders, mask, start=start)
         assert np.abs(fast - slow).max() < TOL
 
 
@@ -144,7 +144,7 @@ def test_continuous_and_refill_equal_the_loops_on_clips(gen_folder, clip):
     ch = channels_of(*all_clips(gen_folder)[clip])
     q = ch.quaternions()
     fast = E.continuous(q, ch.orders, ch.dof_mask)
-    assert np.abs(fast - E.continuous(q, ch.orders, ch.dof_mask, loop=True)).max() < TOL
+    assert np.abs(fast - E.continuous_loop(q, ch.orders, ch.dof_mask)).max() < TOL
     for method, n, three in (("SLERP", 20, False), ("CUBIC_QUAT", 5, True)):
         s = keyframes.uniform(ch.n_frames, n)
         r = methods.run(ch, s, method)
@@ -152,7 +152,7 @@ def test_continuous_and_refill_equal_the_loops_on_clips(gen_folder, clip):
         args = (r.dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders, mask)
         capture = np.radians(ch.euler[s.dropped])
         for cap in (None, capture):
-            fast, slow = E.refill(*args, capture=cap), E.refill(*args, capture=cap, loop=True)
+            fast, slow = E.refill(*args, capture=cap), E.refill_loop(*args, capture=cap)
             assert np.abs(fast - slow).max() < TOL
 
 
@@ -163,7 +163,7 @@ def test_refill_equals_the_loop_on_generated_clips(gen_folder):
             s = keyframes.uniform(ch.n_frames, n)
             args = (methods.run(ch, s, method).dropped_quats, s, np.radians(ch.euler[s.keys]), ch.orders)
             capture = np.radians(ch.euler[s.dropped])
-            fast, slow = E.refill(*args, capture=capture), E.refill(*args, capture=capture, loop=True)
+            fast, slow = E.refill(*args, capture=capture), E.refill_loop(*args, capture=capture)
             assert np.abs(fast - slow).max() < TOL
 
 
@@ -312,14 +312,14 @@ def test_ties_go_to_the_capture():
         capture = np.zeros((3, 1, 3))
         capture[:, 0, 0] = np.radians([90.0, 90.0 + side * 180.0, 0.0])
         want = [90.0, 90.0 + side * 180.0, 120.0 + side * 180.0]
-        for loop in (False, True):
-            got = E.continuous(q, ["XYZ"], mask, start=np.zeros((1, 3)), capture=capture, loop=loop)
+        for continuous in (E.continuous, E.continuous_loop):
+            got = continuous(q, ["XYZ"], mask, start=np.zeros((1, 3)), capture=capture)
             np.testing.assert_allclose(np.degrees(got[:, 0, 0]), want, atol=1e-9)
     # the first frame: nearest the capture's (400° rather than 40°), then continuous
     e = np.radians(np.stack([[40.0, 50.0], [0.0, 0.0], [0.0, 0.0]], -1))
     capture = np.radians(np.array([[400.0, 0, 0], [410.0, 0, 0]]))[:, None]
-    for loop in (False, True):
-        got = E.continuous(R.euler_to_quat(e, "XYZ")[:, None], ["XYZ"], mask, capture=capture, loop=loop)
+    for continuous in (E.continuous, E.continuous_loop):
+        got = continuous(R.euler_to_quat(e, "XYZ")[:, None], ["XYZ"], mask, capture=capture)
         np.testing.assert_allclose(np.degrees(got[:, 0, 0]), [400.0, 410.0], atol=1e-9)
     # a 3-dof tie: both branches of frame 1 as far from frame 0 (α + β + γ = 270°)
     order = "XYZ"
@@ -328,8 +328,8 @@ def test_ties_go_to_the_capture():
     q = R.euler_to_quat(np.stack([np.zeros(3), a]), order)[:, None]
     for want in (a, b):
         capture = np.stack([np.zeros(3), want])[:, None]
-        for loop in (False, True):
-            got = E.continuous(q, [order], capture=capture, loop=loop)[:, 0]
+        for continuous in (E.continuous, E.continuous_loop):
+            got = continuous(q, [order], capture=capture)[:, 0]
             np.testing.assert_allclose(got[1], want, atol=1e-9)
 
 
@@ -347,8 +347,8 @@ def test_ties_vectorised_equal_the_loop(gen_folder):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(E, "TIE", np.radians(60.0))
         fast = E.continuous(q, orders, mask, capture=capture)
-        assert np.abs(fast - E.continuous(q, orders, mask, capture=capture, loop=True)).max() < TOL
-        assert np.abs(E.refill(*args, capture=cap) - E.refill(*args, capture=cap, loop=True)).max() < TOL
+        assert np.abs(fast - E.continuous_loop(q, orders, mask, capture=capture)).max() < TOL
+        assert np.abs(E.refill(*args, capture=cap) - E.refill_loop(*args, capture=cap)).max() < TOL
     assert np.abs(fast - E.continuous(q, orders, mask, capture=capture)).max() > 1.0  # ties were broken
 
 

@@ -79,6 +79,6 @@ def test_through_gimbal_lock_on_angles_alone():
     order = "XYZ"
     e = spin(order)
     q = float32_quats(e, order)
-    cont = js.continuous(q, [order], loop=True)  # the plain loop's angles
+    cont = js.continuous_loop(q, [order])  # the plain loop's angles
     got = js.through_gimbal_lock(cont, order)
     assert worst_deg(got[:, 0], e) < 1e-4
