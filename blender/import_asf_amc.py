@@ -1,11 +1,19 @@
 """Import ASF skeletons and AMC motions: ``load(context, filepath, *, …, report)``.
 
-An .asf with any number of .amc: one armature, one action per motion (the
-first assigned, the others kept with a fake user).  An .amc alone goes onto
-the active armature when its bones match, else onto the .asf beside it with
-the same subject prefix (``135_06-martialArts.amc`` → ``135-martialArts.asf``).
+An .asf with any number of .amc (or a folder: its .amc files): one armature,
+one action per motion, the first assigned.  An .amc alone goes onto the
+active armature when its bones match, else onto the .asf beside it with the
+same subject prefix (``135_06-martialArts.amc`` → ``135-martialArts.asf``).
 Everything is parsed and checked before any data-block is made, and whatever
 was made is removed again if the import fails: a failed import leaves nothing.
+
+Motions are never lost: every imported action has a fake user (it survives
+save and reopen while another motion plays) and is tagged with its armature
+(:data:`ARMATURE_TAG`); :func:`motions` lists an armature's motions (and
+their Resample / Reduce results), :func:`play_motion` switches between them.
+No NLA track is made: the active action is what plays, what Resample, Reduce
+Keys and Export read.  By default the scene plays the motion at the capture's
+speed (scene fps = capture rate / frame step) over its frames.
 """
 
 from __future__ import annotations
@@ -25,8 +33,12 @@ from ..io_asf_amc.errors import AcclaimFormatError, AcclaimFormatWarning
 from ..io_asf_amc.files import same_file
 from ..io_asf_amc.motion import DEFAULT_FRAME_RATE
 from ..io_asf_amc.skeleton import Skeleton
+from . import compat
 from .armature import build_armature, is_acclaim_armature, skeleton_from_armature
 from .fcurves import BoneMismatchError, check_bones, write_action
+
+ARMATURE_TAG = "mocap_armature"  # on an imported action: the name of the armature data it was made for
+RESULT_TAG = "mocap_source"  # on a Resample / Reduce result: its source action's name (resample.SOURCE_TAG)
 
 
 class _Progress:
@@ -117,8 +129,8 @@ def load(
     frame_start: int = 1,
     frame_step: int = 1,
     frame_rate: float = DEFAULT_FRAME_RATE,
-    update_scene_fps: bool = False,
-    update_scene_duration: bool = False,
+    update_scene_fps: bool = True,
+    update_scene_duration: bool = True,
     use_limits: bool = False,
     report=print,
 ):
@@ -130,13 +142,20 @@ def load(
     or ``'NATIVE'`` (Euler in each bone's ASF axis order) for new armatures
     (an existing armature keeps its pose bones' modes).  ``frame_step`` keys
     every n-th AMC frame (4: 120 → 30 fps) on consecutive frames from
-    ``frame_start``.  Returns ``{'FINISHED'}`` or ``{'CANCELLED'}`` (after
-    ``report({'ERROR'}, …)``).
+    ``frame_start``.  ``update_scene_fps``: the scene plays at the capture's
+    speed (``frame_rate / frame_step``); ``update_scene_duration``: the scene's
+    range is the frames of the motions made active (both off: the scene is
+    left alone).  A folder among the paths stands for its .amc files.
+    Returns ``{'FINISHED'}`` or ``{'CANCELLED'}`` (after ``report({'ERROR'}, …)``).
     """
     start = time.perf_counter()
     paths = [Path(directory, getattr(f, "name", f)) for f in files if getattr(f, "name", f)] or [
         Path(filepath)
     ]
+    paths = [q for p in paths for q in (sorted(p.glob("*.[aA][mM][cC]")) if p.is_dir() else [p])]
+    if not paths:
+        report({"ERROR"}, f"{Path(filepath or directory)}: no .amc file in the folder")
+        return {"CANCELLED"}
     a = ASF_TO_BLENDER if axis_matrix is None else np.asarray(axis_matrix, dtype=np.float64)[:3, :3]
     frame_step = max(1, int(frame_step))
     created: list = []
@@ -245,7 +264,7 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
             result.append((asf.stem, None, len(skeleton.bone_names)))
     progress(3)
     assigned = set()
-    last_frame = None
+    span = None  # (first, last) frames of the motions made active
     for i, (target, amc, motion) in enumerate(targets):
         obj = objects[target] if isinstance(target, Path) else target
         skeleton = skeletons[target] if isinstance(target, Path) else skeleton_from_armature(obj)
@@ -259,24 +278,26 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
         action["amc_frame_step"] = frame_step
         action["amc_frame_start"] = int(frame_start)
         action["amc_first_frame_number"] = int(motion.frame_numbers[0]) if motion.n_frames else 1
+        action[ARMATURE_TAG] = obj.data.name
+        action.use_fake_user = True  # kept on save while another motion plays
         first = obj.name not in assigned
         write_action(
             obj, action, channels, frame_start=float(frame_start),
             rotation_mode=rotate_mode if isinstance(target, Path) else None, assign=first,
             progress=lambda f, i=i: progress(3 + (i + f) / len(targets)),
         )  # fmt: skip
+        n = channels.n_frames
         if first:
             assigned.add(obj.name)
-        else:
-            action.use_fake_user = True
-        n = channels.n_frames
-        last_frame = max(last_frame or 0, frame_start + n - 1)
+            last = int(frame_start) + max(n, 1) - 1
+            span = (
+                (int(frame_start), last) if span is None else (min(span[0], frame_start), max(span[1], last))
+            )
         result.append((amc.stem, n, len(skeleton.bone_names)))
         if update_scene_fps and i == 0:
             _set_scene_fps(context.scene, motion.frame_rate / frame_step)
-    if update_scene_duration and last_frame is not None:
-        scene = context.scene
-        scene.frame_end = max(scene.frame_end, int(last_frame))
+    if update_scene_duration and span is not None:
+        _set_scene_range(context.scene, *span)
     progress(4)
     return result
 
@@ -338,6 +359,64 @@ def _every(channels: Channels, step: int) -> Channels:
     c.euler = c.euler[::step].copy()
     c.translation = c.translation[::step].copy()
     return c
+
+
+def _set_scene_range(scene, first: int, last: int) -> None:
+    scene.frame_start = int(first)
+    scene.frame_end = max(int(first), int(last))
+
+
+def motion_fps(action) -> float | None:
+    """The rate an imported motion plays at (capture rate / frame step), or None when not imported."""
+    rate = action.get("amc_frame_rate")
+    return None if rate is None else float(rate) / max(int(action.get("amc_frame_step", 1)), 1)
+
+
+def motion_range(action) -> tuple[int, int]:
+    """The integer frames an action spans (its manual range when set, else its keys)."""
+    first, last = action.frame_range
+    return int(round(first)), int(round(last))
+
+
+def motions(obj) -> list:
+    """The motions imported for armature ``obj`` (by :data:`ARMATURE_TAG`), each followed by its
+    Resample & Interpolate / Reduce Keys results; the active action too when it is none of these."""
+    if obj is None or obj.type != "ARMATURE":
+        return []
+    own = sorted((a for a in bpy.data.actions if a.get(ARMATURE_TAG) == obj.data.name), key=lambda a: a.name)
+    names = {a.name for a in own}
+    results: dict[str, list] = {}
+    for a in bpy.data.actions:
+        source = a.get(RESULT_TAG)
+        if source in names:
+            results.setdefault(source, []).append(a)
+    out = [x for a in own for x in (a, *sorted(results.get(a.name, ()), key=lambda r: r.name))]
+    current = obj.animation_data.action if obj.animation_data else None
+    if current is not None and current not in out:
+        out.insert(0, current)
+    return out
+
+
+def play_motion(obj, action, scene=None) -> None:
+    """Make ``action`` the motion ``obj`` plays (:func:`compat.assign_action`, slotted actions too).
+
+    ``scene`` (when given) follows the motion where it followed the previous
+    one: its range when it was the previous action's range, its fps when it
+    was the previous motion's rate.
+    """
+    adt = obj.animation_data
+    old = adt.action if adt is not None else None
+    if old is not None and old != action:
+        old.use_fake_user = True  # the motion switched away from is kept on save
+    compat.assign_action(obj, action)
+    if scene is None or old is None or old == action:
+        return
+    if (scene.frame_start, scene.frame_end) == motion_range(old):
+        _set_scene_range(scene, *motion_range(action))
+    old_fps, new_fps = motion_fps(old), motion_fps(action)
+    fps = scene.render.fps / scene.render.fps_base
+    if old_fps is not None and new_fps is not None and abs(fps - old_fps) < 1e-6 * old_fps:
+        _set_scene_fps(scene, new_fps)
 
 
 def _set_scene_fps(scene, fps: float) -> None:

@@ -69,13 +69,15 @@ class _ImportOptions:
     )
     update_scene_fps: BoolProperty(
         name="Update Scene FPS",
-        description="Set the scene frame rate to the capture rate divided by the frame step",
-        default=False,
+        description="Play at the capture's speed: scene frame rate = capture rate / frame step "
+        "(off: the scene's rate is left alone)",
+        default=True,
     )
     update_scene_duration: BoolProperty(
-        name="Update Scene Duration",
-        description="Extend the scene's end frame to the motion (never shortens the scene)",
-        default=False,
+        name="Update Scene Range",
+        description="Set the scene's start and end frames to the imported motion's "
+        "(off: the scene's range is left alone)",
+        default=True,
     )
     use_limits: BoolProperty(
         name="Joint Limits",
@@ -135,7 +137,8 @@ class IMPORT_ANIM_OT_asf(bpy.types.Operator, _ImportOptions, ImportHelper):
 
 @orientation_helper(axis_forward="-Z", axis_up="Y")
 class IMPORT_ANIM_OT_amc(bpy.types.Operator, _ImportOptions, ImportHelper):
-    """Load Acclaim AMC motions as actions: onto the active armature, or the .asf beside them"""
+    """Load Acclaim AMC motions (several files, or a folder's) as actions, one each: onto the active \
+armature, or the .asf beside them"""
 
     bl_idname = "import_anim.amc"
     bl_label = "Import AMC"

@@ -9,9 +9,9 @@ other operations of the extension that are registered.
 """
 
 import bpy
-from bpy.props import PointerProperty
+from bpy.props import IntProperty, PointerProperty, StringProperty
 
-from ..blender import reduce, resample
+from ..blender import import_asf_amc, reduce, resample
 from . import reduce as reduce_op
 from .resample import ANIM_OT_mocap_resample, ResampleOptions
 
@@ -69,6 +69,100 @@ def active_action(context):
     """The active object and its action (None when it has none)."""
     obj = context.active_object
     return obj, (obj.animation_data.action if obj is not None and obj.animation_data else None)
+
+
+def _motion_label(action) -> str:
+    """A motion's line in the list: its name, and its frames and rate (imported) or its summary."""
+    if resample.SOURCE_TAG in action:
+        return f"{action.name}"
+    first, last = import_asf_amc.motion_range(action)
+    fps = import_asf_amc.motion_fps(action)
+    rate = f", {fps:g} fps" if fps else ""
+    return f"{action.name}  ({first}-{last}{rate})"
+
+
+class MOCAP_UL_motions(bpy.types.UIList):
+    """The motions of the active armature (imported ones, each with its results): click one to play it."""
+
+    bl_idname = "MOCAP_UL_motions"
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
+        result = resample.SOURCE_TAG in item
+        row = layout.row(align=True)
+        row.label(text=("    " if result else "") + _motion_label(item), icon="GRAPH" if result else "ACTION")
+        row.prop(item, "use_fake_user", text="", emboss=False)
+
+    def filter_items(self, context, data, propname):
+        actions = getattr(data, propname)
+        shown = import_asf_amc.motions(context.active_object)
+        order = {a.name: i for i, a in enumerate(shown)}
+        flags = [self.bitflag_filter_item if a.name in order else 0 for a in actions]
+        neworder = sorted(range(len(actions)), key=lambda i: order.get(actions[i].name, len(order) + i))
+        ranks = [0] * len(actions)
+        for rank, i in enumerate(neworder):
+            ranks[i] = rank
+        return flags, ranks
+
+
+def _get_motion_index(obj) -> int:
+    adt = obj.animation_data
+    action = adt.action if adt is not None else None
+    return bpy.data.actions.find(action.name) if action is not None else -1
+
+
+def _set_motion_index(obj, value: int) -> None:
+    if 0 <= value < len(bpy.data.actions):
+        action = bpy.data.actions[value]
+        if action in import_asf_amc.motions(obj):
+            import_asf_amc.play_motion(obj, action, bpy.context.scene)
+
+
+class ANIM_OT_mocap_play_motion(bpy.types.Operator):
+    """Make one of the active armature's motions (or their results) the action it plays"""
+
+    bl_idname = "anim.mocap_play_motion"
+    bl_label = "Play Motion"
+    bl_options = {"REGISTER", "UNDO"}
+
+    action: StringProperty(name="Action", description="Name of the action to play")
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "ARMATURE"
+
+    def execute(self, context):
+        obj = context.active_object
+        action = bpy.data.actions.get(self.action)
+        if action is None:
+            self.report({"ERROR"}, f"No action named {self.action!r}")
+            return {"CANCELLED"}
+        if action not in import_asf_amc.motions(obj):
+            self.report({"ERROR"}, f"{action.name} is not a motion of {obj.name}")
+            return {"CANCELLED"}
+        import_asf_amc.play_motion(obj, action, context.scene)
+        self.report({"INFO"}, f"{obj.name} plays {action.name}")
+        return {"FINISHED"}
+
+
+class VIEW3D_PT_mocap_motions(_MocapSidebar, bpy.types.Panel):
+    """Sidebar panel: the motions of the active armature, one click to switch."""
+
+    bl_label = "Motions"
+    bl_idname = "VIEW3D_PT_mocap_motions"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        if obj is None or obj.type != "ARMATURE":
+            layout.label(text="Select an armature", icon="INFO")
+            return
+        layout.template_list(
+            MOCAP_UL_motions.bl_idname, "", bpy.data, "actions", obj, "mocap_motion_index", rows=4
+        )
+        col = layout.column(align=True)
+        if _registered("import_anim.amc"):
+            col.operator("import_anim.amc", text="Import AMC…", icon="IMPORT")
 
 
 class VIEW3D_PT_mocap_resample(_MocapSidebar, bpy.types.Panel):
@@ -159,15 +253,23 @@ class VIEW3D_PT_mocap_reduce(_MocapSidebar, bpy.types.Panel):
             box.label(text=result.get("mocap_summary", result.name), icon="GRAPH")
 
 
-CLASSES = (MocapResampleSettings, MocapReduceSettings, VIEW3D_PT_mocap_resample, VIEW3D_PT_mocap_reduce)
+CLASSES = (
+    MocapResampleSettings, MocapReduceSettings, MOCAP_UL_motions, ANIM_OT_mocap_play_motion,
+    VIEW3D_PT_mocap_motions, VIEW3D_PT_mocap_resample, VIEW3D_PT_mocap_reduce,
+)  # fmt: skip
 
 
 def register_properties():
-    """(Called after the classes are registered) the scene's settings pointers."""
+    """(Called after the classes are registered) the scene's settings pointers, the motion list's index."""
     bpy.types.Scene.mocap_resample = PointerProperty(type=MocapResampleSettings)
     bpy.types.Scene.mocap_reduce = PointerProperty(type=MocapReduceSettings)
+    bpy.types.Object.mocap_motion_index = IntProperty(
+        name="Motion", description="The motion the armature plays (click one to switch)",
+        get=_get_motion_index, set=_set_motion_index,
+    )  # fmt: skip
 
 
 def unregister_properties():
+    del bpy.types.Object.mocap_motion_index
     del bpy.types.Scene.mocap_reduce
     del bpy.types.Scene.mocap_resample
