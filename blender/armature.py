@@ -42,6 +42,28 @@ ROOT = "root"
 TINY = 0.01  # zero-length bones: this fraction of the median bone length
 
 
+class SkeletonError(ValueError):
+    """An armature of ours whose ASF bones are no longer all there (renamed or deleted)."""
+
+
+def check_skeleton(obj) -> None:
+    """Raise :class:`SkeletonError` naming the ASF bones ``obj``'s armature lacks (renamed or deleted).
+
+    Bone space ↔ joint space goes through the bones the ASF skeleton names;
+    a renamed ``lfemur`` would otherwise surface as ``KeyError 'lfemur'``.
+    """
+    arm = obj.data
+    names = [ROOT, *str(arm.get("asf_bones", "")).split()]
+    missing = [n for n in names if n not in arm.bones]
+    if missing:
+        shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
+        raise SkeletonError(
+            f"{obj.name}: bone{'s' if len(missing) > 1 else ''} {shown} of its ASF skeleton "
+            f"{'are' if len(missing) > 1 else 'is'} missing (renamed or deleted?): give "
+            f"{'them their' if len(missing) > 1 else 'it its'} ASF name again"
+        )
+
+
 def is_acclaim_armature(obj) -> bool:
     """Whether ``obj`` is an armature made by this importer (has the ASF properties)."""
     return obj is not None and obj.type == "ARMATURE" and "asf_scale" in obj.data
@@ -165,7 +187,11 @@ def _store_properties(arm, skeleton: Skeleton, scale: float, a: np.ndarray) -> N
 
 
 def skeleton_from_armature(obj) -> Skeleton:
-    """The ``Skeleton`` an armature was built from, from its custom properties (angles in degrees)."""
+    """The ``Skeleton`` an armature was built from, from its custom properties (angles in degrees).
+
+    :class:`SkeletonError` when one of its bones was renamed or deleted.
+    """
+    check_skeleton(obj)
     arm = obj.data
     root = Root(
         order=tuple(str(arm["asf_root_order"]).split()),

@@ -55,6 +55,10 @@ class BoneMismatchError(ValueError):
     """A motion whose bones are not the armature's (the message names them)."""
 
 
+class NonFiniteKeyError(ValueError):
+    """A key (or an evaluated value) that is NaN or infinite; the message names the curve and frame."""
+
+
 def fcurve_path(bone: str, prop: str) -> str:
     """The F-curve data path of pose bone ``bone``'s property ``prop``."""
     return f'pose.bones["{bpy.utils.escape_identifier(bone)}"].{prop}'
@@ -107,6 +111,33 @@ def sample(fc, frames, keys=None, *, evaluate: bool = False) -> np.ndarray:
     for i in np.flatnonzero(~exact):  # only sparse, hand-keyed curves (or evaluate) get here
         out[i] = fc.evaluate(float(frames[i]))
     return out
+
+
+def check_finite(action, curves: dict) -> None:
+    """Raise :class:`NonFiniteKeyError` at the first key of ``curves`` (:func:`pose_curves`) whose frame
+    or value is NaN or infinite, naming ``action``, the curve and the frame."""
+    for group in curves.values():
+        for fc, t, v in group.values():
+            bad = ~(np.isfinite(t) & np.isfinite(v))
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                more = f" (and {int(bad.sum()) - 1} more)" if bad.sum() > 1 else ""
+                raise NonFiniteKeyError(
+                    f"{action.name}: {fc.data_path}[{fc.array_index}] has a non-finite key ({v[k]:g}) "
+                    f"at frame {t[k]:g}{more}: fix or delete it first"
+                )
+
+
+def frame_range(action) -> tuple[int, int]:
+    """The integer frames ``action`` spans: its manual frame range when set, else its first to last key."""
+    if action.use_frame_range:
+        first, last = action.frame_start, action.frame_end
+    else:
+        times = action_key_times(action)
+        if not len(times):
+            raise ValueError(f"{action.name} has no keys")
+        first, last = times[0], times[-1]
+    return int(round(first)), int(round(last))
 
 
 def action_key_times(action) -> np.ndarray:
@@ -259,7 +290,14 @@ class JointClip:
 
 
 def joint_clip(
-    obj, tracks: list[Track], *, continuous: bool = True, n_frames=None, skeleton=None, smooth: bool = False
+    obj,
+    tracks: list[Track],
+    *,
+    continuous: bool = True,
+    n_frames=None,
+    skeleton=None,
+    smooth: bool = False,
+    full_3dof: bool = False,
 ) -> JointClip:
     """Bone-space tracks of our ASF armature ``obj`` → ASF joint-space channels.
 
@@ -280,6 +318,9 @@ def joint_clip(
     if n_frames is None:
         n_frames = len(next(t.rotation if t.rotation is not None else t.location for t in tracks))
     maps = frames_of.euler_maps()
+    dofs = frames_of.dof_mask
+    if full_3dof:
+        dofs = dofs | (dofs.sum(axis=1, keepdims=True) > 1)  # a 1-dof bone stays on its axis anyway
     bone_q = np.zeros((n_frames, len(names), 4))
     bone_q[..., 0] = 1.0
     direct = {}
@@ -288,13 +329,13 @@ def joint_clip(
         if t is None or t.rotation is None:
             continue
         if t.mode != "QUATERNION" and maps[b] is not None and maps[b].order == t.mode:
-            direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]  # no decomposition: exact
+            direct[b] = maps[b].to_joint(t.rotation) * dofs[b]  # no decomposition: exact
         bone_q[:, b] = t.quaternions
     joint = frames_of.to_joint(bone_q)
     to_euler = (
         (euler_angles.smooth if smooth else euler_angles.continuous) if continuous else euler_angles.principal
     )
-    euler = to_euler(joint, frames_of.orders, frames_of.dof_mask)
+    euler = to_euler(joint, frames_of.orders, dofs)
     for b, e in direct.items():
         euler[:, b] = e
     root = by_name.get(ROOT)
@@ -304,15 +345,16 @@ def joint_clip(
     return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
 
 
-def read_channels(obj, action=None, *, frames=None, smooth: bool = False) -> Channels:
-    """``action`` (default: ``obj``'s active action) as ASF joint-space ``Channels``.
+def read_joint_clip(obj, action=None, *, frames=None, smooth: bool = False, full_3dof: bool = False):
+    """``action`` (default: ``obj``'s active action) as a :class:`JointClip` (ASF joint space).
 
     Sampled at ``frames`` (default: every key of the action).  Euler angles
     come out continuous frame to frame (nearest the previous frame, the first
     frame nearest 0), restricted to each bone's dofs.  A bone's quaternion
     curves win over its Euler ones; Euler curves are read in the pose bone's
     Euler mode, else in the bone's ASF axis order.  ``smooth``: through gimbal
-    lock on the angles' smooth path (:func:`joint_clip`), as the AMC exporter reads.
+    lock on the angles' smooth path (:func:`joint_clip`), as the AMC exporter reads;
+    ``full_3dof``: all three angles of every bone with two dofs (:func:`joint_clip`).
     """
     if action is None:
         action = obj.animation_data.action if obj.animation_data else None
@@ -323,7 +365,14 @@ def read_channels(obj, action=None, *, frames=None, smooth: bool = False) -> Cha
     orders = {ROOT: skeleton.root.axis.upper()}
     orders.update((n, b.axis_order.upper()) for n, b in skeleton.bones.items())
     tracks = read_tracks(obj, pose_curves(action), times, quaternion_first=True, euler_orders=orders)
-    return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=smooth).channels
+    return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=smooth, full_3dof=full_3dof)
+
+
+def read_channels(
+    obj, action=None, *, frames=None, smooth: bool = False, full_3dof: bool = False
+) -> Channels:
+    """``action`` as ASF joint-space ``Channels`` (:func:`read_joint_clip`)."""
+    return read_joint_clip(obj, action, frames=frames, smooth=smooth, full_3dof=full_3dof).channels
 
 
 def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> list[Track]:

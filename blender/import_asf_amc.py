@@ -34,7 +34,7 @@ from ..io_asf_amc.files import same_file
 from ..io_asf_amc.motion import DEFAULT_FRAME_RATE
 from ..io_asf_amc.skeleton import Skeleton
 from . import compat
-from .armature import build_armature, is_acclaim_armature, skeleton_from_armature
+from .armature import SkeletonError, build_armature, is_acclaim_armature, skeleton_from_armature
 from .fcurves import BoneMismatchError, check_bones, write_action
 
 ARMATURE_TAG = "mocap_armature"  # on an imported action: the name of the armature data it was made for
@@ -175,7 +175,7 @@ def load(
             report({"WARNING"}, str(w.message))
         if len(caught) > 5:
             report({"WARNING"}, f"… and {len(caught) - 5} more warnings")
-    except (AcclaimFormatError, BoneMismatchError, OSError) as exc:
+    except (AcclaimFormatError, BoneMismatchError, SkeletonError, OSError) as exc:
         _cleanup(context, created, previous_active)
         report({"ERROR"}, str(exc))
         return {"CANCELLED"}
@@ -236,7 +236,7 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
                 _warn_other_skeleton(amc, active, own)
                 targets.append((active, amc, motion))
                 continue
-            except (AcclaimFormatError, BoneMismatchError) as exc:
+            except (AcclaimFormatError, BoneMismatchError, SkeletonError) as exc:
                 mismatch = exc
         asf = find_skeleton(amc)
         if asf is None and isinstance(mismatch, AcclaimFormatError):

@@ -149,7 +149,8 @@ armature, or the .asf beside them"""
 
 
 class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
-    """Save the active armature's action as an Acclaim AMC motion (ASF joint space)"""
+    """Save the active armature's action as an Acclaim AMC motion (ASF joint space): every frame of the \
+range, as Blender evaluates the action"""
 
     bl_idname = "export_anim.amc"
     bl_label = "Export AMC"
@@ -158,10 +159,33 @@ class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
     filename_ext = ".amc"
     filter_glob: StringProperty(default="*.amc", options={"HIDDEN"})
 
-    force_3dof: BoolProperty(
-        name="All Joints 3-DOF",
-        description="Write rx ry rz for every bone (:FORCE-ALL-JOINTS-BE-3DOF, as mocapPlayer can)",
-        default=False,
+    frame_range: EnumProperty(
+        name="Frame Range",
+        description="The frames written, each as Blender evaluates the action there",
+        items=(
+            ("ACTION", "Action", "The action's frame range (its manual range when set, else its keys)"),
+            ("SCENE", "Scene", "The scene's start and end frames"),
+        ),
+        default="ACTION",
+    )
+    joint_dofs: EnumProperty(
+        name="Joint DOFs",
+        description="Which rotation channels each bone gets",
+        items=(
+            (
+                "AUTO",
+                "Automatic",
+                "The ASF dofs, or all three when the action turns a bone about an axis its "
+                "dofs lack (a Reduce Keys result): the file plays as Blender shows the action",
+            ),
+            ("ASF", "ASF DOFs", "Each bone's ASF dofs only (turns about other axes are dropped)"),
+            (
+                "ALL",
+                "All Joints 3-DOF",
+                "rx ry rz for every bone (:FORCE-ALL-JOINTS-BE-3DOF, as mocapPlayer can)",
+            ),
+        ),
+        default="AUTO",
     )
     precision: IntProperty(
         name="Digits",
@@ -182,7 +206,8 @@ class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
         return export_amc.save(
             context,
             self.filepath,
-            force_3dof=self.force_3dof,
+            use_scene_range=self.frame_range == "SCENE",
+            force_3dof={"AUTO": None, "ASF": False, "ALL": True}[self.joint_dofs],
             precision=self.precision or None,
             report=self.report,
         )
@@ -191,7 +216,8 @@ class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
-        layout.prop(self, "force_3dof")
+        layout.prop(self, "frame_range")
+        layout.prop(self, "joint_dofs")
         layout.prop(self, "precision")
 
 

@@ -112,3 +112,73 @@ def test_import_plays_at_capture_speed_over_the_motion(blender):
     opts = {"update_scene_fps": False, "update_scene_duration": False}
     assert import_files(bpy, shared(RUN_ASF), shared(RUN_AMC), **opts) == {"FINISHED"}
     assert (scene.render.fps, scene.frame_start, scene.frame_end) == (24, 1, 250)  # left alone
+
+
+# --- 2. export writes a whole motion, whatever the action holds -------------------------------
+
+WALK_ASF = "07-walk.asf"
+MM = 1e-5  # 0.01 mm in metres
+
+
+def export_and_reimport(bpy, ext, obj, path, asf, **options):
+    """Export ``obj``'s action to ``path``, parse it, and import it on a new armature; returns that one."""
+    bpy.context.view_layer.objects.active = obj
+    assert bpy.ops.export_anim.amc(filepath=str(path), **options) == {"FINISHED"}
+    skeleton = ext.sub("io_asf_amc.asf").read_asf(str(asf))
+    motion = ext.sub("io_asf_amc.amc").read_amc(str(path), skeleton)  # the parser reads it back
+    before = set(bpy.data.objects)
+    local = shutil.copy(asf, path.parent / asf.name)
+    assert import_files(bpy, local, path) == {"FINISHED"}
+    (again,) = set(bpy.data.objects) - before
+    return again, motion
+
+
+def test_export_of_a_reduced_action_is_the_whole_motion(blender, tmp_path):
+    bpy, ext = blender
+    asf = shared(WALK_ASF)
+    assert import_files(bpy, asf, shared(WALK_AMC)) == {"FINISHED"}
+    obj = armature(bpy)
+    assert bpy.ops.anim.mocap_reduce_keys(mode="POSES", ratio=0.048, compare="NONE") == {"FINISHED"}
+    reduced = obj.animation_data.action
+    assert ".reduced.POSES." in reduced.name
+    frames = np.arange(1, 518)
+    want = heads(bpy, obj, frames)  # Blender's evaluation of the reduced action
+    again, motion = export_and_reimport(bpy, ext, obj, tmp_path / "reduced.amc", asf)
+    assert motion.n_frames == 517 and list(motion.frame_numbers[:3]) == [1, 2, 3]
+    assert motion.force_3dof  # Reduce Keys turns 2-dof feet and hands about their third axis a little
+    got = heads(bpy, again, frames)
+    assert np.abs(got - want).max() < MM
+
+
+def test_export_of_hand_keyed_and_one_key_actions(blender, tmp_path):
+    bpy, ext = blender
+    asf = shared(RUN_ASF)
+    assert import_files(bpy, asf) == {"FINISHED"}
+    obj = armature(bpy)
+    obj.animation_data_create()
+    hand = bpy.data.actions.new("hand")
+    ext.sub("blender.compat").assign_action(obj, hand)
+    for frame, angle in ((1, 0.0), (11, 0.6), (30, -0.3)):
+        for name in ("lfemur", "rhumerus"):
+            pb = obj.pose.bones[name]
+            pb.rotation_quaternion = (np.cos(angle), np.sin(angle), 0.0, 0.0)
+            pb.keyframe_insert("rotation_quaternion", frame=frame)
+    pb = obj.pose.bones["root"]
+    pb.location = (0.0, 0.2, 0.0)
+    pb.keyframe_insert("location", frame=5)
+    frames = np.arange(1, 31)
+    want = heads(bpy, obj, frames)
+    again, motion = export_and_reimport(bpy, ext, obj, tmp_path / "hand.amc", asf)
+    assert motion.n_frames == 30
+    assert np.abs(heads(bpy, again, frames) - want).max() < MM
+    # one key: one frame (channels without curves at rest, as in the file)
+    for pb in obj.pose.bones:
+        pb.location, pb.rotation_quaternion = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
+    one = bpy.data.actions.new("one")
+    ext.sub("blender.compat").assign_action(obj, one)
+    obj.pose.bones["ltibia"].rotation_quaternion = (np.cos(0.4), np.sin(0.4), 0.0, 0.0)
+    obj.pose.bones["ltibia"].keyframe_insert("rotation_quaternion", frame=7)
+    want = heads(bpy, obj, [7])
+    again, motion = export_and_reimport(bpy, ext, obj, tmp_path / "one.amc", asf)
+    assert motion.n_frames == 1
+    assert np.abs(heads(bpy, again, [1]) - want).max() < MM

@@ -80,7 +80,7 @@ def test_export_3dof_and_header(blender, tmp_path):
     asf, amc = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
     assert import_files(bpy, asf, amc) == {"FINISHED"}
     out = tmp_path / "out.amc"
-    assert bpy.ops.export_anim.amc(filepath=str(out), force_3dof=True) == {"FINISHED"}
+    assert bpy.ops.export_anim.amc(filepath=str(out), joint_dofs="ALL") == {"FINISHED"}
     text = out.read_text()
     assert ":FORCE-ALL-JOINTS-BE-3DOF" in text and ":DEGREES" in text
     skeleton = ext.sub("io_asf_amc.asf").read_asf(str(asf))
