@@ -2,8 +2,10 @@
 
 The runner of ``anim.mocap_reduce_keys``.  It never touches the source action:
 
-1. the pose-bone rotation and location F-curves of the source
-   (:func:`action.pose_curves`) are sampled by Blender's own evaluation at
+1. the pose-bone rotation and location F-curves of the action the active
+   armature plays (a comparison copy's result too; curves of bones the armature
+   lacks are left out with a warning; NaN keys and ranges without keys refused)
+   (:func:`fcurves.pose_curves`) are sampled by Blender's own evaluation at
    every frame of the range (:func:`action.bake_values`, a baked temporary copy);
 2. :class:`interp.rig.RigModel` — bone-space forward kinematics exactly as
    Blender poses the armature — is the error model (heads and tails in cm);
@@ -143,6 +145,7 @@ class Plan:
     name: str = ""
     existing: object = None
     timings: dict = field(default_factory=dict)
+    warnings: tuple = ()  # messages for the user (curves left out, the range clamped to the keys)
 
 
 def plan(context, *, mode: str, target: str, ratio: float, tolerance_cm: float, handles: str,
@@ -152,19 +155,21 @@ def plan(context, *, mode: str, target: str, ratio: float, tolerance_cm: float, 
     if obj is None or obj.type != "ARMATURE":
         what = "nothing is active" if obj is None else f"{obj.name} is a {obj.type.lower()}"
         raise ReduceError(f"Select an armature with an action ({what})")
-    try:
-        source = resample.source_action(obj)
-    except resample.ResampleError as exc:
-        raise ReduceError(str(exc).replace("to resample", "to reduce")) from None
+    source = playing_action(obj)
+    if source is None:
+        raise ReduceError(f"{obj.name} has no action to reduce")
     if source.library is not None:
         raise ReduceError(f"{source.name} is linked from {source.library.filepath}: make it local first")
-    curves = fcurve_io.pose_curves(source)
+    curves, notes = _own_curves(obj, source)
     if not curves:
-        raise ReduceError(f"{source.name} has no pose-bone rotation or location curves")
+        raise ReduceError(f"{source.name} has no pose-bone rotation or location curves of {obj.name}'s bones")
     try:
+        fcurve_io.check_finite(source, curves)
         frames = resample.clip_frames(source, curves, context.scene, frame_range)
-    except resample.ResampleError as exc:
+        frames, clamped = resample.fit_range(frames, resample.keyed_frames(curves), frame_range.lower())
+    except (resample.ResampleError, fcurve_io.NonFiniteKeyError) as exc:
         raise ReduceError(str(exc)) from None
+    notes += clamped
     if len(frames) < 3:
         raise ReduceError(
             f"The {frame_range.lower()} range has {len(frames)} frame(s): at least 3 are needed"
@@ -192,11 +197,31 @@ def plan(context, *, mode: str, target: str, ratio: float, tolerance_cm: float, 
                 "use Superimposed, or delete some copies"
             )
     return Plan(obj, source_obj, source, layout, frames, mode, target, ratio, tolerance_cm, handles, compare,
-                method=SimpleNamespace(id=METHOD_PREFIX + mode.lower()))  # fmt: skip
+                method=SimpleNamespace(id=METHOD_PREFIX + mode.lower()), warnings=tuple(notes))  # fmt: skip
+
+
+def playing_action(obj):
+    """The action armature ``obj`` plays (what Reduce Keys reduces: a comparison copy's result too)."""
+    adt = obj.animation_data
+    return adt.action if adt is not None else None
+
+
+def _own_curves(obj, action) -> tuple[dict, list[str]]:
+    """:func:`fcurves.pose_curves` of ``action`` on ``obj``'s bones, and a warning naming the bones
+    the action animates that ``obj`` lacks (their curves are left out of the result)."""
+    curves = fcurve_io.pose_curves(action)
+    bones = obj.pose.bones
+    ghosts = sorted({bone for bone, _ in curves if bone not in bones})
+    if not ghosts:
+        return curves, []
+    shown = ", ".join(ghosts[:5]) + (f" and {len(ghosts) - 5} more" if len(ghosts) > 5 else "")
+    note = f"{action.name} animates bones {obj.name} does not have ({shown}): their curves are left out"
+    return {key: group for key, group in curves.items() if key[0] in bones}, [note]
 
 
 def result_name(source_name: str, mode: str, percent: float) -> str:
-    return f"{source_name}.reduced.{mode}.{percent:.3g}"
+    """``<source>.reduced.<MODE>.<percent>``, the percent as the summary shows it (one decimal)."""
+    return f"{source_name}.reduced.{mode}.{percent:.1f}"
 
 
 def _reduce(model: RigModel, p: Plan):

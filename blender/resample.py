@@ -160,6 +160,13 @@ def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: 
     curves = fcurve_io.pose_curves(source)
     if not any(prop.startswith("rotation") for _, prop in curves):
         raise ResampleError(f"{source.name} has no pose-bone rotation curves")
+    joint = asf_armature.is_acclaim_armature(obj)
+    try:
+        fcurve_io.check_finite(source, curves)
+        if joint:
+            asf_armature.check_skeleton(obj)
+    except (fcurve_io.NonFiniteKeyError, asf_armature.SkeletonError) as exc:
+        raise ResampleError(str(exc)) from None
     frames = clip_frames(source, curves, context.scene, frame_range)
     keyed = keyed_frames(curves)
     frames, notes = fit_range(frames, keyed, frame_range.lower())
@@ -187,7 +194,6 @@ def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: 
                 "use Superimposed, or delete some copies"
             )
     schedule = keyframes.uniform(n, n_skip, keep_last=keep_last)
-    joint = asf_armature.is_acclaim_armature(obj)
     return Plan(
         obj, source_obj, source, curves, frames, schedule, method, n_skip, name, existing, compare, joint,
         real, tuple(notes),

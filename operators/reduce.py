@@ -28,8 +28,8 @@ class ReduceOptions:
 
 
 class ANIM_OT_mocap_reduce_keys(bpy.types.Operator, ReduceOptions):
-    """Keep as few Bezier keys of the active armature's action as hold its poses (fitted handles), \
-into a new action (the source is never changed)"""
+    """Keep as few Bezier keys of the action the active armature plays as hold its poses (fitted \
+handles), into a new action (the source is never changed)"""
 
     bl_idname = "anim.mocap_reduce_keys"
     bl_label = "Reduce Keys"
@@ -44,6 +44,8 @@ into a new action (the source is never changed)"""
         wm = context.window_manager
         try:
             p = plan(context, **options)
+            for message in p.warnings:
+                self.report({"WARNING"}, message)
             wm.progress_begin(0, 100)
             try:
                 outcome = run(context, p, progress=lambda f: wm.progress_update(int(100 * f)))

@@ -90,3 +90,84 @@ def test_skeleton_differences_by_name(blender):
     assert only.startswith("lfemur ") and "instead of" in only
     c = parse_asf(text.replace("lwrist", "leftwrist"))
     assert differences(a, c) == ["bones lwrist, leftwrist in one only"]
+
+
+# --- issue 23: a renamed bone, a curve on a missing bone, a NaN key, a range without keys --------
+
+
+def assert_op_refused(bpy, ext, op, match, **props):
+    """``op(**props)`` refuses in one line matching ``match`` (no traceback) and changes nothing."""
+    before = state(bpy, ext)
+    with pytest.raises(RuntimeError, match=match) as info:
+        op(**props)
+    assert "Traceback" not in str(info.value) and len(str(info.value).strip().splitlines()) == 1
+    assert state(bpy, ext) == before
+
+
+def test_renamed_bone_is_named_by_resample_and_export(blender, tmp_path):
+    bpy, ext = blender
+    obj = import_clip(bpy, ASF, AMC)
+    obj.data.bones["lfemur"].name = "thigh.L"
+    out = tmp_path / "x.amc"
+    assert_op_refused(
+        bpy, ext, bpy.ops.anim.mocap_resample, r"bone lfemur of its ASF skeleton is missing", n_skip=4
+    )
+    assert_op_refused(bpy, ext, bpy.ops.export_anim.amc, r"bone lfemur .* missing", filepath=str(out))
+    assert not out.exists()
+    obj.data.bones["thigh.L"].name = "lfemur"  # named back: both work again
+    assert bpy.ops.export_anim.amc(filepath=str(out)) == {"FINISHED"}
+    assert resample(bpy, n_skip=4) == {"FINISHED"}
+
+
+def ghost_curve(bpy, ext, action):
+    fc = ext.sub("blender.compat").new_fcurve(action, 'pose.bones["ghost"].rotation_quaternion', 0, "ghost")
+    ext.sub("blender.fcurves").set_keys(fc, [1.0, 50.0], [1.0, 0.5])
+
+
+def test_curve_on_a_missing_bone_is_left_out_of_reduce_keys_with_a_warning(blender):
+    bpy, ext = blender
+    obj = import_clip(bpy, ASF, AMC)
+    source = obj.animation_data.action
+    ghost_curve(bpy, ext, source)
+    assert bpy.ops.anim.mocap_reduce_keys(ratio=0.05, compare="NONE") == {"FINISHED"}
+    result = obj.animation_data.action
+    assert result != source
+    paths = {fc.data_path for fc in ext.sub("blender.compat").fcurves(result)}
+    assert 'pose.bones["ghost"].rotation_quaternion' not in paths and len(paths) > 10
+    plan = ext.sub("blender.reduce").plan
+    bpy.context.view_layer.objects.active = obj
+    ext.sub("blender.compat").assign_action(obj, source)
+    p = plan(bpy.context, mode="POSES", target="RATIO", ratio=0.05, tolerance_cm=0.5, handles="ALIGNED",
+             frame_range="ACTION", compare="NONE")  # fmt: skip
+    assert any("ghost" in w for w in p.warnings)
+
+
+def nan_key(ext, action, path, frame):
+    for fc in ext.sub("blender.compat").fcurves(action):
+        if fc.data_path == path and fc.array_index == 1:
+            fc.keyframe_points[frame - 1].co[1] = float("nan")
+            return fc
+    raise AssertionError(path)
+
+
+def test_nan_key_is_refused_by_resample_reduce_and_export(blender, tmp_path):
+    bpy, ext = blender
+    obj = import_clip(bpy, ASF, AMC)
+    nan_key(ext, obj.animation_data.action, 'pose.bones["rtibia"].rotation_quaternion', 77)
+    where = r'pose\.bones\["rtibia"\]\.rotation_quaternion\[1\] has a non-finite key \(nan\) at frame 77'
+    out = tmp_path / "x.amc"
+    assert_op_refused(bpy, ext, bpy.ops.anim.mocap_resample, where, n_skip=4)
+    assert_op_refused(bpy, ext, bpy.ops.anim.mocap_reduce_keys, where, ratio=0.05, compare="NONE")
+    assert_op_refused(bpy, ext, bpy.ops.export_anim.amc, where, filepath=str(out))
+    assert not out.exists()
+
+
+def test_reduce_keys_refuses_a_scene_range_without_keys(blender):
+    bpy, ext = blender
+    import_clip(bpy, ASF, AMC)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 5000, 6000
+    assert_op_refused(
+        bpy, ext, bpy.ops.anim.mocap_reduce_keys, "holds 0 of the source's keyed frames",
+        ratio=0.05, frame_range="SCENE", compare="NONE",
+    )  # fmt: skip
