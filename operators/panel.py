@@ -180,6 +180,9 @@ class VIEW3D_PT_mocap_resample(_MocapSidebar, bpy.types.Panel):
             layout.label(text="Select an armature", icon="INFO")
         else:
             layout.label(text=f"{obj.name}: {action.name if action else 'no action'}", icon="ARMATURE_DATA")
+            source = bpy.data.actions.get(action.get(resample.SOURCE_TAG, "")) if action else None
+            if source is not None:  # a result resamples its source
+                layout.label(text=f"Resamples {source.name}", icon="ACTION")
         col = layout.column()
         for name in OPTIONS:
             col.prop(settings, name)
@@ -226,6 +229,10 @@ class VIEW3D_PT_mocap_reduce(_MocapSidebar, bpy.types.Panel):
         layout = _split(self.layout)
         settings = context.scene.mocap_reduce
         obj, action = active_action(context)
+        if obj is None or obj.type != "ARMATURE":
+            layout.label(text="Select an armature", icon="INFO")
+        else:  # what a run reduces: the action the armature plays
+            layout.label(text=f"Reduces {action.name if action else 'nothing (no action)'}", icon="ACTION")
         col = layout.column()
         for name in reduce_op.OPTIONS:
             if name == ("tolerance_cm" if settings.target == "RATIO" else "ratio"):

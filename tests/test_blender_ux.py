@@ -182,3 +182,67 @@ def test_export_of_hand_keyed_and_one_key_actions(blender, tmp_path):
     again, motion = export_and_reimport(bpy, ext, obj, tmp_path / "one.amc", asf)
     assert motion.n_frames == 1
     assert np.abs(heads(bpy, again, [1]) - want).max() < MM
+
+
+# --- 6. Reduce Keys reduces what the user sees -----------------------------------------------
+
+
+def draw(bpy, panel_class, obj):
+    from types import SimpleNamespace
+
+    from test_resample import _Layout
+
+    log = []
+    fake = SimpleNamespace(layout=_Layout(log), bitflag_filter_item=1 << 30)
+    panel_class.draw(fake, SimpleNamespace(scene=bpy.context.scene, active_object=obj))
+    return [kw.get("text", "") for name, _, kw in log if name == "label"], log
+
+
+def test_reduce_keys_reduces_the_comparison_copy_it_is_run_on(blender):
+    bpy, ext = blender
+    panel = ext.sub("operators.panel")
+    assert import_files(bpy, shared(RUN_ASF), shared(RUN_AMC)) == {"FINISHED"}
+    source = armature(bpy)
+    capture = source.animation_data.action
+    ops = bpy.ops.anim
+    assert ops.mocap_resample(n_skip=10, method="SLERP", compare="SUPERIMPOSED") == {"FINISHED"}
+    (copy,) = [o for o in bpy.data.objects if o.type == "ARMATURE" and o != source]
+    slerp = copy.animation_data.action
+    bpy.context.view_layer.objects.active = copy
+    labels, _ = draw(bpy, panel.VIEW3D_PT_mocap_reduce, copy)
+    assert f"Reduces {slerp.name}" in labels  # the panel names what a run works on
+    assert ops.mocap_reduce_keys(mode="POSES", ratio=0.048, compare="NONE") == {"FINISHED"}
+    result = copy.animation_data.action
+    assert result["mocap_source"] == slerp.name  # the SLERP result, not the capture
+    assert source.animation_data.action == capture
+    percent = f"{result['mocap_keys_percent']:.1f}"
+    assert result.name == f"{slerp.name}.reduced.POSES.{percent}"
+    assert f"({percent} %)" in result["mocap_summary"]
+    # it is the SLERP motion that was reduced: frame by frame closer to it than to the capture
+    frames = np.arange(1, 142, 5)
+    got = heads(bpy, copy, frames)
+    ext.sub("blender.compat").assign_action(copy, slerp)
+    near = np.abs(heads(bpy, copy, frames) - got).mean()
+    ext.sub("blender.compat").assign_action(copy, capture)
+    far = np.abs(heads(bpy, copy, frames) - got).mean()
+    assert near < far
+
+
+def test_motions_panel_lists_this_armatures_motions(blender):
+    bpy, ext = blender
+    panel = ext.sub("operators.panel")
+    assert import_files(bpy, shared(RUN_ASF), shared(RUN_AMC)) == {"FINISHED"}
+    assert bpy.ops.import_anim.amc(filepath=str(shared(WALK_AMC))) == {"FINISHED"}
+    obj = armature(bpy)
+    other = bpy.data.actions.new("unrelated")
+    other.use_fake_user = True
+    _, log = draw(bpy, panel.VIEW3D_PT_mocap_motions, obj)
+    (lists,) = [args for name, args, _ in log if name == "template_list"]
+    assert lists[0] == "MOCAP_UL_motions" and lists[-1] == "mocap_motion_index"
+    from types import SimpleNamespace
+
+    fake = SimpleNamespace(bitflag_filter_item=1 << 30)
+    context = SimpleNamespace(active_object=obj)
+    flags, _ = panel.MOCAP_UL_motions.filter_items(fake, context, bpy.data, "actions")
+    shown = {a.name for a, f in zip(bpy.data.actions, flags, strict=True) if f}
+    assert shown == {"09_06-run", "07_05-walk"}
