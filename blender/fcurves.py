@@ -48,6 +48,7 @@ from .armature import ROOT, joint_frames, skeleton_from_armature
 _PROPS = bpy.types.Keyframe.bl_rna.properties
 _INTERPOLATION = {item.identifier: item.value for item in _PROPS["interpolation"].enum_items}
 _HANDLE = {item.identifier: item.value for item in _PROPS["handle_left_type"].enum_items}
+_KEY_TYPE = {item.identifier: item.value for item in _PROPS["type"].enum_items}  # KEYFRAME … GENERATED (4.2+)
 _POSE_PROPS = ("rotation_quaternion", "rotation_euler", "location")
 
 
@@ -212,14 +213,19 @@ def read_tracks(
 # --- writing ----------------------------------------------------------------------------
 
 
-def _replace_keys(fc, co, interpolation: str):
-    """``fc``'s keys replaced by ``co`` ``(n, 2)`` float32 ``(frame, value)``, all ``interpolation``."""
+def _replace_keys(fc, co, interpolation):
+    """``fc``'s keys replaced by ``co`` ``(n, 2)`` float32 ``(frame, value)``; ``interpolation`` one name for
+    all, or one per key."""
     points = fc.keyframe_points
     if len(points):
         points.clear()
     points.add(len(co))
     points.foreach_set("co", co.ravel())
-    points.foreach_set("interpolation", np.full(len(co), _INTERPOLATION[interpolation], dtype=np.int32))
+    if isinstance(interpolation, str):
+        ids = np.full(len(co), _INTERPOLATION[interpolation], dtype=np.int32)
+    else:
+        ids = np.array([_INTERPOLATION[i] for i in interpolation], dtype=np.int32)
+    points.foreach_set("interpolation", ids)
     return points
 
 
@@ -229,10 +235,20 @@ def _set_handle_types(points, handle_type: str) -> None:
     points.foreach_set("handle_right_type", types)
 
 
-def set_keys(fc, frames, values, *, interpolation: str = "LINEAR", handle_type=None, update=None) -> None:
+def set_key_types(points, is_key) -> None:
+    """Keys where ``is_key`` (bool per key) Blender's ``'KEYFRAME'``, the others ``'GENERATED'``: the Dope
+    Sheet and Graph Editor draw the kept keys apart from the frames a method filled in."""
+    kinds = np.where(np.asarray(is_key, dtype=bool), _KEY_TYPE["KEYFRAME"], _KEY_TYPE["GENERATED"])
+    points.foreach_set("type", kinds.astype(np.int32))
+
+
+def set_keys(
+    fc, frames, values, *, interpolation: str = "LINEAR", handle_type=None, update=None, is_key=None
+) -> None:
     """Make ``(frames, values)`` the keys of ``fc`` (its old keys removed), one ``foreach_set`` each.
 
-    ``handle_type`` (e.g. ``'AUTO_CLAMPED'``) on both sides when given.
+    ``handle_type`` (e.g. ``'AUTO_CLAMPED'``) on both sides when given;
+    ``is_key`` (bool per key): :func:`set_key_types`.
     ``update`` (default: only when it matters, see the module notes) calls
     ``fcurve.update()``: keys sorted, handles placed by Blender.
     """
@@ -243,38 +259,120 @@ def set_keys(fc, frames, values, *, interpolation: str = "LINEAR", handle_type=N
     points = _replace_keys(fc, co, interpolation)
     if handle_type is not None:
         _set_handle_types(points, handle_type)
+    if is_key is not None:
+        set_key_types(points, is_key)
     if update is None:
         update = interpolation != "LINEAR" or handle_type is not None or bool(np.any(np.diff(f32) <= 0))
     if update:
         fc.update()
 
 
-def key_curve(action, data_path: str, index: int, group: str, frames, values, **options):
-    """A new F-curve ``data_path[index]`` on ``action`` (replacing one of that path) keyed by
-    :func:`set_keys`; returns it."""
+def new_curve(action, data_path: str, index: int, group: str):
+    """A new, empty F-curve ``data_path[index]`` on ``action`` (replacing one of that path)."""
     bag = compat.channelbag(action)
     old = bag.fcurves.find(data_path, index=index)
     if old is not None:
         bag.fcurves.remove(old)
-    fc = compat.new_fcurve(action, data_path, index, group)
+    return compat.new_fcurve(action, data_path, index, group)
+
+
+def key_curve(action, data_path: str, index: int, group: str, frames, values, **options):
+    """A new F-curve ``data_path[index]`` on ``action`` (replacing one of that path) keyed by
+    :func:`set_keys`; returns it."""
+    fc = new_curve(action, data_path, index, group)
     set_keys(fc, frames, values, **options)
     return fc
 
 
-def write_tracks(action, tracks: list[Track], frames) -> None:
-    """Key bone-space tracks on ``action`` (one curve per source curve in ``paths``, every frame, linear)."""
+def write_tracks(action, tracks: list[Track], frames, *, schedule=None, method=None) -> None:
+    """Key bone-space tracks on ``action``: one curve per source curve in ``paths``.
+
+    Without ``schedule``: every frame, linear.  With the ``schedule`` and the
+    (resolved) ``method`` of a Resample & Interpolate result: a curve that
+    Blender's own F-curve plays exactly (:func:`exact_keys`: Linear or Bezier
+    Euler on Euler bones, a linear or Bezier root translation) gets only the
+    kept keys (and copied frames); any other is baked on every frame.  Kept
+    keys are ``'KEYFRAME'``, every other key ``'GENERATED'``.
+    """
     f32 = np.asarray(frames, dtype=np.float32)
+    is_key = None if schedule is None else schedule.is_key
+    euler_method = method is not None and method.rotation == "euler"
     for t in tracks:
         props = []
         if t.rotation is not None:
-            props.append(("rotation_quaternion" if t.mode == "QUATERNION" else "rotation_euler", t.rotation))
+            prop = "rotation_quaternion" if t.mode == "QUATERNION" else "rotation_euler"
+            props.append(
+                (prop, t.rotation, method.curve if euler_method and prop == "rotation_euler" else None)
+            )
         if t.location is not None:
-            props.append(("location", t.location))
-        for prop, values in props:
+            props.append(("location", t.location, method.root_curve if method is not None else None))
+        for prop, values, curve in props:
             path = fcurve_path(t.bone, prop)
             for i in range(values.shape[1]):
-                if (path, i) in t.paths:
-                    key_curve(action, path, i, t.bone, f32, values[:, i])
+                if (path, i) not in t.paths:
+                    continue
+                exact = exact_keys(values[:, i], schedule, curve) if curve is not None else None
+                if exact is None:
+                    key_curve(action, path, i, t.bone, f32, values[:, i], is_key=is_key)
+                    continue
+                index, interpolation, left, right = exact
+                fc = new_curve(action, path, i, t.bone)
+                if left is None:
+                    set_keys(
+                        fc, f32[index], values[index, i], interpolation=interpolation, is_key=is_key[index]
+                    )
+                else:
+                    co = np.stack([index + frames[0], values[index, i]], axis=1)
+                    shift = np.array([frames[0], 0.0])
+                    set_bezier_keys(fc, co, left + shift, right + shift, interpolation=interpolation,
+                                    is_key=is_key[index])  # fmt: skip
+
+
+def exact_keys(values, schedule, curve):
+    """The sparse keys with which Blender's own F-curve plays ``values`` ``(F,)`` exactly, or None.
+
+    ``values`` hold a method's result (kept keys, refilled and copied
+    frames); ``curve`` its curve class.  When the refilled frames are that
+    curve through the kept keys' values (within float64 rounding): a
+    ``LinearCurve`` is LINEAR keys; the spec's ``BezierCurve`` is Bezier keys
+    whose handles are its control points at 1/3 and 2/3 of each segment in
+    time (handle_right of key n = ``(x_n + h/3, a_n)``, handle_left of key
+    n + 1 = ``(x_{n+1} − h/3, b_{n+1})``; Blender's Bezier segment with
+    handles there is the cubic Bezier in ``t``).  Copied frames (outside the
+    keys) are LINEAR keys too.  Returns ``(index, interpolation, handle_left,
+    handle_right)``: frame indices of the keys, one interpolation per key and
+    the handles ``(n, 2)`` (frames from the clip's first) or None for LINEAR.
+    """
+    if curve not in (methods.LinearCurve, methods.BezierCurve):
+        return None
+    values = np.asarray(values, dtype=np.float64)
+    keys = schedule.keys
+    if len(keys) < 2 or (curve is methods.BezierCurve and len(keys) < 3):
+        return None
+    fitted = curve(keys, values[keys], methods.EUCLID)
+    dropped = np.flatnonzero(schedule.dropped)
+    if len(dropped):
+        tol = 1e-9 * max(1.0, float(np.abs(values).max()))
+        if not np.abs(fitted(dropped) - values[dropped]).max() <= tol:  # NaN: not exact either
+            return None
+    index = np.union1d(keys, np.flatnonzero(schedule.copied))
+    if curve is methods.LinearCurve:
+        return index, "LINEAR", None, None
+    starts = np.isin(index, keys[:-1])  # a kept key that starts a Bezier segment
+    interpolation = np.where(starts, "BEZIER", "LINEAR")
+    x = index.astype(np.float64)
+    v = values[index]
+    left = np.stack([x - 1.0 / 3.0, v], axis=1)  # copied frames: short flat handles (LINEAR anyway)
+    right = np.stack([x + 1.0 / 3.0, v], axis=1)
+    k = np.searchsorted(index, keys)  # where the kept keys sit among the written ones
+    h = np.diff(keys).astype(np.float64)
+    right[k[:-1], 0] = keys[:-1] + h / 3.0
+    right[k[:-1], 1] = fitted.a[:-1]
+    left[k[1:], 0] = keys[1:] - h / 3.0
+    left[k[1:], 1] = fitted.b[1:]
+    left[k[0]] = 2.0 * np.array([keys[0], values[keys[0]]]) - right[k[0]]  # outer handles: mirrored
+    right[k[-1]] = 2.0 * np.array([keys[-1], values[keys[-1]]]) - left[k[-1]]
+    return index, interpolation, left, right
 
 
 # --- joint space (our ASF armatures) ----------------------------------------------------
@@ -506,7 +604,9 @@ def write_action(
 # --- Bezier keys with given handles (Reduce Keys) ----------------------------------------
 
 
-def set_bezier_keys(fc, co, handle_left, handle_right, *, handle_type: str = "FREE") -> None:
+def set_bezier_keys(
+    fc, co, handle_left, handle_right, *, handle_type: str = "FREE", interpolation="BEZIER", is_key=None
+) -> None:
     """Make the Bezier keys ``co`` ``(K, 2)`` with these handles ``(K, 2)`` the keys of ``fc``.
 
     ``fcurve.update()`` recalculates every handle that is not ``FREE`` (an
@@ -514,8 +614,11 @@ def set_bezier_keys(fc, co, handle_left, handle_right, *, handle_type: str = "FR
     written ``FREE``, updated (sorted; ``FREE`` handles stay where they are),
     and only then given ``handle_type`` on both sides: the stored handles are
     the ones passed here, to float32.  Frames must be increasing.
+    ``interpolation``: one for all keys or one per key; ``is_key``: :func:`set_key_types`.
     """
-    points = _replace_keys(fc, np.asarray(co, dtype=np.float32), "BEZIER")
+    points = _replace_keys(fc, np.asarray(co, dtype=np.float32), interpolation)
+    if is_key is not None:
+        set_key_types(points, is_key)
     points.foreach_set("handle_left", np.asarray(handle_left, dtype=np.float32).ravel())
     points.foreach_set("handle_right", np.asarray(handle_right, dtype=np.float32).ravel())
     _set_handle_types(points, "FREE")

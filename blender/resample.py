@@ -238,7 +238,8 @@ def run(context, p: Plan) -> Outcome:
         for fc in list(bag.fcurves) if bag is not None else []:
             bag.fcurves.remove(fc)
     target = p.obj if p.compare == "NONE" else _copy(context, p)
-    fcurve_io.write_tracks(action, result_tracks, p.frames)
+    resolved = methods.get_method(p.method.id).resolved(schedule.n_keys)
+    fcurve_io.write_tracks(action, result_tracks, p.frames, schedule=schedule, method=resolved)
     compat.assign_action(target, action)
     if p.compare == "NONE":
         p.source.use_fake_user = True

@@ -246,3 +246,89 @@ def test_motions_panel_lists_this_armatures_motions(blender):
     flags, _ = panel.MOCAP_UL_motions.filter_items(fake, context, bpy.data, "actions")
     shown = {a.name for a, f in zip(bpy.data.actions, flags, strict=True) if f}
     assert shown == {"09_06-run", "07_05-walk"}
+
+
+# --- 4. results show which frames are keys ----------------------------------------------------
+
+
+def curve_arrays(fc):
+    points = fc.keyframe_points
+    co = np.empty(2 * len(points), dtype=np.float32)
+    points.foreach_get("co", co)
+    return co[0::2], [p.interpolation for p in points], [p.type for p in points]
+
+
+def evaluated_joint_rotations(ext, obj, action, frames):
+    """Joint-space rotations ``(F, B, 4)`` and root locations ``(F, 3)`` from Blender's evaluation of the
+    action's F-curves (``fcurve.evaluate``) at ``frames``."""
+    rot = ext.sub("interp.rotations")
+    jf = ext.sub("blender.armature").joint_frames(obj)
+    curves = {(fc.data_path, fc.array_index): fc for fc in ext.sub("blender.compat").fcurves(action)}
+    path = ext.sub("blender.fcurves").fcurve_path
+    bone_q = np.zeros((len(frames), len(jf.names), 4))
+    bone_q[..., 0] = 1.0
+    for b, name in enumerate(jf.names):
+        mode = obj.pose.bones[name].rotation_mode
+        fcs = [curves.get((path(name, "rotation_euler"), i)) for i in range(3)]
+        if mode != "QUATERNION" and any(fcs):
+            angles = np.array([[fc.evaluate(float(f)) if fc else 0.0 for fc in fcs] for f in frames])
+            bone_q[:, b] = rot.euler_to_quat(angles, mode)
+    loc = np.array(
+        [[curves[(path("root", "location"), i)].evaluate(float(f)) for i in range(3)] for f in frames]
+    )
+    return jf.to_joint(bone_q), loc, jf
+
+
+@pytest.mark.parametrize("keep_last", [True, False])
+def test_resample_results_show_their_keys_and_euler_methods_are_blender_curves(blender, keep_last):
+    bpy, ext = blender
+    from mocap_interp.interp import keyframes, methods
+    from mocap_interp.interp.channels import Channels
+    from mocap_interp.io_asf_amc.amc import read_amc
+    from mocap_interp.io_asf_amc.asf import read_asf
+
+    rot = ext.sub("interp.rotations")
+    asf, amc = shared(RUN_ASF), shared(RUN_AMC)
+    assert import_files(bpy, asf, amc, rotate_mode="NATIVE") == {"FINISHED"}
+    obj = armature(bpy)
+    frames = np.arange(1, 142)
+    jf = ext.sub("blender.armature").joint_frames(obj)
+    path = ext.sub("blender.fcurves").fcurve_path
+    direct = {  # Euler bones whose bone angles are the ASF angles (signed, permuted): the method's own curves
+        path(n, "rotation_euler")
+        for n, m in zip(jf.names, jf.euler_maps(), strict=True)
+        if m is not None and m.order == obj.pose.bones[n].rotation_mode
+    }
+    assert len(direct) >= 15
+    indirect = {path(n, "rotation_euler") for n in jf.names} - direct
+    for method in ("LINEAR_EULER", "BEZIER_EULER", "SLERP"):
+        assert bpy.ops.anim.mocap_resample(
+            n_skip=10, method=method, keep_last_key=keep_last, compare="NONE"
+        ) == {"FINISHED"}  # fmt: skip
+        action = obj.animation_data.action
+        skeleton = read_asf(str(asf))  # the numpy method on the parsed files
+        ch = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
+        ref = methods.run(ch, keyframes.uniform(ch.n_frames, 10, keep_last=keep_last), method)
+        q_ref, t_ref, names, schedule = ref.rotations, ref.translation, ch.names, ref.schedule
+        keys = schedule.keys + 1  # scene frames of the kept keys
+        tail = np.flatnonzero(schedule.copied) + 1  # copied frames (keep_last off)
+        for fc in ext.sub("blender.compat").fcurves(action):
+            t, interp, kinds = curve_arrays(fc)
+            written = list(t)
+            if fc.data_path.endswith("location") or (method != "SLERP" and fc.data_path in direct):
+                # only the keys (and copied frames): Blender's own curve is the method
+                assert written == sorted([*keys, *tail]), (method, fc.data_path)
+                want = "LINEAR" if method in ("LINEAR_EULER", "SLERP") else "BEZIER"
+                assert interp[: len(keys) - 1] == [want] * (len(keys) - 1)
+            elif method == "SLERP" or fc.data_path not in indirect:  # quaternion curves, a SLERP: baked
+                assert written == list(frames), (method, fc.data_path)
+            else:  # other Euler bones: baked, unless the curve is the method's own curve anyway (a flat one)
+                assert written in (list(frames), sorted([*keys, *tail])), (method, fc.data_path)
+            is_key = np.isin(t, keys)
+            assert [k == "KEYFRAME" for k in kinds] == list(is_key), (method, fc.data_path)
+        got, loc, jf = evaluated_joint_rotations(ext, obj, action, frames)
+        idx = [names.index(n) for n in jf.names]
+        deg = np.degrees(rot.quat_angle(got, q_ref[:, idx]))
+        print(f"{method} keep_last={keep_last}: {deg.max():.2e}° max vs the numpy method")
+        assert deg.max() < 1e-4, (method, jf.names[np.unravel_index(deg.argmax(), deg.shape)[1]])
+        assert np.abs(loc - jf.root_location(t_ref)).max() < 1e-6
