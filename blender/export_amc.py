@@ -1,12 +1,13 @@
 """Export the action of one of our armatures as AMC: ``save(context, filepath, *, …)``.
 
 Every frame of the range is written, as Blender evaluates the action's own
-F-curves there (key values on keys, ``fcurve.evaluate`` between them, F-curve
-modifiers included; NLA strips, drivers and constraints are not part of the
-motion): a dense capture, a Reduce Keys result, a hand-keyed or a one-key
-action all give a whole motion with sequential frame numbers.  The frames are
-read back into ASF joint space (:func:`fcurves.read_joint_clip`: raw, continuous
-Euler angles in each bone's axis order and dofs, on their smooth path through
+F-curves there (key values on keys; a curve without a key on every frame
+baked by Blender, F-curve modifiers included; NLA strips, drivers and
+constraints are not part of the motion): a dense capture, a Reduce Keys
+result, a hand-keyed or a one-key action all give a whole motion with
+sequential frame numbers.  The frames are read back into ASF joint space
+(:func:`fcurves.asf_tracks`, :func:`fcurves.joint_clip`: raw, continuous Euler
+angles in each bone's axis order and dofs, on their smooth path through
 gimbal lock) and written with the format layer's writer, with the skeleton
 rebuilt from the armature's custom properties, so the file opens with the
 original .asf.
@@ -23,7 +24,7 @@ from ..io_asf_amc.amc import write_amc
 from ..io_asf_amc.files import atomic_write, check_output
 from ..io_asf_amc.motion import DEFAULT_FRAME_RATE
 from .armature import SkeletonError, is_acclaim_armature, skeleton_from_armature
-from .fcurves import NonFiniteKeyError, check_finite, frame_range, pose_curves, read_joint_clip
+from .fcurves import NonFiniteKeyError, asf_tracks, check_finite, frame_range, joint_clip, pose_curves
 
 OFF_DOF_DEG = 1e-3  # a turn about an axis a bone's dofs lack beyond this (≈ 5 µm at 30 cm) needs 3 dofs
 SOURCE_TAG = "mocap_source"  # on a Resample / Reduce result: its source action (whose AMC timing it keeps)
@@ -91,7 +92,8 @@ def save(
         return {"CANCELLED"}
     try:
         skeleton = skeleton_from_armature(obj)
-        clip = read_joint_clip(obj, action, frames=times, smooth=True)
+        tracks = asf_tracks(obj, action, times, skeleton, evaluated=True)
+        clip = joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=True)
         off, bones = _off_dofs(clip)
         if force_3dof is None:
             force_3dof = off > OFF_DOF_DEG
@@ -102,7 +104,9 @@ def save(
             report({"WARNING"}, f"{action.name} turns {bones} about axes their ASF dofs lack "
                    f"(up to {off:.2g}°): dropped (All Joints 3-DOF keeps them)")  # fmt: skip
         if force_3dof and off > 0.0:
-            clip = read_joint_clip(obj, action, frames=times, smooth=True, full_3dof=True)
+            clip = joint_clip(
+                obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=True, full_3dof=True
+            )
         channels = clip.channels
         _check_values(action, channels, times)
     except (SkeletonError, NonFiniteKeyError) as exc:

@@ -443,16 +443,55 @@ def joint_clip(
     return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
 
 
-def read_joint_clip(obj, action=None, *, frames=None, smooth: bool = False, full_3dof: bool = False):
+def asf_tracks(obj, action, frames, skeleton, *, evaluated: bool = False) -> list[Track]:
+    """The pose tracks of our ASF armature ``obj`` for ``action`` at ``frames`` (quaternion curves first,
+    Euler ones in the pose bone's mode, else the bone's ASF axis order).
+
+    ``evaluated``: ``frames`` are consecutive integers and every curve without
+    a key on each of them is sampled by Blender's own evaluation in one go
+    (:func:`evaluated_curves`), not frame by frame.
+    """
+    curves = pose_curves(action)
+    if evaluated and len(frames):
+        curves = evaluated_curves(action, curves, int(frames[0]), int(frames[-1]))
+    orders = {ROOT: skeleton.root.axis.upper()}
+    orders.update((n, b.axis_order.upper()) for n, b in skeleton.bones.items())
+    return read_tracks(obj, curves, frames, quaternion_first=True, euler_orders=orders)
+
+
+def evaluated_curves(action, curves: dict, first: int, last: int) -> dict:
+    """``curves`` (:func:`pose_curves`) where each curve lacking a key on some frame ``first..last`` has
+    Blender's evaluation at every one of those frames as its keys (:func:`bake_values`, one baked copy)."""
+    frames = np.arange(first, last + 1, dtype=np.float32)
+    sparse = [
+        (key, i)
+        for key, group in curves.items()
+        for i, (_, t, _) in group.items()
+        if not np.isin(frames, t).all()
+    ]
+    if not sparse:
+        return curves
+    out = {key: dict(group) for key, group in curves.items()}
+    paths = [(curves[key][i][0].data_path, i) for key, i in sparse]
+    values = bake_values(action, paths, first, last).astype(np.float32)
+    for c, (key, i) in enumerate(sparse):
+        out[key][i] = (curves[key][i][0], frames, values[:, c])
+    return out
+
+
+def read_joint_clip(
+    obj, action=None, *, frames=None, smooth: bool = False, full_3dof: bool = False, evaluated: bool = False
+):
     """``action`` (default: ``obj``'s active action) as a :class:`JointClip` (ASF joint space).
 
-    Sampled at ``frames`` (default: every key of the action).  Euler angles
-    come out continuous frame to frame (nearest the previous frame, the first
-    frame nearest 0), restricted to each bone's dofs.  A bone's quaternion
-    curves win over its Euler ones; Euler curves are read in the pose bone's
-    Euler mode, else in the bone's ASF axis order.  ``smooth``: through gimbal
-    lock on the angles' smooth path (:func:`joint_clip`), as the AMC exporter reads;
-    ``full_3dof``: all three angles of every bone with two dofs (:func:`joint_clip`).
+    Sampled at ``frames`` (default: every key of the action; ``evaluated``:
+    :func:`asf_tracks`).  Euler angles come out continuous frame to frame
+    (nearest the previous frame, the first frame nearest 0), restricted to
+    each bone's dofs.  A bone's quaternion curves win over its Euler ones;
+    Euler curves are read in the pose bone's Euler mode, else in the bone's
+    ASF axis order.  ``smooth``: through gimbal lock on the angles' smooth
+    path (:func:`joint_clip`), as the AMC exporter reads; ``full_3dof``: all
+    three angles of every bone with two dofs (:func:`joint_clip`).
     """
     if action is None:
         action = obj.animation_data.action if obj.animation_data else None
@@ -460,9 +499,7 @@ def read_joint_clip(obj, action=None, *, frames=None, smooth: bool = False, full
         raise ValueError(f"{obj.name} has no action")
     skeleton = skeleton_from_armature(obj)
     times = action_key_times(action) if frames is None else np.asarray(frames, dtype=np.float64)
-    orders = {ROOT: skeleton.root.axis.upper()}
-    orders.update((n, b.axis_order.upper()) for n, b in skeleton.bones.items())
-    tracks = read_tracks(obj, pose_curves(action), times, quaternion_first=True, euler_orders=orders)
+    tracks = asf_tracks(obj, action, times, skeleton, evaluated=evaluated)
     return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=smooth, full_3dof=full_3dof)
 
 
