@@ -145,17 +145,19 @@ def load(
     ``frame_start``.  ``update_scene_fps``: the scene plays at the capture's
     speed (``frame_rate / frame_step``); ``update_scene_duration``: the scene's
     range is the frames of the motions made active (both off: the scene is
-    left alone).  A folder among the paths stands for its .amc files.
+    left alone).  A folder as ``filepath`` with no ``files`` (the file browser
+    with nothing selected) stands for its .amc files.
     Returns ``{'FINISHED'}`` or ``{'CANCELLED'}`` (after ``report({'ERROR'}, …)``).
     """
     start = time.perf_counter()
-    paths = [Path(directory, getattr(f, "name", f)) for f in files if getattr(f, "name", f)] or [
-        Path(filepath)
-    ]
-    paths = [q for p in paths for q in (sorted(p.glob("*.[aA][mM][cC]")) if p.is_dir() else [p])]
-    if not paths:
-        report({"ERROR"}, f"{Path(filepath or directory)}: no .amc file in the folder")
-        return {"CANCELLED"}
+    paths = [Path(directory, getattr(f, "name", f)) for f in files if getattr(f, "name", f)]
+    if not paths:  # no file selected: the file, or the folder the browser is in (its .amc files)
+        folder = Path(filepath or directory)
+        is_folder = folder.is_dir() and folder.suffix.lower() not in {".asf", ".amc"}
+        paths = sorted(p for p in folder.glob("*") if p.suffix.lower() == ".amc") if is_folder else [folder]
+        if not paths:
+            report({"ERROR"}, f"{folder}: no .amc file in the folder")
+            return {"CANCELLED"}
     a = ASF_TO_BLENDER if axis_matrix is None else np.asarray(axis_matrix, dtype=np.float64)[:3, :3]
     frame_step = max(1, int(frame_step))
     created: list = []
