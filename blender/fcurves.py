@@ -12,10 +12,12 @@ importer, the AMC exporter, Resample & Interpolate and the Blender baseline
 all go through here.
 
 Keys: one per sample, written with ``keyframe_points.add`` + ``foreach_set``
-(``co`` and ``interpolation``), never per-frame ``keyframe_insert``.
-Interpolation is LINEAR: a dense capture at its own rate needs none, and
-linear keeps every in-between (sub-frames, time stretch) inside the captured
-samples, where Bézier handles would overshoot.  Curves are grouped per bone;
+(``co``, ``interpolation``, ``type``), never per-frame ``keyframe_insert``;
+a Resample result keeps only its kept keys where Blender's own curve is the
+method (:func:`exact_keys`).  Interpolation of dense keys is LINEAR: a
+dense capture at its own rate needs none, and linear keeps every in-between
+(sub-frames, time stretch) inside the captured samples, where Bézier handles
+would overshoot.  Curves are grouped per bone;
 :func:`write_action` keys rotation curves only for bones with rotation dofs,
 location curves only for the root.
 

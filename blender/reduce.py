@@ -279,6 +279,7 @@ def run(context, p: Plan, progress=None) -> Outcome:
         raise
     target = p.obj if p.compare == "NONE" else resample._copy(context, p)
     compat.assign_action(target, action)
+    action.use_fake_user = True  # kept on save when another run takes its place (the Motions list's F)
     if p.compare == "NONE":
         p.source.use_fake_user = True
     seconds = time.perf_counter() - start

@@ -18,9 +18,13 @@ Two spaces:
   :func:`interp.tracks.interpolate_tracks` on each pose bone's rotation
   curves in its own mode and its location curves.
 
-Kept keys are the source key values bit for bit.  The curves are read and
-written by :mod:`blender.fcurves` (one ``foreach_get`` /
-``foreach_set`` per F-curve); this module only plans, runs, tags and arranges.
+Kept keys are the source key values bit for bit, Blender key type
+``'KEYFRAME'``; refilled frames are ``'GENERATED'`` keys, and a curve that
+Blender's own F-curve plays exactly (Linear / Bezier Euler on Euler bones, a
+linear or Bezier root translation) holds the kept keys only
+(:func:`fcurves.write_tracks`).  The curves are read and written by
+:mod:`blender.fcurves` (one ``foreach_get`` / ``foreach_set`` per F-curve);
+this module only plans, runs, tags and arranges.
 """
 
 from __future__ import annotations
@@ -241,6 +245,7 @@ def run(context, p: Plan) -> Outcome:
     resolved = methods.get_method(p.method.id).resolved(schedule.n_keys)
     fcurve_io.write_tracks(action, result_tracks, p.frames, schedule=schedule, method=resolved)
     compat.assign_action(target, action)
+    action.use_fake_user = True  # kept on save when another run takes its place (the Motions list's F)
     if p.compare == "NONE":
         p.source.use_fake_user = True
     metrics.update(geodesic_mean_deg=float(geo.mean()) if geo.size else float("nan"),

@@ -217,6 +217,7 @@ def test_reduce_keys_reduces_the_comparison_copy_it_is_run_on(blender):
     assert source.animation_data.action == capture
     percent = f"{result['mocap_keys_percent']:.1f}"
     assert result.name == f"{slerp.name}.reduced.POSES.{percent}"
+    assert result.use_fake_user and slerp.use_fake_user  # results are kept on save too
     assert f"({percent} %)" in result["mocap_summary"]
     # it is the SLERP motion that was reduced: frame by frame closer to it than to the capture
     frames = np.arange(1, 142, 5)
