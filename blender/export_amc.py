@@ -25,9 +25,9 @@ from ..io_asf_amc.files import atomic_write, check_output
 from ..io_asf_amc.motion import DEFAULT_FRAME_RATE
 from .armature import SkeletonError, is_acclaim_armature, skeleton_from_armature
 from .fcurves import NonFiniteKeyError, asf_tracks, check_finite, frame_range, joint_clip, pose_curves
+from .resample import SOURCE_TAG
 
 OFF_DOF_DEG = 1e-3  # a turn about an axis a bone's dofs lack beyond this (≈ 5 µm at 30 cm) needs 3 dofs
-SOURCE_TAG = "mocap_source"  # on a Resample / Reduce result: its source action (whose AMC timing it keeps)
 
 
 def save(

@@ -36,9 +36,9 @@ from ..io_asf_amc.skeleton import Skeleton
 from . import compat
 from .armature import SkeletonError, build_armature, is_acclaim_armature, skeleton_from_armature
 from .fcurves import BoneMismatchError, check_bones, write_action
+from .resample import SOURCE_TAG
 
 ARMATURE_TAG = "mocap_armature"  # on an imported action: the name of the armature data it was made for
-RESULT_TAG = "mocap_source"  # on a Resample / Reduce result: its source action's name (resample.SOURCE_TAG)
 
 
 class _Progress:
@@ -389,7 +389,7 @@ def motions(obj) -> list:
     names = {a.name for a in own}
     results: dict[str, list] = {}
     for a in bpy.data.actions:
-        source = a.get(RESULT_TAG)
+        source = a.get(SOURCE_TAG)
         if source in names:
             results.setdefault(source, []).append(a)
     out = [x for a in own for x in (a, *sorted(results.get(a.name, ()), key=lambda r: r.name))]

@@ -96,12 +96,14 @@ def test_several_files_and_a_folder_one_action_each(blender, tmp_path):
 
 
 def test_import_plays_at_capture_speed_over_the_motion(blender):
-    bpy, _ = blender
+    bpy, ext = blender
     scene = bpy.context.scene
     assert (scene.render.fps, scene.frame_end) == (24, 250)
     assert import_files(bpy, shared(RUN_ASF), shared(RUN_AMC)) == {"FINISHED"}
     assert scene.render.fps / scene.render.fps_base == pytest.approx(120.0)
     assert (scene.frame_start, scene.frame_end) == (1, 141)
+    # the render operator's timing is the scene's: every 4th frame, a 30 fps video, as `cli.py render`
+    assert ext.sub("blender.render").default_every(scene) == 4
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     scene = bpy.context.scene
     assert import_files(bpy, shared(RUN_ASF), shared(RUN_AMC), frame_step=4) == {"FINISHED"}
