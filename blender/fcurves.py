@@ -12,10 +12,12 @@ importer, the AMC exporter, Resample & Interpolate and the Blender baseline
 all go through here.
 
 Keys: one per sample, written with ``keyframe_points.add`` + ``foreach_set``
-(``co`` and ``interpolation``), never per-frame ``keyframe_insert``.
-Interpolation is LINEAR: a dense capture at its own rate needs none, and
-linear keeps every in-between (sub-frames, time stretch) inside the captured
-samples, where Bézier handles would overshoot.  Curves are grouped per bone;
+(``co``, ``interpolation``, ``type``), never per-frame ``keyframe_insert``;
+a Resample result keeps only its kept keys where Blender's own curve is the
+method (:func:`exact_keys`).  Interpolation of dense keys is LINEAR: a
+dense capture at its own rate needs none, and linear keeps every in-between
+(sub-frames, time stretch) inside the captured samples, where Bézier handles
+would overshoot.  Curves are grouped per bone;
 :func:`write_action` keys rotation curves only for bones with rotation dofs,
 location curves only for the root.
 
@@ -48,11 +50,16 @@ from .armature import ROOT, joint_frames, skeleton_from_armature
 _PROPS = bpy.types.Keyframe.bl_rna.properties
 _INTERPOLATION = {item.identifier: item.value for item in _PROPS["interpolation"].enum_items}
 _HANDLE = {item.identifier: item.value for item in _PROPS["handle_left_type"].enum_items}
+_KEY_TYPE = {item.identifier: item.value for item in _PROPS["type"].enum_items}  # KEYFRAME … GENERATED (4.2+)
 _POSE_PROPS = ("rotation_quaternion", "rotation_euler", "location")
 
 
 class BoneMismatchError(ValueError):
     """A motion whose bones are not the armature's (the message names them)."""
+
+
+class NonFiniteKeyError(ValueError):
+    """A key (or an evaluated value) that is NaN or infinite; the message names the curve and frame."""
 
 
 def fcurve_path(bone: str, prop: str) -> str:
@@ -107,6 +114,33 @@ def sample(fc, frames, keys=None, *, evaluate: bool = False) -> np.ndarray:
     for i in np.flatnonzero(~exact):  # only sparse, hand-keyed curves (or evaluate) get here
         out[i] = fc.evaluate(float(frames[i]))
     return out
+
+
+def check_finite(action, curves: dict) -> None:
+    """Raise :class:`NonFiniteKeyError` at the first key of ``curves`` (:func:`pose_curves`) whose frame
+    or value is NaN or infinite, naming ``action``, the curve and the frame."""
+    for group in curves.values():
+        for fc, t, v in group.values():
+            bad = ~(np.isfinite(t) & np.isfinite(v))
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                more = f" (and {int(bad.sum()) - 1} more)" if bad.sum() > 1 else ""
+                raise NonFiniteKeyError(
+                    f"{action.name}: {fc.data_path}[{fc.array_index}] has a non-finite key ({v[k]:g}) "
+                    f"at frame {t[k]:g}{more}: fix or delete it first"
+                )
+
+
+def frame_range(action) -> tuple[int, int]:
+    """The integer frames ``action`` spans: its manual frame range when set, else its first to last key."""
+    if action.use_frame_range:
+        first, last = action.frame_start, action.frame_end
+    else:
+        times = action_key_times(action)
+        if not len(times):
+            raise ValueError(f"{action.name} has no keys")
+        first, last = times[0], times[-1]
+    return int(round(first)), int(round(last))
 
 
 def action_key_times(action) -> np.ndarray:
@@ -181,14 +215,19 @@ def read_tracks(
 # --- writing ----------------------------------------------------------------------------
 
 
-def _replace_keys(fc, co, interpolation: str):
-    """``fc``'s keys replaced by ``co`` ``(n, 2)`` float32 ``(frame, value)``, all ``interpolation``."""
+def _replace_keys(fc, co, interpolation):
+    """``fc``'s keys replaced by ``co`` ``(n, 2)`` float32 ``(frame, value)``; ``interpolation`` one name for
+    all, or one per key."""
     points = fc.keyframe_points
     if len(points):
         points.clear()
     points.add(len(co))
     points.foreach_set("co", co.ravel())
-    points.foreach_set("interpolation", np.full(len(co), _INTERPOLATION[interpolation], dtype=np.int32))
+    if isinstance(interpolation, str):
+        ids = np.full(len(co), _INTERPOLATION[interpolation], dtype=np.int32)
+    else:
+        ids = np.array([_INTERPOLATION[i] for i in interpolation], dtype=np.int32)
+    points.foreach_set("interpolation", ids)
     return points
 
 
@@ -198,10 +237,20 @@ def _set_handle_types(points, handle_type: str) -> None:
     points.foreach_set("handle_right_type", types)
 
 
-def set_keys(fc, frames, values, *, interpolation: str = "LINEAR", handle_type=None, update=None) -> None:
+def set_key_types(points, is_key) -> None:
+    """Keys where ``is_key`` (bool per key) Blender's ``'KEYFRAME'``, the others ``'GENERATED'``: the Dope
+    Sheet and Graph Editor draw the kept keys apart from the frames a method filled in."""
+    kinds = np.where(np.asarray(is_key, dtype=bool), _KEY_TYPE["KEYFRAME"], _KEY_TYPE["GENERATED"])
+    points.foreach_set("type", kinds.astype(np.int32))
+
+
+def set_keys(
+    fc, frames, values, *, interpolation: str = "LINEAR", handle_type=None, update=None, is_key=None
+) -> None:
     """Make ``(frames, values)`` the keys of ``fc`` (its old keys removed), one ``foreach_set`` each.
 
-    ``handle_type`` (e.g. ``'AUTO_CLAMPED'``) on both sides when given.
+    ``handle_type`` (e.g. ``'AUTO_CLAMPED'``) on both sides when given;
+    ``is_key`` (bool per key): :func:`set_key_types`.
     ``update`` (default: only when it matters, see the module notes) calls
     ``fcurve.update()``: keys sorted, handles placed by Blender.
     """
@@ -212,38 +261,120 @@ def set_keys(fc, frames, values, *, interpolation: str = "LINEAR", handle_type=N
     points = _replace_keys(fc, co, interpolation)
     if handle_type is not None:
         _set_handle_types(points, handle_type)
+    if is_key is not None:
+        set_key_types(points, is_key)
     if update is None:
         update = interpolation != "LINEAR" or handle_type is not None or bool(np.any(np.diff(f32) <= 0))
     if update:
         fc.update()
 
 
-def key_curve(action, data_path: str, index: int, group: str, frames, values, **options):
-    """A new F-curve ``data_path[index]`` on ``action`` (replacing one of that path) keyed by
-    :func:`set_keys`; returns it."""
+def new_curve(action, data_path: str, index: int, group: str):
+    """A new, empty F-curve ``data_path[index]`` on ``action`` (replacing one of that path)."""
     bag = compat.channelbag(action)
     old = bag.fcurves.find(data_path, index=index)
     if old is not None:
         bag.fcurves.remove(old)
-    fc = compat.new_fcurve(action, data_path, index, group)
+    return compat.new_fcurve(action, data_path, index, group)
+
+
+def key_curve(action, data_path: str, index: int, group: str, frames, values, **options):
+    """A new F-curve ``data_path[index]`` on ``action`` (replacing one of that path) keyed by
+    :func:`set_keys`; returns it."""
+    fc = new_curve(action, data_path, index, group)
     set_keys(fc, frames, values, **options)
     return fc
 
 
-def write_tracks(action, tracks: list[Track], frames) -> None:
-    """Key bone-space tracks on ``action`` (one curve per source curve in ``paths``, every frame, linear)."""
+def write_tracks(action, tracks: list[Track], frames, *, schedule=None, method=None) -> None:
+    """Key bone-space tracks on ``action``: one curve per source curve in ``paths``.
+
+    Without ``schedule``: every frame, linear.  With the ``schedule`` and the
+    (resolved) ``method`` of a Resample & Interpolate result: a curve that
+    Blender's own F-curve plays exactly (:func:`exact_keys`: Linear or Bezier
+    Euler on Euler bones, a linear or Bezier root translation) gets only the
+    kept keys (and copied frames); any other is baked on every frame.  Kept
+    keys are ``'KEYFRAME'``, every other key ``'GENERATED'``.
+    """
     f32 = np.asarray(frames, dtype=np.float32)
+    is_key = None if schedule is None else schedule.is_key
+    euler_method = method is not None and method.rotation == "euler"
     for t in tracks:
         props = []
         if t.rotation is not None:
-            props.append(("rotation_quaternion" if t.mode == "QUATERNION" else "rotation_euler", t.rotation))
+            prop = "rotation_quaternion" if t.mode == "QUATERNION" else "rotation_euler"
+            props.append(
+                (prop, t.rotation, method.curve if euler_method and prop == "rotation_euler" else None)
+            )
         if t.location is not None:
-            props.append(("location", t.location))
-        for prop, values in props:
+            props.append(("location", t.location, method.root_curve if method is not None else None))
+        for prop, values, curve in props:
             path = fcurve_path(t.bone, prop)
             for i in range(values.shape[1]):
-                if (path, i) in t.paths:
-                    key_curve(action, path, i, t.bone, f32, values[:, i])
+                if (path, i) not in t.paths:
+                    continue
+                exact = exact_keys(values[:, i], schedule, curve) if curve is not None else None
+                if exact is None:
+                    key_curve(action, path, i, t.bone, f32, values[:, i], is_key=is_key)
+                    continue
+                index, interpolation, left, right = exact
+                fc = new_curve(action, path, i, t.bone)
+                if left is None:
+                    set_keys(
+                        fc, f32[index], values[index, i], interpolation=interpolation, is_key=is_key[index]
+                    )
+                else:
+                    co = np.stack([index + frames[0], values[index, i]], axis=1)
+                    shift = np.array([frames[0], 0.0])
+                    set_bezier_keys(fc, co, left + shift, right + shift, interpolation=interpolation,
+                                    is_key=is_key[index])  # fmt: skip
+
+
+def exact_keys(values, schedule, curve):
+    """The sparse keys with which Blender's own F-curve plays ``values`` ``(F,)`` exactly, or None.
+
+    ``values`` hold a method's result (kept keys, refilled and copied
+    frames); ``curve`` its curve class.  When the refilled frames are that
+    curve through the kept keys' values (within float64 rounding): a
+    ``LinearCurve`` is LINEAR keys; the spec's ``BezierCurve`` is Bezier keys
+    whose handles are its control points at 1/3 and 2/3 of each segment in
+    time (handle_right of key n = ``(x_n + h/3, a_n)``, handle_left of key
+    n + 1 = ``(x_{n+1} − h/3, b_{n+1})``; Blender's Bezier segment with
+    handles there is the cubic Bezier in ``t``).  Copied frames (outside the
+    keys) are LINEAR keys too.  Returns ``(index, interpolation, handle_left,
+    handle_right)``: frame indices of the keys, one interpolation per key and
+    the handles ``(n, 2)`` (frames from the clip's first) or None for LINEAR.
+    """
+    if curve not in (methods.LinearCurve, methods.BezierCurve):
+        return None
+    values = np.asarray(values, dtype=np.float64)
+    keys = schedule.keys
+    if len(keys) < 2 or (curve is methods.BezierCurve and len(keys) < 3):
+        return None
+    fitted = curve(keys, values[keys], methods.EUCLID)
+    dropped = np.flatnonzero(schedule.dropped)
+    if len(dropped):
+        tol = 1e-9 * max(1.0, float(np.abs(values).max()))
+        if not np.abs(fitted(dropped) - values[dropped]).max() <= tol:  # NaN: not exact either
+            return None
+    index = np.union1d(keys, np.flatnonzero(schedule.copied))
+    if curve is methods.LinearCurve:
+        return index, "LINEAR", None, None
+    starts = np.isin(index, keys[:-1])  # a kept key that starts a Bezier segment
+    interpolation = np.where(starts, "BEZIER", "LINEAR")
+    x = index.astype(np.float64)
+    v = values[index]
+    left = np.stack([x - 1.0 / 3.0, v], axis=1)  # copied frames: short flat handles (LINEAR anyway)
+    right = np.stack([x + 1.0 / 3.0, v], axis=1)
+    k = np.searchsorted(index, keys)  # where the kept keys sit among the written ones
+    h = np.diff(keys).astype(np.float64)
+    right[k[:-1], 0] = keys[:-1] + h / 3.0
+    right[k[:-1], 1] = fitted.a[:-1]
+    left[k[1:], 0] = keys[1:] - h / 3.0
+    left[k[1:], 1] = fitted.b[1:]
+    left[k[0]] = 2.0 * np.array([keys[0], values[keys[0]]]) - right[k[0]]  # outer handles: mirrored
+    right[k[-1]] = 2.0 * np.array([keys[-1], values[keys[-1]]]) - left[k[-1]]
+    return index, interpolation, left, right
 
 
 # --- joint space (our ASF armatures) ----------------------------------------------------
@@ -259,7 +390,14 @@ class JointClip:
 
 
 def joint_clip(
-    obj, tracks: list[Track], *, continuous: bool = True, n_frames=None, skeleton=None, smooth: bool = False
+    obj,
+    tracks: list[Track],
+    *,
+    continuous: bool = True,
+    n_frames=None,
+    skeleton=None,
+    smooth: bool = False,
+    full_3dof: bool = False,
 ) -> JointClip:
     """Bone-space tracks of our ASF armature ``obj`` → ASF joint-space channels.
 
@@ -280,6 +418,9 @@ def joint_clip(
     if n_frames is None:
         n_frames = len(next(t.rotation if t.rotation is not None else t.location for t in tracks))
     maps = frames_of.euler_maps()
+    dofs = frames_of.dof_mask
+    if full_3dof:
+        dofs = dofs | (dofs.sum(axis=1, keepdims=True) > 1)  # a 1-dof bone stays on its axis anyway
     bone_q = np.zeros((n_frames, len(names), 4))
     bone_q[..., 0] = 1.0
     direct = {}
@@ -288,13 +429,13 @@ def joint_clip(
         if t is None or t.rotation is None:
             continue
         if t.mode != "QUATERNION" and maps[b] is not None and maps[b].order == t.mode:
-            direct[b] = maps[b].to_joint(t.rotation) * frames_of.dof_mask[b]  # no decomposition: exact
+            direct[b] = maps[b].to_joint(t.rotation) * dofs[b]  # no decomposition: exact
         bone_q[:, b] = t.quaternions
     joint = frames_of.to_joint(bone_q)
     to_euler = (
         (euler_angles.smooth if smooth else euler_angles.continuous) if continuous else euler_angles.principal
     )
-    euler = to_euler(joint, frames_of.orders, frames_of.dof_mask)
+    euler = to_euler(joint, frames_of.orders, dofs)
     for b, e in direct.items():
         euler[:, b] = e
     root = by_name.get(ROOT)
@@ -304,15 +445,55 @@ def joint_clip(
     return JointClip(skeleton, Channels(list(names), np.degrees(euler), mask, orders, translation), joint)
 
 
-def read_channels(obj, action=None, *, frames=None, smooth: bool = False) -> Channels:
-    """``action`` (default: ``obj``'s active action) as ASF joint-space ``Channels``.
+def asf_tracks(obj, action, frames, skeleton, *, evaluated: bool = False) -> list[Track]:
+    """The pose tracks of our ASF armature ``obj`` for ``action`` at ``frames`` (quaternion curves first,
+    Euler ones in the pose bone's mode, else the bone's ASF axis order).
 
-    Sampled at ``frames`` (default: every key of the action).  Euler angles
-    come out continuous frame to frame (nearest the previous frame, the first
-    frame nearest 0), restricted to each bone's dofs.  A bone's quaternion
-    curves win over its Euler ones; Euler curves are read in the pose bone's
-    Euler mode, else in the bone's ASF axis order.  ``smooth``: through gimbal
-    lock on the angles' smooth path (:func:`joint_clip`), as the AMC exporter reads.
+    ``evaluated``: ``frames`` are consecutive integers and every curve without
+    a key on each of them is sampled by Blender's own evaluation in one go
+    (:func:`evaluated_curves`), not frame by frame.
+    """
+    curves = pose_curves(action)
+    if evaluated and len(frames):
+        curves = evaluated_curves(action, curves, int(frames[0]), int(frames[-1]))
+    orders = {ROOT: skeleton.root.axis.upper()}
+    orders.update((n, b.axis_order.upper()) for n, b in skeleton.bones.items())
+    return read_tracks(obj, curves, frames, quaternion_first=True, euler_orders=orders)
+
+
+def evaluated_curves(action, curves: dict, first: int, last: int) -> dict:
+    """``curves`` (:func:`pose_curves`) where each curve lacking a key on some frame ``first..last`` has
+    Blender's evaluation at every one of those frames as its keys (:func:`bake_values`, one baked copy)."""
+    frames = np.arange(first, last + 1, dtype=np.float32)
+    sparse = [
+        (key, i)
+        for key, group in curves.items()
+        for i, (_, t, _) in group.items()
+        if not np.isin(frames, t).all()
+    ]
+    if not sparse:
+        return curves
+    out = {key: dict(group) for key, group in curves.items()}
+    paths = [(curves[key][i][0].data_path, i) for key, i in sparse]
+    values = bake_values(action, paths, first, last).astype(np.float32)
+    for c, (key, i) in enumerate(sparse):
+        out[key][i] = (curves[key][i][0], frames, values[:, c])
+    return out
+
+
+def read_joint_clip(
+    obj, action=None, *, frames=None, smooth: bool = False, full_3dof: bool = False, evaluated: bool = False
+):
+    """``action`` (default: ``obj``'s active action) as a :class:`JointClip` (ASF joint space).
+
+    Sampled at ``frames`` (default: every key of the action; ``evaluated``:
+    :func:`asf_tracks`).  Euler angles come out continuous frame to frame
+    (nearest the previous frame, the first frame nearest 0), restricted to
+    each bone's dofs.  A bone's quaternion curves win over its Euler ones;
+    Euler curves are read in the pose bone's Euler mode, else in the bone's
+    ASF axis order.  ``smooth``: through gimbal lock on the angles' smooth
+    path (:func:`joint_clip`), as the AMC exporter reads; ``full_3dof``: all
+    three angles of every bone with two dofs (:func:`joint_clip`).
     """
     if action is None:
         action = obj.animation_data.action if obj.animation_data else None
@@ -320,10 +501,15 @@ def read_channels(obj, action=None, *, frames=None, smooth: bool = False) -> Cha
         raise ValueError(f"{obj.name} has no action")
     skeleton = skeleton_from_armature(obj)
     times = action_key_times(action) if frames is None else np.asarray(frames, dtype=np.float64)
-    orders = {ROOT: skeleton.root.axis.upper()}
-    orders.update((n, b.axis_order.upper()) for n, b in skeleton.bones.items())
-    tracks = read_tracks(obj, pose_curves(action), times, quaternion_first=True, euler_orders=orders)
-    return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=smooth).channels
+    tracks = asf_tracks(obj, action, times, skeleton, evaluated=evaluated)
+    return joint_clip(obj, tracks, n_frames=len(times), skeleton=skeleton, smooth=smooth, full_3dof=full_3dof)
+
+
+def read_channels(
+    obj, action=None, *, frames=None, smooth: bool = False, full_3dof: bool = False
+) -> Channels:
+    """``action`` as ASF joint-space ``Channels`` (:func:`read_joint_clip`)."""
+    return read_joint_clip(obj, action, frames=frames, smooth=smooth, full_3dof=full_3dof).channels
 
 
 def joint_result_tracks(obj, clip: JointClip, result, tracks: list[Track]) -> list[Track]:
@@ -462,7 +648,9 @@ def write_action(
 # --- Bezier keys with given handles (Reduce Keys) ----------------------------------------
 
 
-def set_bezier_keys(fc, co, handle_left, handle_right, *, handle_type: str = "FREE") -> None:
+def set_bezier_keys(
+    fc, co, handle_left, handle_right, *, handle_type: str = "FREE", interpolation="BEZIER", is_key=None
+) -> None:
     """Make the Bezier keys ``co`` ``(K, 2)`` with these handles ``(K, 2)`` the keys of ``fc``.
 
     ``fcurve.update()`` recalculates every handle that is not ``FREE`` (an
@@ -470,8 +658,11 @@ def set_bezier_keys(fc, co, handle_left, handle_right, *, handle_type: str = "FR
     written ``FREE``, updated (sorted; ``FREE`` handles stay where they are),
     and only then given ``handle_type`` on both sides: the stored handles are
     the ones passed here, to float32.  Frames must be increasing.
+    ``interpolation``: one for all keys or one per key; ``is_key``: :func:`set_key_types`.
     """
-    points = _replace_keys(fc, np.asarray(co, dtype=np.float32), "BEZIER")
+    points = _replace_keys(fc, np.asarray(co, dtype=np.float32), interpolation)
+    if is_key is not None:
+        set_key_types(points, is_key)
     points.foreach_set("handle_left", np.asarray(handle_left, dtype=np.float32).ravel())
     points.foreach_set("handle_right", np.asarray(handle_right, dtype=np.float32).ravel())
     _set_handle_types(points, "FREE")

@@ -18,9 +18,13 @@ Two spaces:
   :func:`interp.tracks.interpolate_tracks` on each pose bone's rotation
   curves in its own mode and its location curves.
 
-Kept keys are the source key values bit for bit.  The curves are read and
-written by :mod:`blender.fcurves` (one ``foreach_get`` /
-``foreach_set`` per F-curve); this module only plans, runs, tags and arranges.
+Kept keys are the source key values bit for bit, Blender key type
+``'KEYFRAME'``; refilled frames are ``'GENERATED'`` keys, and a curve that
+Blender's own F-curve plays exactly (Linear / Bezier Euler on Euler bones, a
+linear or Bezier root translation) holds the kept keys only
+(:func:`fcurves.write_tracks`).  The curves are read and written by
+:mod:`blender.fcurves` (one ``foreach_get`` / ``foreach_set`` per F-curve);
+this module only plans, runs, tags and arranges.
 """
 
 from __future__ import annotations
@@ -160,6 +164,13 @@ def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: 
     curves = fcurve_io.pose_curves(source)
     if not any(prop.startswith("rotation") for _, prop in curves):
         raise ResampleError(f"{source.name} has no pose-bone rotation curves")
+    joint = asf_armature.is_acclaim_armature(obj)
+    try:
+        fcurve_io.check_finite(source, curves)
+        if joint:
+            asf_armature.check_skeleton(obj)
+    except (fcurve_io.NonFiniteKeyError, asf_armature.SkeletonError) as exc:
+        raise ResampleError(str(exc)) from None
     frames = clip_frames(source, curves, context.scene, frame_range)
     keyed = keyed_frames(curves)
     frames, notes = fit_range(frames, keyed, frame_range.lower())
@@ -187,7 +198,6 @@ def plan(context, *, n_skip: int, method_id: str, keep_last: bool, frame_range: 
                 "use Superimposed, or delete some copies"
             )
     schedule = keyframes.uniform(n, n_skip, keep_last=keep_last)
-    joint = asf_armature.is_acclaim_armature(obj)
     return Plan(
         obj, source_obj, source, curves, frames, schedule, method, n_skip, name, existing, compare, joint,
         real, tuple(notes),
@@ -232,8 +242,10 @@ def run(context, p: Plan) -> Outcome:
         for fc in list(bag.fcurves) if bag is not None else []:
             bag.fcurves.remove(fc)
     target = p.obj if p.compare == "NONE" else _copy(context, p)
-    fcurve_io.write_tracks(action, result_tracks, p.frames)
+    resolved = methods.get_method(p.method.id).resolved(schedule.n_keys)
+    fcurve_io.write_tracks(action, result_tracks, p.frames, schedule=schedule, method=resolved)
     compat.assign_action(target, action)
+    action.use_fake_user = True  # kept on save when another run takes its place (the Motions list's F)
     if p.compare == "NONE":
         p.source.use_fake_user = True
     metrics.update(geodesic_mean_deg=float(geo.mean()) if geo.size else float("nan"),

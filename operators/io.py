@@ -69,13 +69,15 @@ class _ImportOptions:
     )
     update_scene_fps: BoolProperty(
         name="Update Scene FPS",
-        description="Set the scene frame rate to the capture rate divided by the frame step",
-        default=False,
+        description="Play at the capture's speed: scene frame rate = capture rate / frame step "
+        "(off: the scene's rate is left alone)",
+        default=True,
     )
     update_scene_duration: BoolProperty(
-        name="Update Scene Duration",
-        description="Extend the scene's end frame to the motion (never shortens the scene)",
-        default=False,
+        name="Update Scene Range",
+        description="Set the scene's start and end frames to the imported motion's "
+        "(off: the scene's range is left alone)",
+        default=True,
     )
     use_limits: BoolProperty(
         name="Joint Limits",
@@ -135,7 +137,8 @@ class IMPORT_ANIM_OT_asf(bpy.types.Operator, _ImportOptions, ImportHelper):
 
 @orientation_helper(axis_forward="-Z", axis_up="Y")
 class IMPORT_ANIM_OT_amc(bpy.types.Operator, _ImportOptions, ImportHelper):
-    """Load Acclaim AMC motions as actions: onto the active armature, or the .asf beside them"""
+    """Load Acclaim AMC motions (several files, or a folder's) as actions, one each: onto the active \
+armature, or the .asf beside them"""
 
     bl_idname = "import_anim.amc"
     bl_label = "Import AMC"
@@ -146,7 +149,8 @@ class IMPORT_ANIM_OT_amc(bpy.types.Operator, _ImportOptions, ImportHelper):
 
 
 class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
-    """Save the active armature's action as an Acclaim AMC motion (ASF joint space)"""
+    """Save the active armature's action as an Acclaim AMC motion (ASF joint space): every frame of the \
+range, as Blender evaluates the action"""
 
     bl_idname = "export_anim.amc"
     bl_label = "Export AMC"
@@ -155,10 +159,33 @@ class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
     filename_ext = ".amc"
     filter_glob: StringProperty(default="*.amc", options={"HIDDEN"})
 
-    force_3dof: BoolProperty(
-        name="All Joints 3-DOF",
-        description="Write rx ry rz for every bone (:FORCE-ALL-JOINTS-BE-3DOF, as mocapPlayer can)",
-        default=False,
+    frame_range: EnumProperty(
+        name="Frame Range",
+        description="The frames written, each as Blender evaluates the action there",
+        items=(
+            ("ACTION", "Action", "The action's frame range (its manual range when set, else its keys)"),
+            ("SCENE", "Scene", "The scene's start and end frames"),
+        ),
+        default="ACTION",
+    )
+    joint_dofs: EnumProperty(
+        name="Joint DOFs",
+        description="Which rotation channels each bone gets",
+        items=(
+            (
+                "AUTO",
+                "Automatic",
+                "The ASF dofs, or all three when the action turns a bone about an axis its "
+                "dofs lack (a Reduce Keys result): the file plays as Blender shows the action",
+            ),
+            ("ASF", "ASF DOFs", "Each bone's ASF dofs only (turns about other axes are dropped)"),
+            (
+                "ALL",
+                "All Joints 3-DOF",
+                "rx ry rz for every bone (:FORCE-ALL-JOINTS-BE-3DOF, as mocapPlayer can)",
+            ),
+        ),
+        default="AUTO",
     )
     precision: IntProperty(
         name="Digits",
@@ -179,7 +206,8 @@ class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
         return export_amc.save(
             context,
             self.filepath,
-            force_3dof=self.force_3dof,
+            use_scene_range=self.frame_range == "SCENE",
+            force_3dof={"AUTO": None, "ASF": False, "ALL": True}[self.joint_dofs],
             precision=self.precision or None,
             report=self.report,
         )
@@ -188,7 +216,8 @@ class EXPORT_ANIM_OT_amc(bpy.types.Operator, ExportHelper):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
-        layout.prop(self, "force_3dof")
+        layout.prop(self, "frame_range")
+        layout.prop(self, "joint_dofs")
         layout.prop(self, "precision")
 
 
