@@ -209,7 +209,7 @@ def euler_curve_breaks(ext, obj, source, result, schedule) -> list[str]:
 
     frames = np.arange(schedule.n_frames) + 1
     src, new = key_values(ext, source, frames), key_values(ext, result, frames)
-    for fc in ext.compat.fcurves(result):  # a key on every frame
+    for fc in ext.sub("blender.compat").fcurves(result):  # a key on every frame
         co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
         fc.keyframe_points.foreach_get("co", co)
         assert np.array_equal(co[0::2], frames.astype(np.float32)), fc.data_path
