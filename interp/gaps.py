@@ -1,0 +1,334 @@
+"""Fill Gaps: rebuild missing frames anywhere in a clip, per bone, from the capture around them.
+
+A gap is a bone and a run of missing frames (:class:`Gap`, 0-based,
+inclusive); a set of gaps is equally a mask ``(F, B)`` of missing frames
+(:func:`gaps_to_mask`, :func:`mask_to_gaps`).  Every gap is refilled with a
+method of the registry (:mod:`interp.methods`), whose curve is built on the
+known frames around the gap (:func:`key_frames`), with ``PATTERN`` (the
+best-matching stretch of the same clip, :mod:`interp.pattern`), or with
+``AUTO``, which picks per gap.  The root's gaps cover its translation too.
+Known frames keep their values bit for bit; Euler output continues from the
+known frames on both sides (:func:`interp.euler.refill_runs`).
+
+The gaps of one frame range are filled together for all their bones (one
+curve over the bones' axis), so a whole-body gap costs one curve.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import euler as euler_angles
+from .channels import Channels, euler_to_quats
+from .methods import EUCLID, METHODS, SPHERE, get_method
+
+PATTERN, AUTO = "PATTERN", "AUTO"
+#: Every method :func:`fill` accepts: the registry's, then pattern fill and the per-gap choice.
+FILL_METHODS = (*METHODS, PATTERN, AUTO)
+
+#: How each registry method takes its keys around a gap: ``"stride"`` keys one gap length apart (the
+#: uniform schedule the method was designed for, the gap its middle segment), ``"dense"`` the known
+#: frames next to the gap (frame-time methods, which then follow the capture's own velocity).
+KEY_LAYOUT = {
+    "LINEAR_EULER": "stride",
+    "BEZIER_EULER": "stride",
+    "SLERP": "stride",
+    "BEZIER_SLERP": "stride",
+    "SQUAD": "stride",
+    "CATMULL_ROM_QUAT": "stride",
+    "CUBIC_QUAT": "dense",
+}
+#: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
+DENSE_CONTEXT = 6
+#: ``AUTO``: the spline it uses, and the shortest gap it tries pattern fill on.
+AUTO_SPLINE = "CUBIC_QUAT"
+AUTO_PATTERN_MIN = 20
+
+
+@dataclass(frozen=True)
+class Gap:
+    """Missing frames ``first..last`` (0-based, inclusive) of one bone (``"root"``: with its translation);
+    ``score``: how sure a finder is (:mod:`interp.glitches`), 0 for gaps given by the user."""
+
+    bone: str
+    first: int
+    last: int
+    score: float = 0.0
+    kind: str = ""
+
+    @property
+    def length(self) -> int:
+        return self.last - self.first + 1
+
+
+@dataclass(frozen=True)
+class FilledGap:
+    """What one fill did: the frames ``first..last`` of ``bones``, with ``method`` (after ``AUTO``'s choice);
+    ``match``: pattern fill's source start frame and its match cost (RMS degrees), if it ran."""
+
+    first: int
+    last: int
+    bones: tuple[str, ...]
+    method: str
+    match: tuple[int, float] | None = None
+
+
+@dataclass
+class GapFill:
+    """The result of :func:`fill`: the clip with its gaps filled."""
+
+    channels: Channels  # Euler degrees and root translation, known frames the input's bits
+    rotations: np.ndarray  # (F, B, 4) local rotations as computed (no Euler round trip)
+    mask: np.ndarray  # (F, B) bool: the frames filled
+    filled: list[FilledGap] = field(default_factory=list)
+
+
+# --- gaps and masks ---------------------------------------------------------------------
+
+
+def gaps_to_mask(gaps, names, n_frames: int) -> np.ndarray:
+    """The missing frames ``(F, B)`` of ``gaps`` (a list of :class:`Gap`, bones by name)."""
+    mask = np.zeros((int(n_frames), len(names)), dtype=bool)
+    index = {n: b for b, n in enumerate(names)}
+    for g in gaps:
+        if g.bone not in index:
+            raise ValueError(f"unknown bone {g.bone!r}")
+        if not 0 <= g.first <= g.last < n_frames:
+            raise ValueError(f"gap {g.first}-{g.last} of {g.bone} is outside the clip (0-{n_frames - 1})")
+        mask[g.first : g.last + 1, index[g.bone]] = True
+    return mask
+
+
+def runs(column) -> tuple[np.ndarray, np.ndarray]:
+    """First and last index ``(R,)`` of every run of True in a boolean vector."""
+    x = np.concatenate(([False], np.asarray(column, dtype=bool), [False]))
+    d = np.diff(x.astype(np.int8))
+    return np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+
+
+def mask_to_gaps(mask, names) -> list[Gap]:
+    """The runs of missing frames of ``mask`` ``(F, B)`` as gaps, by first frame then bone order."""
+    mask = np.asarray(mask, dtype=bool)
+    out = []
+    for b, name in enumerate(names):
+        firsts, lasts = runs(mask[:, b])
+        out += [Gap(name, int(f), int(last)) for f, last in zip(firsts, lasts, strict=True)]
+    order = {n: b for b, n in enumerate(names)}
+    return sorted(out, key=lambda g: (g.first, order[g.bone], g.last))
+
+
+def check_gaps(gaps, names, n_frames: int) -> None:
+    """``ValueError`` naming the first gap that is on an unknown bone, outside the clip, or overlaps another
+    on the same bone (gaps that merely touch are fine)."""
+    gaps_to_mask(gaps, names, n_frames)
+    by_bone: dict[str, list[Gap]] = {}
+    for g in gaps:
+        by_bone.setdefault(g.bone, []).append(g)
+    for bone, gs in by_bone.items():
+        gs = sorted(gs, key=lambda g: g.first)
+        for a, b in zip(gs[:-1], gs[1:], strict=True):
+            if b.first <= a.last:
+                raise ValueError(
+                    f"gaps {a.first + 1}-{a.last + 1} and {b.first + 1}-{b.last + 1} of {bone} overlap "
+                    "(AMC frames); expected separate ranges"
+                )
+
+
+_SPEC = re.compile(r"^\s*([^:,\s]+)\s*:\s*(\d+)\s*-\s*(\d+)\s*$")
+
+
+def parse_gaps(text: str, names, n_frames: int, *, first_frame: int = 1) -> list[Gap]:
+    """``"BONE:FROM-TO[,…]"`` → gaps, ``FROM``/``TO`` frame numbers counted from ``first_frame`` (AMC: 1),
+    both missing; ``BONE`` a bone name or ``all`` (every bone).  ``ValueError`` with the message to show
+    on bad syntax, an unknown bone, a range outside the clip or overlapping gaps."""
+    gaps = []
+    last_frame = first_frame + int(n_frames) - 1
+    for part in str(text).split(","):
+        m = _SPEC.match(part)
+        if not m:
+            raise ValueError(
+                f"bad gap {part.strip()!r}; expected BONE:FROM-TO (e.g. lfemur:120-160 or all:5-9)"
+            )
+        bone, a, b = m.group(1), int(m.group(2)), int(m.group(3))
+        if bone != "all" and bone not in names:
+            shown = ", ".join(list(names)[:6]) + ", …"
+            raise ValueError(
+                f"unknown bone {bone!r} in gap {part.strip()!r}; expected 'all' or a bone ({shown})"
+            )
+        if b < a:
+            raise ValueError(f"empty gap {part.strip()!r}; expected FROM <= TO")
+        if a < first_frame or b > last_frame:
+            raise ValueError(
+                f"gap {part.strip()!r} is outside the clip; expected frames {first_frame}-{last_frame}"
+            )
+        for name in names if bone == "all" else [bone]:
+            gaps.append(Gap(name, a - first_frame, b - first_frame))
+    check_gaps(gaps, names, n_frames)
+    return gaps
+
+
+# --- keys around a gap ------------------------------------------------------------------
+
+
+def key_frames(
+    known, first: int, last: int, layout: str = "stride", context: int = DENSE_CONTEXT
+) -> np.ndarray:
+    """The known frames a curve through the gap ``first..last`` takes as keys (increasing).
+
+    ``known`` ``(F,)`` bool: the frames the bone (all the bones filled together) has.  ``"stride"``: the
+    frames next to the gap and one gap length further out (keys of the uniform schedule with ``N`` the
+    gap's length); ``"dense"``: up to ``context`` contiguous known frames on each side.
+    """
+    n = len(known)
+    before, after = first - 1, last + 1
+    if layout == "stride":
+        step = last - first + 2
+        cand = [before - step, before, after, after + step]
+    else:
+        cand = list(range(before - context + 1, before + 1)) + list(range(after, after + context))
+    out = []
+    for side in (c for c in cand if c <= before), (c for c in cand if c >= after):
+        side = sorted(side, key=lambda c: abs(c - (before if c <= before else after)))
+        for c in side:  # nearest first: stop at the first frame that is missing or outside the clip
+            if not 0 <= c < n or not known[c]:
+                if layout == "dense":
+                    break
+                continue
+            out.append(c)
+    return np.array(sorted(out), dtype=np.int64)
+
+
+def _spline(method_id: str, keys, values, frames, space):
+    """``method_id``'s curve (its rotation curve on the sphere or in Euler R³) through ``keys``, at ``frames``."""
+    method = METHODS[method_id].resolved(len(keys))
+    if len(keys) == 1:
+        return np.broadcast_to(values[0], (len(frames),) + values.shape[1:]).copy()
+    curve = method.curve if space is not None else method.root_curve
+    return curve(keys, values, SPHERE if space is SPHERE else EUCLID)(frames)
+
+
+# --- the fill ---------------------------------------------------------------------------
+
+
+class _Clip:
+    """The arrays a fill reads and writes (the source's rotations once, the result's being built)."""
+
+    def __init__(self, channels: Channels, mask):
+        self.source = channels
+        self.mask = np.asarray(mask, dtype=bool)
+        self.quats = channels.quaternions()  # (F, B, 4) sign-continuous along frames
+        self.euler = channels.euler.copy()
+        self.translation = channels.translation.copy()
+        self.rotations = self.quats.copy()
+        self.root = channels.names.index("root") if "root" in channels.names else None
+
+
+def _euler_of(clip: _Clip, quats, first: int, last: int, bones, dof_mask) -> np.ndarray:
+    """Euler radians ``(L, n, 3)`` of the filled rotations, continuous with the known frames around."""
+    ch = clip.source
+    orders = [ch.orders[b] for b in bones]
+    F = ch.n_frames
+    have = [f for f in (first - 1, last + 1) if 0 <= f < F]
+    ends = np.radians(ch.euler[have][:, bones])
+    if len(have) == 2:
+        seg = np.zeros(len(quats), dtype=np.int64)
+        return euler_angles.refill_runs(quats, seg, ends, orders, dof_mask)
+    if not have:
+        return euler_angles.continuous(quats, orders, dof_mask)
+    if have[0] == first - 1:  # only a frame before: forwards from it
+        return euler_angles.continuous(quats, orders, dof_mask, start=ends[0])
+    return euler_angles.continuous(quats[::-1], orders, dof_mask, start=ends[0])[::-1]
+
+
+def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys, dof_mask) -> None:
+    ch = clip.source
+    frames = np.arange(first, last + 1)
+    method = METHODS[method_id]
+    if method.rotation_space == "euler":
+        e = _spline(method_id, keys, ch.euler[keys][:, bones], frames, EUCLID)
+        clip.euler[first : last + 1, bones] = e
+        clip.rotations[first : last + 1, bones] = euler_to_quats(e, [ch.orders[b] for b in bones])
+    else:
+        q = _spline(method_id, keys, clip.quats[keys][:, bones], frames, SPHERE)
+        _put_quats(clip, q, first, last, bones, dof_mask)
+    if clip.root is not None and clip.root in bones:
+        clip.translation[first : last + 1] = _spline(method_id, keys, ch.translation[keys], frames, None)
+
+
+def _put_quats(clip: _Clip, q, first: int, last: int, bones, dof_mask) -> None:
+    clip.rotations[first : last + 1, bones] = q
+    e = _euler_of(clip, q, first, last, bones, dof_mask[bones])
+    clip.euler[first : last + 1, bones] = np.degrees(e)
+
+
+def _groups(mask) -> dict[tuple[int, int], list[int]]:
+    """``(first, last) → bones`` of the runs of ``mask`` ``(F, B)``: bones missing the same frames together."""
+    out: dict[tuple[int, int], list[int]] = {}
+    for b in range(mask.shape[1]):
+        for f, last in zip(*runs(mask[:, b]), strict=True):
+            out.setdefault((int(f), int(last)), []).append(b)
+    return dict(sorted(out.items()))
+
+
+def fill(
+    channels: Channels,
+    gaps,
+    method: str = AUTO,
+    *,
+    full_3dof: bool = False,
+    pattern_options: dict | None = None,
+) -> GapFill:
+    """The clip with its gaps refilled by ``method`` (a registry id, ``PATTERN`` or ``AUTO``; any case).
+
+    ``gaps``: a list of :class:`Gap` or a mask ``(F, B)`` bool (True: missing).  Each run of missing
+    frames is filled from the known frames around it; bones missing the same run are filled together,
+    each bone's curve on the frames all of them know.  ``full_3dof``: a 2-dof bone's quaternion result
+    may use all three Euler slots (else it is projected on the bone's dofs, as the AMC layout needs).
+    ``pattern_options``: keyword arguments of :func:`interp.pattern.match`.
+    """
+    from . import pattern as patterns
+
+    method_id = method.upper()
+    if method_id not in FILL_METHODS:
+        get_method(method)  # raises KeyError naming the registry's methods
+    names, F = channels.names, channels.n_frames
+    if isinstance(gaps, np.ndarray):
+        mask = np.asarray(gaps, dtype=bool)
+        if mask.shape != (F, len(names)):
+            raise ValueError(f"gap mask of shape {mask.shape}; expected {(F, len(names))}")
+    else:
+        mask = gaps_to_mask(gaps, names, F)
+    clip = _Clip(channels, mask)
+    dof_mask = channels.dof_mask.copy()
+    if full_3dof:
+        dof_mask[dof_mask.sum(axis=1) > 1] = True
+    known_all = ~mask
+    report = []
+    for (first, last), bones in _groups(mask).items():
+        known = known_all[:, bones].all(axis=1)
+        length = last - first + 1
+        chosen, match = method_id, None
+        if method_id in (PATTERN, AUTO) and (method_id == PATTERN or length >= AUTO_PATTERN_MIN):
+            found = patterns.match(clip.quats, known_all, first, last, bones, **(pattern_options or {}))
+            if found is not None and (method_id == PATTERN or found.accept):
+                q, t = patterns.apply(clip.quats, channels.translation, found, first, last, bones)
+                _put_quats(clip, q, first, last, bones, dof_mask)
+                if clip.root is not None and clip.root in bones:
+                    clip.translation[first : last + 1] = t
+                report.append(FilledGap(first, last, tuple(names[b] for b in bones), PATTERN,
+                                        (found.source, found.cost)))  # fmt: skip
+                continue
+            if found is not None:
+                match = (found.source, found.cost)
+        if chosen in (PATTERN, AUTO):
+            chosen = AUTO_SPLINE
+        keys = key_frames(known, first, last, KEY_LAYOUT[chosen])
+        if len(keys) == 0:
+            raise ValueError(f"frames {first}-{last}: nothing known to fill from")
+        _fill_spline(clip, chosen, first, last, bones, keys, dof_mask)
+        report.append(FilledGap(first, last, tuple(names[b] for b in bones), chosen, match))
+    out = replace(channels, euler=clip.euler, translation=clip.translation)
+    return GapFill(out, clip.rotations, mask, report)

@@ -1,0 +1,149 @@
+"""Pattern fill: a long gap refilled from the stretch of the same clip that moves the same way around it.
+
+Where a clip repeats itself (walk and run cycles, repeated moves), the poses
+around a gap recur elsewhere; the frames that followed them there are a far
+better guess for the gap than any curve.  :func:`match` finds the stretch
+whose surroundings best match the gap's (the gap's bones on the frames
+before and after it, the other bones on every frame of the window: a limb's
+gap is matched on the whole body's phase); :func:`apply` copies it and adds
+a smooth correction, a cubic Hermite offset in the tangent space of the
+rotations (and in R³ for the root translation), that takes the copy onto
+the boundary poses and their velocities, so that the fill joins the capture
+with continuous position and velocity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import rotations as rot
+
+#: Frames on each side of a gap matched (and that the source stretch must have known too).
+WINDOW = 12
+#: Window frames compared at most (every k-th frame of a long window): the match is a sliding dot
+#: product over the whole clip, this bounds its size.
+SAMPLES = 24
+#: The RMS angle (degrees) over the matched bones and frames below which ``AUTO`` takes the match.
+ACCEPT_DEG = 6.0
+#: Weight of the other bones' frames inside the gap against the gap bones' frames around it.
+INSIDE_WEIGHT = 0.5
+
+
+@dataclass(frozen=True)
+class Match:
+    """The best stretch for a gap: its first frame ``source`` (the gap's first frame's twin), its cost (RMS
+    degrees over the matched rotations) and whether ``AUTO`` takes it."""
+
+    source: int
+    cost: float
+    accept: bool
+
+
+def _valid_starts(known_bones, n_before: int, n_after: int, length: int) -> np.ndarray:
+    """The source starts ``s`` whose frames ``s - n_before .. s + length - 1 + n_after`` are all known."""
+    F = len(known_bones)
+    span = n_before + length + n_after
+    if span > F:
+        return np.zeros(0, dtype=np.int64)
+    c = np.concatenate(([0], np.cumsum(~known_bones)))
+    lo = np.arange(F - span + 1)
+    ok = c[lo + span] - c[lo] == 0
+    return lo[ok] + n_before
+
+
+def match(
+    quats,
+    known,
+    first: int,
+    last: int,
+    bones,
+    *,
+    window: int = WINDOW,
+    samples: int = SAMPLES,
+    accept_deg: float = ACCEPT_DEG,
+    inside_weight: float = INSIDE_WEIGHT,
+    exclude=(0,),
+) -> Match | None:
+    """The best source stretch for the gap ``first..last`` of ``bones``, or None (no room, or no stretch).
+
+    ``quats`` ``(F, B, 4)`` the clip's rotations, ``known`` ``(F, B)`` bool.  Needs ``window`` known frames
+    on both sides of the gap; ``exclude``: bones left out of the cost (the root: its heading differs
+    between repetitions of a move).
+    """
+    quats = np.asarray(quats)
+    F, B = known.shape
+    length = last - first + 1
+    if first - window < 0 or last + window >= F:
+        return None
+    bones = np.asarray(bones)
+    gap_known = known[:, bones].all(axis=1)
+    if not gap_known[first - window : first].all() or not gap_known[last + 1 : last + 1 + window].all():
+        return None
+    starts = _valid_starts(gap_known, window, window, length)
+    if not len(starts):
+        return None
+    t0 = first - window
+    n_w = length + 2 * window
+    offsets = np.arange(n_w)
+    if n_w > samples:  # the window's frames evenly, always its two boundary frames' neighbourhoods
+        offsets = np.unique(np.round(np.linspace(0, n_w - 1, samples)).astype(np.int64))
+        offsets = np.union1d(offsets, [window - 1, window + length])
+    weights = known[t0 + offsets].astype(np.float64)  # (n, B)
+    inside = (offsets >= window) & (offsets < window + length)
+    weights[inside] *= inside_weight
+    weights[:, list(exclude)] = 0.0
+    if weights.sum() == 0:  # nothing but excluded bones: match on them anyway
+        weights = known[t0 + offsets].astype(np.float64)
+    total = weights.sum()
+    target = quats[t0 + offsets]  # (n, B, 4)
+    src = starts[:, None] - window + offsets[None, :]  # (S, n) source frames
+    cost = np.zeros(len(starts))
+    cols = np.flatnonzero(weights.any(axis=0))
+    for b in cols:  # a loop over bones (≤ 31); each an (S, n) array
+        d = np.abs(rot.quat_dot(quats[src, b], target[None, :, b]))
+        cost += (1.0 - np.minimum(d, 1.0)) @ weights[:, b]
+    best = int(np.argmin(cost))
+    rms = float(np.degrees(np.sqrt(8.0 * cost[best] / total)))  # 1 - cos(θ/2) ≈ θ² / 8
+    return Match(int(starts[best]), rms, rms <= accept_deg)
+
+
+def _hermite(h0, h1, m0, m1, tau):
+    """Cubic Hermite ``(L, ...)`` at ``tau`` ``(L,)`` from values ``h0, h1`` and slopes ``m0, m1`` (per unit τ)."""
+    t = tau.reshape((-1,) + (1,) * np.ndim(h0))
+    t2, t3 = t * t, t * t * t
+    return (2 * t3 - 3 * t2 + 1) * h0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * h1 + (t3 - t2) * m1
+
+
+def _ends(off, first: int, last: int, span: int):
+    """Hermite ends from offsets at frames ``first - 3 .. first - 1`` (``off[0:3]``) and ``last + 1 ..
+    last + 3`` (``off[3:6]``): values at the boundary frames, slopes per unit τ (centred on 2 frames)."""
+    h0, h1 = off[2], off[3]
+    m0 = (off[2] - off[0]) * 0.5 * span
+    m1 = (off[5] - off[3]) * 0.5 * span
+    return h0, h1, m0, m1
+
+
+def apply(quats, translation, found: Match, first: int, last: int, bones):
+    """The stretch ``found`` brought onto the gap: rotations ``(L, n, 4)`` of ``bones`` and the root
+    translation ``(L, 3)``, continuous in value and velocity with the frames around the gap."""
+    L = last - first + 1
+    s = found.source
+    target_frames = np.r_[first - 3 : first, last + 1 : last + 4]
+    source_frames = np.r_[s - 3 : s, s + L : s + L + 3]
+    bones = np.asarray(bones)
+    tgt = quats[target_frames][:, bones]
+    src = quats[source_frames][:, bones]
+    # Offsets applied on the left (world side of the joint): target = exp(h) · source.
+    delta = rot.quat_multiply(tgt, rot.quat_conjugate(src))
+    delta = rot.quat_align(delta, np.array([1.0, 0.0, 0.0, 0.0]))
+    h = rot.quat_log(delta)  # (6, n, 3)
+    span = L + 1
+    tau = np.arange(1, L + 1) / span
+    H = _hermite(*_ends(h, first, last, span), tau)  # (L, n, 3)
+    q = rot.quat_multiply(rot.quat_exp(H), quats[s : s + L][:, bones])
+    translation = np.asarray(translation)
+    d = translation[target_frames] - translation[source_frames]
+    t = translation[s : s + L] + _hermite(*_ends(d, first, last, span), tau)
+    return q, t
