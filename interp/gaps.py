@@ -202,7 +202,8 @@ def key_frames(
 
 
 def _spline(method_id: str, keys, values, frames, space):
-    """``method_id``'s curve (its rotation curve on the sphere or in Euler R³) through ``keys``, at ``frames``."""
+    """``method_id``'s curve through ``keys`` at ``frames``: its rotation curve in ``space``, or its root
+    translation curve (``space`` None)."""
     method = METHODS[method_id].resolved(len(keys))
     if len(keys) == 1:
         return np.broadcast_to(values[0], (len(frames),) + values.shape[1:]).copy()
@@ -265,7 +266,7 @@ def _put_quats(clip: _Clip, q, first: int, last: int, bones, dof_mask) -> None:
 
 
 def _groups(mask) -> dict[tuple[int, int], list[int]]:
-    """``(first, last) → bones`` of the runs of ``mask`` ``(F, B)``: bones missing the same frames together."""
+    """``(first, last) → bones`` of the runs of ``mask`` ``(F, B)``: the bones missing the same frames."""
     out: dict[tuple[int, int], list[int]] = {}
     for b in range(mask.shape[1]):
         for f, last in zip(*runs(mask[:, b]), strict=True):

@@ -110,7 +110,7 @@ def match(
 
 
 def _hermite(h0, h1, m0, m1, tau):
-    """Cubic Hermite ``(L, ...)`` at ``tau`` ``(L,)`` from values ``h0, h1`` and slopes ``m0, m1`` (per unit τ)."""
+    """Cubic Hermite ``(L, ...)`` at ``tau`` ``(L,)``: values ``h0, h1``, slopes ``m0, m1`` per unit τ."""
     t = tau.reshape((-1,) + (1,) * np.ndim(h0))
     t2, t3 = t * t, t * t * t
     return (2 * t3 - 3 * t2 + 1) * h0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * h1 + (t3 - t2) * m1
