@@ -14,6 +14,7 @@
         | --tolerance-deg D) [--mode poses|curves] [--handles aligned|free] -o out.amc [--keys-out keys.json]
     python cli.py study DIR_OR_GLOB [...] --methods all -N 5 10 20 40 [--reduce 0.025 0.048 0.091]
         --out results/ [--workers K] [--scheduler local|tcp://HOST:PORT] [--asf A.asf] [--index FILE]
+    python cli.py fill ASF AMC (--gaps BONE:FROM-TO[,...] | --glitches) [--method M|auto] -o out.amc
     blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
 
 The source tree is loaded as the package ``mocap_interp`` (no install
@@ -690,6 +691,151 @@ def run_reduce(args) -> int:
     print(f"{red.mode}: {kept}; MPJPE {e.mean():.2f} cm, max {e.max():.2f} cm vs source", file=sys.stderr)
 
 
+# --- fill ------------------------------------------------------------------------------
+
+FILL_EXAMPLES = """examples:
+  cli.py fill 07-walk.asf 07_05-walk.amc --gaps lfemur:120-160,ltibia:120-160 -o walk_filled.amc
+  cli.py fill 07-walk.asf 07_05-walk.amc --gaps all:200-279 --method pattern -o walk_filled.amc
+  cli.py fill 135-martialArts.asf 135_06-martialArts.amc --glitches -o clean.amc"""
+
+
+def fill_method_names() -> list[str]:
+    from mocap_interp.interp.gaps import FILL_METHODS
+
+    return [m.lower() for m in FILL_METHODS]
+
+
+def add_fill(sub) -> None:
+    p = sub.add_parser(
+        "fill",
+        help="refill missing or broken frames per bone (given gaps or found glitches), write an AMC",
+        description="Refill the frames of the given gaps (or of the glitches found in the clip) per bone "
+        "from the capture around them, and write the clip as AMC; every other value is copied exactly.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=FILL_EXAMPLES,
+    )
+    p.add_argument("asf")
+    p.add_argument("amc")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument(
+        "--gaps",
+        metavar="BONE:FROM-TO[,...]",
+        help="the missing frames: BONE a bone name or 'all', FROM and TO AMC frame numbers (from 1), both "
+        "missing; gaps of one bone must not overlap",
+    )
+    which.add_argument(
+        "--glitches",
+        action="store_true",
+        help="refill the frames the glitch finder flags (pops, Euler branch flips, frozen bones); a line "
+        "per glitch on stderr",
+    )
+    p.add_argument(
+        "--method", "-m", default="auto", type=str.lower, choices=fill_method_names(),
+        help="the interpolator of the registry, pattern (the best-matching stretch of the clip) or auto "
+        "(per gap: pattern for long gaps where the clip repeats, else the C2 spline; default: %(default)s)",
+    )  # fmt: skip
+    p.add_argument("-o", "--output", required=True, help="the AMC written (never one of the inputs)")
+    p.add_argument(
+        "--digits",
+        type=_digits,
+        default=10,
+        help="significant digits of the filled values (default: %(default)s; 0: the shortest text that "
+        "reads back bit for bit); if a known value needs more digits, every value is written exactly",
+    )
+    layout = p.add_mutually_exclusive_group()
+    layout.add_argument(
+        "--force-3dof",
+        action="store_true",
+        help="write all of rx ry rz on every bone (:FORCE-ALL-JOINTS-BE-3DOF); the default when a "
+        "quaternion method fills a 2-dof bone (its result generally leaves the bone's two dofs)",
+    )
+    layout.add_argument(
+        "--project-dofs",
+        action="store_true",
+        help="write each bone's ASF dofs only, a 2-dof bone's filled rotations projected on its dofs",
+    )
+    p.set_defaults(func=run_fill)
+
+
+def _fill_gaps(args, skeleton, channels):
+    """The gaps of ``--gaps`` (checked) or of the glitch finder."""
+    from mocap_interp.interp import gaps, glitches
+
+    if args.gaps is not None:
+        try:
+            return gaps.parse_gaps(args.gaps, channels.names, channels.n_frames)
+        except ValueError as exc:
+            raise UsageError(f"--gaps: {exc}") from None
+    found = glitches.find(channels, near=glitches.neighbours(skeleton, channels.names))
+    for g in found:
+        print(f"glitch: {g.bone} frames {g.first + 1}-{g.last + 1} ({g.kind}, score {g.score:.1f})",
+              file=sys.stderr)  # fmt: skip
+    return found
+
+
+def _leaves_dofs_in(skeleton, method: str, bones) -> list[str]:
+    """The 2-dof bones among ``bones`` whose fill by ``method`` can leave their dofs (not Euler methods)."""
+    from mocap_interp.interp.methods import METHODS
+    from mocap_interp.io_asf_amc.skeleton import ROTATION_DOFS
+
+    if method.upper() in METHODS and METHODS[method.upper()].rotation != "quaternion":
+        return []
+    return [
+        n for n in bones if n != "root" and sum(d.lower() in ROTATION_DOFS for d in skeleton.dofs_of(n)) == 2
+    ]
+
+
+def _known_read_back(motion, mask, names, digits: int) -> bool:
+    """Whether every known value of ``motion`` (``mask`` ``(F, B)``, True: filled) reads back exactly from
+    ``%.{digits}g``."""
+    import numpy as np
+
+    from mocap_interp.io_asf_amc.amc import fits_digits
+
+    index = {n: b for b, n in enumerate(names)}
+    parts = [v[~mask[:, index[n]]].ravel() if n in index else v.ravel() for n, v in motion.channels.items()]
+    values = np.concatenate(parts) if parts else np.zeros(0)
+    if digits <= 15:
+        values = values[~fits_digits(values, digits)]
+    fmt = f"%.{digits}g"
+    return all(float(fmt % x) == x for x in values.tolist())
+
+
+def run_fill(args) -> int:
+    _keep_freed_memory()
+    from mocap_interp.interp import gaps
+    from mocap_interp.io_asf_amc.amc import write_amc
+    from mocap_interp.io_asf_amc.files import atomic_write
+
+    _output(args.output, (args.asf, args.amc))
+    skeleton, motion, channels = _load_clip(args.asf, args.amc)
+    found = _fill_gaps(args, skeleton, channels)
+    if not found:
+        _warn("no gaps to fill: the output is a copy of the input")
+    three = args.force_3dof
+    if not three and not args.project_dofs:
+        leaving = _leaves_dofs_in(skeleton, args.method, sorted({g.bone for g in found}))
+        if leaving:
+            three = True
+            shown = ", ".join(leaving[:4]) + (", …" if len(leaving) > 4 else "")
+            _warn(
+                f"{args.method} fills 2-dof bones ({shown}): writing :FORCE-ALL-JOINTS-BE-3DOF so that the "
+                "AMC holds the computed rotations (--project-dofs: plain layout, projected)"
+            )
+    result = gaps.fill(channels, found, args.method, full_3dof=three)
+    for f in result.filled:
+        bones = "all bones" if len(f.bones) == channels.n_bones else ", ".join(f.bones)
+        print(f"filled frames {f.first + 1}-{f.last + 1} of {bones}: {f.method.lower()}", file=sys.stderr)
+    out = result.channels.to_motion(skeleton, motion, force_3dof=three)
+    digits = args.digits
+    precision = None
+    if 0 < digits < 17 and _known_read_back(out, result.mask, channels.names, digits):
+        precision = digits
+    with atomic_write(args.output) as f:
+        write_amc(f, out, skeleton, force_3dof=three, precision=precision)
+    return 0
+
+
 # --- study -----------------------------------------------------------------------------
 
 
@@ -755,7 +901,15 @@ def run_study(args) -> int:
 
 # --- entry -----------------------------------------------------------------------------
 
-SUBCOMMANDS = [add_interpolate, add_evaluate, add_render, add_report, add_reduce, add_study]  # later: import
+SUBCOMMANDS = [
+    add_interpolate,
+    add_evaluate,
+    add_render,
+    add_report,
+    add_reduce,
+    add_study,
+    add_fill,
+]  # later: import
 
 
 class _Parser(argparse.ArgumentParser):

@@ -174,15 +174,17 @@ def parse_gaps(text: str, names, n_frames: int, *, first_frame: int = 1) -> list
 
 
 def key_frames(
-    known, first: int, last: int, layout: str = "stride", context: int = DENSE_CONTEXT
+    known, first: int, last: int, layout: str = "stride", context: int | None = None
 ) -> np.ndarray:
     """The known frames a curve through the gap ``first..last`` takes as keys (increasing).
 
     ``known`` ``(F,)`` bool: the frames the bone (all the bones filled together) has.  ``"stride"``: the
     frames next to the gap and one gap length further out (keys of the uniform schedule with ``N`` the
-    gap's length); ``"dense"``: up to ``context`` contiguous known frames on each side.
+    gap's length); ``"dense"``: up to ``context`` (default :data:`DENSE_CONTEXT`) contiguous known
+    frames on each side.
     """
     n = len(known)
+    context = DENSE_CONTEXT if context is None else context
     before, after = first - 1, last + 1
     if layout == "stride":
         step = last - first + 2

@@ -1,0 +1,184 @@
+"""Glitch finder: the frames of a capture that look broken, per bone, as gaps to refill.
+
+Three kinds, each measured against the clip itself:
+
+* ``pop``: a bone's angular acceleration (the second difference of its
+  rotations, in the tangent space) or angular speed is an outlier against
+  the bone's own distribution: robust z-score (median and median absolute
+  deviation) above a threshold *and* above an absolute floor (a still bone
+  has a tiny MAD).  Spikes close together make one gap: a pop of ``n``
+  frames raises spikes on its first and last frames and their neighbours;
+* ``flip``: the Euler angles jump by more than :data:`FLIP_DEG` between two
+  frames while the rotation barely moves (a change of branch or of whole
+  turns), and jump back within :data:`FLIP_MAX` frames: the frames between
+  are on the wrong representation (Euler curves through them spin);
+* ``frozen``: a bone's rotation is exactly still for :data:`FROZEN_MIN`
+  frames or more while its neighbours (parent and children) move.
+
+:func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
+surer) and the kind, overlapping gaps of a bone merged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import rotations as rot
+from .channels import Channels
+from .gaps import Gap, runs
+
+#: Robust z-score (|x − median| / (1.4826 · MAD)) above which an acceleration or speed is a spike.
+Z_THRESHOLD = 12.0
+#: And the absolute floors (degrees per frame², per frame) a spike must exceed too.
+ACC_FLOOR_DEG = 6.0
+SPEED_FLOOR_DEG = 12.0
+#: Spikes of one bone at most this many frames apart are one glitch.
+MERGE = 6
+#: Euler jump (degrees, largest angle) with a rotation step below :data:`FLIP_STEP_DEG`: a flip.
+FLIP_DEG = 90.0
+FLIP_STEP_DEG = 30.0
+#: A flip and its return at most this many frames apart make a gap.
+FLIP_MAX = 60
+#: Still frames (rotation step below :data:`STILL_DEG`) that make a frozen bone, and the neighbours'
+#: median speed (degrees per frame) over them that says they move.
+FROZEN_MIN = 4
+STILL_DEG = 1e-4
+MOVING_DEG = 0.05
+
+
+def neighbours(skeleton, names) -> list[list[int]]:
+    """Parent and children of every bone ``(B,)`` (indices in ``names``), from the skeleton's hierarchy."""
+    index = {n: b for b, n in enumerate(names)}
+    out: list[list[int]] = [[] for _ in names]
+    for b, name in enumerate(names):
+        if name == "root" or name not in skeleton.bones:
+            continue
+        p = index.get(skeleton.bones[name].parent)
+        if p is not None:
+            out[b].append(p)
+            out[p].append(b)
+    return out
+
+
+def angular_velocity(quats) -> np.ndarray:
+    """Rotation vectors ``(F-1, B, 3)`` (radians per frame) from each frame to the next (local frame)."""
+    q = np.asarray(quats)
+    step = rot.quat_multiply(rot.quat_conjugate(q[:-1]), q[1:])
+    step = rot.quat_align(step, np.array([1.0, 0.0, 0.0, 0.0]))
+    return 2.0 * rot.quat_log(step)
+
+
+def robust_z(x, axis: int = 0) -> np.ndarray:
+    """``(x − median) / (1.4826 · MAD)`` along ``axis`` (a MAD of 0 counts as the smallest positive one)."""
+    med = np.median(x, axis=axis, keepdims=True)
+    mad = 1.4826 * np.median(np.abs(x - med), axis=axis, keepdims=True)
+    return (x - med) / np.maximum(mad, 1e-12)
+
+
+def _merge(gaps: list[Gap]) -> list[Gap]:
+    """Overlapping or touching gaps of a bone as one (the largest score, the kinds joined)."""
+    out: list[Gap] = []
+    for g in sorted(gaps, key=lambda g: (g.bone, g.first, g.last)):
+        if out and out[-1].bone == g.bone and g.first <= out[-1].last + 1:
+            h = out[-1]
+            kinds = h.kind if g.kind in h.kind.split("+") else f"{h.kind}+{g.kind}"
+            out[-1] = Gap(h.bone, h.first, max(h.last, g.last), max(h.score, g.score), kinds)
+        else:
+            out.append(g)
+    return sorted(out, key=lambda g: (g.first, g.bone))
+
+
+def _pops(names, omega, rotating, z_threshold, acc_floor, speed_floor, merge) -> list[Gap]:
+    speed = np.linalg.norm(omega, axis=-1)  # (F-1, B): frame f → f + 1
+    acc = np.linalg.norm(np.diff(omega, axis=0), axis=-1)  # (F-2, B): at frame f + 1
+    z_acc, z_speed = robust_z(acc), robust_z(speed)
+    spike_acc = (z_acc > z_threshold) & (acc > np.radians(acc_floor))
+    spike_speed = (z_speed > z_threshold) & (speed > np.radians(speed_floor))
+    F = len(omega) + 1
+    spikes = np.zeros((F, omega.shape[1]), dtype=bool)
+    score = np.zeros((F, omega.shape[1]))
+    spikes[1:-1] |= spike_acc
+    score[1:-1] = np.where(spike_acc, z_acc, 0.0)
+    for shift in (0, 1):  # a fast step marks both its frames
+        spikes[shift : F - 1 + shift] |= spike_speed
+        part = score[shift : F - 1 + shift]
+        part[:] = np.maximum(part, np.where(spike_speed, z_speed, 0.0))
+    spikes[:, ~rotating] = False
+    out = []
+    for b in np.flatnonzero(spikes.any(axis=0)):
+        frames = np.flatnonzero(spikes[:, b])
+        cuts = np.flatnonzero(np.diff(frames) > merge) + 1
+        for part in np.split(frames, cuts):
+            a, z = int(part[0]), int(part[-1])
+            out.append(Gap(names[b], a, z, float(score[a : z + 1, b].max()), "pop"))
+    return out
+
+
+def _flips(channels: Channels, omega, flip_deg, step_deg, flip_max) -> list[Gap]:
+    jump = np.abs(np.diff(channels.euler, axis=0)).max(axis=-1)  # (F-1, B) degrees
+    step = np.degrees(np.linalg.norm(omega, axis=-1))
+    flip = (jump > flip_deg) & (step < step_deg)
+    out = []
+    for b in np.flatnonzero(flip.sum(axis=0) >= 2):
+        at = np.flatnonzero(flip[:, b]) + 1  # the first frame after each jump
+        i = 0
+        while i + 1 < len(at):
+            if at[i + 1] - at[i] <= flip_max:
+                score = float(jump[at[i] - 1, b])
+                out.append(Gap(channels.names[b], int(at[i]), int(at[i + 1] - 1), score, "flip"))
+                i += 2
+            else:
+                i += 1
+    return out
+
+
+def _frozen(names, omega, rotating, near, frozen_min, still_deg, moving_deg) -> list[Gap]:
+    speed = np.degrees(np.linalg.norm(omega, axis=-1))  # (F-1, B)
+    still = speed < still_deg
+    out = []
+    for b in np.flatnonzero(rotating & (still.sum(axis=0) >= frozen_min - 1)):
+        if not near[b]:
+            continue
+        for f, last in zip(*runs(still[:, b]), strict=True):
+            n = last - f + 1  # still steps f → last + 1: frames f + 1 .. last + 1 repeat frame f
+            if n + 1 < frozen_min:
+                continue
+            moving = np.median(speed[f : last + 1][:, near[b]], axis=0).max()
+            if moving > moving_deg:
+                out.append(Gap(names[b], int(f + 1), int(last + 1), float(n * moving), "frozen"))
+    return out
+
+
+def find(
+    channels: Channels,
+    *,
+    near=None,
+    z_threshold: float = Z_THRESHOLD,
+    acc_floor_deg: float = ACC_FLOOR_DEG,
+    speed_floor_deg: float = SPEED_FLOOR_DEG,
+    merge: int = MERGE,
+    flip_deg: float = FLIP_DEG,
+    flip_step_deg: float = FLIP_STEP_DEG,
+    flip_max: int = FLIP_MAX,
+    frozen_min: int = FROZEN_MIN,
+    still_deg: float = STILL_DEG,
+    moving_deg: float = MOVING_DEG,
+) -> list[Gap]:
+    """The suspicious frames of ``channels`` as gaps (``kind`` pop, flip or frozen; ``score`` larger: surer).
+
+    ``near``: the neighbours of every bone (:func:`neighbours`), for frozen bones; default every other
+    bone.  Bones without rotation dofs are never reported.
+    """
+    names = channels.names
+    F, B = channels.n_frames, channels.n_bones
+    if F < 4:
+        return []
+    rotating = channels.dof_mask.any(axis=1)
+    omega = angular_velocity(channels.quaternions())
+    if near is None:
+        near = [[c for c in range(B) if c != b and rotating[c]] for b in range(B)]
+    near = [[c for c in n if rotating[c]] for n in near]
+    gaps = _pops(names, omega, rotating, z_threshold, acc_floor_deg, speed_floor_deg, merge)
+    gaps += _flips(channels, omega, flip_deg, flip_step_deg, flip_max)
+    gaps += _frozen(names, omega, rotating, near, frozen_min, still_deg, moving_deg)
+    return _merge(gaps)
