@@ -48,7 +48,7 @@ AUTO_SPLINE = "CUBIC_QUAT"
 AUTO_PATTERN_MIN = 20
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, order=True)
 class Gap:
     """Missing frames ``first..last`` (0-based, inclusive) of one bone (``"root"``: with its translation);
     ``score``: how sure a finder is (:mod:`interp.glitches`), 0 for gaps given by the user."""
@@ -210,7 +210,8 @@ def _spline(method_id: str, keys, values, frames, space):
     if len(keys) == 1:
         return np.broadcast_to(values[0], (len(frames),) + values.shape[1:]).copy()
     curve = method.curve if space is not None else method.root_curve
-    return curve(keys, values, SPHERE if space is SPHERE else EUCLID)(frames)
+    held = np.clip(frames, keys[0], keys[-1])  # beyond the keys (a gap at a clip end): hold the last
+    return curve(keys, values, SPHERE if space is SPHERE else EUCLID)(held)
 
 
 # --- the fill ---------------------------------------------------------------------------

@@ -6,14 +6,18 @@ Three kinds, each measured against the clip itself:
   rotations, in the tangent space) or angular speed is an outlier against
   the bone's own distribution: robust z-score (median and median absolute
   deviation) above a threshold *and* above an absolute floor (a still bone
-  has a tiny MAD).  Spikes close together make one gap: a pop of ``n``
-  frames raises spikes on its first and last frames and their neighbours;
+  has a tiny MAD).  Spikes close together make one candidate (a pop of
+  ``n`` frames raises spikes on its first and last frames and their
+  neighbours); it is a pop when its frames lie off the path the frames
+  around them predict (a fast but real move stays on it: a foot strike);
 * ``flip``: the Euler angles jump by more than :data:`FLIP_DEG` between two
   frames while the rotation barely moves (a change of branch or of whole
   turns), and jump back within :data:`FLIP_MAX` frames: the frames between
   are on the wrong representation (Euler curves through them spin);
 * ``frozen``: a bone's rotation is exactly still for :data:`FROZEN_MIN`
-  frames or more while its neighbours (parent and children) move.
+  frames or more while its neighbours (parent and children) move, held
+  at no dof's extreme over the clip (that is a joint limit) on a bone
+  that moves most of the time (bones held still on purpose are not frozen).
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
 surer) and the kind, overlapping gaps of a bone merged.
@@ -32,8 +36,10 @@ Z_THRESHOLD = 12.0
 #: And the absolute floors (degrees per frame², per frame) a spike must exceed too.
 ACC_FLOOR_DEG = 6.0
 SPEED_FLOOR_DEG = 12.0
-#: Spikes of one bone at most this many frames apart are one glitch.
+#: Spikes of one bone at most this many frames apart are one candidate; a candidate is a pop when its
+#: frames are more than this far (degrees) from their prediction from the frames around it.
 MERGE = 6
+RESIDUAL_DEG = 10.0
 #: Euler jump (degrees, largest angle) with a rotation step below :data:`FLIP_STEP_DEG`: a flip.
 FLIP_DEG = 90.0
 FLIP_STEP_DEG = 30.0
@@ -88,7 +94,26 @@ def _merge(gaps: list[Gap]) -> list[Gap]:
     return sorted(out, key=lambda g: (g.first, g.bone))
 
 
-def _pops(names, omega, rotating, z_threshold, acc_floor, speed_floor, merge) -> list[Gap]:
+def _predicted(q, a: int, z: int) -> np.ndarray:
+    """The rotations ``(z - a + 1, 4)`` of frames ``a..z`` predicted from the two frames on each side (a cubic
+    Hermite on the sign-continuous quaternion components, renormalised); one side only: held."""
+    F = len(q)
+    n = z - a + 1
+    if a < 2 or z > F - 3:
+        hold = q[a - 1] if a >= 1 else q[min(z + 1, F - 1)]
+        return np.broadcast_to(hold, (n, 4))
+    p0, p1 = q[a - 1], rot.quat_align(q[z + 1], q[a - 1])
+    m0, m1 = (q[a - 1] - rot.quat_align(q[a - 2], q[a - 1])), (rot.quat_align(q[z + 2], p1) - p1)
+    span = n + 1
+    t = (np.arange(1, n + 1) / span)[:, None]
+    h = (2 * t**3 - 3 * t**2 + 1) * p0 + (t**3 - 2 * t**2 + t) * m0 * span
+    h += (-2 * t**3 + 3 * t**2) * p1 + (t**3 - t**2) * m1 * span
+    return rot.quat_normalize(h)
+
+
+def _pops(
+    names, quats, omega, rotating, z_threshold, acc_floor, speed_floor, merge, residual_deg
+) -> list[Gap]:
     speed = np.linalg.norm(omega, axis=-1)  # (F-1, B): frame f → f + 1
     acc = np.linalg.norm(np.diff(omega, axis=0), axis=-1)  # (F-2, B): at frame f + 1
     z_acc, z_speed = robust_z(acc), robust_z(speed)
@@ -96,21 +121,21 @@ def _pops(names, omega, rotating, z_threshold, acc_floor, speed_floor, merge) ->
     spike_speed = (z_speed > z_threshold) & (speed > np.radians(speed_floor))
     F = len(omega) + 1
     spikes = np.zeros((F, omega.shape[1]), dtype=bool)
-    score = np.zeros((F, omega.shape[1]))
     spikes[1:-1] |= spike_acc
-    score[1:-1] = np.where(spike_acc, z_acc, 0.0)
     for shift in (0, 1):  # a fast step marks both its frames
         spikes[shift : F - 1 + shift] |= spike_speed
-        part = score[shift : F - 1 + shift]
-        part[:] = np.maximum(part, np.where(spike_speed, z_speed, 0.0))
     spikes[:, ~rotating] = False
     out = []
     for b in np.flatnonzero(spikes.any(axis=0)):
         frames = np.flatnonzero(spikes[:, b])
         cuts = np.flatnonzero(np.diff(frames) > merge) + 1
-        for part in np.split(frames, cuts):
+        for part in np.split(frames, cuts):  # a candidate: a pop leaves the path and comes back to it
             a, z = int(part[0]), int(part[-1])
-            out.append(Gap(names[b], a, z, float(score[a : z + 1, b].max()), "pop"))
+            off = np.degrees(rot.quat_angle(quats[a : z + 1, b], _predicted(quats[:, b], a, z)))
+            if off.max() <= residual_deg:
+                continue
+            wrong = np.flatnonzero(off > 0.5 * residual_deg)
+            out.append(Gap(names[b], a + int(wrong[0]), a + int(wrong[-1]), float(off.max()), "pop"))
     return out
 
 
@@ -132,16 +157,21 @@ def _flips(channels: Channels, omega, flip_deg, step_deg, flip_max) -> list[Gap]
     return out
 
 
-def _frozen(names, omega, rotating, near, frozen_min, still_deg, moving_deg) -> list[Gap]:
+def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, moving_deg) -> list[Gap]:
+    names, euler = channels.names, channels.euler
     speed = np.degrees(np.linalg.norm(omega, axis=-1))  # (F-1, B)
+    lo, hi = euler.min(axis=0), euler.max(axis=0)  # (B, 3): a run held at a dof's extreme is a joint limit
     still = speed < still_deg
     out = []
-    for b in np.flatnonzero(rotating & (still.sum(axis=0) >= frozen_min - 1)):
+    moves = np.median(speed, axis=0) > moving_deg  # bones held still on purpose are not frozen
+    for b in np.flatnonzero(rotating & moves & (still.sum(axis=0) >= frozen_min - 1)):
         if not near[b]:
             continue
         for f, last in zip(*runs(still[:, b]), strict=True):
             n = last - f + 1  # still steps f → last + 1: frames f + 1 .. last + 1 repeat frame f
-            if n + 1 < frozen_min:
+            held = euler[f, b][channels.dof_mask[b]]
+            limits = np.r_[lo[b][channels.dof_mask[b]], hi[b][channels.dof_mask[b]]]
+            if n + 1 < frozen_min or np.any(np.abs(held[:, None] - limits[None]) < 1e-9):
                 continue
             moving = np.median(speed[f : last + 1][:, near[b]], axis=0).max()
             if moving > moving_deg:
@@ -157,6 +187,7 @@ def find(
     acc_floor_deg: float = ACC_FLOOR_DEG,
     speed_floor_deg: float = SPEED_FLOOR_DEG,
     merge: int = MERGE,
+    residual_deg: float = RESIDUAL_DEG,
     flip_deg: float = FLIP_DEG,
     flip_step_deg: float = FLIP_STEP_DEG,
     flip_max: int = FLIP_MAX,
@@ -174,11 +205,14 @@ def find(
     if F < 4:
         return []
     rotating = channels.dof_mask.any(axis=1)
-    omega = angular_velocity(channels.quaternions())
+    quats = channels.quaternions()
+    omega = angular_velocity(quats)
     if near is None:
         near = [[c for c in range(B) if c != b and rotating[c]] for b in range(B)]
     near = [[c for c in n if rotating[c]] for n in near]
-    gaps = _pops(names, omega, rotating, z_threshold, acc_floor_deg, speed_floor_deg, merge)
+    gaps = _pops(
+        names, quats, omega, rotating, z_threshold, acc_floor_deg, speed_floor_deg, merge, residual_deg
+    )
     gaps += _flips(channels, omega, flip_deg, flip_step_deg, flip_max)
-    gaps += _frozen(names, omega, rotating, near, frozen_min, still_deg, moving_deg)
+    gaps += _frozen(channels, omega, rotating, near, frozen_min, still_deg, moving_deg)
     return _merge(gaps)

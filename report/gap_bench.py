@@ -1,0 +1,237 @@
+"""The gap benchmark: random gaps refilled per method, scored against the capture; the glitch finder's recall.
+
+Trials are seeded: per gap length, ``trials`` gaps (one per trial) at random
+places, half on the whole body and half on one limb.  Each method fills the
+gap (:func:`interp.gaps.fill`); the score is the MPJPE (cm, the mean over all
+joints, :mod:`interp.metrics`) on the gap's frames and the joints' largest
+acceleration on the gap's boundary frames against the capture's own 99th
+percentile.  ``baseline(name, schedule) -> Interpolation`` (Blender's
+F-curves on the frames left, as ``cli.py evaluate --blender-baseline``)
+adds its row; a limb trial takes its rotations for the gap's bones only
+(F-curves are per channel: thinning the other bones' curves does not change
+the gap bones').
+
+numpy only (no bpy): Blender comes in through ``baseline``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..interp import gaps as G
+from ..interp import glitches
+from ..interp import rotations as rot
+from ..interp.euler import other_branch
+from ..interp.keyframes import explicit
+from ..interp.kinematics import cm_per_unit, forward_kinematics
+
+LENGTHS = (5, 10, 20, 40, 80)
+#: The limbs of a one-limb trial (the bones a clip has of each).
+LIMBS = {
+    "left leg": ("lfemur", "ltibia", "lfoot", "ltoes"),
+    "right leg": ("rfemur", "rtibia", "rfoot", "rtoes"),
+    "left arm": ("lhumerus", "lradius", "lwrist", "lhand", "lfingers", "lthumb"),
+    "right arm": ("rhumerus", "rradius", "rwrist", "rhand", "rfingers", "rthumb"),
+}
+BLENDER = "BLENDER_FCURVE"
+#: Known frames kept on each side of a trial's gap (the boundary frames the score looks at).
+MARGIN = 2
+
+
+def gap_trials(names, n_frames: int, length: int, trials: int, rng) -> list[tuple[str, list[int], int]]:
+    """``(kind, bones, first)`` of each trial: even trials the whole body, odd ones a random limb."""
+    if n_frames < length + 2 * MARGIN:
+        return []
+    limbs = {k: [names.index(n) for n in v if n in names] for k, v in LIMBS.items()}
+    limbs = {k: v for k, v in limbs.items() if v}
+    out = []
+    for i in range(trials):
+        first = int(rng.integers(MARGIN, n_frames - length - MARGIN + 1))
+        if i % 2 == 0 or not limbs:
+            out.append(("body", list(range(len(names))), first))
+        else:
+            kind = list(limbs)[int(rng.integers(len(limbs)))]
+            out.append((kind, limbs[kind], first))
+    return out
+
+
+class GapScorer:
+    """The capture's joints once (FK, their acceleration's 99th percentile), then fills scored against it."""
+
+    def __init__(self, skeleton, channels):
+        self.skeleton, self.channels = skeleton, channels
+        self.truth_q = channels.quaternions()
+        self.truth = forward_kinematics(skeleton, channels, rotations_q=self.truth_q)
+        self.cm = cm_per_unit(skeleton)
+        acc = np.linalg.norm(np.diff(self.truth, 2, axis=0), axis=-1) * self.cm  # (F-2, J) cm/frame²
+        self.acc_p99 = float(np.percentile(acc, 99))
+
+    def score(self, rotations, translation, first: int, last: int) -> tuple[float, float]:
+        """MPJPE (cm) on ``first..last`` and the largest joint acceleration (cm/frame²) on the frames
+        ``first - 1, first, last, last + 1`` of a result (``rotations`` ``(F, B, 4)``, ``translation``)."""
+        lo, hi = max(first - 2, 0), min(last + 3, len(rotations))
+        pos = forward_kinematics(self.skeleton, self.channels, rotations_q=rotations[lo:hi],
+                                 translation=translation[lo:hi])  # fmt: skip
+        inside = slice(first - lo, last + 1 - lo)
+        mpjpe = float(np.linalg.norm(pos[inside] - self.truth[first : last + 1], axis=-1).mean() * self.cm)
+        acc = np.linalg.norm(np.diff(pos, 2, axis=0), axis=-1) * self.cm  # at frames lo + 1 .. hi - 2
+        at = [f - lo - 1 for f in (first - 1, first, last, last + 1) if lo + 1 <= f <= hi - 2]
+        return mpjpe, float(acc[at].max()) if at else 0.0
+
+
+def gap_rows(clips, method_ids, lengths=LENGTHS, *, trials: int = 100, seed: int = 0, baseline=None,
+             progress=None) -> list[dict]:  # fmt: skip
+    """One row per (clip, gap length, method): ``clips`` ``(name, skeleton, channels)``; ``method_ids`` of
+    :data:`interp.gaps.FILL_METHODS`.  Columns: clip, gap, method, trials, mpjpe_cm (the mean over
+    trials), mpjpe_p95_cm (over trials), boundary_acc_p99 (the fraction of trials whose boundary
+    acceleration is within the capture's 99th percentile), capture_within (the same of the capture itself
+    on those frames), vs_blender (mpjpe / Blender's), seconds (per fill)."""
+    rows = []
+    for name, skeleton, channels in clips:
+        scorer = GapScorer(skeleton, channels)
+        F = channels.n_frames
+        for length in lengths:
+            rng = np.random.default_rng([seed, length])
+            cases = gap_trials(channels.names, F, length, trials, rng)
+            if not cases:
+                continue
+            results: dict[str, list] = {}
+            truth_acc = []
+            for _kind, bones, first in cases:
+                last = first + length - 1
+                truth_acc.append(scorer.score(scorer.truth_q, channels.translation, first, last)[1])
+                gaps = [G.Gap(channels.names[b], first, last) for b in bones]
+                for method in method_ids:
+                    t = time.perf_counter()
+                    out = G.fill(channels, gaps, method)
+                    seconds = time.perf_counter() - t
+                    results.setdefault(method, []).append(
+                        (*scorer.score(out.rotations, out.channels.translation, first, last), seconds)
+                    )
+                if baseline is not None:
+                    t = time.perf_counter()
+                    keys = np.r_[0:first, last + 1 : F]
+                    r = baseline(name, explicit(keys, F))
+                    q = scorer.truth_q.copy()
+                    q[first : last + 1, bones] = rot.quat_continuous(
+                        r.rotations[first : last + 1, bones], axis=0
+                    )
+                    trans = channels.translation
+                    if 0 in bones:
+                        trans = r.translation
+                    seconds = time.perf_counter() - t
+                    results.setdefault(BLENDER, []).append((*scorer.score(q, trans, first, last), seconds))
+                if progress is not None:
+                    progress.update(1)
+            within_truth = float(np.mean(np.asarray(truth_acc) <= scorer.acc_p99))
+            ref = np.mean([r[0] for r in results[BLENDER]]) if BLENDER in results else np.nan
+            for method, values in results.items():
+                v = np.asarray(values)
+                rows.append(dict(
+                    clip=name, gap=length, method=method.lower(), trials=len(v),
+                    mpjpe_cm=float(v[:, 0].mean()), mpjpe_p95_cm=float(np.percentile(v[:, 0], 95)),
+                    boundary_within_p99=float(np.mean(v[:, 1] <= scorer.acc_p99)),
+                    capture_within_p99=within_truth, acc_p99_cm=scorer.acc_p99,
+                    vs_blender=float(v[:, 0].mean() / ref), seconds=float(v[:, 2].mean()),
+                ))  # fmt: skip
+    return rows
+
+
+GAP_COLUMNS = ("clip", "gap", "method", "trials", "mpjpe_cm", "mpjpe_p95_cm", "vs_blender",
+               "boundary_within_p99", "capture_within_p99", "seconds")  # fmt: skip
+
+
+def markdown(rows, columns=GAP_COLUMNS) -> str:
+    """The rows as a Markdown table (numbers to 3 significant digits)."""
+
+    def cell(v):
+        if isinstance(v, float):
+            return "–" if np.isnan(v) else f"{v:.3g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(cell(r[c]) for c in columns) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+# --- the glitch finder ------------------------------------------------------------------------
+
+KINDS = ("pop", "flip", "frozen")
+
+
+def inject(channels, kind: str, bone: int, first: int, n: int, rng):
+    """A copy of ``channels`` with a glitch of ``kind`` on frames ``first .. first + n - 1`` of ``bone``:
+    ``pop`` a rotation of 15–90° about a random axis, ``flip`` the other Euler branch (3-dof bones),
+    ``frozen`` the frame before held."""
+    out = channels.copy()
+    frames = slice(first, first + n)
+    order = channels.orders[bone]
+    if kind == "pop":
+        axis = rng.normal(size=3)
+        angle = np.radians(rng.uniform(15.0, 90.0))
+        pop = rot.quat_exp(0.5 * angle * axis / np.linalg.norm(axis))
+        q = rot.quat_multiply(channels.quaternions()[frames, bone], pop)
+        e = rot.quat_to_euler(q, order, dof_mask=channels.dof_mask[bone])
+        out.euler[frames, bone] = np.degrees(e)
+    elif kind == "flip":
+        out.euler[frames, bone] = np.degrees(other_branch(np.radians(channels.euler[frames, bone]), order))
+    else:
+        out.euler[frames, bone] = channels.euler[first - 1, bone]
+    return out
+
+
+def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> list[dict]:
+    """Per clip and glitch kind: recall of :func:`interp.glitches.find` on ``trials`` injected glitches
+    (one per trial on a random bone that moves, away from what the finder flags on the clean clip), and the
+    gaps it flags on the clip as it is (per 1000 frames)."""
+    rows = []
+    for name, skeleton, channels in clips:
+        near = glitches.neighbours(skeleton, channels.names)
+        t = time.perf_counter()
+        clean = glitches.find(channels, near=near)
+        seconds = time.perf_counter() - t
+        F = channels.n_frames
+        speed = np.degrees(np.linalg.norm(glitches.angular_velocity(channels.quaternions()), axis=-1))
+        moving = np.flatnonzero(channels.dof_mask.any(axis=1) & (np.median(speed, axis=0) > 0.05))
+        three = [b for b in moving if channels.dof_mask[b].all()]
+        busy = G.gaps_to_mask(clean, channels.names, F)
+        rows.append(dict(clip=name, kind="clean clip", trials=F, found=len(clean),
+                         per_1000=1000.0 * len(clean) / F, seconds=seconds))  # fmt: skip
+        for kind in KINDS:
+            rng = np.random.default_rng([seed, KINDS.index(kind)])
+            hits = done = 0
+            for _ in range(trials):
+                n = int(rng.integers(1, 6)) if kind == "pop" else int(rng.integers(5, 31))
+                pool = three if kind == "flip" else moving
+                bone = int(pool[rng.integers(len(pool))])
+                first = int(rng.integers(2, F - n - 2))
+                if busy[max(first - 10, 0) : first + n + 10, bone].any():
+                    continue  # the clean clip's own glitch there: not a clean test
+                bad = inject(channels, kind, bone, first, n, rng)
+                found = glitches.find(bad, near=near)
+                done += 1
+                bone_name = channels.names[bone]
+                hits += any(
+                    g.bone == bone_name and g.first <= first + n - 1 and g.last >= first for g in found
+                )
+                if progress is not None:
+                    progress.update(1)
+            rows.append(dict(clip=name, kind=kind, trials=done, found=hits,
+                             per_1000=100.0 * hits / max(done, 1), seconds=np.nan))  # fmt: skip
+    return rows
+
+
+def fill_speed(channels, method: str, *, n_gaps: int = 40, length: int = 40, repeat: int = 3) -> float:
+    """Seconds (best of ``repeat``) to fill ``n_gaps`` whole-body gaps of ``length`` frames at once, spread
+    evenly over the clip."""
+    F = channels.n_frames
+    step = (F - 4) // n_gaps
+    gaps = [G.Gap(n, 2 + i * step, 2 + i * step + length - 1) for i in range(n_gaps) for n in channels.names]
+    best = np.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        G.fill(channels, gaps, method)
+        best = min(best, time.perf_counter() - t)
+    return best

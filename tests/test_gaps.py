@@ -1,0 +1,277 @@
+"""interp.gaps, interp.pattern, interp.glitches: gaps refilled per bone, pattern fill, the glitch finder."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import MOCAP, need_shared
+
+from mocap_interp.interp import gaps as G
+from mocap_interp.interp import glitches, pattern
+from mocap_interp.interp import rotations as rot
+from mocap_interp.interp.channels import Channels
+from mocap_interp.interp.kinematics import cm_per_unit, forward_kinematics
+from mocap_interp.io_asf_amc.amc import read_amc
+from mocap_interp.io_asf_amc.asf import read_asf
+
+REGISTRY = [m for m in G.FILL_METHODS if m not in (G.PATTERN, G.AUTO)]
+
+
+def synthetic(n_frames=200, period=None, seed=0) -> Channels:
+    """Three bones (root, a 3-dof and a 1-dof child) moving smoothly; ``period``: a repeating motion."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_frames, dtype=np.float64)
+    euler = np.zeros((n_frames, 3, 3))
+    w = 2 * np.pi / (period or 97.0)
+    for b in range(3):
+        for j in range(3):
+            phase, amp = rng.uniform(0, 2 * np.pi), rng.uniform(10, 30)
+            euler[:, b, j] = amp * np.sin(w * t * (1 if period else rng.uniform(0.5, 1.5)) + phase)
+    euler[:, 2, 1:] = 0.0  # a 1-dof bone (rx)
+    mask = np.array([[True] * 3, [True] * 3, [True, False, False]])
+    translation = np.stack((0.5 * t, 2 * np.sin(w * t), np.cos(w * t)), -1)
+    return Channels(["root", "a", "b"], euler, mask, ["XYZ", "ZYX", "XYZ"], translation)
+
+
+def test_gaps_and_masks_round_trip():
+    names = ["root", "a", "b"]
+    gaps = [G.Gap("a", 5, 9), G.Gap("root", 20, 20), G.Gap("b", 5, 30)]
+    mask = G.gaps_to_mask(gaps, names, 50)
+    assert mask.sum() == 5 + 1 + 26
+    back = G.mask_to_gaps(mask, names)
+    assert sorted(back) == sorted(gaps)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("foo:1-5", "unknown bone 'foo'"),
+        ("a:0-5", "outside the clip; expected frames 1-50"),
+        ("a:45-51", "outside the clip"),
+        ("a:9-5", "expected FROM <= TO"),
+        ("a:1-5,a:5-9", "overlap"),
+        ("all:1-5,b:3-4", "overlap"),
+        ("a1-5", "expected BONE:FROM-TO"),
+        ("a:1-5,", "expected BONE:FROM-TO"),
+    ],
+)
+def test_parse_gaps_refuses_bad_input(text, message):
+    with pytest.raises(ValueError, match=message):
+        G.parse_gaps(text, ["root", "a", "b"], 50)
+
+
+def test_parse_gaps_reads_amc_frames():
+    gaps = G.parse_gaps("all:1-5, b:10-12", ["root", "a", "b"], 50)
+    assert [(g.bone, g.first, g.last) for g in gaps] == [
+        ("root", 0, 4), ("a", 0, 4), ("b", 0, 4), ("b", 9, 11),
+    ]  # fmt: skip
+    assert G.parse_gaps("a:1-5,a:6-9", ["root", "a"], 50)  # touching gaps are two gaps
+
+
+@pytest.mark.parametrize("method", G.FILL_METHODS)
+def test_known_frames_are_untouched_bit_for_bit(method):
+    ch = synthetic()
+    gaps = [G.Gap("a", 40, 59), G.Gap("b", 50, 52), G.Gap("root", 100, 139), G.Gap("a", 100, 139)]
+    out = G.fill(ch, gaps, method)
+    known = ~out.mask
+    assert np.array_equal(out.channels.euler[known], ch.euler[known])
+    root_known = known[:, 0]
+    assert np.array_equal(out.channels.translation[root_known], ch.translation[root_known])
+    assert np.array_equal(out.mask, G.gaps_to_mask(gaps, ch.names, ch.n_frames))
+    assert not np.array_equal(out.channels.euler[~known], ch.euler[~known])
+    # the absent dofs stay 0; the result's rotations are its Euler angles
+    assert np.all(out.channels.euler[:, 2, 1:] == 0.0)
+    q = Channels(ch.names, out.channels.euler, ch.dof_mask, ch.orders, ch.translation).quaternions()
+    assert np.degrees(rot.quat_angle(q, out.rotations)).max() < 1e-6
+
+
+@pytest.mark.parametrize("method", REGISTRY)
+def test_a_gap_on_a_smooth_signal_is_refilled_within_tolerance(method):
+    ch = synthetic()
+    gaps = [G.Gap(n, 60, 67) for n in ch.names]
+    out = G.fill(ch, gaps, method)
+    truth = ch.quaternions()
+    err = np.degrees(rot.quat_angle(truth[60:68], out.rotations[60:68])).max()
+    linear = G.METHODS[method].curve.__name__ == "LinearCurve"
+    assert err < (2.0 if linear else 0.5), err
+    terr = np.abs(out.channels.translation[60:68] - ch.translation[60:68]).max()
+    assert terr < (0.2 if linear else 0.02)
+
+
+def test_the_c2_spline_beats_linear_on_a_long_gap():
+    ch = synthetic()
+    truth = ch.quaternions()
+    gaps = [G.Gap(n, 60, 89) for n in ch.names]
+    err = {m: np.degrees(rot.quat_angle(truth[60:90], G.fill(ch, gaps, m).rotations[60:90])).mean()
+           for m in ("SLERP", "CUBIC_QUAT")}  # fmt: skip
+    assert err["CUBIC_QUAT"] < 0.5 * err["SLERP"]
+
+
+def test_gaps_at_the_clip_ends_hold_the_nearest_known_pose():
+    ch = synthetic()
+    out = G.fill(ch, [G.Gap("a", 0, 9), G.Gap("a", 190, 199)], "cubic_quat")
+    q = out.rotations[:, 1]
+    assert np.degrees(rot.quat_angle(q[:10], q[10][None])).max() < 1e-6
+    assert np.degrees(rot.quat_angle(q[190:], q[189][None])).max() < 1e-6
+
+
+def test_euler_output_continues_across_a_wrap():
+    ch = synthetic()
+    ch.euler[:, 1, 2] = np.linspace(150.0, 250.0, ch.n_frames)  # past 180°, unwrapped in the file
+    out = G.fill(ch, [G.Gap("a", 80, 119)], "bezier_slerp")
+    e = out.channels.euler[:, 1, 2]
+    assert np.abs(np.diff(e[78:122])).max() < 5.0
+
+
+def test_a_mask_is_a_set_of_gaps():
+    ch = synthetic()
+    gaps = [G.Gap("a", 30, 49), G.Gap("root", 30, 49), G.Gap("b", 35, 40)]
+    mask = G.gaps_to_mask(gaps, ch.names, ch.n_frames)
+    a, b = G.fill(ch, gaps, "squad"), G.fill(ch, mask, "squad")
+    assert np.array_equal(a.channels.euler, b.channels.euler)
+    with pytest.raises(ValueError, match="shape"):
+        G.fill(ch, mask[:-1], "squad")
+
+
+def test_unknown_method_names_the_choices():
+    with pytest.raises(KeyError, match="unknown method"):
+        G.fill(synthetic(), [G.Gap("a", 3, 5)], "nope")
+
+
+# --- pattern fill -------------------------------------------------------------------------
+
+
+def test_pattern_fill_copies_a_repeating_motion_onto_the_gap():
+    ch = synthetic(n_frames=400, period=50)
+    ch.translation[:, 0] = 0.0  # in place: a treadmill
+    truth = ch.quaternions()
+    gaps = [G.Gap(n, 150, 229) for n in ch.names]
+    found = pattern.match(truth, ~G.gaps_to_mask(gaps, ch.names, 400), 150, 229, [0, 1, 2])
+    assert found is not None and found.accept and found.cost < 0.1
+    assert (found.source - 150) % 50 == 0
+    out = {m: G.fill(ch, gaps, m) for m in ("PATTERN", "CUBIC_QUAT", "AUTO")}
+    err = {m: np.degrees(rot.quat_angle(truth[150:230], o.rotations[150:230])).max() for m, o in out.items()}
+    assert err["PATTERN"] < 0.01 < err["CUBIC_QUAT"]
+    assert out["AUTO"].filled[0].method == "PATTERN"
+    assert np.abs(out["PATTERN"].channels.translation - ch.translation).max() < 1e-6
+
+
+def test_pattern_fill_joins_the_boundaries_in_value_and_velocity():
+    ch = synthetic(n_frames=400, period=50)
+    ch.euler[:, 1, 0] += np.linspace(0, 20, 400)  # a drift the copy must be brought onto
+    gaps = [G.Gap(n, 150, 229) for n in ch.names]
+    out = G.fill(ch, gaps, "pattern")
+    q = out.rotations[:, 1]
+
+    def acc(q):  # angular acceleration, degrees per frame²
+        return np.degrees(
+            np.linalg.norm(np.diff(glitches.angular_velocity(q[:, None])[:, 0], axis=0), axis=-1)
+        )
+
+    natural = acc(ch.quaternions()[:, 1]).max()
+    acc = acc(q)
+    assert acc[145:155].max() < 2 * natural
+    assert acc[225:235].max() < 2 * natural
+
+
+def test_auto_falls_back_to_the_spline_without_a_match():
+    ch = synthetic(n_frames=300)  # no repetition
+    rng = np.random.default_rng(3)
+    ch.euler += np.cumsum(rng.normal(0, 0.8, ch.euler.shape), axis=0)  # a random walk
+    ch.euler[:, 2, 1:] = 0.0
+    gaps = [G.Gap(n, 120, 169) for n in ch.names]
+    out = G.fill(ch, gaps, "auto")
+    assert out.filled[0].method == G.AUTO_SPLINE and out.filled[0].match is not None
+    spline = G.fill(ch, gaps, G.AUTO_SPLINE)
+    assert np.array_equal(out.channels.euler, spline.channels.euler)
+
+
+def test_pattern_without_room_falls_back():
+    ch = synthetic(n_frames=60)
+    out = G.fill(ch, [G.Gap(n, 5, 50) for n in ch.names], "pattern")
+    assert out.filled[0].method == G.AUTO_SPLINE
+
+
+# --- on a real clip -----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def walk():
+    asf, amc = need_shared(MOCAP / "07-walk.asf"), need_shared(MOCAP / "07_05-walk.amc")
+    skeleton = read_asf(asf)
+    return skeleton, Channels.from_motion(skeleton, read_amc(amc, skeleton))
+
+
+def _mpjpe(skeleton, ch, out, frames):
+    truth = forward_kinematics(skeleton, ch)[frames]
+    pos = forward_kinematics(skeleton, ch, rotations_q=out.rotations[frames],
+                             translation=out.channels.translation[frames])  # fmt: skip
+    return np.linalg.norm(pos - truth, axis=-1).mean() * cm_per_unit(skeleton)
+
+
+def test_whole_body_and_limb_gaps_on_the_walk(walk):
+    skeleton, ch = walk
+    limb = ["lfemur", "ltibia", "lfoot", "ltoes"]
+    cases = {"body": ([G.Gap(n, 200, 219) for n in ch.names], 2.0),
+             "limb": ([G.Gap(n, 300, 339) for n in limb], 1.5)}  # fmt: skip
+    for gaps, bound in cases.values():
+        frames = np.arange(gaps[0].first, gaps[0].last + 1)
+        for method in ("CUBIC_QUAT", "AUTO"):
+            out = G.fill(ch, gaps, method)
+            assert _mpjpe(skeleton, ch, out, frames) < bound
+    long = [G.Gap(n, 250, 329) for n in ch.names]
+    frames = np.arange(250, 330)
+    e = {m: _mpjpe(skeleton, ch, G.fill(ch, long, m), frames) for m in ("PATTERN", "CUBIC_QUAT", "SLERP")}
+    assert e["PATTERN"] < e["CUBIC_QUAT"] < e["SLERP"]
+
+
+# --- glitch finder ------------------------------------------------------------------------
+
+
+def _found(gaps, bone, first, last):
+    return any(g.bone == bone and g.first <= last and g.last >= first for g in gaps)
+
+
+def test_the_glitch_finder_finds_injected_glitches(walk):
+    skeleton, ch = walk
+    near = glitches.neighbours(skeleton, ch.names)
+    clean = glitches.find(ch, near=near)
+    core = {"root", "lowerback", "upperback", "thorax", "lfemur", "rfemur", "ltibia", "rtibia", "lhumerus"}
+    assert not [g for g in clean if g.bone in core], clean  # the walk's noisy ends (toes, hands) aside
+    b = ch.index("lfemur")
+    rng = np.random.default_rng(7)
+    cases = []
+    for first, n, deg in ((100, 1, 20.0), (200, 3, 45.0), (300, 5, 90.0)):  # pops
+        bad = ch.copy()
+        axis = rng.normal(size=3)
+        pop = rot.quat_exp(np.radians(deg) / 2 * axis / np.linalg.norm(axis))
+        q = rot.quat_multiply(pop, bad.quaternions()[first : first + n, b])
+        bad.euler[first : first + n, b] = np.degrees(rot.quat_to_euler(q, ch.orders[b]))
+        cases.append((bad, first, first + n - 1, "pop"))
+    flipped = ch.copy()
+    from mocap_interp.interp.euler import other_branch
+
+    flipped.euler[400:410, b] = np.degrees(other_branch(np.radians(ch.euler[400:410, b]), ch.orders[b]))
+    cases.append((flipped, 400, 409, "flip"))
+    frozen = ch.copy()
+    frozen.euler[150:170, b] = ch.euler[149, b]
+    cases.append((frozen, 150, 169, "frozen"))
+    for bad, first, last, kind in cases:
+        found = glitches.find(bad, near=near)
+        hits = [g for g in found if g.bone == "lfemur" and g.first <= last and g.last >= first]
+        assert hits, (kind, first, found)
+        assert kind in hits[0].kind and hits[0].score > 0
+        assert hits[0].first >= first - 2 and hits[0].last <= last + 2
+        if kind == "frozen":
+            assert (hits[0].first, hits[0].last) == (first, last)
+        fixed = G.fill(bad, found, "auto")
+        err = np.degrees(
+            rot.quat_angle(fixed.rotations[first : last + 1, b], ch.quaternions()[first : last + 1, b])
+        )
+        assert err.max() < 8.0, (kind, err.max())
+
+
+def test_robust_z_ignores_the_outliers_it_finds():
+    x = np.r_[np.zeros(50), 1.0, np.zeros(49)] + np.linspace(0, 0.01, 100)
+    z = glitches.robust_z(x)
+    assert np.argmax(z) == 50 and z[50] > 100
