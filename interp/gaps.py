@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import euler as euler_angles
+from . import rotations as rot
 from .channels import Channels, euler_to_quats
 from .methods import EUCLID, METHODS, SPHERE, get_method
 
@@ -43,9 +44,11 @@ KEY_LAYOUT = {
 }
 #: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
 DENSE_CONTEXT = 6
-#: ``AUTO``: the spline it uses, and the shortest gap it tries pattern fill on.
+#: ``AUTO``: the spline it uses, the shortest gap it tries pattern fill on, and the weight of an accepted
+#: pattern fill averaged with the spline (the benchmark's best on the four clips).
 AUTO_SPLINE = "CUBIC_QUAT"
-AUTO_PATTERN_MIN = 20
+AUTO_PATTERN_MIN = 40
+AUTO_BLEND = 0.5
 
 
 @dataclass(frozen=True, order=True)
@@ -66,8 +69,9 @@ class Gap:
 
 @dataclass(frozen=True)
 class FilledGap:
-    """What one fill did: the frames ``first..last`` of ``bones``, with ``method`` (after ``AUTO``'s choice);
-    ``match``: pattern fill's source start frame and its match cost (RMS degrees), if it ran."""
+    """What one fill did: the frames ``first..last`` of ``bones``, with ``method`` (a registry id,
+    ``PATTERN``, or ``PATTERN+CUBIC_QUAT``: ``AUTO``'s average of the two); ``match``: pattern fill's
+    source start frame and its match cost (RMS degrees), if it ran."""
 
     first: int
     last: int
@@ -314,25 +318,29 @@ def fill(
     for (first, last), bones in _groups(mask).items():
         known = known_all[:, bones].all(axis=1)
         length = last - first + 1
-        chosen, match = method_id, None
-        if method_id in (PATTERN, AUTO) and (method_id == PATTERN or length >= AUTO_PATTERN_MIN):
+        chosen, found = method_id, None
+        if method_id == PATTERN or (method_id == AUTO and length >= AUTO_PATTERN_MIN):
             found = patterns.match(clip.quats, known_all, first, last, bones, **(pattern_options or {}))
-            if found is not None and (method_id == PATTERN or found.accept):
-                q, t = patterns.apply(clip.quats, channels.translation, found, first, last, bones)
-                _put_quats(clip, q, first, last, bones, dof_mask)
-                if clip.root is not None and clip.root in bones:
-                    clip.translation[first : last + 1] = t
-                report.append(FilledGap(first, last, tuple(names[b] for b in bones), PATTERN,
-                                        (found.source, found.cost)))  # fmt: skip
-                continue
-            if found is not None:
-                match = (found.source, found.cost)
+        use_pattern = found is not None and (method_id == PATTERN or found.accept)
         if chosen in (PATTERN, AUTO):
             chosen = AUTO_SPLINE
-        keys = key_frames(known, first, last, KEY_LAYOUT[chosen])
-        if len(keys) == 0:
-            raise ValueError(f"frames {first}-{last}: nothing known to fill from")
-        _fill_spline(clip, chosen, first, last, bones, keys, dof_mask)
+        if method_id != PATTERN or not use_pattern:
+            keys = key_frames(known, first, last, KEY_LAYOUT[chosen])
+            if len(keys) == 0:
+                raise ValueError(f"frames {first}-{last}: nothing known to fill from")
+            _fill_spline(clip, chosen, first, last, bones, keys, dof_mask)
+        if use_pattern:
+            q, t = patterns.apply(clip.quats, channels.translation, found, first, last, bones)
+            chosen = PATTERN
+            if method_id == AUTO:  # the two predictions averaged: their errors are largely independent
+                w = AUTO_BLEND
+                q = rot.slerp(clip.rotations[first : last + 1, bones], q, w)
+                t = (1.0 - w) * clip.translation[first : last + 1] + w * t
+                chosen = f"{PATTERN}+{AUTO_SPLINE}"
+            _put_quats(clip, q, first, last, bones, dof_mask)
+            if clip.root is not None and clip.root in bones:
+                clip.translation[first : last + 1] = t
+        match = None if found is None else (found.source, found.cost)
         report.append(FilledGap(first, last, tuple(names[b] for b in bones), chosen, match))
     out = replace(channels, euler=clip.euler, translation=clip.translation)
     return GapFill(out, clip.rotations, mask, report)

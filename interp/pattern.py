@@ -21,7 +21,7 @@ import numpy as np
 from . import rotations as rot
 
 #: Frames on each side of a gap matched (and that the source stretch must have known too).
-WINDOW = 12
+WINDOW = 24
 #: Window frames compared at most (every k-th frame of a long window): the match is a sliding dot
 #: product over the whole clip, this bounds its size.
 SAMPLES = 24
@@ -29,16 +29,26 @@ SAMPLES = 24
 ACCEPT_DEG = 6.0
 #: Weight of the other bones' frames inside the gap against the gap bones' frames around it.
 INSIDE_WEIGHT = 0.5
+#: Source stretch lengths tried, as factors of the gap's (a repeated move is rarely exactly as fast).
+SCALES = (1.0,)
+#: The vertical axis of the root translation (ASF: y), which the root turns about between repetitions.
+UP = 1
+#: Stretches averaged (the best ones at least a gap length apart and at most 1.5× + 0.5° the best's RMS
+#: cost, each brought onto the boundaries).
+TOP = 3
 
 
 @dataclass(frozen=True)
 class Match:
     """The best stretch for a gap: its first frame ``source`` (the gap's first frame's twin), its cost (RMS
-    degrees over the matched rotations) and whether ``AUTO`` takes it."""
+    degrees over the matched rotations) and whether ``AUTO`` takes it; ``sources``: the stretches
+    averaged (``source`` first)."""
 
     source: int
     cost: float
     accept: bool
+    sources: tuple[int, ...] = ()
+    lengths: tuple[int, ...] = ()  # the source stretches' lengths (time-scaled onto the gap)
 
 
 def _valid_starts(known_bones, n_before: int, n_after: int, length: int) -> np.ndarray:
@@ -65,6 +75,8 @@ def match(
     accept_deg: float = ACCEPT_DEG,
     inside_weight: float = INSIDE_WEIGHT,
     exclude=(0,),
+    top: int = TOP,
+    scales=SCALES,
 ) -> Match | None:
     """The best source stretch for the gap ``first..last`` of ``bones``, or None (no room, or no stretch).
 
@@ -81,9 +93,6 @@ def match(
     gap_known = known[:, bones].all(axis=1)
     if not gap_known[first - window : first].all() or not gap_known[last + 1 : last + 1 + window].all():
         return None
-    starts = _valid_starts(gap_known, window, window, length)
-    if not len(starts):
-        return None
     t0 = first - window
     n_w = length + 2 * window
     offsets = np.arange(n_w)
@@ -98,15 +107,35 @@ def match(
         weights = known[t0 + offsets].astype(np.float64)
     total = weights.sum()
     target = quats[t0 + offsets]  # (n, B, 4)
-    src = starts[:, None] - window + offsets[None, :]  # (S, n) source frames
-    cost = np.zeros(len(starts))
     cols = np.flatnonzero(weights.any(axis=0))
-    for b in cols:  # a loop over bones (≤ 31); each an (S, n) array
-        d = np.abs(rot.quat_dot(quats[src, b], target[None, :, b]))
-        cost += (1.0 - np.minimum(d, 1.0)) @ weights[:, b]
-    best = int(np.argmin(cost))
-    rms = float(np.degrees(np.sqrt(8.0 * cost[best] / total)))  # 1 - cos(θ/2) ≈ θ² / 8
-    return Match(int(starts[best]), rms, rms <= accept_deg)
+    found = []  # (cost, start, source length)
+    for n_src in sorted({max(1, int(round(length * k))) for k in scales}):
+        starts = _valid_starts(gap_known, window, window, n_src)
+        if not len(starts):
+            continue
+        # The source frame of each window offset: 1:1 around the gap, time-scaled inside it.
+        rel = np.where(offsets < window, offsets - window, 0)
+        rel = np.where(inside, np.round((offsets - window + 1) * (n_src + 1) / (length + 1)) - 1, rel)
+        rel = np.where(offsets >= window + length, n_src + offsets - window - length, rel).astype(np.int64)
+        src = starts[:, None] + rel[None, :]  # (S, n)
+        cost = np.zeros(len(starts))
+        for b in cols:  # a loop over bones (≤ 31); each an (S, n) array
+            d = np.abs(rot.quat_dot(quats[src, b], target[None, :, b]))
+            cost += (1.0 - np.minimum(d, 1.0)) @ weights[:, b]
+        found += zip(cost.tolist(), starts.tolist(), [n_src] * len(starts), strict=True)
+    if not found:
+        return None
+    found.sort()
+    picked = [found[0]]
+    worst = (1.5 * np.sqrt(found[0][0]) + np.sqrt(total / 8.0) * np.radians(0.5)) ** 2  # RMS 1.5× + 0.5°
+    for c in found[1:]:
+        if len(picked) >= top or c[0] > worst:
+            break
+        if all(abs(c[1] - p[1]) >= length for p in picked):
+            picked.append(c)
+    cost, start, n_src = picked[0]
+    rms = float(np.degrees(np.sqrt(8.0 * cost / total)))  # 1 - cos(θ/2) ≈ θ² / 8
+    return Match(start, rms, rms <= accept_deg, tuple(p[1] for p in picked), tuple(p[2] for p in picked))
 
 
 def _hermite(h0, h1, m0, m1, tau):
@@ -126,12 +155,30 @@ def _ends(off, first: int, last: int, span: int):
 
 
 def apply(quats, translation, found: Match, first: int, last: int, bones):
-    """The stretch ``found`` brought onto the gap: rotations ``(L, n, 4)`` of ``bones`` and the root
-    translation ``(L, 3)``, continuous in value and velocity with the frames around the gap."""
+    """The stretches of ``found`` brought onto the gap and averaged: rotations ``(L, n, 4)`` of ``bones``
+    and the root translation ``(L, 3)``, continuous in value and velocity with the frames around the gap."""
+    sources = found.sources or (found.source,)
+    lengths = found.lengths or (last - first + 1,) * len(sources)
+    parts = [
+        _onto(quats, translation, s, n, first, last, bones) for s, n in zip(sources, lengths, strict=True)
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    q = parts[0][0].copy()
+    for other, _t in parts[1:]:
+        q += rot.quat_align(other, parts[0][0])
+    return rot.quat_normalize(q), np.mean([t for _q, t in parts], axis=0)
+
+
+def _onto(quats, translation, s: int, n_src: int, first: int, last: int, bones):
+    """The stretch of ``n_src`` frames from ``s`` time-scaled and brought onto the gap ``first..last``."""
     L = last - first + 1
-    s = found.source
     target_frames = np.r_[first - 3 : first, last + 1 : last + 4]
-    source_frames = np.r_[s - 3 : s, s + L : s + L + 3]
+    source_frames = np.r_[s - 3 : s, s + n_src : s + n_src + 3]
+    # the source time of each gap frame: boundary frames onto boundary frames
+    at = s - 1 + np.arange(1, L + 1) * (n_src + 1) / (L + 1)
+    lo = np.floor(at).astype(np.int64)
+    frac = (at - lo)[:, None]
     bones = np.asarray(bones)
     tgt = quats[target_frames][:, bones]
     src = quats[source_frames][:, bones]
@@ -142,8 +189,23 @@ def apply(quats, translation, found: Match, first: int, last: int, bones):
     span = L + 1
     tau = np.arange(1, L + 1) / span
     H = _hermite(*_ends(h, first, last, span), tau)  # (L, n, 3)
-    q = rot.quat_multiply(rot.quat_exp(H), quats[s : s + L][:, bones])
+    a, b = quats[lo][:, bones], quats[np.minimum(lo + 1, len(quats) - 1)][:, bones]
+    source = rot.slerp(a, b, frac)  # frac (L, 1) over the bones
+    q = rot.quat_multiply(rot.quat_exp(H), source)
     translation = np.asarray(translation)
-    d = translation[target_frames] - translation[source_frames]
-    t = translation[s : s + L] + _hermite(*_ends(d, first, last, span), tau)
+    # The source's path turned to the target's heading (the root's turn about the vertical, UP) around
+    # its frame before the gap, then brought onto the boundaries like the rotations.
+    turn = rot.quat_multiply(quats[first - 1, 0], rot.quat_conjugate(quats[s - 1, 0]))
+    twist = np.zeros(4)
+    twist[0], twist[1 + UP] = turn[0], turn[1 + UP]
+    norm = np.linalg.norm(twist)
+    turn = rot.quat_to_matrix(twist / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0, 0.0]))
+    pivot = translation[s - 1]
+
+    def turned(frames):
+        return pivot + (translation[frames] - pivot) @ turn.T
+
+    d = translation[target_frames] - turned(source_frames)
+    path = turned(lo) * (1.0 - frac) + turned(np.minimum(lo + 1, len(translation) - 1)) * frac
+    t = path + _hermite(*_ends(d, first, last, span), tau)
     return q, t

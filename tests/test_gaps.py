@@ -142,23 +142,24 @@ def test_unknown_method_names_the_choices():
 
 
 def test_pattern_fill_copies_a_repeating_motion_onto_the_gap():
-    ch = synthetic(n_frames=400, period=50)
+    ch = synthetic(n_frames=600, period=50)
     ch.translation[:, 0] = 0.0  # in place: a treadmill
     truth = ch.quaternions()
     gaps = [G.Gap(n, 150, 229) for n in ch.names]
-    found = pattern.match(truth, ~G.gaps_to_mask(gaps, ch.names, 400), 150, 229, [0, 1, 2])
+    found = pattern.match(truth, ~G.gaps_to_mask(gaps, ch.names, 600), 150, 229, [0, 1, 2])
     assert found is not None and found.accept and found.cost < 0.1
     assert (found.source - 150) % 50 == 0
     out = {m: G.fill(ch, gaps, m) for m in ("PATTERN", "CUBIC_QUAT", "AUTO")}
     err = {m: np.degrees(rot.quat_angle(truth[150:230], o.rotations[150:230])).max() for m, o in out.items()}
     assert err["PATTERN"] < 0.01 < err["CUBIC_QUAT"]
-    assert out["AUTO"].filled[0].method == "PATTERN"
+    assert out["AUTO"].filled[0].method == "PATTERN+CUBIC_QUAT"  # the two averaged
+    assert err["AUTO"] < err["CUBIC_QUAT"]
     assert np.abs(out["PATTERN"].channels.translation - ch.translation).max() < 1e-6
 
 
 def test_pattern_fill_joins_the_boundaries_in_value_and_velocity():
-    ch = synthetic(n_frames=400, period=50)
-    ch.euler[:, 1, 0] += np.linspace(0, 20, 400)  # a drift the copy must be brought onto
+    ch = synthetic(n_frames=600, period=50)
+    ch.euler[:, 1, 0] += np.linspace(0, 30, 600)  # a drift the copy must be brought onto
     gaps = [G.Gap(n, 150, 229) for n in ch.names]
     out = G.fill(ch, gaps, "pattern")
     q = out.rotations[:, 1]
