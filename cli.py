@@ -3,7 +3,7 @@
     python cli.py interpolate ASF AMC --method bezier_slerp -N 40 -o out.amc [--mocapplayer]
         [--force-3dof | --project-dofs]
     python cli.py evaluate ASF AMC [ASF AMC ...] --methods all -N 5 10 20 40 [--csv FILE]
-        [--blender-baseline]
+        [--blender-baseline] [--gaps-bench 5 10 20 40 80 [--trials 100] [--seed 0]]
     python cli.py render --asf A.asf --amc M.amc -N 40 --methods bezier_slerp [slerp ...]
         --layout superimposed|side --out video.mp4 [--frames 600-800] [--resolution 1280x720]
         [--every 4] [--png DIR]
@@ -340,6 +340,7 @@ def add_evaluate(sub) -> None:
         "fraction; errors over every frame)",
     )  # fmt: skip
     p.add_argument("--no-progress", dest="progress", action="store_false")
+    _add_gap_bench_options(p)
     p.set_defaults(func=run_evaluate)
 
 
@@ -371,6 +372,8 @@ def _sub_clip(channels, first: int, last: int):
 
 def run_evaluate(args) -> int:
     _keep_freed_memory()
+    if args.gaps_bench:
+        return run_gap_bench(args)
     if len(args.files) % 2:
         raise UsageError("give ASF AMC pairs")
     method_ids = _methods_arg(args.methods)
@@ -833,6 +836,69 @@ def run_fill(args) -> int:
         precision = digits
     with atomic_write(args.output) as f:
         write_amc(f, out, skeleton, force_3dof=three, precision=precision)
+    return 0
+
+
+def _add_gap_bench_options(p) -> None:
+    """``evaluate --gaps-bench``: the gap benchmark instead of the uniform-N table."""
+    p.add_argument(
+        "--gaps-bench", nargs="+", type=int, metavar="LENGTH", default=None,
+        help="instead of the uniform-N table: the Fill Gaps benchmark, seeded random gaps of these lengths "
+        "(half whole-body, half one limb), MPJPE on the gap frames per fill method (--methods: those of "
+        "fill); with --blender-baseline Blender's refill of the same frames",
+    )  # fmt: skip
+    p.add_argument("--trials", type=int, default=100, help="gaps per length for --gaps-bench (default: 100)")
+    p.add_argument("--seed", type=int, default=0, help="the seed of --gaps-bench (default: 0)")
+
+
+def run_gap_bench(args) -> int:
+    """``evaluate --gaps-bench LENGTH ...`` (:func:`report.gap_bench.gap_rows`)."""
+    from mocap_interp.interp.arguments import method_ids
+    from mocap_interp.io_asf_amc.files import atomic_write
+    from mocap_interp.report import gap_bench
+
+    if len(args.files) % 2:
+        raise UsageError("give ASF AMC pairs")
+    try:
+        methods = method_ids(args.methods, [m.upper() for m in fill_method_names()])
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.frames or args.reduce:
+        raise UsageError("--gaps-bench runs on whole clips, without --frames or --reduce")
+    if args.trials < 1 or min(args.gaps_bench) < 1:
+        raise UsageError("--gaps-bench: expected gap lengths and --trials of at least 1")
+    if args.csv:
+        _output(args.csv, args.files)
+    if args.blender_baseline and not _bpy_available():
+        raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
+    pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
+    clips = [(Path(amc).stem, *_load_clip(asf, amc)[::2]) for asf, amc in pairs]
+    baseline = None
+    if args.blender_baseline:
+        BlenderClip = blender_baseline_factory()
+        files = {Path(amc).stem: (asf, amc) for asf, amc in pairs}
+        by_name = {name: channels for name, _skeleton, channels in clips}
+        opened = {}
+
+        def baseline(name, schedule):
+            if name not in opened:
+                for other in opened.values():
+                    other.remove()  # one clip in Blender at a time
+                opened.clear()
+                opened[name] = BlenderClip(*files[name])
+            return opened[name].interpolate(by_name[name], schedule)
+
+    progress = Progress(len(pairs) * len(args.gaps_bench) * args.trials, enabled=args.progress)
+    rows = gap_bench.gap_rows(clips, methods, args.gaps_bench, trials=args.trials, seed=args.seed,
+                              baseline=baseline, progress=progress)  # fmt: skip
+    print(gap_bench.markdown(rows))
+    if args.csv:
+        import csv
+
+        with atomic_write(args.csv, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else list(gap_bench.GAP_COLUMNS))
+            w.writeheader()
+            w.writerows(rows)
     return 0
 
 

@@ -87,7 +87,9 @@ def gap_rows(clips, method_ids, lengths=LENGTHS, *, trials: int = 100, seed: int
     :data:`interp.gaps.FILL_METHODS`.  Columns: clip, gap, method, trials, mpjpe_cm (the mean over
     trials), mpjpe_p95_cm (over trials), boundary_acc_p99 (the fraction of trials whose boundary
     acceleration is within the capture's 99th percentile), capture_within (the same of the capture itself
-    on those frames), vs_blender (mpjpe / Blender's), seconds (per fill)."""
+    on those frames), boundary_vs_capture (the median over trials of the fill's largest boundary
+    acceleration over the capture's on the same frames), vs_blender (mpjpe / Blender's), seconds (per
+    fill)."""
     rows = []
     for name, skeleton, channels in clips:
         scorer = GapScorer(skeleton, channels)
@@ -124,8 +126,9 @@ def gap_rows(clips, method_ids, lengths=LENGTHS, *, trials: int = 100, seed: int
                     seconds = time.perf_counter() - t
                     results.setdefault(BLENDER, []).append((*scorer.score(q, trans, first, last), seconds))
                 if progress is not None:
-                    progress.update(1)
-            within_truth = float(np.mean(np.asarray(truth_acc) <= scorer.acc_p99))
+                    progress.step(f"{name} gap {length}")
+            truth_acc = np.asarray(truth_acc)
+            within_truth = float(np.mean(truth_acc <= scorer.acc_p99))
             ref = np.mean([r[0] for r in results[BLENDER]]) if BLENDER in results else np.nan
             for method, values in results.items():
                 v = np.asarray(values)
@@ -134,13 +137,14 @@ def gap_rows(clips, method_ids, lengths=LENGTHS, *, trials: int = 100, seed: int
                     mpjpe_cm=float(v[:, 0].mean()), mpjpe_p95_cm=float(np.percentile(v[:, 0], 95)),
                     boundary_within_p99=float(np.mean(v[:, 1] <= scorer.acc_p99)),
                     capture_within_p99=within_truth, acc_p99_cm=scorer.acc_p99,
+                    boundary_vs_capture=float(np.median(v[:, 1] / np.maximum(truth_acc, 1e-12))),
                     vs_blender=float(v[:, 0].mean() / ref), seconds=float(v[:, 2].mean()),
                 ))  # fmt: skip
     return rows
 
 
 GAP_COLUMNS = ("clip", "gap", "method", "trials", "mpjpe_cm", "mpjpe_p95_cm", "vs_blender",
-               "boundary_within_p99", "capture_within_p99", "seconds")  # fmt: skip
+               "boundary_within_p99", "capture_within_p99", "boundary_vs_capture", "seconds")  # fmt: skip
 
 
 def markdown(rows, columns=GAP_COLUMNS) -> str:
@@ -217,7 +221,7 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
                     g.bone == bone_name and g.first <= first + n - 1 and g.last >= first for g in found
                 )
                 if progress is not None:
-                    progress.update(1)
+                    progress.step(f"{name} {kind}")
             rows.append(dict(clip=name, kind=kind, trials=done, found=hits,
                              per_1000=100.0 * hits / max(done, 1), seconds=np.nan))  # fmt: skip
     return rows

@@ -143,3 +143,15 @@ def test_help_shows_the_syntax_defaults_and_examples():
     text = " ".join(r.stdout.split())
     assert "--gaps BONE:FROM-TO[,...]" in text and "default: auto" in text and "default: 10" in text
     assert text.count("cli.py fill ") >= 3 and "examples:" in text
+
+
+def test_evaluate_runs_the_gap_benchmark(tmp_path, run_clip):
+    asf, amc = run_clip
+    csv_path = tmp_path / "gaps.csv"
+    r = run_cli("evaluate", asf, amc, "--gaps-bench", 10, "--trials", 2, "--methods", "slerp", "auto",
+                "--no-progress", "--csv", csv_path)  # fmt: skip
+    lines = [ln for ln in r.stdout.splitlines() if ln.startswith("| 09_06-run")]
+    assert [ln.split("|")[3].strip() for ln in lines] == ["slerp", "auto"]
+    assert csv_path.read_text().startswith("clip,gap,method,trials,mpjpe_cm")
+    r = run_cli("evaluate", asf, amc, "--gaps-bench", 10, "--frames", "1-50", check=False)
+    assert r.returncode == 2 and "without --frames" in r.stderr
