@@ -30,9 +30,11 @@ PATTERN, AUTO = "PATTERN", "AUTO"
 #: Every method :func:`fill` accepts: the registry's, then pattern fill and the per-gap choice.
 FILL_METHODS = (*METHODS, PATTERN, AUTO)
 
-#: How each registry method takes its keys around a gap: ``"stride"`` keys one gap length apart (the
-#: uniform schedule the method was designed for, the gap its middle segment), ``"dense"`` the known
-#: frames next to the gap (frame-time methods, which then follow the capture's own velocity).
+#: How each registry method takes its keys around a gap (:func:`key_frames`): ``"stride"`` keys one gap
+#: length apart (the uniform schedule the method was designed for, the gap its middle segment);
+#: ``"mixed"`` (the C2 spline, at its frame times) the two frames next to the gap on each side, which
+#: carry the capture's velocity and acceleration into it, and two more a gap length and two out, which
+#: carry the trend at the gap's own scale (the best of the layouts on the benchmark).
 KEY_LAYOUT = {
     "LINEAR_EULER": "stride",
     "BEZIER_EULER": "stride",
@@ -40,7 +42,7 @@ KEY_LAYOUT = {
     "BEZIER_SLERP": "stride",
     "SQUAD": "stride",
     "CATMULL_ROM_QUAT": "stride",
-    "CUBIC_QUAT": "dense",
+    "CUBIC_QUAT": "mixed",
 }
 #: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
 DENSE_CONTEXT = 6
@@ -184,8 +186,9 @@ def key_frames(
 
     ``known`` ``(F,)`` bool: the frames the bone (all the bones filled together) has.  ``"stride"``: the
     frames next to the gap and one gap length further out (keys of the uniform schedule with ``N`` the
-    gap's length); ``"dense"``: up to ``context`` (default :data:`DENSE_CONTEXT`) contiguous known
-    frames on each side.
+    gap's length); ``"mixed"``: the two frames next to the gap and those one and two gap lengths out on
+    each side; ``"dense"``: up to ``context`` (default :data:`DENSE_CONTEXT`) contiguous known frames on
+    each side.
     """
     n = len(known)
     context = DENSE_CONTEXT if context is None else context
@@ -193,6 +196,18 @@ def key_frames(
     if layout == "stride":
         step = last - first + 2
         cand = [before - step, before, after, after + step]
+    elif layout == "mixed":
+        step = last - first + 2
+        cand = [
+            before - 2 * step,
+            before - step,
+            before - 1,
+            before,
+            after,
+            after + 1,
+            after + step,
+            after + 2 * step,
+        ]
     else:
         cand = list(range(before - context + 1, before + 1)) + list(range(after, after + context))
     out = []

@@ -15,9 +15,11 @@ Three kinds, each measured against the clip itself:
   turns), and jump back within :data:`FLIP_MAX` frames: the frames between
   are on the wrong representation (Euler curves through them spin);
 * ``frozen``: a bone's rotation is exactly still for :data:`FROZEN_MIN`
-  frames or more while its neighbours (parent and children) move, held
-  at no dof's extreme over the clip (that is a joint limit) on a bone
-  that moves most of the time (bones held still on purpose are not frozen).
+  frames or more while its neighbours (:func:`neighbours`) move, and then
+  catches up with a step well above its speed before (a bone that merely
+  stopped starts again smoothly); a bone held at a value its dof reaches
+  elsewhere as its extreme is at a joint limit, and bones still most of the
+  time (held on purpose) are never frozen.
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
 surer) and the kind, overlapping gaps of a bone merged.
@@ -50,19 +52,33 @@ FLIP_MAX = 60
 FROZEN_MIN = 4
 STILL_DEG = 1e-4
 MOVING_DEG = 0.05
+#: A frozen run ends with a catch-up step at least this many times the bone's speed before the run, and
+#: at least STEP_DEG degrees.
+CATCH_UP = 1.5
+STEP_DEG = 0.5
+#: How close (degrees) to a dof's extreme a held value is at that joint limit.
+LIMIT_DEG = 1e-6
 
 
-def neighbours(skeleton, names) -> list[list[int]]:
-    """Parent and children of every bone ``(B,)`` (indices in ``names``), from the skeleton's hierarchy."""
+def neighbours(skeleton, names, hops: int = 2) -> list[list[int]]:
+    """The bones at most ``hops`` steps away in the skeleton's hierarchy (parent, children, siblings,
+    grandparent…) of every bone ``(B,)``, as indices in ``names``."""
     index = {n: b for b, n in enumerate(names)}
-    out: list[list[int]] = [[] for _ in names]
+    adjacent: list[set[int]] = [set() for _ in names]
     for b, name in enumerate(names):
         if name == "root" or name not in skeleton.bones:
             continue
         p = index.get(skeleton.bones[name].parent)
         if p is not None:
-            out[b].append(p)
-            out[p].append(b)
+            adjacent[b].add(p)
+            adjacent[p].add(b)
+    out = []
+    for b in range(len(names)):
+        seen, edge = {b}, {b}
+        for _ in range(hops):
+            edge = set().union(*(adjacent[c] for c in edge)) - seen
+            seen |= edge
+        out.append(sorted(seen - {b}))
     return out
 
 
@@ -157,10 +173,22 @@ def _flips(channels: Channels, omega, flip_deg, step_deg, flip_max) -> list[Gap]
     return out
 
 
+def _at_limit(channels: Channels, b: int, f: int, last: int) -> bool:
+    """Whether bone ``b`` is held on frames ``f..last`` at a value one of its dofs reaches elsewhere in the
+    clip as its extreme (a joint limit the capture clamps to, not a freeze)."""
+    dofs = channels.dof_mask[b]
+    e = channels.euler[:, b][:, dofs]
+    outside = np.r_[e[:f], e[last + 1 :]]
+    if not len(outside):
+        return False
+    held = e[f]
+    near = np.abs(held - outside.min(axis=0)) < LIMIT_DEG, np.abs(outside.max(axis=0) - held) < LIMIT_DEG
+    return bool(np.any(near[0] | near[1]))
+
+
 def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, moving_deg) -> list[Gap]:
-    names, euler = channels.names, channels.euler
+    names = channels.names
     speed = np.degrees(np.linalg.norm(omega, axis=-1))  # (F-1, B)
-    lo, hi = euler.min(axis=0), euler.max(axis=0)  # (B, 3): a run held at a dof's extreme is a joint limit
     still = speed < still_deg
     out = []
     moves = np.median(speed, axis=0) > moving_deg  # bones held still on purpose are not frozen
@@ -169,13 +197,15 @@ def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, mo
             continue
         for f, last in zip(*runs(still[:, b]), strict=True):
             n = last - f + 1  # still steps f → last + 1: frames f + 1 .. last + 1 repeat frame f
-            held = euler[f, b][channels.dof_mask[b]]
-            limits = np.r_[lo[b][channels.dof_mask[b]], hi[b][channels.dof_mask[b]]]
-            if n + 1 < frozen_min or np.any(np.abs(held[:, None] - limits[None]) < 1e-9):
+            if n + 1 < frozen_min or last + 1 >= len(speed) or _at_limit(channels, b, f, last + 1):
                 continue
             moving = np.median(speed[f : last + 1][:, near[b]], axis=0).max()
-            if moving > moving_deg:
-                out.append(Gap(names[b], int(f + 1), int(last + 1), float(n * moving), "frozen"))
+            # A held bone catches up when the capture comes back: a step far above its speed before
+            # (a bone that stopped, at a joint limit or at rest, starts again smoothly).
+            before = np.median(speed[max(f - 5, 0) : f, b]) if f else 0.0
+            jump = speed[last + 1, b]
+            if moving > moving_deg and jump > max(CATCH_UP * before, STEP_DEG):
+                out.append(Gap(names[b], int(f + 1), int(last + 1), float(jump), "frozen"))
     return out
 
 

@@ -167,13 +167,13 @@ KINDS = ("pop", "flip", "frozen")
 
 def inject(channels, kind: str, bone: int, first: int, n: int, rng):
     """A copy of ``channels`` with a glitch of ``kind`` on frames ``first .. first + n - 1`` of ``bone``:
-    ``pop`` a rotation of 15–90° about a random axis, ``flip`` the other Euler branch (3-dof bones),
-    ``frozen`` the frame before held."""
+    ``pop`` a rotation of 15–90° about a random axis in the span of the bone's dof axes, ``flip`` the
+    other Euler branch (3-dof bones), ``frozen`` the frame before held."""
     out = channels.copy()
     frames = slice(first, first + n)
     order = channels.orders[bone]
-    if kind == "pop":
-        axis = rng.normal(size=3)
+    if kind == "pop":  # about an axis the bone can turn about (its dofs' axes), so that it shows whole
+        axis = rng.normal(size=3) * channels.dof_mask[bone]
         angle = np.radians(rng.uniform(15.0, 90.0))
         pop = rot.quat_exp(0.5 * angle * axis / np.linalg.norm(axis))
         q = rot.quat_multiply(channels.quaternions()[frames, bone], pop)
@@ -186,10 +186,21 @@ def inject(channels, kind: str, bone: int, first: int, n: int, rng):
     return out
 
 
+#: An injected glitch that moves the bone less than this (degrees) is no glitch (a freeze of a still bone).
+NO_OP_DEG = 2.0
+
+
+def _change_deg(a, b, bone: int, first: int, n: int) -> float:
+    qa = a.quaternions(slice(first, first + n))[:, bone]
+    qb = b.quaternions(slice(first, first + n))[:, bone]
+    return float(np.degrees(rot.quat_angle(qa, qb)).max())
+
+
 def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> list[dict]:
     """Per clip and glitch kind: recall of :func:`interp.glitches.find` on ``trials`` injected glitches
-    (one per trial on a random bone that moves, away from what the finder flags on the clean clip), and the
-    gaps it flags on the clip as it is (per 1000 frames)."""
+    (one per trial on a random bone that moves, away from what the finder flags on the clean clip; a glitch
+    that moves the bone less than :data:`NO_OP_DEG` is skipped), and the gaps it flags on the clip as it
+    is (per 1000 frames)."""
     rows = []
     for name, skeleton, channels in clips:
         near = glitches.neighbours(skeleton, channels.names)
@@ -214,6 +225,8 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
                 if busy[max(first - 10, 0) : first + n + 10, bone].any():
                     continue  # the clean clip's own glitch there: not a clean test
                 bad = inject(channels, kind, bone, first, n, rng)
+                if kind != "flip" and _change_deg(channels, bad, bone, first, n) < NO_OP_DEG:
+                    continue  # a freeze of a bone at rest changes nothing: not a glitch
                 found = glitches.find(bad, near=near)
                 done += 1
                 bone_name = channels.names[bone]
