@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -84,12 +85,29 @@ class FilledGap:
 
 @dataclass
 class GapFill:
-    """The result of :func:`fill`: the clip with its gaps filled."""
+    """The result of :func:`fill`: the clip with its gaps filled.
 
-    channels: Channels  # Euler degrees and root translation, known frames the input's bits
-    rotations: np.ndarray  # (F, B, 4) local rotations as computed (no Euler round trip)
+    ``channels``: Euler degrees (each bone's dofs, or all three slots with ``full_3dof``) and the root
+    translation, known values the input's bits: what an AMC or an Euler F-curve takes.  ``rotations``:
+    the local rotations ``(F, B, 4)`` as computed (no Euler round trip, not projected on a 2-dof bone's
+    dofs): what a quaternion pose bone takes; built on first access.
+    """
+
+    channels: Channels
     mask: np.ndarray  # (F, B) bool: the frames filled
     filled: list[FilledGap] = field(default_factory=list)
+    _source: Channels | None = field(default=None, repr=False)
+    _parts: list = field(default_factory=list, repr=False)  # (first, last, bones, quats (L, n, 4))
+    _rotations: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def rotations(self) -> np.ndarray:
+        if self._rotations is None:
+            q = self._source.quaternions()
+            for first, last, bones, part in self._parts:
+                q[first : last + 1, bones] = part
+            self._rotations = q
+        return self._rotations
 
 
 # --- gaps and masks ---------------------------------------------------------------------
@@ -237,16 +255,59 @@ def _spline(method_id: str, keys, values, frames, space):
 
 
 class _Clip:
-    """The arrays a fill reads and writes (the source's rotations once, the result's being built)."""
+    """The arrays a fill reads and writes: the source (its rotations computed once, when needed) and the
+    result being built; the Euler angles of the filled rotations are decomposed at the end, all the gaps
+    of a set of bones at once (:meth:`finish`)."""
 
-    def __init__(self, channels: Channels, mask):
+    def __init__(self, channels: Channels, mask, dof_mask):
         self.source = channels
         self.mask = np.asarray(mask, dtype=bool)
-        self.quats = channels.quaternions()  # (F, B, 4) sign-continuous along frames
+        self.dof_mask = dof_mask
         self.euler = channels.euler.copy()
         self.translation = channels.translation.copy()
-        self.rotations = self.quats.copy()
         self.root = channels.names.index("root") if "root" in channels.names else None
+        self.parts: list = []  # (first, last, bones, quats): every filled rotation
+        self.pending: list = []  # the same, for quaternion results: Euler angles still to decompose
+
+    @cached_property
+    def quats(self) -> np.ndarray:
+        """The source's rotations ``(F, B, 4)``, sign-continuous along frames."""
+        return self.source.quaternions()
+
+    def key_quats(self, keys, bones) -> np.ndarray:
+        """The source's rotations at ``keys`` of ``bones`` (the curves make them sign-continuous)."""
+        if "quats" in self.__dict__:
+            return self.quats[keys][:, bones]
+        return euler_to_quats(self.source.euler[keys][:, bones], [self.source.orders[b] for b in bones])
+
+    def put_quats(self, q, first: int, last: int, bones) -> None:
+        self.parts.append((first, last, bones, q))
+        self.pending.append((first, last, bones, q))
+
+    def finish(self) -> None:
+        """The Euler angles of every quaternion result, continuous with the known frames around it."""
+        by_bones: dict[tuple, list] = {}
+        for part in self.pending:
+            by_bones.setdefault(tuple(part[2]), []).append(part)
+        F = self.source.n_frames
+        for bones, parts in by_bones.items():
+            inner = [p for p in parts if p[0] > 0 and p[1] < F - 1]
+            for first, last, _b, q in (p for p in parts if not (p[0] > 0 and p[1] < F - 1)):
+                e = _euler_of(self, q, first, last, list(bones), self.dof_mask[list(bones)])
+                self.euler[first : last + 1, list(bones)] = np.degrees(e)
+            if not inner:
+                continue
+            # one decomposition for all the runs: run r between keys 2r (frame before) and 2r + 1 (after)
+            idx = list(bones)
+            quats = np.concatenate([q for *_x, q in inner])
+            seg = np.repeat(2 * np.arange(len(inner)), [p[1] - p[0] + 1 for p in inner])
+            ends = np.array([f for first, last, *_x in inner for f in (first - 1, last + 1)])
+            keys = np.radians(self.source.euler[ends][:, idx])
+            orders = [self.source.orders[b] for b in idx]
+            e = np.degrees(euler_angles.refill_runs(quats, seg, keys, orders, self.dof_mask[idx]))
+            frames = np.concatenate([np.arange(first, last + 1) for first, last, *_x in inner])
+            self.euler[frames[:, None], np.asarray(idx)[None, :]] = e
+        self.pending = []
 
 
 def _euler_of(clip: _Clip, quats, first: int, last: int, bones, dof_mask) -> np.ndarray:
@@ -266,25 +327,21 @@ def _euler_of(clip: _Clip, quats, first: int, last: int, bones, dof_mask) -> np.
     return euler_angles.continuous(quats[::-1], orders, dof_mask, start=ends[0])[::-1]
 
 
-def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys, dof_mask) -> None:
+def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys):
+    """Fill the gap ``first..last`` of ``bones`` with ``method_id``'s curves through ``keys``; returns the
+    rotations ``(L, n, 4)`` (a quaternion method's, not yet put: :meth:`_Clip.put_quats`) or None (an
+    Euler method's, put)."""
     ch = clip.source
     frames = np.arange(first, last + 1)
     method = METHODS[method_id]
+    if clip.root is not None and clip.root in bones:
+        clip.translation[first : last + 1] = _spline(method_id, keys, ch.translation[keys], frames, None)
     if method.rotation_space == "euler":
         e = _spline(method_id, keys, ch.euler[keys][:, bones], frames, EUCLID)
         clip.euler[first : last + 1, bones] = e
-        clip.rotations[first : last + 1, bones] = euler_to_quats(e, [ch.orders[b] for b in bones])
-    else:
-        q = _spline(method_id, keys, clip.quats[keys][:, bones], frames, SPHERE)
-        _put_quats(clip, q, first, last, bones, dof_mask)
-    if clip.root is not None and clip.root in bones:
-        clip.translation[first : last + 1] = _spline(method_id, keys, ch.translation[keys], frames, None)
-
-
-def _put_quats(clip: _Clip, q, first: int, last: int, bones, dof_mask) -> None:
-    clip.rotations[first : last + 1, bones] = q
-    e = _euler_of(clip, q, first, last, bones, dof_mask[bones])
-    clip.euler[first : last + 1, bones] = np.degrees(e)
+        clip.parts.append((first, last, bones, euler_to_quats(e, [ch.orders[b] for b in bones])))
+        return None
+    return _spline(method_id, keys, clip.key_quats(keys, bones), frames, SPHERE)
 
 
 def _groups(mask) -> dict[tuple[int, int], list[int]]:
@@ -324,10 +381,10 @@ def fill(
             raise ValueError(f"gap mask of shape {mask.shape}; expected {(F, len(names))}")
     else:
         mask = gaps_to_mask(gaps, names, F)
-    clip = _Clip(channels, mask)
     dof_mask = channels.dof_mask.copy()
     if full_3dof:
         dof_mask[dof_mask.sum(axis=1) > 1] = True
+    clip = _Clip(channels, mask, dof_mask)
     known_all = ~mask
     report = []
     for (first, last), bones in _groups(mask).items():
@@ -339,23 +396,27 @@ def fill(
         use_pattern = found is not None and (method_id == PATTERN or found.accept)
         if chosen in (PATTERN, AUTO):
             chosen = AUTO_SPLINE
+        q = None
         if method_id != PATTERN or not use_pattern:
             keys = key_frames(known, first, last, KEY_LAYOUT[chosen])
             if len(keys) == 0:
                 raise ValueError(f"frames {first}-{last}: nothing known to fill from")
-            _fill_spline(clip, chosen, first, last, bones, keys, dof_mask)
+            q = _fill_spline(clip, chosen, first, last, bones, keys)
         if use_pattern:
-            q, t = patterns.apply(clip.quats, channels.translation, found, first, last, bones)
+            p, t = patterns.apply(clip.quats, channels.translation, found, first, last, bones)
             chosen = PATTERN
             if method_id == AUTO:  # the two predictions averaged: their errors are largely independent
                 w = AUTO_BLEND
-                q = rot.slerp(clip.rotations[first : last + 1, bones], q, w)
+                p = rot.slerp(q, p, w)
                 t = (1.0 - w) * clip.translation[first : last + 1] + w * t
                 chosen = f"{PATTERN}+{AUTO_SPLINE}"
-            _put_quats(clip, q, first, last, bones, dof_mask)
+            q = p
             if clip.root is not None and clip.root in bones:
                 clip.translation[first : last + 1] = t
+        if q is not None:
+            clip.put_quats(q, first, last, bones)
         match = None if found is None else (found.source, found.cost)
         report.append(FilledGap(first, last, tuple(names[b] for b in bones), chosen, match))
+    clip.finish()
     out = replace(channels, euler=clip.euler, translation=clip.translation)
-    return GapFill(out, clip.rotations, mask, report)
+    return GapFill(out, mask, report, channels, clip.parts)
