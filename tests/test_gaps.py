@@ -276,3 +276,17 @@ def test_robust_z_ignores_the_outliers_it_finds():
     x = np.r_[np.zeros(50), 1.0, np.zeros(49)] + np.linspace(0, 0.01, 100)
     z = glitches.robust_z(x)
     assert np.argmax(z) == 50 and z[50] > 100
+
+
+@pytest.mark.parametrize("method", ["SLERP", "CUBIC_QUAT", "BEZIER_EULER"])
+def test_gaps_far_apart_fill_as_they_would_alone(method):
+    ch = synthetic()
+    ch.euler[:, 1, 2] = np.linspace(150.0, 250.0, ch.n_frames)
+    one = [G.Gap(n, 30, 44) for n in ch.names]
+    two = [G.Gap(n, 120, 139) for n in ch.names] + [G.Gap("a", 170, 175)]
+    both = G.fill(ch, one + two, method)
+    for alone in (G.fill(ch, one, method), G.fill(ch, two, method)):
+        m = alone.mask
+        assert np.allclose(both.channels.euler[m], alone.channels.euler[m], atol=1e-9)
+        q = np.where(m[..., None], alone.rotations, both.rotations)
+        assert np.allclose(both.rotations, q, atol=1e-12)
