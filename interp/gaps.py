@@ -1,0 +1,422 @@
+"""Fill Gaps: rebuild missing frames anywhere in a clip, per bone, from the capture around them.
+
+A gap is a bone and a run of missing frames (:class:`Gap`, 0-based,
+inclusive); a set of gaps is equally a mask ``(F, B)`` of missing frames
+(:func:`gaps_to_mask`, :func:`mask_to_gaps`).  Every gap is refilled with a
+method of the registry (:mod:`interp.methods`), whose curve is built on the
+known frames around the gap (:func:`key_frames`), with ``PATTERN`` (the
+best-matching stretch of the same clip, :mod:`interp.pattern`), or with
+``AUTO``, which picks per gap.  The root's gaps cover its translation too.
+Known frames keep their values bit for bit; Euler output continues from the
+known frames on both sides (:func:`interp.euler.refill_runs`).
+
+The gaps of one frame range are filled together for all their bones (one
+curve over the bones' axis), so a whole-body gap costs one curve.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+
+from . import euler as euler_angles
+from . import rotations as rot
+from .channels import Channels, euler_to_quats
+from .methods import EUCLID, METHODS, SPHERE, get_method
+
+PATTERN, AUTO = "PATTERN", "AUTO"
+#: Every method :func:`fill` accepts: the registry's, then pattern fill and the per-gap choice.
+FILL_METHODS = (*METHODS, PATTERN, AUTO)
+
+#: How each registry method takes its keys around a gap (:func:`key_frames`): ``"stride"`` keys one gap
+#: length apart (the uniform schedule the method was designed for, the gap its middle segment);
+#: ``"mixed"`` (the C2 spline, at its frame times) the two frames next to the gap on each side, which
+#: carry the capture's velocity and acceleration into it, and two more a gap length and two out, which
+#: carry the trend at the gap's own scale (the best of the layouts on the benchmark).
+KEY_LAYOUT = {
+    "LINEAR_EULER": "stride",
+    "BEZIER_EULER": "stride",
+    "SLERP": "stride",
+    "BEZIER_SLERP": "stride",
+    "SQUAD": "stride",
+    "CATMULL_ROM_QUAT": "stride",
+    "CUBIC_QUAT": "mixed",
+}
+#: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
+DENSE_CONTEXT = 6
+#: ``AUTO``: the spline it uses, the shortest gap it tries pattern fill on, and the weight of an accepted
+#: pattern fill averaged with the spline (the benchmark's best on the four clips).
+AUTO_SPLINE = "CUBIC_QUAT"
+AUTO_PATTERN_MIN = 40
+AUTO_BLEND = 0.5
+
+
+@dataclass(frozen=True, order=True)
+class Gap:
+    """Missing frames ``first..last`` (0-based, inclusive) of one bone (``"root"``: with its translation);
+    ``score``: how sure a finder is (:mod:`interp.glitches`), 0 for gaps given by the user."""
+
+    bone: str
+    first: int
+    last: int
+    score: float = 0.0
+    kind: str = ""
+
+    @property
+    def length(self) -> int:
+        return self.last - self.first + 1
+
+
+@dataclass(frozen=True)
+class FilledGap:
+    """What one fill did: the frames ``first..last`` of ``bones``, with ``method`` (a registry id,
+    ``PATTERN``, or ``PATTERN+CUBIC_QUAT``: ``AUTO``'s average of the two); ``match``: pattern fill's
+    source start frame and its match cost (RMS degrees), if it ran."""
+
+    first: int
+    last: int
+    bones: tuple[str, ...]
+    method: str
+    match: tuple[int, float] | None = None
+
+
+@dataclass
+class GapFill:
+    """The result of :func:`fill`: the clip with its gaps filled.
+
+    ``channels``: Euler degrees (each bone's dofs, or all three slots with ``full_3dof``) and the root
+    translation, known values the input's bits: what an AMC or an Euler F-curve takes.  ``rotations``:
+    the local rotations ``(F, B, 4)`` as computed (no Euler round trip, not projected on a 2-dof bone's
+    dofs): what a quaternion pose bone takes; built on first access.
+    """
+
+    channels: Channels
+    mask: np.ndarray  # (F, B) bool: the frames filled
+    filled: list[FilledGap] = field(default_factory=list)
+    _source: Channels | None = field(default=None, repr=False)
+    _parts: list = field(default_factory=list, repr=False)  # (first, last, bones, quats (L, n, 4))
+    _rotations: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def rotations(self) -> np.ndarray:
+        if self._rotations is None:
+            q = self._source.quaternions()
+            for first, last, bones, part in self._parts:
+                q[first : last + 1, bones] = part
+            self._rotations = q
+        return self._rotations
+
+
+# --- gaps and masks ---------------------------------------------------------------------
+
+
+def gaps_to_mask(gaps, names, n_frames: int) -> np.ndarray:
+    """The missing frames ``(F, B)`` of ``gaps`` (a list of :class:`Gap`, bones by name)."""
+    mask = np.zeros((int(n_frames), len(names)), dtype=bool)
+    index = {n: b for b, n in enumerate(names)}
+    for g in gaps:
+        if g.bone not in index:
+            raise ValueError(f"unknown bone {g.bone!r}")
+        if not 0 <= g.first <= g.last < n_frames:
+            raise ValueError(f"gap {g.first}-{g.last} of {g.bone} is outside the clip (0-{n_frames - 1})")
+        mask[g.first : g.last + 1, index[g.bone]] = True
+    return mask
+
+
+def runs(column) -> tuple[np.ndarray, np.ndarray]:
+    """First and last index ``(R,)`` of every run of True in a boolean vector."""
+    x = np.concatenate(([False], np.asarray(column, dtype=bool), [False]))
+    d = np.diff(x.astype(np.int8))
+    return np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+
+
+def mask_to_gaps(mask, names) -> list[Gap]:
+    """The runs of missing frames of ``mask`` ``(F, B)`` as gaps, by first frame then bone order."""
+    mask = np.asarray(mask, dtype=bool)
+    out = []
+    for b, name in enumerate(names):
+        firsts, lasts = runs(mask[:, b])
+        out += [Gap(name, int(f), int(last)) for f, last in zip(firsts, lasts, strict=True)]
+    order = {n: b for b, n in enumerate(names)}
+    return sorted(out, key=lambda g: (g.first, order[g.bone], g.last))
+
+
+def check_gaps(gaps, names, n_frames: int) -> None:
+    """``ValueError`` naming the first gap that is on an unknown bone, outside the clip, or overlaps another
+    on the same bone (gaps that merely touch are fine)."""
+    gaps_to_mask(gaps, names, n_frames)
+    by_bone: dict[str, list[Gap]] = {}
+    for g in gaps:
+        by_bone.setdefault(g.bone, []).append(g)
+    for bone, gs in by_bone.items():
+        gs = sorted(gs, key=lambda g: g.first)
+        for a, b in zip(gs[:-1], gs[1:], strict=True):
+            if b.first <= a.last:
+                raise ValueError(
+                    f"gaps {a.first + 1}-{a.last + 1} and {b.first + 1}-{b.last + 1} of {bone} overlap "
+                    "(AMC frames); expected separate ranges"
+                )
+
+
+_SPEC = re.compile(r"^\s*([^:,\s]+)\s*:\s*(\d+)\s*-\s*(\d+)\s*$")
+
+
+def parse_gaps(text: str, names, n_frames: int, *, first_frame: int = 1) -> list[Gap]:
+    """``"BONE:FROM-TO[,…]"`` → gaps, ``FROM``/``TO`` frame numbers counted from ``first_frame`` (AMC: 1),
+    both missing; ``BONE`` a bone name or ``all`` (every bone).  ``ValueError`` with the message to show
+    on bad syntax, an unknown bone, a range outside the clip or overlapping gaps."""
+    gaps = []
+    last_frame = first_frame + int(n_frames) - 1
+    for part in str(text).split(","):
+        m = _SPEC.match(part)
+        if not m:
+            raise ValueError(
+                f"bad gap {part.strip()!r}; expected BONE:FROM-TO (e.g. lfemur:120-160 or all:5-9)"
+            )
+        bone, a, b = m.group(1), int(m.group(2)), int(m.group(3))
+        if bone != "all" and bone not in names:
+            shown = ", ".join(list(names)[:6]) + ", …"
+            raise ValueError(
+                f"unknown bone {bone!r} in gap {part.strip()!r}; expected 'all' or a bone ({shown})"
+            )
+        if b < a:
+            raise ValueError(f"empty gap {part.strip()!r}; expected FROM <= TO")
+        if a < first_frame or b > last_frame:
+            raise ValueError(
+                f"gap {part.strip()!r} is outside the clip; expected frames {first_frame}-{last_frame}"
+            )
+        for name in names if bone == "all" else [bone]:
+            gaps.append(Gap(name, a - first_frame, b - first_frame))
+    check_gaps(gaps, names, n_frames)
+    return gaps
+
+
+# --- keys around a gap ------------------------------------------------------------------
+
+
+def key_frames(
+    known, first: int, last: int, layout: str = "stride", context: int | None = None
+) -> np.ndarray:
+    """The known frames a curve through the gap ``first..last`` takes as keys (increasing).
+
+    ``known`` ``(F,)`` bool: the frames the bone (all the bones filled together) has.  ``"stride"``: the
+    frames next to the gap and one gap length further out (keys of the uniform schedule with ``N`` the
+    gap's length); ``"mixed"``: the two frames next to the gap and those one and two gap lengths out on
+    each side; ``"dense"``: up to ``context`` (default :data:`DENSE_CONTEXT`) contiguous known frames on
+    each side.
+    """
+    n = len(known)
+    context = DENSE_CONTEXT if context is None else context
+    before, after = first - 1, last + 1
+    if layout == "stride":
+        step = last - first + 2
+        cand = [before - step, before, after, after + step]
+    elif layout == "mixed":
+        step = last - first + 2
+        cand = [
+            before - 2 * step,
+            before - step,
+            before - 1,
+            before,
+            after,
+            after + 1,
+            after + step,
+            after + 2 * step,
+        ]
+    else:
+        cand = list(range(before - context + 1, before + 1)) + list(range(after, after + context))
+    out = []
+    for side in (c for c in cand if c <= before), (c for c in cand if c >= after):
+        side = sorted(side, key=lambda c: abs(c - (before if c <= before else after)))
+        for c in side:  # nearest first: stop at the first frame that is missing or outside the clip
+            if not 0 <= c < n or not known[c]:
+                if layout == "dense":
+                    break
+                continue
+            out.append(c)
+    return np.array(sorted(out), dtype=np.int64)
+
+
+def _spline(method_id: str, keys, values, frames, space):
+    """``method_id``'s curve through ``keys`` at ``frames``: its rotation curve in ``space``, or its root
+    translation curve (``space`` None)."""
+    method = METHODS[method_id].resolved(len(keys))
+    if len(keys) == 1:
+        return np.broadcast_to(values[0], (len(frames),) + values.shape[1:]).copy()
+    curve = method.curve if space is not None else method.root_curve
+    held = np.clip(frames, keys[0], keys[-1])  # beyond the keys (a gap at a clip end): hold the last
+    return curve(keys, values, SPHERE if space is SPHERE else EUCLID)(held)
+
+
+# --- the fill ---------------------------------------------------------------------------
+
+
+class _Clip:
+    """The arrays a fill reads and writes: the source (its rotations computed once, when needed) and the
+    result being built; the Euler angles of the filled rotations are decomposed at the end, all the gaps
+    of a set of bones at once (:meth:`finish`)."""
+
+    def __init__(self, channels: Channels, mask, dof_mask):
+        self.source = channels
+        self.mask = np.asarray(mask, dtype=bool)
+        self.dof_mask = dof_mask
+        self.euler = channels.euler.copy()
+        self.translation = channels.translation.copy()
+        self.root = channels.names.index("root") if "root" in channels.names else None
+        self.parts: list = []  # (first, last, bones, quats): every filled rotation
+        self.pending: list = []  # the same, for quaternion results: Euler angles still to decompose
+
+    @cached_property
+    def quats(self) -> np.ndarray:
+        """The source's rotations ``(F, B, 4)``, sign-continuous along frames."""
+        return self.source.quaternions()
+
+    def key_quats(self, keys, bones) -> np.ndarray:
+        """The source's rotations at ``keys`` of ``bones`` (the curves make them sign-continuous)."""
+        if "quats" in self.__dict__:
+            return self.quats[keys][:, bones]
+        return euler_to_quats(self.source.euler[keys][:, bones], [self.source.orders[b] for b in bones])
+
+    def put_quats(self, q, first: int, last: int, bones) -> None:
+        self.parts.append((first, last, bones, q))
+        self.pending.append((first, last, bones, q))
+
+    def finish(self) -> None:
+        """The Euler angles of every quaternion result, continuous with the known frames around it."""
+        by_bones: dict[tuple, list] = {}
+        for part in self.pending:
+            by_bones.setdefault(tuple(part[2]), []).append(part)
+        F = self.source.n_frames
+        for bones, parts in by_bones.items():
+            inner = [p for p in parts if p[0] > 0 and p[1] < F - 1]
+            for first, last, _b, q in (p for p in parts if not (p[0] > 0 and p[1] < F - 1)):
+                e = _euler_of(self, q, first, last, list(bones), self.dof_mask[list(bones)])
+                self.euler[first : last + 1, list(bones)] = np.degrees(e)
+            if not inner:
+                continue
+            # one decomposition for all the runs: run r between keys 2r (frame before) and 2r + 1 (after)
+            idx = list(bones)
+            quats = np.concatenate([q for *_x, q in inner])
+            seg = np.repeat(2 * np.arange(len(inner)), [p[1] - p[0] + 1 for p in inner])
+            ends = np.array([f for first, last, *_x in inner for f in (first - 1, last + 1)])
+            keys = np.radians(self.source.euler[ends][:, idx])
+            orders = [self.source.orders[b] for b in idx]
+            e = np.degrees(euler_angles.refill_runs(quats, seg, keys, orders, self.dof_mask[idx]))
+            frames = np.concatenate([np.arange(first, last + 1) for first, last, *_x in inner])
+            self.euler[frames[:, None], np.asarray(idx)[None, :]] = e
+        self.pending = []
+
+
+def _euler_of(clip: _Clip, quats, first: int, last: int, bones, dof_mask) -> np.ndarray:
+    """Euler radians ``(L, n, 3)`` of the filled rotations, continuous with the known frames around."""
+    ch = clip.source
+    orders = [ch.orders[b] for b in bones]
+    F = ch.n_frames
+    have = [f for f in (first - 1, last + 1) if 0 <= f < F]
+    ends = np.radians(ch.euler[have][:, bones])
+    if len(have) == 2:
+        seg = np.zeros(len(quats), dtype=np.int64)
+        return euler_angles.refill_runs(quats, seg, ends, orders, dof_mask)
+    if not have:
+        return euler_angles.continuous(quats, orders, dof_mask)
+    if have[0] == first - 1:  # only a frame before: forwards from it
+        return euler_angles.continuous(quats, orders, dof_mask, start=ends[0])
+    return euler_angles.continuous(quats[::-1], orders, dof_mask, start=ends[0])[::-1]
+
+
+def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys):
+    """Fill the gap ``first..last`` of ``bones`` with ``method_id``'s curves through ``keys``; returns the
+    rotations ``(L, n, 4)`` (a quaternion method's, not yet put: :meth:`_Clip.put_quats`) or None (an
+    Euler method's, put)."""
+    ch = clip.source
+    frames = np.arange(first, last + 1)
+    method = METHODS[method_id]
+    if clip.root is not None and clip.root in bones:
+        clip.translation[first : last + 1] = _spline(method_id, keys, ch.translation[keys], frames, None)
+    if method.rotation_space == "euler":
+        e = _spline(method_id, keys, ch.euler[keys][:, bones], frames, EUCLID)
+        clip.euler[first : last + 1, bones] = e
+        clip.parts.append((first, last, bones, euler_to_quats(e, [ch.orders[b] for b in bones])))
+        return None
+    return _spline(method_id, keys, clip.key_quats(keys, bones), frames, SPHERE)
+
+
+def _groups(mask) -> dict[tuple[int, int], list[int]]:
+    """``(first, last) → bones`` of the runs of ``mask`` ``(F, B)``: the bones missing the same frames."""
+    out: dict[tuple[int, int], list[int]] = {}
+    for b in range(mask.shape[1]):
+        for f, last in zip(*runs(mask[:, b]), strict=True):
+            out.setdefault((int(f), int(last)), []).append(b)
+    return dict(sorted(out.items()))
+
+
+def fill(
+    channels: Channels,
+    gaps,
+    method: str = AUTO,
+    *,
+    full_3dof: bool = False,
+    pattern_options: dict | None = None,
+) -> GapFill:
+    """The clip with its gaps refilled by ``method`` (a registry id, ``PATTERN`` or ``AUTO``; any case).
+
+    ``gaps``: a list of :class:`Gap` or a mask ``(F, B)`` bool (True: missing).  Each run of missing
+    frames is filled from the known frames around it; bones missing the same run are filled together,
+    each bone's curve on the frames all of them know.  ``full_3dof``: a 2-dof bone's quaternion result
+    may use all three Euler slots (else it is projected on the bone's dofs, as the AMC layout needs).
+    ``pattern_options``: keyword arguments of :func:`interp.pattern.match`.
+    """
+    from . import pattern as patterns
+
+    method_id = method.upper()
+    if method_id not in FILL_METHODS:
+        get_method(method)  # raises KeyError naming the registry's methods
+    names, F = channels.names, channels.n_frames
+    if isinstance(gaps, np.ndarray):
+        mask = np.asarray(gaps, dtype=bool)
+        if mask.shape != (F, len(names)):
+            raise ValueError(f"gap mask of shape {mask.shape}; expected {(F, len(names))}")
+    else:
+        mask = gaps_to_mask(gaps, names, F)
+    dof_mask = channels.dof_mask.copy()
+    if full_3dof:
+        dof_mask[dof_mask.sum(axis=1) > 1] = True
+    clip = _Clip(channels, mask, dof_mask)
+    known_all = ~mask
+    report = []
+    for (first, last), bones in _groups(mask).items():
+        known = known_all[:, bones].all(axis=1)
+        length = last - first + 1
+        chosen, found = method_id, None
+        if method_id == PATTERN or (method_id == AUTO and length >= AUTO_PATTERN_MIN):
+            found = patterns.match(clip.quats, known_all, first, last, bones, **(pattern_options or {}))
+        use_pattern = found is not None and (method_id == PATTERN or found.accept)
+        if chosen in (PATTERN, AUTO):
+            chosen = AUTO_SPLINE
+        q = None
+        if method_id != PATTERN or not use_pattern:
+            keys = key_frames(known, first, last, KEY_LAYOUT[chosen])
+            if len(keys) == 0:
+                raise ValueError(f"frames {first}-{last}: nothing known to fill from")
+            q = _fill_spline(clip, chosen, first, last, bones, keys)
+        if use_pattern:
+            p, t = patterns.apply(clip.quats, channels.translation, found, first, last, bones)
+            chosen = PATTERN
+            if method_id == AUTO:  # the two predictions averaged: their errors are largely independent
+                w = AUTO_BLEND
+                p = rot.slerp(q, p, w)
+                t = (1.0 - w) * clip.translation[first : last + 1] + w * t
+                chosen = f"{PATTERN}+{AUTO_SPLINE}"
+            q = p
+            if clip.root is not None and clip.root in bones:
+                clip.translation[first : last + 1] = t
+        if q is not None:
+            clip.put_quats(q, first, last, bones)
+        match = None if found is None else (found.source, found.cost)
+        report.append(FilledGap(first, last, tuple(names[b] for b in bones), chosen, match))
+    clip.finish()
+    out = replace(channels, euler=clip.euler, translation=clip.translation)
+    return GapFill(out, mask, report, channels, clip.parts)
