@@ -24,11 +24,33 @@ subcommands import ``bpy`` inside their function, never at module level.
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
 import os
+import signal
 import sys
-from pathlib import Path
+
+#: The signals that end a run: each exits 128 + its number, outputs left as they were.
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+def _stop_while_starting(signum, frame):
+    """A signal while Python imports and parses (before any output is open): one line, no traceback."""
+    os.write(2, f"cli.py: interrupted ({signal.Signals(signum).name}) while starting\n".encode())
+    os._exit(128 + signum)
+
+
+def _handle(signals, handler) -> None:
+    """``handler`` for each of ``signals`` not ignored by the caller (``nohup``, a background job)."""
+    for s in signals:
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, handler)
+
+
+if __name__ == "__main__":  # first of all: Ctrl-C during the imports below gives no traceback
+    _handle(STOP_SIGNALS, _stop_while_starting)
+
+import argparse  # noqa: E402
+import importlib.util  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent
 
@@ -40,26 +62,10 @@ if not {"OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS"} & os.envi
 
 
 def _keep_freed_memory() -> None:
-    """Let glibc's malloc hand freed blocks to the next numpy array (Linux; elsewhere nothing).
+    """glibc's malloc keeps freed blocks for the next array (:func:`parallel.heap.keep_freed_memory`)."""
+    from mocap_interp.parallel.heap import keep_freed_memory
 
-    By default a block over 128 KiB (up to a threshold that moves with what was freed before) is
-    mapped fresh from the kernel and unmapped when freed, so a whole-clip array pays ~600 page
-    faults (~2.5 µs each on this machine) every time.  High mmap and trim thresholds
-    (M_MMAP_THRESHOLD = -3, M_TRIM_THRESHOLD = -1 in malloc.h) keep freed memory in the heap
-    for the next array: ~4-5k fewer page faults in an ``interpolate`` run of 135_06, ~5-30 ms.
-    The memory goes back to the system when the process ends.  Only for the numpy subcommands
-    (short processes); ``MALLOC_MMAP_THRESHOLD_`` set by the user wins.
-    """
-    if not sys.platform.startswith("linux") or "MALLOC_MMAP_THRESHOLD_" in os.environ:
-        return
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL(None)
-        libc.mallopt(-3, 256 << 20)
-        libc.mallopt(-1, 512 << 20)
-    except (OSError, AttributeError):  # no mallopt (not glibc): the default allocator
-        pass
+    keep_freed_memory()
 
 
 def _load_source_package():
@@ -154,11 +160,17 @@ def _check_frames(frames, channels, what: str):
 
 
 def _output(path: str, inputs) -> str:
-    """An output path in an existing folder, none of ``inputs`` (:func:`io_asf_amc.files.check_output`)."""
-    from mocap_interp.io_asf_amc.files import check_output
-
-    check_output(path, inputs)
+    """An output path checked before the work (:func:`io_asf_amc.files.check_output`)."""
+    _outputs([path], inputs)
     return path
+
+
+def _outputs(paths, inputs) -> None:
+    """Every output (None skipped) a regular file or new, in a writable folder, none an input, no two
+    the same file (:func:`io_asf_amc.files.check_outputs`): refused before any work."""
+    from mocap_interp.io_asf_amc.files import check_outputs
+
+    check_outputs(paths, inputs)
 
 
 def _load_clip(asf_path: str, amc_path: str):
@@ -574,7 +586,11 @@ def add_reduce(sub) -> None:
     p.add_argument("asf")
     p.add_argument("amc")
     target = p.add_mutually_exclusive_group(required=True)
-    target.add_argument("--ratio", type=float, help="keyframe points kept / (frames × channels), in (0, 1)")
+    target.add_argument(
+        "--ratio", type=float,
+        help="the fraction of the frames kept as keys, in (0, 1), e.g. 0.048 (the panel's Ratio: keyframe "
+        "points kept / (frames × channels))",
+    )  # fmt: skip
     target.add_argument("--count", type=int, help="keyframe points kept, over every channel")
     target.add_argument("--tolerance-cm", type=float, help="joint error bound (cm), see --tolerance-kind")
     target.add_argument(
@@ -594,93 +610,63 @@ def add_reduce(sub) -> None:
     p.set_defaults(func=run_reduce)
 
 
-def _refuse_overwrite(output: str, inputs: list[str], command: str) -> None:
-    """A one-line ``SystemExit`` when ``output`` is one of ``inputs`` or its folder does not exist."""
-    folder = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(folder):
-        raise SystemExit(f"{command}: the folder of {output} does not exist")
-    for path in inputs:
-        if os.path.exists(output) and os.path.samefile(output, path):
-            raise SystemExit(f"{command}: -o {output} is an input file; choose another output path")
-
-
-def _write_replacing(path: str, write) -> None:
-    """``write(tmp_path)`` into a temporary file beside ``path``, then ``os.replace`` it."""
-    import tempfile
-
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".reduce-", suffix=".tmp", dir=folder)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
 def _reduce_target(args, n_frames: int, n_channels: int) -> dict:
-    """The ``interp.reduce.reduce`` target arguments, checked (one-line ``SystemExit`` otherwise)."""
-    if n_frames < 3:
-        raise SystemExit(f"reduce: {args.amc} has {n_frames} frame(s); key reduction needs at least 3")
-    if args.ratio is not None:
-        if not 0 < args.ratio < 1:
-            raise SystemExit(f"reduce: --ratio must be in (0, 1), not {args.ratio:g}")
-        return {"ratio": args.ratio}
-    if args.count is not None:
-        lowest, highest = 2 * n_channels, n_frames * n_channels
-        if not lowest <= args.count <= highest:
-            raise SystemExit(
-                f"reduce: --count must be in [{lowest}, {highest}] keyframe points "
-                f"({n_channels} channels × {n_frames} frames), not {args.count}"
-            )
-        return {"count": args.count}
-    value = args.tolerance_cm if args.tolerance_cm is not None else args.tolerance_deg
-    option = "--tolerance-cm" if args.tolerance_cm is not None else "--tolerance-deg"
-    if not value > 0:
-        raise SystemExit(f"reduce: {option} must be > 0, not {value:g}")
-    kind = "max_deg" if args.tolerance_deg is not None else f"{args.tolerance_kind}_cm"
-    return {"tolerance": (kind, value)}
+    """The ``interp.reduce.reduce`` target arguments, checked by :func:`interp.reduce.check_target` in the
+    command line's words (a :class:`UsageError` otherwise)."""
+    from mocap_interp.interp.reduce import check_target
+
+    tolerance, option = None, "--tolerance-cm"
+    if args.tolerance_cm is not None:
+        tolerance = (f"{args.tolerance_kind}_cm", args.tolerance_cm)
+    elif args.tolerance_deg is not None:
+        tolerance, option = ("max_deg", args.tolerance_deg), "--tolerance-deg"
+    names = {"ratio": "--ratio", "count": "--count", "tolerance": option}
+    try:
+        check_target(
+            n_frames, n_channels, ratio=args.ratio, count=args.count, tolerance=tolerance, names=names
+        )
+    except ValueError as exc:
+        raise UsageError(f"{args.amc}: {exc}" if n_frames < 3 else str(exc)) from None
+    if tolerance is not None:
+        return {"tolerance": tolerance}
+    return {"ratio": args.ratio} if args.ratio is not None else {"count": args.count}
 
 
 def run_reduce(args) -> int:
     _keep_freed_memory()
+    import contextlib
     import json
 
     from mocap_interp.interp import reduce as reduction
     from mocap_interp.interp.error_model import AmcErrorModel
     from mocap_interp.io_asf_amc.amc import write_amc
+    from mocap_interp.io_asf_amc.files import atomic_write
 
-    _refuse_overwrite(args.output, [args.asf, args.amc], "reduce")
-    if args.keys_out:
-        _refuse_overwrite(args.keys_out, [args.asf, args.amc, args.output], "reduce")
+    _outputs([args.output, args.keys_out], [args.asf, args.amc])
     skeleton, motion, channels = _load_clip(args.asf, args.amc)
     model = AmcErrorModel(skeleton, channels)
     target = _reduce_target(args, channels.n_frames, model.n_channels)
     red = reduction.reduce(model, mode=args.mode, handles=args.handles, **target)
     out = model.to_channels(red.evaluate()).to_motion(skeleton, motion)
-    _write_replacing(args.output, lambda tmp: write_amc(tmp, out, skeleton, precision=10))
     first = int(motion.frame_numbers[0])
-    if args.keys_out:
-        doc = {
-            "asf": os.path.basename(args.asf),
-            "amc": os.path.basename(args.amc),
-            "mode": red.mode,
-            "handles": red.handles,
-            "n_frames": red.n_frames,
-            "first_frame": first,
-            "n_keys": red.n_keys,
-            "channels": [
-                dict(name=n, **c.to_dict(first)) for n, c in zip(red.names, red.curves(), strict=True)
-            ],
-        }
-
-        def write_json(tmp):
-            with open(tmp, "w", encoding="utf-8") as f:
-                json.dump(doc, f)
-
-        _write_replacing(args.keys_out, write_json)
+    # both files replaced together, once both are complete: a failure leaves both as they were
+    with contextlib.ExitStack() as outputs:
+        f = outputs.enter_context(atomic_write(args.output))
+        write_amc(f, out, skeleton, precision=10)
+        if args.keys_out:
+            doc = {
+                "asf": os.path.basename(args.asf),
+                "amc": os.path.basename(args.amc),
+                "mode": red.mode,
+                "handles": red.handles,
+                "n_frames": red.n_frames,
+                "first_frame": first,
+                "n_keys": red.n_keys,
+                "channels": [
+                    dict(name=n, **c.to_dict(first)) for n, c in zip(red.names, red.curves(), strict=True)
+                ],
+            }
+            json.dump(doc, outputs.enter_context(atomic_write(args.keys_out, "w")))
     e = red.errors["mpjpe"]
     share = 100.0 * red.ratio
     if red.mode == "POSES":
@@ -688,6 +674,7 @@ def run_reduce(args) -> int:
     else:
         kept = f"{red.n_keys} keys on {red.n_channels} curves of {red.n_frames} frames ({share:.1f} %)"
     print(f"{red.mode}: {kept}; MPJPE {e.mean():.2f} cm, max {e.max():.2f} cm vs source", file=sys.stderr)
+    return 0
 
 
 # --- study -----------------------------------------------------------------------------
@@ -720,36 +707,44 @@ def add_study(sub) -> None:
 
 
 def run_study(args) -> int:
-    from mocap_interp.study.engines import EngineError
+    from mocap_interp.study.engines import check_scheduler
     from mocap_interp.study.runner import run_study as study
     from mocap_interp.study.task import StudyOptions
 
     if args.workers is not None and args.workers < 1:
-        raise SystemExit("study: --workers must be at least 1")
+        raise UsageError(f"--workers must be at least 1, not {args.workers}")
     if any(n < 1 for n in args.n_skip):
-        raise SystemExit("study: -N values must be at least 1")
-    if any(not 0 < r < 1 for r in args.reduce):
-        raise SystemExit("study: --reduce budgets must be in (0, 1) (keyframe points / frames × channels)")
+        raise UsageError(f"-N must be at least 1 (frames dropped between keys), not {min(args.n_skip)}")
+    _check_budgets(args.reduce)
     if args.parquet and importlib.util.find_spec("pyarrow") is None:
-        raise SystemExit(
-            "study: --parquet needs pyarrow (pip install pyarrow); study.csv is written without it"
-        )
+        raise UsageError("--parquet needs pyarrow (pip install pyarrow); study.csv is written without it")
+    try:
+        check_scheduler(args.scheduler)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.scheduler not in (None, "processes"):
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise UsageError(
+                "--scheduler needs Dask distributed: pip install -r requirements/study.txt"
+            ) from None
     options = StudyOptions(
         tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last, tuple(args.reduce)
     )
     try:
         run = study(
             args.inputs, options, args.out, asf=args.asf, workers=args.workers, scheduler=args.scheduler,
-            index=args.index, parquet=args.parquet, progress=args.progress,
+            index=args.index, parquet=args.parquet, progress=args.progress, warn=_warn,
         )  # fmt: skip
-    except (EngineError, FileNotFoundError) as exc:
-        raise SystemExit(f"study: {exc}") from None
+    except FileNotFoundError as exc:  # a pattern, --asf or --index that names nothing usable
+        raise UsageError(str(exc)) from None
+    duplicates = f", {run.duplicates} duplicate(s) of another clip" if run.duplicates else ""
     print(
         f"[study] {run.clips} clip(s): {run.studied} studied, {run.skipped} already done, "
-        f"{len(run.failures)} failed, {run.seconds:.1f} s -> {run.out / 'study.md'}",
+        f"{len(run.failures)} failed{duplicates}, {run.seconds:.1f} s -> {run.out / 'study.md'}",
         file=sys.stderr,
     )
-
     return 0
 
 
@@ -780,20 +775,44 @@ def _warn(message: str) -> None:
     print(f"{_PROG[0]}: warning: {message}", file=sys.stderr)
 
 
+MAX_WARNINGS = 5  # shown of the warnings of a run, then their count (as the Blender importer reports them)
+_WARNINGS = [0]
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    _warn(str(message))  # one line, without the source line warnings.warn would print
+    _WARNINGS[0] += 1
+    if _WARNINGS[0] <= MAX_WARNINGS:
+        _warn(str(message))  # one line, without the source line warnings.warn would print
+
+
+def _flush_warnings() -> None:
+    """The count of the warnings not shown (past :data:`MAX_WARNINGS`)."""
+    if _WARNINGS[0] > MAX_WARNINGS:
+        _warn(f"… and {_WARNINGS[0] - MAX_WARNINGS} more warnings")
+    _WARNINGS[0] = 0
 
 
 class Terminated(BaseException):
-    """SIGTERM, raised in the main thread so that every ``finally`` (temporary files) runs."""
+    """SIGTERM or SIGHUP, raised in the main thread so that every ``finally`` (temporary files, worker
+    processes) runs."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
 
 
-def _on_sigterm(signum, frame):
-    raise Terminated
+def _on_stop(signum, frame):
+    raise Terminated(signum)
 
 
 def _error_line(exc: BaseException) -> tuple[str, int]:
-    """The one-line message and exit status of an exception that ends a subcommand."""
+    """The one-line message and exit status of an exception that ends a subcommand.
+
+    The one argument-error path: :class:`UsageError`, a refused output
+    (:class:`OutputError`), a bad input file (:class:`AcclaimFormatError`) and
+    ``ValueError`` from a check exit 2; an I/O failure (``OSError``, an engine
+    that cannot start) exits 1.
+    """
     from mocap_interp.io_asf_amc.errors import AcclaimFormatError
     from mocap_interp.io_asf_amc.files import OutputError
 
@@ -805,6 +824,8 @@ def _error_line(exc: BaseException) -> tuple[str, int]:
         return (f"{where}: {what}" if where else what), EXIT_IO
     if isinstance(exc, MemoryError):
         return "out of memory", EXIT_IO
+    if type(exc).__name__ == "EngineError":  # study.engines: no Dask, no scheduler at the address
+        return str(exc), EXIT_IO
     if isinstance(exc, ValueError | KeyError | IndexError | RecursionError):
         text = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         return f"{text}", EXIT_USAGE
@@ -814,10 +835,9 @@ def _error_line(exc: BaseException) -> tuple[str, int]:
 def main(argv: list[str] | None = None) -> int:
     """Run a subcommand; errors are one line on stderr (``--debug``: the traceback) and an exit status.
 
-    2: bad input file or arguments; 1: an I/O failure; 130 / 143: SIGINT / SIGTERM
-    (temporary files removed, every existing output intact).
+    2: bad input file or arguments; 1: an I/O failure; 130 / 143 / 129: SIGINT / SIGTERM / SIGHUP
+    (temporary files removed, worker processes ended, every existing output intact).
     """
-    import signal
     import warnings
 
     if argv is None:
@@ -825,29 +845,35 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(argv)
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
-    args = build_parser().parse_args(argv)
-    args.argv = argv
-    _PROG[0] = f"cli.py {args.command}"
-    previous = signal.getsignal(signal.SIGTERM)
+    previous = {}
+    try:  # before the parser imports numpy: a signal from here on ends the run cleanly
+        previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+        _handle([s for s in STOP_SIGNALS if s != signal.SIGINT], _on_stop)
+        _handle([signal.SIGINT], signal.default_int_handler)
+    except ValueError:  # not the main thread (the CLI run from a test's thread): no handlers
+        previous = {}
     try:
-        signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread (the CLI run from a test's thread): no handler
-        previous = None
-    try:
+        args = build_parser().parse_args(argv)
+        args.argv = argv
+        _PROG[0] = f"cli.py {args.command}"
         with warnings.catch_warnings():
             warnings.simplefilter("default")
             warnings.showwarning = _show_warning
-            return int(args.func(args) or 0)
+            try:
+                return int(args.func(args) or 0)
+            finally:
+                _flush_warnings()
     except KeyboardInterrupt:
         if debug:
             raise
         print(f"{_PROG[0]}: interrupted (SIGINT); nothing was left half-written", file=sys.stderr)
-        return 130
-    except Terminated:
+        return 128 + signal.SIGINT
+    except Terminated as stop:
         if debug:
             raise
-        print(f"{_PROG[0]}: terminated (SIGTERM); nothing was left half-written", file=sys.stderr)
-        return 143
+        name = signal.Signals(stop.signum).name
+        print(f"{_PROG[0]}: terminated ({name}); nothing was left half-written", file=sys.stderr)
+        return 128 + stop.signum
     except Exception as exc:
         if debug:
             raise
@@ -855,8 +881,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{_PROG[0]}: error: {message}", file=sys.stderr)
         return status
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            if handler is not None:
+                signal.signal(s, handler)
 
 
 if __name__ == "__main__":

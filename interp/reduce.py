@@ -608,33 +608,65 @@ class _Problem:
         return Reduction(mode, self.handles, len(self.values), names, keys, fitted, self.measure)
 
 
-def _check_target(n_frames, n_ch, mode, ratio, count, tolerance, n_flat: int = 0) -> int | None:
-    """The target: POSES poses, CURVES keyframe points, None for a tolerance (raises on bad ones).
+def check_target(
+    n_frames: int,
+    n_ch: int,
+    *,
+    ratio: float | None = None,
+    count: int | None = None,
+    tolerance: tuple[str, float] | None = None,
+    names: dict[str, str] | None = None,
+) -> int | None:
+    """The keyframe points a target asks for (None for a tolerance), or ``ValueError`` in the caller's
+    words: ``names`` maps ``ratio``, ``count``, ``tolerance`` to what the user set (``--ratio``, Ratio).
 
-    POSES: the most poses whose keyframe points stay within the count (a budget,
-    never exceeded, as CURVES hits it exactly), flat channels keyed twice
-    (``n_flat`` of the ``n_ch``).
+    ``ratio`` is the fraction of the frames kept as keys: keyframe points kept /
+    (frames × channels), the same quantity as the panel's Ratio.
     """
+    name = {"ratio": "ratio", "count": "count", "tolerance": "tolerance", **(names or {})}
     given = [x is not None for x in (ratio, count, tolerance)]
     if sum(given) != 1:
-        raise ValueError("give exactly one of ratio, count, tolerance")
+        raise ValueError(f"give exactly one of {name['ratio']}, {name['count']}, {name['tolerance']}")
     if n_frames < 3:
         raise ValueError(f"key reduction needs at least 3 frames, not {n_frames}")
     if tolerance is not None:
         kind, value = tolerance
         if kind not in TOLERANCE_KINDS:
             raise ValueError(f"tolerance kind must be one of {TOLERANCE_KINDS}, not {kind!r}")
-        if not value > 0:
-            raise ValueError(f"tolerance must be > 0, not {value}")
+        if not value > 0 or not math.isfinite(value):
+            raise ValueError(f"{name['tolerance']} must be > 0, not {value:g}")
         return None
+    lowest, highest = 2 * n_ch, n_frames * n_ch
     if ratio is not None:
         if not 0 < ratio < 1:
-            raise ValueError(f"ratio must be in (0, 1), not {ratio}")
-        count = int(round(ratio * n_frames * n_ch))
-    lowest = 2 * n_ch
-    if count < lowest or count > n_frames * n_ch:
-        raise ValueError(f"count must be in [{lowest}, {n_frames * n_ch}] keyframe points, not {count}")
-    if mode != "POSES":
+            raise ValueError(
+                f"{name['ratio']} must be in (0, 1) (the fraction of the frames kept as keys), not {ratio:g}"
+            )
+        count = int(round(ratio * highest))
+        if count < lowest:
+            raise ValueError(
+                f"{name['ratio']} {ratio:g} keeps {count} of the {highest} keyframe points "
+                f"({n_ch} channels × {n_frames} frames), fewer than 2 keys per channel; "
+                f"expected at least {lowest / highest:.3g}"
+            )
+        return count
+    if count < lowest or count > highest:
+        raise ValueError(
+            f"{name['count']} must be in [{lowest}, {highest}] keyframe points "
+            f"({n_ch} channels × {n_frames} frames), not {count}"
+        )
+    return count
+
+
+def _check_target(n_frames, n_ch, mode, ratio, count, tolerance, n_flat: int = 0) -> int | None:
+    """The target: POSES poses, CURVES keyframe points, None for a tolerance (:func:`check_target`).
+
+    POSES: the most poses whose keyframe points stay within the count (a budget,
+    never exceeded, as CURVES hits it exactly), flat channels keyed twice
+    (``n_flat`` of the ``n_ch``).
+    """
+    count = check_target(n_frames, n_ch, ratio=ratio, count=count, tolerance=tolerance)
+    if count is None or mode != "POSES":
         return count
     moving = n_ch - n_flat
     return min(max((count - 2 * n_flat) // moving, 2), n_frames) if moving else 2

@@ -593,27 +593,19 @@ def write_amc(
 ) -> None:
     """Write ``motion`` as AMC to a path or an open (text or binary) file; see :func:`format_amc`.
 
-    A path is written through a temporary file beside it, then renamed over
-    it: a failed write leaves the previous file as it was.
+    A path is written by :func:`files.atomic_write`: a failed write leaves the previous file as it was.
     """
     texts = _amc_texts(motion, skeleton, force_3dof, precision)
-    if hasattr(path_or_file, "write"):
-        binary = not isinstance(path_or_file, io.TextIOBase)
-        for text in texts:
-            path_or_file.write(text.encode("utf-8") if binary else text)
-        return
-    path = os.fspath(path_or_file)
-    folder, name = os.path.split(os.path.abspath(path))
-    tmp = os.path.join(folder, f".{name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
+    if not hasattr(path_or_file, "write"):
+        from .files import atomic_write
+
+        with atomic_write(path_or_file) as f:
             for text in texts:
                 f.write(text.encode("utf-8"))
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+        return
+    binary = not isinstance(path_or_file, io.TextIOBase)
+    for text in texts:
+        path_or_file.write(text.encode("utf-8") if binary else text)
 
 
 def _amc_texts(motion: Motion, skeleton: Skeleton, force_3dof: bool, precision: int | None):

@@ -1,7 +1,8 @@
 """Reading ASF/AMC text safely: regular files only, size caps, binary refused, any line ending.
 
-:func:`open_input` looks at the path with ``os.stat`` before opening it (a FIFO
-would block ``open`` forever, a device could stream without end), and
+:func:`open_input` opens without blocking and looks at what it opened before
+reading (a FIFO would block forever, a device could stream without end, a
+``/proc`` file of size 0 may block), counts the bytes it reads, and
 :class:`LineChunks` streams the bytes as chunks of whole lines ending in
 ``b"\\n"`` (LF, CRLF and CR alike), refusing control bytes and over-long lines
 as they come, so that a reader never holds more than one chunk of raw text.
@@ -9,6 +10,7 @@ as they come, so that a reader never holds more than one chunk of raw text.
 
 from __future__ import annotations
 
+import io
 import os
 import stat
 from collections.abc import Iterable, Iterator
@@ -24,31 +26,101 @@ CONTROL_BYTES = bytes([*range(9), *range(14, 32), 127])  # tab, LF, VT, FF, CR a
 _UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
 
 
-def open_input(path: str, *, limit: int, kind: str, why: str = ""):
-    """``path`` opened for binary reading once ``os.stat`` shows a regular file of at most ``limit`` bytes.
+def open_input(path, *, limit: int, kind: str, why: str = ""):
+    """``path`` opened for binary reading, once its open descriptor shows a regular file of at most
+    ``limit`` bytes; reading past ``limit`` (a file that grows while read) raises too.
 
-    ``why`` explains the limit in the message.
+    Opened with ``O_NONBLOCK`` (a FIFO would block ``open`` forever) and checked
+    with ``fstat`` on what was opened; a file of the kernel's ``/proc`` or
+    ``/sys`` (its size says nothing, reading it may block) is refused.  Every
+    refusal is an :class:`AcclaimFormatError` naming the file; ``why``
+    explains the limit in the message.
     """
+    path = os.fspath(path)
+    flags = (
+        os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    )
     try:
-        info = os.stat(path)
+        fd = os.open(path, flags)
     except OSError as e:
         raise AcclaimFormatError(f"cannot read file: {e.strerror or e}", path=path) from e
-    if stat.S_ISDIR(info.st_mode):
-        raise AcclaimFormatError("is a directory", path=path, expected=f"an {kind} file")
-    if not stat.S_ISREG(info.st_mode):
-        raise AcclaimFormatError(
-            "is not a regular file (a FIFO, device or socket)", path=path, expected=f"an {kind} file"
-        )
-    if info.st_size > limit:
-        raise AcclaimFormatError(
-            f"file is {info.st_size} bytes, too big for {kind}{why}",
-            path=path,
-            expected=f"at most {limit} bytes",
-        )
     try:
-        return open(path, "rb")
-    except OSError as e:
-        raise AcclaimFormatError(f"cannot read file: {e.strerror or e}", path=path) from e
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise AcclaimFormatError("is a directory", path=path, expected=f"an {kind} file")
+        if not stat.S_ISREG(info.st_mode):
+            raise AcclaimFormatError(
+                "is not a regular file (a FIFO, device or socket)", path=path, expected=f"an {kind} file"
+            )
+        if info.st_dev in _kernel_file_systems():
+            raise AcclaimFormatError(
+                "is a file of the kernel (/proc, /sys): not a file on disk",
+                path=path,
+                expected=f"an {kind} file",
+            )
+        if info.st_size > limit:
+            raise AcclaimFormatError(
+                f"file is {info.st_size} bytes, too big for {kind}{why}",
+                path=path,
+                expected=f"at most {limit} bytes",
+            )
+        return InputFile(fd, path, limit, kind, why)
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+_KERNEL_DEVICES: list[set[int]] = []
+
+
+def _kernel_file_systems() -> set[int]:
+    """The devices of ``/proc`` and ``/sys`` (where they are mounted)."""
+    if not _KERNEL_DEVICES:
+        found = set()
+        for root in ("/proc", "/sys"):
+            try:
+                if os.path.ismount(root):
+                    found.add(os.stat(root).st_dev)
+            except OSError:
+                pass
+        _KERNEL_DEVICES.append(found)
+    return _KERNEL_DEVICES[0]
+
+
+class InputFile(io.FileIO):
+    """A file opened by :func:`open_input`: raw reads that count the bytes and stop past the limit."""
+
+    def __init__(self, fd: int, path: str, limit: int, kind: str, why: str = ""):
+        super().__init__(fd, "rb", closefd=True)
+        self.path, self.limit, self.kind, self.why, self.taken = path, limit, kind, why, 0
+
+    def _count(self, n: int) -> None:
+        self.taken += n
+        if self.taken > self.limit:
+            raise AcclaimFormatError(
+                f"file grew past {self.limit} bytes while being read: too big for {self.kind}{self.why}",
+                path=self.path,
+                expected=f"at most {self.limit} bytes",
+            )
+
+    def read(self, size: int | None = -1) -> bytes:
+        if size is None or size < 0:
+            return self.readall()
+        data = super().read(min(size, self.limit - self.taken + 1))
+        self._count(len(data or b""))
+        return data
+
+    def readinto(self, buffer) -> int:
+        view = memoryview(buffer).cast("B")
+        n = super().readinto(view[: self.limit - self.taken + 1])
+        self._count(n or 0)
+        return n
+
+    def readall(self) -> bytes:
+        parts = []
+        while chunk := self.read(CHUNK_BYTES):
+            parts.append(chunk)
+        return b"".join(parts)
 
 
 def read_chunks(f, path: str | None, size: int = CHUNK_BYTES) -> Iterator[bytes]:

@@ -62,33 +62,47 @@ def skeleton_for(amc: Path) -> Path | None:
     return None
 
 
-def _amc_files(pattern) -> list[Path]:
+def _amc_files(pattern, unreadable: list) -> list[Path]:
     pattern = os.fspath(pattern)
     path = Path(pattern)
     if path.is_dir():
         return [
-            Path(root) / f for root, _, files in os.walk(path) for f in files if f.lower().endswith(".amc")
+            Path(root) / f
+            for root, _, files in os.walk(path, onerror=unreadable.append)
+            for f in files
+            if f.lower().endswith(".amc")
         ]
     if path.is_file():
+        if path.suffix.lower() == ".asf":
+            raise ValueError(
+                f"{pattern}: is a skeleton (.asf), not a motion; expected .amc files or folders "
+                "(one skeleton for every clip: --asf)"
+            )
         return [path]
     matched = [Path(p) for p in glob.glob(pattern, recursive=True)]
     out = []
     for p in matched:
-        out.extend(_amc_files(str(p)) if p.is_dir() else [p] if p.suffix.lower() == ".amc" else [])
+        out.extend(
+            _amc_files(str(p), unreadable) if p.is_dir() else [p] if p.suffix.lower() == ".amc" else []
+        )
     return out
 
 
-def find_clips(patterns, *, asf: str | None = None) -> list[Clip]:
+def find_clips(patterns, *, asf: str | None = None, unreadable: list | None = None) -> list[Clip]:
     """Every ``.amc`` under the folders / files / globs, sorted by path, each once.
 
     ``asf`` forces one skeleton for all; otherwise :func:`skeleton_for`.  A
     pattern that matches nothing raises ``FileNotFoundError`` (a typo must not
-    look like an empty database).
+    look like an empty database), a skeleton given as a motion ``ValueError``.
+    Folders that cannot be read are appended to ``unreadable`` (their
+    ``OSError``), so that the caller reports them.
     """
     found: dict[str, Path] = {}
+    errors: list[OSError] = [] if unreadable is None else unreadable
     for pattern in patterns:
-        files = _amc_files(pattern)
-        if not files:
+        before = len(errors)
+        files = _amc_files(pattern, errors)
+        if not files and len(errors) == before:
             raise FileNotFoundError(f"{pattern}: no .amc file here")
         for f in files:
             found.setdefault(os.path.realpath(f), f)
@@ -100,17 +114,24 @@ def find_clips(patterns, *, asf: str | None = None) -> list[Clip]:
     return clips
 
 
+MAX_INDEX_BYTES = 16 << 20  # the CMU index is ~200 KB
+
+
 def read_index(path) -> dict[str, str]:
     """The CMU index text: ``clip id → description`` (lines ``01_01<TAB>playground - forward jumps``).
 
-    Lines that do not start with a clip id (titles, blank lines) are ignored.
+    Lines that do not start with a clip id (titles, blank lines) are ignored; anything but a regular
+    file is refused unread (:func:`io_asf_amc.text_file.open_input`).
     """
+    from ..io_asf_amc.text_file import decode, open_input
+
+    with open_input(path, limit=MAX_INDEX_BYTES, kind="index") as f:
+        text = decode(f.read())
     out = {}
-    with open(path, encoding="utf-8", errors="replace") as f:
-        for line in f:
-            parts = line.strip().split(None, 1)
-            if len(parts) == 2 and _CMU_NAME.match(parts[0]):
-                out[cmu_id(parts[0])[0]] = parts[1].strip()
+    for line in text.splitlines():
+        parts = line.strip().split(None, 1)
+        if len(parts) == 2 and _CMU_NAME.match(parts[0]):
+            out[cmu_id(parts[0])[0]] = parts[1].strip()
     return out
 
 

@@ -10,8 +10,11 @@ Dask is optional (``requirements/study.txt``); it is imported only here.
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import multiprocessing
 import os
+import sys
 import tempfile
 import zipfile
 from collections.abc import Callable, Iterable, Iterator
@@ -19,14 +22,65 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from ..parallel.children import die_with_parent, end
+
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 #: The parts of the source tree a worker needs (bpy-free): shipped to Dask workers as a zip.
-WORKER_PACKAGES = ("io_asf_amc", "interp", "report")
-WORKER_MODULES = ("__init__.py", "console.py")  # the root modules the bpy-free packages use
+WORKER_PACKAGES = ("io_asf_amc", "parallel", "interp", "view", "report", "study")
+WORKER_MODULES = ("__init__.py", "console.py", "arguments.py")  # the root modules the bpy-free packages use
 
 
 class EngineError(Exception):
     """An engine that cannot start (no dask, no scheduler at the address): one line for the user."""
+
+
+#: The schemes of a Dask scheduler address.
+SCHEMES = ("tcp://", "tls://", "ws://", "wss://", "inproc://")
+#: Seconds to wait for a scheduler's first bytes: a Dask scheduler sends its handshake on connect.
+CONNECT_TIMEOUT = 10.0
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """``ValueError`` unless ``scheduler`` is None, ``processes``, ``local`` or a Dask address."""
+    if scheduler is None or scheduler in ("processes", "local"):
+        return
+    if not scheduler.startswith(SCHEMES):
+        raise ValueError(f"--scheduler {scheduler!r}: expected local or tcp://HOST:PORT")
+    if scheduler.startswith("tcp://"):
+        host, _, port = scheduler[len("tcp://") :].rstrip("/").rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT with a port number")
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """:class:`EngineError` unless something at ``tcp://HOST:PORT`` answers as a Dask scheduler does:
+    its handshake, unasked, as a message of a plausible length (8 bytes, little-endian)."""
+    import socket
+
+    host, _, port = address[len("tcp://") :].rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            head = b""
+            while len(head) < 8:
+                part = sock.recv(8 - len(head))
+                if not part:
+                    break
+                head += part
+    except TimeoutError:
+        raise EngineError(
+            f"--scheduler {address}: no Dask scheduler there (connected, but no Dask handshake in "
+            f"{timeout:g} s)"
+        ) from None
+    except OSError as exc:
+        raise EngineError(
+            f"--scheduler {address}: cannot reach the Dask scheduler ({exc.strerror or exc})"
+        ) from None
+    if len(head) < 8 or not 0 < int.from_bytes(head, "little") < 1 << 24:
+        raise EngineError(
+            f"--scheduler {address}: no Dask scheduler there (the service answers another protocol)"
+        )
 
 
 def _context():
@@ -35,7 +89,8 @@ def _context():
     return multiprocessing.get_context("fork" if "fork" in methods else None)
 
 
-def _run_in_child(fn, item, conn) -> None:
+def _run_in_child(fn, item, conn, parent: int) -> None:
+    die_with_parent(parent)
     try:
         conn.send((True, fn(item)))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, which decides
@@ -48,7 +103,7 @@ def run_isolated(fn, item) -> tuple[object, str | None]:
     """``fn(item)`` in a process of its own: ``(result, None)``, or ``(None, why it failed)``."""
     ctx = _context()
     parent, child = ctx.Pipe(duplex=False)
-    process = ctx.Process(target=_run_in_child, args=(fn, item, child), daemon=True)
+    process = ctx.Process(target=_run_in_child, args=(fn, item, child, os.getpid()), daemon=True)
     process.start()
     child.close()
     try:
@@ -60,17 +115,25 @@ def run_isolated(fn, item) -> tuple[object, str | None]:
         return None, f"worker process died ({how})"
     finally:
         parent.close()
+        end([process])  # at once when the parent is interrupted; a finished one is only reaped
     process.join()
     return (value, None) if ok else (None, value)
 
 
+def cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 class ProcessPool:
-    """A pool of ``workers`` processes on this machine; one task per process at a time."""
+    """A pool of ``workers`` processes on this machine (at most one per core and per task); one task per
+    process at a time.  The workers end with the pool, and with this process however it ends
+    (:mod:`parallel.children`)."""
 
     name = "process pool"
 
-    def __init__(self, workers: int | None = None):
-        self.workers = max(1, workers or os.cpu_count() or 1)
+    def __init__(self, workers: int | None = None, tasks: int | None = None):
+        self.workers = max(1, min(workers or cores(), cores(), tasks or cores()))
 
     def __enter__(self):
         return self
@@ -82,8 +145,11 @@ class ProcessPool:
         pending = list(items)[::-1]
         while pending:
             suspects = []
-            pool = ProcessPoolExecutor(self.workers, mp_context=_context())
+            pool = ProcessPoolExecutor(
+                self.workers, mp_context=_context(), initializer=die_with_parent, initargs=(os.getpid(),)
+            )
             inflight: dict = {}
+            finished = False
             try:
                 while pending or inflight:
                     # no more than one task per process: when one dies, the in-flight ones are the suspects
@@ -105,7 +171,10 @@ class ProcessPool:
                         suspects.extend(inflight.values())
                         inflight.clear()
                         break
+                finished = True
             finally:
+                if not finished:  # interrupted, terminated or closed early: the workers end now
+                    end(list(getattr(pool, "_processes", {}).values()))
                 pool.shutdown(wait=True, cancel_futures=True)
             for item in suspects:  # each alone: a crash now is that clip's own
                 result, error = run_isolated(fn, item)
@@ -125,6 +194,33 @@ def package_zip(directory) -> Path:
                     continue
                 z.write(f, f"mocap_interp/{rel.as_posix()}")
     return path
+
+
+@contextlib.contextmanager
+def _own_modules():
+    """This process's ``mocap_interp`` modules and ``sys.path`` kept as they are: a LocalCluster's
+    scheduler runs in this process, and an uploaded zip loads there too (from its scratch folder,
+    deleted with the cluster)."""
+
+    def ours(name):
+        return name == "mocap_interp" or name.startswith("mocap_interp.")
+
+    path = list(sys.path)
+    modules = {k: v for k, v in sys.modules.items() if ours(k)}
+    where = {k: {a: m.__dict__[a] for a in _WHERE if a in m.__dict__} for k, m in modules.items()}
+    try:
+        yield
+    finally:
+        sys.path[:] = path
+        for k in [k for k in sys.modules if ours(k) and k not in modules]:
+            del sys.modules[k]
+        sys.modules.update(modules)
+        for k, attributes in where.items():  # a reload keeps the module object, not where it came from
+            modules[k].__dict__.update(attributes)
+        importlib.invalidate_caches()
+
+
+_WHERE = ("__path__", "__file__", "__spec__", "__loader__", "__cached__")
 
 
 #: Seconds to wait for a Dask worker before running again the clips whose worker died.
@@ -159,13 +255,19 @@ class DaskCluster:
                 )
                 self.client = Client(self.cluster)
             else:
-                self.client = Client(self.scheduler, timeout="10s")
-            with tempfile.TemporaryDirectory(prefix="mocap_interp_study_") as tmp:
+                if self.scheduler.startswith("tcp://"):
+                    probe_scheduler(self.scheduler)
+                self.client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT:g}s")
+            with tempfile.TemporaryDirectory(prefix="mocap_interp_study_") as tmp, _own_modules():
                 self.client.upload_file(str(package_zip(tmp)), load=True)
-        except OSError as exc:
+        except EngineError:
+            self.__exit__(None, None, None)
+            raise
+        except (OSError, MemoryError, ValueError, TypeError) as exc:  # a service that is not Dask's, too
             self.__exit__(None, None, None)
             raise EngineError(
-                f"--scheduler {self.scheduler}: cannot reach the Dask scheduler ({exc})"
+                f"--scheduler {self.scheduler}: cannot reach the Dask scheduler "
+                f"({type(exc).__name__}: {' '.join(str(exc).split())})"
             ) from None
         return self
 
@@ -208,12 +310,12 @@ class DaskCluster:
             yield outcome(self.client.submit(fn, item, pure=False), item)
 
 
-def make_engine(scheduler: str | None, workers: int | None):
-    """The engine of ``--scheduler`` (None: the process pool)."""
+def make_engine(scheduler: str | None, workers: int | None, tasks: int | None = None):
+    """The engine of ``--scheduler`` (None: the process pool; ``ValueError`` for an address that is
+    none, :func:`check_scheduler`); ``tasks``: how many there are (no more local workers than that)."""
+    check_scheduler(scheduler)
     if scheduler is None or scheduler == "processes":
-        return ProcessPool(workers)
-    if scheduler != "local" and not scheduler.startswith(
-        ("tcp://", "tls://", "ws://", "wss://", "inproc://")
-    ):
-        raise EngineError(f"--scheduler {scheduler!r}: expected local or tcp://HOST:PORT")
+        return ProcessPool(workers, tasks)
+    if scheduler == "local":
+        workers = max(1, min(workers or cores(), cores(), tasks or cores()))
     return DaskCluster(scheduler, workers)

@@ -2,10 +2,10 @@
 
 ``rows/<key>.csv`` holds one clip's rows (``rows/<key>.reduction.csv`` its key
 reduction rows, written first: the rows file marks the clip done); ``key`` hashes the ASF and AMC
-contents and the options, so a clip already studied with the same options is
+contents, the options and the clip's name, so a clip already studied with the same options is
 skipped, and a changed file or option is studied again.  Every file is written
-to a temporary name and renamed into place (``os.replace``): a run killed at
-any point leaves whole files only, and the next run finishes the rest.
+by :func:`io_asf_amc.files.atomic_write`: a run killed at any point leaves
+whole files only, and the next run finishes the rest.
 ``study.csv``, ``reduction.csv`` and ``failures.csv`` are rebuilt from them at the end of a run.
 """
 
@@ -15,10 +15,9 @@ import csv
 import hashlib
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
+from ..io_asf_amc.files import atomic_write, clean_stale, write_text
 from .task import REDUCTION_COLUMNS, STUDY_COLUMNS
 
 FAILURE_COLUMNS = ("clip", "amc", "asf", "error")
@@ -30,31 +29,28 @@ def _digest(path: str | None, h) -> None:
     if path is None:
         h.update(b"\0no skeleton\0")
         return
-    with open(path, "rb") as f:
+    from ..io_asf_amc.amc import MAX_AMC_BYTES
+    from ..io_asf_amc.text_file import open_input
+
+    with open_input(path, limit=MAX_AMC_BYTES, kind="AMC or ASF") as f:  # a FIFO is refused, not waited on
         h.update(hashlib.file_digest(f, "sha256").digest())
 
 
-def clip_key(amc: str, asf: str | None, options: dict) -> str:
-    """The result key of a clip: SHA-256 of the AMC and ASF contents and the options (hex, 24 digits)."""
+def clip_key(amc: str, asf: str | None, options: dict, name: str | None = None) -> str:
+    """The result key of a clip: SHA-256 of the AMC and ASF contents, the options and the clip's name
+    (hex, 24 digits): a clip moved keeps its results; a copy under another name is a clip of its own."""
     h = hashlib.sha256()
     _digest(amc, h)
     _digest(asf, h)
     h.update(json.dumps(options, sort_keys=True).encode())
+    if name is not None:
+        h.update(b"\0name\0" + name.encode("utf-8", "surrogateescape"))
     return h.hexdigest()[:24]
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` whole or not at all (a temporary file beside it, then ``os.replace``)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """``text`` into ``path`` whole or not at all (:func:`io_asf_amc.files.write_text`)."""
+    write_text(path, text, newline="")
 
 
 def csv_text(rows: list[dict], columns) -> str:
@@ -85,8 +81,7 @@ class ResultStore:
         self.out = Path(out)
         self.rows_dir = self.out / "rows"
         self.rows_dir.mkdir(parents=True, exist_ok=True)
-        for stale in self.rows_dir.glob(".*.tmp"):  # a run killed while writing: never read
-            stale.unlink(missing_ok=True)
+        clean_stale(self.rows_dir)  # a run killed while writing: its temporary files, never read
 
     def path(self, key: str) -> Path:
         return self.rows_dir / f"{key}.csv"
@@ -120,18 +115,12 @@ class ResultStore:
         write_atomic(self.out / "failures.csv", csv_text(failures, FAILURE_COLUMNS))
 
     def write_parquet(self, rows: list[dict]) -> Path:
-        """``study.parquet`` (needs pyarrow), written like the rest: temporary file, then rename."""
+        """``study.parquet`` (needs pyarrow), written like the rest (:func:`atomic_write`)."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         path = self.out / "study.parquet"
         table = pa.Table.from_pylist([{c: r[c] for c in STUDY_COLUMNS} for r in rows])
-        fd, tmp = tempfile.mkstemp(dir=self.out, prefix=".study.parquet.", suffix=".tmp")
-        os.close(fd)
-        try:
-            pq.write_table(table, tmp)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_write(path) as f:
+            pq.write_table(table, f)
         return path

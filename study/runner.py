@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..console import ProgressBar
+from ..io_asf_amc.errors import AcclaimFormatError
 from . import clips as clip_files
 from .engines import make_engine
 from .results import ResultStore, clip_key
@@ -35,18 +36,20 @@ class StudyRun:
     failures: list[dict] = field(default_factory=list)
     clips: int = 0
     skipped: int = 0  # already in the results folder
+    duplicates: int = 0  # clips with the same name and content as another clip of the run (one row set)
     studied: int = 0  # studied by this run
     seconds: float = 0.0
     out: Path | None = None
 
 
 def tasks_of(clips, options: StudyOptions) -> list[ClipTask]:
-    """One task per clip (key: content hash of its files and the options); unreadable files keep no key."""
+    """One task per clip (key: content hash of its files, the options and its name); unreadable files
+    keep no key."""
     tasks = []
     for c in clips:
         try:
-            key = clip_key(c.amc, c.asf, options.as_key())
-        except OSError:  # unreadable here: the task reports it (file and reason)
+            key = clip_key(c.amc, c.asf, options.as_key(), c.name)
+        except (OSError, AcclaimFormatError):  # unreadable or not a file here: the task reports it
             key = "unreadable-" + hashlib.sha256(os.path.abspath(c.amc).encode()).hexdigest()[:24]
         tasks.append(ClipTask(key, c.amc, c.asf, c.name, c.subject, options))
     return tasks
@@ -76,28 +79,44 @@ def run_study(
     parquet: bool = False,
     progress: bool = True,
     task_fn=study_clip,
+    warn=None,
 ) -> StudyRun:
-    """The whole study into ``out``: rows/, study.csv, reduction.csv, failures.csv, study.md."""
+    """The whole study into ``out``: rows/, study.csv, reduction.csv, failures.csv, study.md.
+
+    ``warn(message)`` tells the user of what the counts summarise (duplicates).
+    """
     started = time.perf_counter()
-    store = ResultStore(out)
     if asf is not None and not os.path.isfile(asf):
-        raise FileNotFoundError(f"--asf {asf}: no such file")
-    clips = clip_files.find_clips(patterns, asf=asf)
+        why = "no such file" if not os.path.lexists(asf) else "not a regular file"
+        raise FileNotFoundError(f"--asf {asf}: {why}")
+    unreadable: list[OSError] = []
+    clips = clip_files.find_clips(patterns, asf=asf, unreadable=unreadable)
     try:
         descriptions = clip_files.read_index(index) if index else None
-    except OSError as exc:
-        raise FileNotFoundError(f"--index {index}: {exc.strerror or exc}") from None
+    except AcclaimFormatError as exc:
+        raise FileNotFoundError(f"--index {exc}") from None
+    store = ResultStore(out)
     tasks = tasks_of(clips, options)
     done_before = {t.key for t in tasks if store.has(t.key)}
     todo: dict[str, ClipTask] = {}
-    for t in tasks:  # the same content twice (two paths): studied once, under the first path
+    first: dict[str, ClipTask] = {}
+    duplicates = 0
+    for t in tasks:  # the same name and content twice (two folders): studied once, said so
+        if t.key in first:
+            duplicates += 1
+            if warn is not None:
+                warn(f"{t.amc}: the same clip as {first[t.key].amc} (name and content): one set of rows")
+            continue
+        first[t.key] = t
         if t.key not in done_before:
-            todo.setdefault(t.key, t)
-    run = StudyRun(clips=len(tasks), skipped=sum(t.key in done_before for t in tasks), out=store.out)
+            todo[t.key] = t
+    run = StudyRun(
+        clips=len(tasks), skipped=len(first.keys() & done_before), duplicates=duplicates, out=store.out
+    )
     bar = ProgressBar(len(todo), unit="clip", failures=True, enabled=progress, width=28, interval=0.2)
     failures = {}
     if todo:
-        with make_engine(scheduler, workers) as engine:
+        with make_engine(scheduler, workers, len(todo)) as engine:
             bar.draw()
             for task, outcome, crash in engine.map_unordered(task_fn, largest_first(list(todo.values()))):
                 error = crash if outcome is None else outcome.error
@@ -112,7 +131,12 @@ def run_study(
                         "error": error,
                     }
                 bar.step(failed=error is not None)
-    run.failures = [failures[t.key] for t in tasks if t.key in failures]
+    run.failures = [failures[t.key] for t in first.values() if t.key in failures]
+    for exc in unreadable:  # a folder that could not be searched: its clips are not in the study
+        folder = os.fspath(exc.filename or "?")
+        error = f"{folder}: cannot read the folder: {exc.strerror or exc}"
+        run.failures.append({"clip": os.path.basename(os.path.normpath(folder)), "amc": folder, "asf": "",
+                             "error": error})  # fmt: skip
     run.rows, run.reductions = store.merge((t.key for t in tasks), reduction=bool(options.reduce))
     store.write_failures(run.failures)
     if parquet:

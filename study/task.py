@@ -8,12 +8,12 @@ line, for a format error), so that one clip's failure is one row.
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass, field
 
 from ..interp.metrics import SUMMARY_COLUMNS
 from ..io_asf_amc.errors import AcclaimFormatError
+from ..parallel.heap import keep_freed_memory
 
 #: One row of ``study.csv``: one (clip, method, N).
 STUDY_COLUMNS = ("clip", "subject", "frames", "fps", "method", "N", *SUMMARY_COLUMNS, "seconds")
@@ -76,37 +76,9 @@ def _message(exc: BaseException, task: ClipTask) -> str:
     return f"{task.amc}: {type(exc).__name__}: {exc}{where}"
 
 
-_heap_kept = False
-
-
-def keep_freed_memory() -> None:
-    """In a worker process, let glibc's malloc hand freed blocks to the next numpy array (Linux only).
-
-    A clip's work allocates and frees whole-clip arrays over and over; with
-    glibc's defaults (and more so under Dask's nanny, which starts its workers
-    with ``MALLOC_TRIM_THRESHOLD_=65536``) each one is mapped fresh from the
-    kernel and pays its page faults again.  High mmap and trim thresholds
-    (``M_MMAP_THRESHOLD`` = -3, ``M_TRIM_THRESHOLD`` = -1 in malloc.h) keep
-    that memory in the heap for the next array, as ``cli.py`` does for its
-    own numpy subcommands.  Once per process.
-    """
-    global _heap_kept
-    if _heap_kept or not sys.platform.startswith("linux"):
-        return
-    _heap_kept = True
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL(None)
-        libc.mallopt(-3, 256 << 20)
-        libc.mallopt(-1, 512 << 20)
-    except (OSError, AttributeError):  # not glibc: the default allocator
-        pass
-
-
 def study_clip(task: ClipTask) -> ClipOutcome:
     """The rows of one clip (:data:`STUDY_COLUMNS`), or its error."""
-    keep_freed_memory()
+    keep_freed_memory()  # a worker allocates and frees whole-clip arrays over and over
     from ..interp.channels import Channels
     from ..io_asf_amc.amc import read_amc
     from ..io_asf_amc.asf import read_asf

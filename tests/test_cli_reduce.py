@@ -67,8 +67,14 @@ def test_reduce_tolerance(tmp_path, run_clip):
 @pytest.mark.parametrize(
     "options, message",
     [
-        (["--ratio", "0"], "--ratio must be in (0, 1), not 0"),
-        (["--ratio", "1.5"], "--ratio must be in (0, 1), not 1.5"),
+        (["--ratio", "0"], "--ratio must be in (0, 1) (the fraction of the frames kept as keys), not 0"),
+        (["--ratio", "1.5"], "--ratio must be in (0, 1) (the fraction of the frames kept as keys), not 1.5"),
+        (["--ratio", "2"], "--ratio must be in (0, 1) (the fraction of the frames kept as keys), not 2"),
+        (
+            ["--ratio", "1e-300"],
+            "--ratio 1e-300 keeps 0 of the 8742 keyframe points (62 channels × 141 frames), "
+            "fewer than 2 keys per channel; expected at least 0.0142",
+        ),
         (["--tolerance-cm", "-1"], "--tolerance-cm must be > 0, not -1"),
         (["--tolerance-deg", "0"], "--tolerance-deg must be > 0, not 0"),
         (["--count", "10"], "--count must be in [124, 8742] keyframe points"),
@@ -78,8 +84,8 @@ def test_bad_arguments_are_one_line(tmp_path, run_clip, options, message):
     asf, amc = run_clip
     out = tmp_path / "o.amc"
     r = run_cli("reduce", asf, amc, *options, "-o", out, check=False)
-    assert r.returncode != 0
-    assert r.stderr.strip() == f"reduce: {message}" or r.stderr.strip().startswith(f"reduce: {message}")
+    assert r.returncode == 2
+    assert r.stderr.strip().startswith(f"cli.py reduce: error: {message}")
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not out.exists()
 
@@ -90,7 +96,7 @@ def test_refuses_to_write_over_an_input(tmp_path, run_clip):
     copy.write_bytes(amc.read_bytes())
     before = copy.read_bytes()
     r = run_cli("reduce", asf, copy, "--ratio", 0.05, "-o", copy, check=False)
-    assert r.returncode != 0 and "is an input file" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "is the input" in r.stderr and "Traceback" not in r.stderr
     assert copy.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["m.amc"]  # no temporary left behind
 
@@ -101,12 +107,15 @@ def test_fewer_than_three_frames(tmp_path, run_clip):
     short = tmp_path / "short.amc"
     short.write_text(text[: re.search(r"^3\s*$", text, re.M).start()])
     r = run_cli("reduce", asf, short, "--ratio", 0.5, "-o", tmp_path / "o.amc", check=False)
-    assert r.returncode != 0
-    assert r.stderr.strip() == f"reduce: {short} has 2 frame(s); key reduction needs at least 3"
+    assert r.returncode == 2
+    assert r.stderr.strip() == f"cli.py reduce: error: {short}: key reduction needs at least 3 frames, not 2"
 
 
 def test_missing_output_folder_is_one_line(tmp_path, run_clip):
     asf, amc = run_clip
     out = tmp_path / "no" / "such" / "o.amc"
     r = run_cli("reduce", asf, amc, "--ratio", 0.05, "-o", out, check=False)
-    assert r.returncode != 0 and r.stderr.strip() == f"reduce: the folder of {out} does not exist"
+    assert r.returncode == 2
+    assert r.stderr.strip() == (
+        f"cli.py reduce: error: {out}: the folder {out.parent} does not exist; expected an existing folder"
+    )

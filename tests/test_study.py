@@ -232,20 +232,24 @@ def test_scheduler_without_dask_is_a_one_line_error(tmp_path, database):
     env = {**os.environ, "PYTHONPATH": str(blocker.parent)}
     files = [database / "09_06-run.amc"]
     r = cli("study", *files, *OPTIONS, "--out", tmp_path / "r", "--scheduler", "local", check=False, env=env)
-    assert r.returncode != 0
+    assert r.returncode == 2
     assert r.stderr.strip() == (
-        "study: --scheduler needs Dask distributed: pip install -r requirements/study.txt"
+        "cli.py study: error: --scheduler needs Dask distributed: pip install -r requirements/study.txt"
     )
     r = cli("study", *files, "--out", tmp_path / "r", "--scheduler", "http://x", check=False)
-    assert r.returncode != 0 and r.stderr.strip().splitlines() == [
-        "study: --scheduler 'http://x': expected local or tcp://HOST:PORT"
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        "cli.py study: error: --scheduler 'http://x': expected local or tcp://HOST:PORT"
     ]
     r = cli("study", tmp_path / "nothing-*.amc", "--out", tmp_path / "r", check=False)
-    assert r.returncode != 0 and r.stderr.strip() == f"study: {tmp_path / 'nothing-*.amc'}: no .amc file here"
-    for option, message in (("--asf", "no such file"), ("--index", "No such file or directory")):
-        r = cli("study", *files, "--out", tmp_path / "r", option, tmp_path / "missing.txt", check=False)
-        assert r.returncode != 0
-        assert r.stderr.strip() == f"study: {option} {tmp_path / 'missing.txt'}: {message}"
+    assert r.returncode == 2
+    assert r.stderr.strip() == f"cli.py study: error: {tmp_path / 'nothing-*.amc'}: no .amc file here"
+    missing = tmp_path / "missing.txt"
+    refusals = {"--asf": f"--asf {missing}: no such file",
+                "--index": f"--index {missing}: cannot read file: No such file or directory"}  # fmt: skip
+    for option, message in refusals.items():
+        r = cli("study", *files, "--out", tmp_path / "r", option, missing, check=False)
+        assert r.returncode == 2
+        assert r.stderr.strip() == f"cli.py study: error: {message}"
 
 
 def test_parquet_with_pyarrow_or_a_clear_error(tmp_path, database):
@@ -256,8 +260,8 @@ def test_parquet_with_pyarrow_or_a_clear_error(tmp_path, database):
     try:
         import pyarrow.parquet as pq
     except ImportError:
-        assert r.returncode != 0
-        assert r.stderr.strip().startswith("study: --parquet needs pyarrow")
+        assert r.returncode == 2
+        assert r.stderr.strip().startswith("cli.py study: error: --parquet needs pyarrow")
         return
     assert r.returncode == 0
     table = pq.read_table(tmp_path / "r" / "study.parquet").to_pylist()
@@ -361,6 +365,7 @@ def test_result_key_follows_content_and_options(tmp_path):
     moved = tmp_path / "moved.amc"
     shutil.copy(amc, moved)
     assert clip_key(str(moved), str(asf), a) == key  # the content, not the path
+    assert clip_key(str(moved), str(asf), a, "09_06") != clip_key(str(moved), str(asf), a, "09_07")
     with open(moved, "a") as f:
         f.write("\n")
     assert clip_key(str(moved), str(asf), a) != key
