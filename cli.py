@@ -24,25 +24,26 @@ subcommands import ``bpy`` inside their function, never at module level.
 
 from __future__ import annotations
 
+import _signal  # the C module: ready at once (``signal`` imports enum first, ~20 ms)
 import os
-import signal
 import sys
 
 #: The signals that end a run: each exits 128 + its number, outputs left as they were.
-STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+STOP_NAMES = {getattr(_signal, n): n for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(_signal, n)}
+STOP_SIGNALS = tuple(STOP_NAMES)
 
 
 def _stop_while_starting(signum, frame):
     """A signal while Python imports and parses (before any output is open): one line, no traceback."""
-    os.write(2, f"cli.py: interrupted ({signal.Signals(signum).name}) while starting\n".encode())
+    os.write(2, f"cli.py: interrupted ({STOP_NAMES.get(signum, signum)}) while starting\n".encode())
     os._exit(128 + signum)
 
 
 def _handle(signals, handler) -> None:
     """``handler`` for each of ``signals`` not ignored by the caller (``nohup``, a background job)."""
     for s in signals:
-        if signal.getsignal(s) is not signal.SIG_IGN:
-            signal.signal(s, handler)
+        if _signal.getsignal(s) is not _signal.SIG_IGN:
+            _signal.signal(s, handler)
 
 
 if __name__ == "__main__":  # first of all: Ctrl-C during the imports below gives no traceback
@@ -801,8 +802,17 @@ class Terminated(BaseException):
         self.signum = signum
 
 
+_RECEIVED = [0]  # the signal that ends the run: an import it broke may raise ImportError instead
+
+
 def _on_stop(signum, frame):
+    _RECEIVED[0] = signum
     raise Terminated(signum)
+
+
+def _on_interrupt(signum, frame):
+    _RECEIVED[0] = signum
+    raise KeyboardInterrupt
 
 
 def _error_line(exc: BaseException) -> tuple[str, int]:
@@ -846,16 +856,16 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
     previous = {}
-    try:  # before the parser imports numpy: a signal from here on ends the run cleanly
-        previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
-        _handle([s for s in STOP_SIGNALS if s != signal.SIGINT], _on_stop)
-        _handle([signal.SIGINT], signal.default_int_handler)
-    except ValueError:  # not the main thread (the CLI run from a test's thread): no handlers
-        previous = {}
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(argv)  # a signal until here: _stop_while_starting (no output yet)
         args.argv = argv
         _PROG[0] = f"cli.py {args.command}"
+        try:  # from here on a signal raises, so that every ``finally`` (temporary files, workers) runs
+            previous = {s: _signal.getsignal(s) for s in STOP_SIGNALS}
+            _handle([s for s in STOP_SIGNALS if s != _signal.SIGINT], _on_stop)
+            _handle([_signal.SIGINT], _on_interrupt)
+        except ValueError:  # not the main thread (the CLI run from a test's thread): no handlers
+            previous = {}
         with warnings.catch_warnings():
             warnings.simplefilter("default")
             warnings.showwarning = _show_warning
@@ -867,23 +877,27 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         print(f"{_PROG[0]}: interrupted (SIGINT); nothing was left half-written", file=sys.stderr)
-        return 128 + signal.SIGINT
+        return 128 + _signal.SIGINT
     except Terminated as stop:
         if debug:
             raise
-        name = signal.Signals(stop.signum).name
+        name = STOP_NAMES.get(stop.signum, stop.signum)
         print(f"{_PROG[0]}: terminated ({name}); nothing was left half-written", file=sys.stderr)
         return 128 + stop.signum
     except Exception as exc:
         if debug:
             raise
+        if _RECEIVED[0]:  # the signal surfaced as another exception (e.g. in a C extension's import)
+            name = STOP_NAMES.get(_RECEIVED[0], _RECEIVED[0])
+            print(f"{_PROG[0]}: interrupted ({name}); nothing was left half-written", file=sys.stderr)
+            return 128 + _RECEIVED[0]
         message, status = _error_line(exc)
         print(f"{_PROG[0]}: error: {message}", file=sys.stderr)
         return status
     finally:
         for s, handler in previous.items():
             if handler is not None:
-                signal.signal(s, handler)
+                _signal.signal(s, handler)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ temporary file left, no special file replaced.
 
 from __future__ import annotations
 
+import http.server
 import json
 import os
 import re
@@ -15,6 +16,7 @@ import signal
 import stat
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -401,3 +403,129 @@ def test_reading_stops_at_the_cap_when_the_file_grows(tmp_path):
                 pass
     with text_file.open_input(path, limit=1000, kind="AMC") as f:
         assert f.read() == b"x" * 100 + b"y" * 100
+
+
+# --- hangs and orphans ---------------------------------------------------------------------------------
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(entry))
+    return out
+
+
+def _gone(pids, seconds: float = 10.0) -> bool:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        alive = [
+            p
+            for p in pids
+            if Path(f"/proc/{p}").exists()
+            and Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+        ]
+        if not alive:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.fixture
+def slow_database(tmp_path):
+    """Clips that keep two workers busy for a few seconds."""
+    folder = tmp_path / "slow"
+    folder.mkdir()
+    for name in ("135-martialArts.asf", "135_06-martialArts.amc", "131-dance.asf", "131_04-dance.amc"):
+        (folder / name).write_bytes(need_shared(MOCAP / name).read_bytes())
+    return folder
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc and PR_SET_PDEATHSIG: Linux")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGHUP, signal.SIGTERM])
+def test_study_workers_end_with_the_parent(tmp_path, slow_database, sig):
+    p = popen("study", slow_database, "--methods", "all", "-N", 5, 10, 20, "--reduce", 0.05, "--workers", 2,
+              "--out", tmp_path / "r", "--no-progress")  # fmt: skip
+    deadline = time.monotonic() + 60
+    while len(_children(p.pid)) < 2:
+        assert p.poll() is None, p.communicate()[1]
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    workers = _children(p.pid)
+    time.sleep(0.3)
+    p.send_signal(sig)
+    _out, err = p.communicate(timeout=60)
+    assert p.returncode == (-9 if sig == signal.SIGKILL else 128 + sig), err
+    assert _gone(workers), f"workers {workers} outlived their parent"
+    if sig != signal.SIGKILL:
+        assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("cli.py study: terminated")
+
+
+def test_workers_capped_at_the_clips_and_cores(tmp_path, database):
+    p = popen("study", database, "--methods", "all", "-N", 5, 10, "--workers", 1000, "--out", tmp_path / "r",
+              "--no-progress")  # fmt: skip
+    most = 0
+    while p.poll() is None:
+        most = max(most, len(_children(p.pid)))
+        time.sleep(0.02)
+    assert p.returncode == 0, p.communicate()[1]
+    assert 1 <= most <= 1 + 1  # one clip: one worker (and at most a resource tracker)
+
+
+class _Http(http.server.BaseHTTPRequestHandler):
+    def do_GET(self):
+        self.send_response(200)
+        self.end_headers()
+
+    def log_message(self, *args):
+        pass
+
+
+def test_a_scheduler_address_that_is_not_dask_fails_in_one_line(tmp_path, database):
+    pytest.importorskip("distributed")
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _Http)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        started = time.monotonic()
+        address = f"tcp://127.0.0.1:{server.server_address[1]}"
+        r = cli("study", database, "--methods", "slerp", "-N", 10, "--scheduler", address, "--out",
+                tmp_path / "r", "--no-progress", timeout=60)  # fmt: skip
+        seconds = time.monotonic() - started
+    finally:
+        server.shutdown()
+    message = one_error(r, "study", code=1)
+    assert message.startswith(f"--scheduler {address}: no Dask scheduler there"), message
+    assert "memory" not in message and seconds < 40
+
+
+def _loading(pid: int, what: str) -> bool:
+    try:
+        return what in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc/PID/maps: Linux")
+@pytest.mark.parametrize("when", ["numpy", "0.15", "0.25"])
+def test_ctrl_c_while_starting_gives_no_traceback(run_clip, out_dir, when):
+    """SIGINT once the numpy import has begun (its first library mapped), or a moment after the start."""
+    p = popen("interpolate", *run_clip, "-o", out_dir / "o.amc")
+    if when == "numpy":
+        deadline = time.monotonic() + 30
+        while not _loading(p.pid, "/numpy/") and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.001)
+    else:
+        time.sleep(float(when))
+    p.send_signal(signal.SIGINT)
+    _out, err = p.communicate(timeout=60)
+    if p.returncode == 0:
+        pytest.skip("finished before the signal")
+    assert p.returncode == 130 and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1 and "SIGINT" in err
+    assert listing(out_dir) == []
