@@ -19,6 +19,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from ..parallel.children import die_with_parent, end
+
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 #: The parts of the source tree a worker needs (bpy-free): shipped to Dask workers as a zip.
 WORKER_PACKAGES = ("io_asf_amc", "parallel", "interp", "view", "report", "study")
@@ -29,13 +31,63 @@ class EngineError(Exception):
     """An engine that cannot start (no dask, no scheduler at the address): one line for the user."""
 
 
+#: The schemes of a Dask scheduler address.
+SCHEMES = ("tcp://", "tls://", "ws://", "wss://", "inproc://")
+#: Seconds to wait for a scheduler's first bytes: a Dask scheduler sends its handshake on connect.
+CONNECT_TIMEOUT = 10.0
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """``ValueError`` unless ``scheduler`` is None, ``processes``, ``local`` or a Dask address."""
+    if scheduler is None or scheduler in ("processes", "local"):
+        return
+    if not scheduler.startswith(SCHEMES):
+        raise ValueError(f"--scheduler {scheduler!r}: expected local or tcp://HOST:PORT")
+    if scheduler.startswith("tcp://"):
+        host, _, port = scheduler[len("tcp://") :].rstrip("/").rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT with a port number")
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """:class:`EngineError` unless something at ``tcp://HOST:PORT`` answers as a Dask scheduler does:
+    its handshake, unasked, as a message of a plausible length (8 bytes, little-endian)."""
+    import socket
+
+    host, _, port = address[len("tcp://") :].rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            head = b""
+            while len(head) < 8:
+                part = sock.recv(8 - len(head))
+                if not part:
+                    break
+                head += part
+    except TimeoutError:
+        raise EngineError(
+            f"--scheduler {address}: no Dask scheduler there (connected, but no Dask handshake in "
+            f"{timeout:g} s)"
+        ) from None
+    except OSError as exc:
+        raise EngineError(
+            f"--scheduler {address}: cannot reach the Dask scheduler ({exc.strerror or exc})"
+        ) from None
+    if len(head) < 8 or not 0 < int.from_bytes(head, "little") < 1 << 24:
+        raise EngineError(
+            f"--scheduler {address}: no Dask scheduler there (the service answers another protocol)"
+        )
+
+
 def _context():
     # fork: the children inherit the loaded source package (``mocap_interp`` is not on sys.path).
     methods = multiprocessing.get_all_start_methods()
     return multiprocessing.get_context("fork" if "fork" in methods else None)
 
 
-def _run_in_child(fn, item, conn) -> None:
+def _run_in_child(fn, item, conn, parent: int) -> None:
+    die_with_parent(parent)
     try:
         conn.send((True, fn(item)))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, which decides
@@ -48,7 +100,7 @@ def run_isolated(fn, item) -> tuple[object, str | None]:
     """``fn(item)`` in a process of its own: ``(result, None)``, or ``(None, why it failed)``."""
     ctx = _context()
     parent, child = ctx.Pipe(duplex=False)
-    process = ctx.Process(target=_run_in_child, args=(fn, item, child), daemon=True)
+    process = ctx.Process(target=_run_in_child, args=(fn, item, child, os.getpid()), daemon=True)
     process.start()
     child.close()
     try:
@@ -60,17 +112,25 @@ def run_isolated(fn, item) -> tuple[object, str | None]:
         return None, f"worker process died ({how})"
     finally:
         parent.close()
+        end([process])  # at once when the parent is interrupted; a finished one is only reaped
     process.join()
     return (value, None) if ok else (None, value)
 
 
+def cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 class ProcessPool:
-    """A pool of ``workers`` processes on this machine; one task per process at a time."""
+    """A pool of ``workers`` processes on this machine (at most one per core and per task); one task per
+    process at a time.  The workers end with the pool, and with this process however it ends
+    (:mod:`parallel.children`)."""
 
     name = "process pool"
 
-    def __init__(self, workers: int | None = None):
-        self.workers = max(1, workers or os.cpu_count() or 1)
+    def __init__(self, workers: int | None = None, tasks: int | None = None):
+        self.workers = max(1, min(workers or cores(), cores(), tasks or cores()))
 
     def __enter__(self):
         return self
@@ -82,8 +142,11 @@ class ProcessPool:
         pending = list(items)[::-1]
         while pending:
             suspects = []
-            pool = ProcessPoolExecutor(self.workers, mp_context=_context())
+            pool = ProcessPoolExecutor(
+                self.workers, mp_context=_context(), initializer=die_with_parent, initargs=(os.getpid(),)
+            )
             inflight: dict = {}
+            finished = False
             try:
                 while pending or inflight:
                     # no more than one task per process: when one dies, the in-flight ones are the suspects
@@ -105,7 +168,10 @@ class ProcessPool:
                         suspects.extend(inflight.values())
                         inflight.clear()
                         break
+                finished = True
             finally:
+                if not finished:  # interrupted, terminated or closed early: the workers end now
+                    end(list(getattr(pool, "_processes", {}).values()))
                 pool.shutdown(wait=True, cancel_futures=True)
             for item in suspects:  # each alone: a crash now is that clip's own
                 result, error = run_isolated(fn, item)
@@ -157,17 +223,23 @@ class DaskCluster:
                 )
                 self.client = Client(self.cluster)
             else:
-                self.client = Client(self.scheduler, timeout="10s")
+                if self.scheduler.startswith("tcp://"):
+                    probe_scheduler(self.scheduler)
+                self.client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT:g}s")
             # to the workers only (Client.upload_file also loads it into the scheduler, which for a
             # LocalCluster is this process: it would replace the package this process runs from)
             from distributed.diagnostics.plugin import UploadFile
 
             with tempfile.TemporaryDirectory(prefix="mocap_interp_study_") as tmp:
                 self.client.register_plugin(UploadFile(str(package_zip(tmp)), load=True), name="mocap_interp")
-        except OSError as exc:
+        except EngineError:
+            self.__exit__(None, None, None)
+            raise
+        except (OSError, MemoryError, ValueError, TypeError) as exc:  # a service that is not Dask's, too
             self.__exit__(None, None, None)
             raise EngineError(
-                f"--scheduler {self.scheduler}: cannot reach the Dask scheduler ({exc})"
+                f"--scheduler {self.scheduler}: cannot reach the Dask scheduler "
+                f"({type(exc).__name__}: {' '.join(str(exc).split())})"
             ) from None
         return self
 
@@ -210,12 +282,12 @@ class DaskCluster:
             yield outcome(self.client.submit(fn, item, pure=False), item)
 
 
-def make_engine(scheduler: str | None, workers: int | None):
-    """The engine of ``--scheduler`` (None: the process pool)."""
+def make_engine(scheduler: str | None, workers: int | None, tasks: int | None = None):
+    """The engine of ``--scheduler`` (None: the process pool; ``ValueError`` for an address that is
+    none, :func:`check_scheduler`); ``tasks``: how many there are (no more local workers than that)."""
+    check_scheduler(scheduler)
     if scheduler is None or scheduler == "processes":
-        return ProcessPool(workers)
-    if scheduler != "local" and not scheduler.startswith(
-        ("tcp://", "tls://", "ws://", "wss://", "inproc://")
-    ):
-        raise EngineError(f"--scheduler {scheduler!r}: expected local or tcp://HOST:PORT")
+        return ProcessPool(workers, tasks)
+    if scheduler == "local":
+        workers = max(1, min(workers or cores(), cores(), tasks or cores()))
     return DaskCluster(scheduler, workers)
