@@ -30,6 +30,7 @@ The chosen keys are then refitted globally (key values and handles,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
