@@ -25,6 +25,7 @@ subcommands import ``bpy`` inside their function, never at module level.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import os
 import sys
@@ -429,41 +430,132 @@ def run_evaluate(args) -> int:
 
 
 def add_render(sub) -> None:
-    p = sub.add_parser("render", help="comparison video (MP4) of the capture and its refilled copies")
+    p = sub.add_parser(
+        "render", help="comparison video (MP4) and/or PNG frames of the capture and its refilled copies",
+        epilog="examples:\n"
+        "  cli.py render --asf 135.asf --amc 135_06.amc --methods bezier_slerp --out v.mp4\n"
+        "  cli.py render --asf A.asf --amc M.amc --methods all --layout side --out all.mp4 --frames 600-900\n"
+        "  cli.py render --asf A.asf --amc M.amc --reduce poses:0.048 --png frames/ --every 8",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )  # fmt: skip
     p.add_argument("--asf", required=True, help="skeleton (.asf)")
     p.add_argument("--amc", required=True, help="motion (.amc)")
-    p.add_argument("-N", "--n-skip", dest="n_skip", type=int, default=40, help="frames dropped between keys")
     p.add_argument(
-        "--methods", nargs="+", default=None, type=str.lower, choices=method_names(),
-        help="interpolators to compare (default: bezier_slerp, none with --reduce)",
+        "-N",
+        "--n-skip",
+        dest="n_skip",
+        type=int,
+        default=40,
+        help="frames dropped between keys (default: 40)",
+    )
+    p.add_argument(
+        "--methods", nargs="+", default=None, type=str.lower, choices=["all", *method_names()],
+        help="interpolators to compare, or all (default: bezier_slerp; none with --reduce)",
     )  # fmt: skip
     p.add_argument(
-        "--reduce", action="append", default=[], metavar="MODE:RATIO",
+        "--reduce", action="append", default=[], metavar="MODE:RATIO", type=_reduction,
         help="also a Reduce Keys result, e.g. poses:0.048 or curves:0.025 (repeatable; Aligned handles)",
     )  # fmt: skip
-    p.add_argument("--layout", default="superimposed", choices=["superimposed", "side"])
-    p.add_argument("--out", help="video file (.mp4)")
-    p.add_argument("--png", metavar="DIR", help="also (or only) PNG frames into DIR")
+    p.add_argument(
+        "--layout", default="superimposed", choices=["superimposed", "side"],
+        help="figures on one another, or side by side in a grid (default: superimposed)",
+    )  # fmt: skip
+    p.add_argument(
+        "--out", help="video file (.mp4); an existing one is replaced once the new one is complete"
+    )
+    p.add_argument("--png", metavar="DIR", help="also (or only) PNG frames DIR/frame_<frame>.png")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace PNG frames already in DIR (default: refuse)"
+    )
     p.add_argument(
         "--frames", type=_frame_range, help="AMC frame range, e.g. 600-800 (default: the whole clip)"
     )
-    p.add_argument("--resolution", default="1280x720", help="WxH (default 1280x720)")
-    p.add_argument("--every", type=int, default=0, help="render every k-th frame (default: fps / 30)")
-    p.add_argument("--engine", default="workbench", type=str.lower, choices=["workbench", "eevee", "cycles"])
-    p.add_argument("--no-ground", dest="ground", action="store_false", help="no ground plane and grid")
-    p.add_argument("--no-shadows", dest="shadows", action="store_false")
+    p.add_argument("--resolution", default="1280x720", type=_resolution, help="WxH (default: 1280x720)")
+    p.add_argument(
+        "--every", type=int, default=0, help="render every k-th frame (default: 0 = the clip's fps / 30)"
+    )
+    p.add_argument(
+        "--engine", default="workbench", type=str.lower, choices=["workbench", "eevee", "cycles"],
+        help="render engine (default: workbench)",
+    )  # fmt: skip
+    p.add_argument("--no-ground", dest="ground", action="store_false", help="no ground (default: a ground)")
+    p.add_argument("--no-shadows", dest="shadows", action="store_false", help="no shadows (default: soft)")
     p.add_argument(
         "--aa", default="fxaa", type=str.lower, choices=["off", "fxaa", "5", "8", "11", "16", "32"],
-        help="Workbench anti-aliasing (off: ~3x faster on a CPU)",
+        help="Workbench anti-aliasing (default: fxaa; off: ~3x faster on a CPU)",
     )  # fmt: skip
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     p.set_defaults(func=run_render)
 
 
-def run_render(args) -> int:
-    from mocap_interp.blender.render import run_cli
+def _reduction(text: str) -> tuple[str, float]:
+    """argparse type of ``--reduce MODE:RATIO`` (``poses:0.048`` → ``("POSES", 0.048)``)."""
+    mode, sep, ratio = text.partition(":")
+    try:
+        value = float(ratio) if sep else float("nan")
+    except ValueError:
+        value = float("nan")
+    if mode.upper() not in ("POSES", "CURVES") or not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(
+            f"{text}: expected MODE:RATIO, MODE poses or curves, RATIO in (0, 1)"
+        )
+    return mode.upper(), value
 
-    return run_cli(args)
+
+def _resolution(text: str) -> tuple[int, int]:
+    """argparse type of ``--resolution WxH``."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"bad resolution {text!r} (e.g. 1280x720)") from None
+    if w < 16 or h < 16 or w % 2 or h % 2:
+        raise argparse.ArgumentTypeError(f"bad resolution {text!r} (even numbers, at least 16)")
+    return w, h
+
+
+def run_render(args) -> int:
+    """A fresh empty scene, the comparison set-up of the clip, one render pass."""
+    if args.out is None and args.png is None:
+        raise UsageError("nothing to render: give --out video.mp4 and/or --png DIR")
+    if args.every < 0:
+        raise UsageError(f"--every must be at least 1 (0: the default), got {args.every}")
+    if args.n_skip < 1:
+        raise UsageError(f"-N must be at least 1, got {args.n_skip}")
+    methods = args.methods if args.methods is not None else ([] if args.reduce else ["bezier_slerp"])
+    import bpy
+
+    from mocap_interp.blender import render
+
+    setup = render.SetupOptions(
+        args.asf, args.amc, n_skip=args.n_skip, methods=_methods_arg(methods) if methods else [],
+        layout=args.layout, reductions=args.reduce, frames=args.frames, every=args.every or None,
+        resolution=args.resolution, ground=args.ground,
+    )  # fmt: skip
+    options = render.RenderOptions(
+        video=Path(args.out) if args.out else None, png_dir=Path(args.png) if args.png else None,
+        every=args.every or None, resolution=args.resolution, engine=args.engine, aa=args.aa.upper(),
+        shadows=args.shadows, overwrite=args.overwrite, progress=args.progress,
+    )  # fmt: skip
+    render.check_setup(setup)
+    inputs = (args.asf, args.amc)
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    scene = bpy.context.scene
+    first, last = args.frames or (scene.frame_start, scene.frame_end)
+    span = dataclasses.replace(options, frame_start=first, frame_end=last, every=args.every or 1)
+    render.check(scene, span, inputs=inputs, require_camera=False)
+    comparison, every, timings = render.setup_files(setup)
+    print(
+        f"[render] set-up {timings['setup']:.2f} s (import {timings['import']:.2f}, interpolate "
+        f"{timings['interpolate']:.2f}, scene {timings['build']:.2f}); {len(comparison.figures)} figures, "
+        f"frames {comparison.frame_start}-{comparison.frame_end} every {every}"
+    )
+    result = render.render(scene, dataclasses.replace(options, every=every), inputs=inputs)
+    where = ", ".join(str(p) for p in (result.video, result.png_dir) if p is not None)
+    print(
+        f"[render] {len(result.frames)} frames at {result.video_fps:g} fps in {result.seconds:.1f} s "
+        f"({result.fps:.1f} frames/s) -> {where}"
+    )
+    return 0
 
 
 # --- report ----------------------------------------------------------------------------

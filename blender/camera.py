@@ -14,6 +14,7 @@ smoothing never cuts anyone off), and the result is keyed with
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import bpy
@@ -77,7 +78,7 @@ def frustum_tangents(camera_data, aspect: float) -> tuple[float, float]:
     return tan_x, tan_x / aspect
 
 
-def _key_vectors(obj, data_path: str, frames, values, *, group: str = "") -> None:
+def key_vectors(obj, data_path: str, frames, values, *, group: str = "") -> None:
     """Key ``obj.<data_path>[0..n]`` at ``frames`` with ``values`` ``(S, n)``: Bezier, auto-clamped."""
     adt = obj.animation_data or obj.animation_data_create()
     action = adt.action
@@ -105,61 +106,98 @@ def _key_vectors(obj, data_path: str, frames, values, *, group: str = "") -> Non
         fc.update()
 
 
-def frame_figures(
-    scene,
-    armatures,
-    frame_start: int,
-    frame_end: int,
-    *,
-    every: int | None = None,
-    aspect: float | None = None,
-    lens: float = 35.0,
-    azimuth: float = 0.0,
-    elevation: float = 12.0,
-    smooth_seconds: float = 0.6,
-    margin: float = 0.1,
-    top: float = 0.28,
-    collection=None,
-):
-    """The comparison camera, keyed to keep ``armatures`` in frame on ``[frame_start, frame_end]``.
+@dataclass(frozen=True)
+class FramingOptions:
+    """How the comparison camera looks at the figures."""
 
-    Samples every ``every``-th frame (default: ~1/15 s, at most ~400
-    samples); ``aspect`` defaults to the render resolution's.  Makes it the
-    scene camera; returns a :class:`Framing`.
-    """
-    fps = scene.render.fps / scene.render.fps_base
-    span = frame_end - frame_start + 1
-    if every is None:
-        every = max(1, round(fps / 15), math.ceil(span / 400))
-    frames = sample_frames(frame_start, frame_end, every)
-    points = sample_points(scene, armatures, frames)
-    if aspect is None:
-        r = scene.render
-        aspect = (r.resolution_x * r.pixel_aspect_x) / (r.resolution_y * r.pixel_aspect_y)
+    every: int | None = None  # sample step (frames); None: ~1/15 s, at most ~400 samples
+    aspect: float | None = None  # width / height; None: the scene's render resolution
+    lens: float = 35.0
+    azimuth: float = 0.0  # degrees; 0 = Blender's front view
+    elevation: float = 12.0  # degrees, looking down
+    smooth_seconds: float = 0.6  # of the camera's sideways and vertical path
+    margin: float = 0.1  # free fraction of the half-frame at the sides and the bottom
+    top: float = 0.28  # free fraction of the half-frame at the top (the labels)
 
+
+def camera_object(scene, collection=None):
+    """The comparison camera (made in ``collection`` when missing); the scene's camera is left alone."""
     cam = bpy.data.objects.get(CAMERA_NAME)
     if cam is None or cam.type != "CAMERA":
         cam = bpy.data.objects.new(CAMERA_NAME, bpy.data.cameras.new(CAMERA_NAME))
         (collection or scene.collection).objects.link(cam)
+    return cam
+
+
+def sample_step(scene, frame_start: int, frame_end: int, every: int | None = None) -> int:
+    """The camera's sample step: ``every``, else ~1/15 s and at most ~400 samples over the range."""
+    if every is not None:
+        return max(1, int(every))
+    fps = scene.render.fps / scene.render.fps_base
+    return max(1, round(fps / 15), math.ceil((frame_end - frame_start + 1) / 400))
+
+
+def scene_aspect(scene) -> float:
+    r = scene.render
+    return (r.resolution_x * r.pixel_aspect_x) / (r.resolution_y * r.pixel_aspect_y)
+
+
+def frame_figures(
+    scene, armatures, frame_start, frame_end, options: FramingOptions | None = None, *, collection=None
+):
+    """The comparison camera, keyed to keep ``armatures`` in frame on ``[frame_start, frame_end]``.
+
+    Returns a :class:`Framing`; the scene's own camera is not changed (the
+    render job makes this one active for its duration).
+    """
+    o = options or FramingOptions()
+    fps = scene.render.fps / scene.render.fps_base
+    every = sample_step(scene, frame_start, frame_end, o.every)
+    frames = sample_frames(frame_start, frame_end, every)
+    points = sample_points(scene, armatures, frames)
+    aspect = o.aspect or scene_aspect(scene)
+    cam = camera_object(scene, collection)
     data = cam.data
-    data.lens = lens
+    data.type = "PERSP"
+    data.lens = o.lens
     data.sensor_fit = "HORIZONTAL"
     data.sensor_width = 36.0
-    rotation = view_rotation(azimuth, elevation)
+    rotation = view_rotation(o.azimuth, o.elevation)
     tan_x, tan_y = frustum_tangents(data, aspect)
-    sigma = smooth_seconds * fps / every
-    track = dolly_track(points, rotation, tan_x, tan_y, sigma=sigma, margin=margin, top=top)
-
-    import mathutils
-
-    cam.rotation_mode = "XYZ"
-    cam.rotation_euler = mathutils.Matrix(rotation.tolist()).to_euler("XYZ")
-    _key_vectors(cam, "location", frames, track, group="Camera")
+    sigma = o.smooth_seconds * fps / every
+    track = dolly_track(points, rotation, tan_x, tan_y, sigma=sigma, margin=o.margin, top=o.top)
+    _orient(cam, rotation)
+    key_vectors(cam, "location", frames, track, group="Camera")
     reach = np.linalg.norm(points - track[:, None], axis=-1).max()  # per sample: (S, P)
     data.clip_start = 0.05
     data.clip_end = float(max(100.0, 2 * reach))
-    scene.camera = cam
     return Framing(cam, frames, points, track, rotation, tan_x, tan_y)
+
+
+def _orient(cam, rotation) -> None:
+    import mathutils
+
+    cam.rotation_mode = "XYZ"
+    cam.rotation_euler = mathutils.Matrix(np.asarray(rotation).tolist()).to_euler("XYZ")
+
+
+def orthographic(scene, rotation, width: float, distance: float, *, collection=None):
+    """A still orthographic comparison camera ``width`` wide, ``distance`` back from the origin."""
+    cam = camera_object(scene, collection)
+    if cam.animation_data is not None and cam.animation_data.action is not None:
+        action = cam.animation_data.action
+        cam.animation_data.action = None
+        if action.users == 0:
+            bpy.data.actions.remove(action)
+    data = cam.data
+    data.type = "ORTHO"
+    data.sensor_fit = "HORIZONTAL"
+    data.ortho_scale = float(width)
+    data.clip_start = 0.05
+    data.clip_end = float(2 * distance)
+    _orient(cam, rotation)
+    cam.location = tuple(float(v) for v in np.asarray(rotation) @ np.array([0.0, 0.0, distance]))
+    return cam
 
 
 def in_view(scene, camera, points) -> np.ndarray:

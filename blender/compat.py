@@ -106,3 +106,9 @@ def set_image_output(scene, file_format: str = "PNG") -> None:
 def has_ffmpeg() -> bool:
     """Whether this Blender build can write movies."""
     return bool(getattr(bpy.app, "build_options", None) and bpy.app.build_options.codec_ffmpeg)
+
+
+def sequencer_strips(scene):
+    """The sequencer's top-level strips of ``scene`` (``strips`` in 4.4+, ``sequences`` before)."""
+    editor = scene.sequence_editor or scene.sequence_editor_create()
+    return editor.strips if hasattr(editor, "strips") else editor.sequences

@@ -13,6 +13,7 @@ layout).  An optional ground plane with a grid gives the travel a reference.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 
 import bpy
@@ -25,7 +26,9 @@ PROXY_SUFFIX = ".proxy"
 GROUND_COLOR = (0.93, 0.93, 0.92)  # sRGB
 GRID_COLOR = (0.80, 0.81, 0.82)
 BACKGROUND_COLOR = (0.82, 0.85, 0.89)
-SUPERIMPOSED_ALPHA = 0.55
+GHOST_ALPHA = 0.4  # the capture in a superimposed layout
+OUTLINE_COLOR = (0.1, 0.1, 0.1)
+WORLD = "Mocap background"
 
 
 @dataclass
@@ -146,14 +149,15 @@ def mesh_from_arrays(name: str, verts, faces, *, quads: bool = False):
     return mesh
 
 
-def build_proxy(figure: Figure, collection=None, **shape):
+def build_proxy(figure: Figure, collection=None, *, name: str | None = None, **shape):
     """The renderable mesh of ``figure``: octahedra skinned to its armature, in its colour.
 
     Parented to the armature (object transforms and sideways offsets carry
     over), deformed by an Armature modifier; rebuilt when called again.
     """
     arm = figure.armature
-    name = arm.name + PROXY_SUFFIX
+    of = name or arm.name
+    name = of + PROXY_SUFFIX
     old = bpy.data.objects.get(name)
     if old is not None:
         old_mesh = old.data
@@ -177,7 +181,7 @@ def build_proxy(figure: Figure, collection=None, **shape):
     obj.color = figure.rgba
     obj.data.materials.append(figure_material())
     obj.hide_select = True
-    obj["mocap_figure_of"] = arm.name
+    obj["mocap_figure_of"] = of
     return obj
 
 
@@ -221,6 +225,21 @@ def ground(
     return objects
 
 
+def tile(name: str, centre, width: float, *, depth: float = 1.2, collection=None):
+    """A ground tile ``width`` × ``depth`` (x × y) centred at world ``centre``: one figure's floor."""
+    x, y, z = (float(v) for v in centre)
+    w, d = 0.55 * width, depth / 2
+    mesh = mesh_from_arrays(
+        name, [[x - w, y - d, z], [x + w, y - d, z], [x + w, y + d, z], [x - w, y + d, z]], [[0, 1, 2, 3]],
+        quads=True,
+    )  # fmt: skip
+    obj = bpy.data.objects.new(name, mesh)
+    (collection or bpy.context.scene.collection).objects.link(obj)
+    obj.color = (*palette.srgb_to_linear(GROUND_COLOR), 1.0)
+    obj.hide_select = True
+    return obj
+
+
 MATERIAL = "Mocap figure"
 
 
@@ -247,34 +266,34 @@ def figure_material():
     return mat
 
 
-def setup_workbench(scene, *, shadows: bool = True, aa: str = "FXAA") -> None:
+def setup_look(scene, set_value=setattr, *, shadows: bool = True, aa: str | None = None) -> None:
     """Workbench shading for figures: object colours, studio light, optional soft shadows.
 
     Standard view transform, so that rendered colours are the palette's.
+    Every change goes through ``set_value(owner, attr, value)`` (the render
+    job's, which restores them afterwards).
     """
-    scene.render.engine = "BLENDER_WORKBENCH"
     shading = scene.display.shading
-    shading.light = "STUDIO"
-    try:
-        shading.studio_light = "paint.sl"  # soft and neutral: a light ground stays light
-    except TypeError:  # a build without Blender's studio lights
-        pass
-    shading.color_type = "OBJECT"
-    shading.show_cavity = False
-    shading.show_object_outline = False
-    shading.show_shadows = shadows
-    shading.shadow_intensity = 0.35
-    shading.show_specular_highlight = True
-    scene.display.shadow_focus = 0.6  # soft edges
-    scene.display.shadow_shift = 0.1
-    scene.display.light_direction = (
-        -0.4,
-        0.62,
-        0.67,
-    )  # view space, towards the light: shadows fall back, right
-    scene.display.render_aa = aa
-    scene.view_settings.view_transform = "Standard"
-    scene.view_settings.look = "None"
-    world = scene.world or bpy.data.worlds.new("Mocap background")
-    scene.world = world
-    world.color = palette.srgb_to_linear(BACKGROUND_COLOR)
+    set_value(shading, "light", "STUDIO")
+    with contextlib.suppress(TypeError):  # a build without Blender's studio lights
+        set_value(shading, "studio_light", "paint.sl")  # soft and neutral: a light ground stays light
+    for attr, value in (
+        ("color_type", "OBJECT"), ("show_cavity", False), ("show_object_outline", True),
+        ("object_outline_color", OUTLINE_COLOR), ("show_xray", False), ("show_shadows", shadows),
+        ("shadow_intensity", 0.35), ("show_specular_highlight", True), ("show_backface_culling", False),
+    ):  # fmt: skip
+        set_value(shading, attr, value)
+    set_value(scene.display, "shadow_focus", 0.6)  # soft edges
+    set_value(scene.display, "shadow_shift", 0.1)
+    set_value(scene.display, "light_direction", (-0.4, 0.62, 0.67))  # view space: shadows fall back, right
+    set_value(scene.display, "render_aa", aa or "FXAA")
+    set_value(scene.view_settings, "view_transform", "Standard")
+    set_value(scene.view_settings, "look", "None")
+    set_value(scene.view_settings, "exposure", 0.0)
+    set_value(scene.view_settings, "gamma", 1.0)
+    set_value(scene.display_settings, "display_device", "sRGB")
+    world = scene.world
+    if world is None:
+        world = bpy.data.worlds.get(WORLD) or bpy.data.worlds.new(WORLD)
+        set_value(scene, "world", world)
+    set_value(world, "color", palette.srgb_to_linear(BACKGROUND_COLOR))

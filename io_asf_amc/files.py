@@ -195,3 +195,64 @@ def write_text(path, text: str, *, encoding: str = "utf-8") -> None:
     """Replace ``path`` with ``text`` safely (:func:`atomic_write`)."""
     with atomic_write(path, "w", encoding=encoding) as f:
         f.write(text)
+
+
+# --- outputs written by another program (Blender's renderer) --------------------------------------
+
+PARTIAL_PREFIX = ".mocap_interp-partial-"
+
+
+def partial_folder(folder) -> str:
+    """A new hidden folder in ``folder`` for outputs another program writes by name (rendered frames).
+
+    Named ``.mocap_interp-partial-<pid>`` (and a number when taken): recognisable, and removed by
+    :func:`remove_stale_partials` once its process is gone (e.g. after a SIGKILL).
+    """
+    folder = os.fspath(folder)
+    remove_stale_partials(folder)
+    for attempt in range(100):
+        path = os.path.join(folder, f"{PARTIAL_PREFIX}{os.getpid()}" + (f".{attempt}" if attempt else ""))
+        try:
+            os.mkdir(path, 0o700)
+            return path
+        except FileExistsError:
+            continue
+    raise OutputError(f"{folder}: cannot make a temporary folder")
+
+
+def remove_stale_partials(folder) -> None:
+    """Delete the :func:`partial_folder` s in ``folder`` whose process no longer runs."""
+    import shutil
+
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return
+    for name in names:
+        if not name.startswith(PARTIAL_PREFIX):
+            continue
+        try:
+            pid = int(name[len(PARTIAL_PREFIX) :].split(".")[0])
+            os.kill(pid, 0)
+        except (ValueError, ProcessLookupError):
+            shutil.rmtree(os.path.join(folder, name), ignore_errors=True)
+        except PermissionError:  # alive, someone else's
+            pass
+
+
+def replace_with(finished, path) -> None:
+    """Replace ``path`` with the complete file ``finished`` (in the same file system): fsync, rename.
+
+    For files a writer of ours cannot stream through :func:`atomic_write` (Blender's renderer
+    writes by name): the caller writes and checks ``finished`` first.  The same target rules
+    (a symlink's target is replaced; never a directory or a device).
+    """
+    target = _target(path)
+    fd = os.open(os.fspath(finished), os.O_RDONLY)
+    try:
+        os.fsync(fd)
+        os.fchmod(fd, _mode_of(target))
+    finally:
+        os.close(fd)
+    os.replace(finished, target)
+    _fsync_folder(os.path.dirname(target) or ".")

@@ -148,3 +148,19 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if {"blender", "installed_extension", "extension_zip"} & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.blender)
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 64 KiB tmpfs (unmounted afterwards); skipped when the test cannot mount one."""
+    folder = tmp_path / "small"
+    folder.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("a real full disk needs a tmpfs mount: run as root (mount -t tmpfs -o size=64k)")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", str(folder)], check=True)

@@ -1,20 +1,24 @@
-"""Comparison videos (issue 7): figures, layouts, camera, MP4 + PNG output.
+"""Comparison videos: figures, layouts, camera, one render pass to MP4 + PNG, and their safety.
 
-Blender tests use the installed extension.  Renders stay tiny (320×180) so
-the suite stays fast on a 2-core machine; the MP4 is checked by reading its
-boxes (avc1 sample entry, track size, sample count), the PNG frames by
-decoding them and looking for every figure's colour away from the edges.
+Blender tests use the installed extension.  Renders stay small (320×180,
+except the legibility test) so the suite stays fast on a 2-core machine; the
+MP4 is checked by reading its boxes (avc1 sample entry, track size, sample
+count) and decoding frames with Blender's FFmpeg, the PNG frames by decoding
+them and looking for every figure's colour away from the edges.  The CLI
+tests run ``cli.py render`` in its own process: refusals, signals, a full
+disk, the console.
 """
 
 from __future__ import annotations
 
 import math
-import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import SAMPLES
+
+from mocap_interp.view.media import mp4_video_track
 
 # --- a hand-made performer (plain bpy) ---------------------------------------------------
 
@@ -75,58 +79,6 @@ def make_performer(bpy, compat, name="Performer", frames=48, travel=(1.5, 2.0), 
     return obj
 
 
-# --- MP4 boxes -------------------------------------------------------------------------
-
-CONTAINERS = {b"moov", b"trak", b"mdia", b"minf", b"stbl"}
-
-
-def mp4_boxes(data: bytes, start: int = 0, end: int | None = None):
-    """``(type, payload)`` of the boxes in ``data[start:end]`` (64-bit sizes included)."""
-    end = len(data) if end is None else end
-    pos = start
-    while pos + 8 <= end:
-        size, kind = struct.unpack(">I4s", data[pos : pos + 8])
-        header = 8
-        if size == 1:
-            size = struct.unpack(">Q", data[pos + 8 : pos + 16])[0]
-            header = 16
-        elif size == 0:
-            size = end - pos
-        yield kind, data[pos + header : pos + size]
-        pos += size
-
-
-def mp4_video_track(path: Path) -> dict:
-    """Codec, size and frame count of the first video track of an MP4 file."""
-    info = {}
-
-    def walk(data):
-        for kind, payload in mp4_boxes(data):
-            if kind in CONTAINERS:
-                walk(payload)
-            elif kind == b"tkhd":
-                w, h = struct.unpack(">II", payload[-8:])
-                if w:
-                    info.setdefault("width", w >> 16)
-                    info.setdefault("height", h >> 16)
-            elif kind == b"stsd":
-                entry = payload[8:]  # version/flags, entry count
-                info.setdefault("codec", entry[4:8].decode("latin-1"))
-                info.setdefault("entry_size", struct.unpack(">HH", entry[32:36]))
-            elif kind == b"stsz":
-                info.setdefault("samples", struct.unpack(">I", payload[8:12])[0])
-            elif kind == b"mdhd":
-                version = payload[0]
-                scale, duration = (
-                    struct.unpack(">IQ", payload[20:32]) if version else struct.unpack(">II", payload[12:20])
-                )
-                info.setdefault("timescale", scale)
-                info.setdefault("duration", duration)
-
-    walk(path.read_bytes())
-    return info
-
-
 # --- images ----------------------------------------------------------------------------
 
 
@@ -142,23 +94,26 @@ def load_rgb(bpy, path) -> np.ndarray:
     return px.reshape(h, w, 4)[::-1, :, :3]
 
 
-def still(bpy, scene, path, frame):
-    """Render one frame to a PNG at the scene's size (test-side, not the module under test)."""
-    scene.frame_set(frame)
-    scene.render.image_settings.file_format = "PNG"
-    scene.render.filepath = str(path)
-    bpy.ops.render.render(write_still=True)
-    return load_rgb(bpy, path)
+def still(bpy, ext, scene, folder, frame, size=None):
+    """One frame of the scene's comparison set-up rendered by the job (the comparison's look), as RGB."""
+    render = ext.sub("blender.render")
+    r = scene.render
+    options = render.RenderOptions(
+        png_dir=folder, frame_start=frame, frame_end=frame, every=1, progress=False,
+        resolution=size or (r.resolution_x, r.resolution_y),
+    )  # fmt: skip
+    render.render(scene, options)
+    return load_rgb(bpy, Path(folder) / f"frame_{frame:04d}.png")
 
 
-def figure_masks(bpy, scene, proxies, frame, tmp_path):
+def figure_masks(bpy, ext, scene, proxies, frame, tmp_path, size=None):
     """Per proxy: the pixels that change when it is hidden (the figure, wherever it is drawn)."""
-    full = still(bpy, scene, tmp_path / f"all_{frame}.png", frame)
+    full = still(bpy, ext, scene, tmp_path / f"all_{frame}", frame, size)
     masks = []
     for i, proxy in enumerate(proxies):
         proxy.hide_render = True
         try:
-            without = still(bpy, scene, tmp_path / f"without_{i}_{frame}.png", frame)
+            without = still(bpy, ext, scene, tmp_path / f"without_{i}_{frame}", frame, size)
         finally:
             proxy.hide_render = False
         masks.append(np.abs(full - without).max(axis=-1) > 0.04)
@@ -221,7 +176,7 @@ def test_arrange_side_by_side_and_superimposed(blender):
 
     figs = cmp.arrange(figs, "superimposed")
     assert tuple(figs[1].armature.delta_location) == (0, 0, 0)
-    assert figs[0].alpha == 1.0 and 0 < figs[1].alpha < 1
+    assert 0 < figs[0].alpha < 1 and figs[1].alpha == 1.0  # a ghost of the input, the methods opaque
     with pytest.raises(ValueError, match="at most 6"):
         cmp.arrange(figs * 4, "side")
     with pytest.raises(ValueError, match="unknown layout"):
@@ -249,6 +204,13 @@ def test_proxy_follows_the_pose(blender):
         assert world[:3] == pytest.approx(expected[:3], abs=1e-4)
 
 
+def _rendered_armatures(bpy, figs, layout):
+    """The armatures the proxies follow: the figures' own (superimposed) or their cell copies (side)."""
+    if layout == "side":
+        return [bpy.data.objects[f.armature.name + ".cell"] for f in figs]
+    return [f.armature for f in figs]
+
+
 @pytest.mark.parametrize("layout", ["superimposed", "side"])
 def test_camera_keeps_every_figure_in_frame(blender, layout):
     bpy, ext = blender
@@ -257,18 +219,26 @@ def test_camera_keeps_every_figure_in_frame(blender, layout):
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 320, 180
     c = cmp.build_scene(scene, figs, layout, every=4)
-    assert scene.camera == c.camera
+    assert scene.camera is None  # the scene's own camera: the render job sets its own for its duration
+    scene.camera = c.camera  # (world_to_camera_view looks through the scene camera)
+    arms = _rendered_armatures(bpy, figs, layout)
     for frame in range(0, 96):  # every frame, not only the camera's samples
         scene.frame_set(frame)
         points = []
-        for f in figs:
-            m = np.array(f.armature.matrix_world)
-            for pb in f.armature.pose.bones:
+        for arm in arms:
+            m = np.array(arm.matrix_world)
+            for pb in arm.pose.bones:
                 for p in (pb.head, pb.tail):
                     points.append((m @ np.append(np.array(p), 1.0))[:3])
         view = cam_mod.in_view(scene, c.camera, points)
         assert (view[:, 2] > 0).all()
         assert view[:, :2].min() > 0.02 and view[:, :2].max() < 0.98, (frame, view[:, :2].min(), view.max())
+        if layout == "side":  # each figure inside its own cell
+            per = len(points) // len(arms)
+            for i, (x0, y0, x1, y1) in enumerate(c.cells):
+                v = view[i * per : (i + 1) * per]
+                assert v[:, 0].min() > x0 and v[:, 0].max() < x1, (frame, i)
+                assert 1 - v[:, 1].max() > y0 and 1 - v[:, 1].min() < y1, (frame, i)
 
 
 def test_key_marks_follow_the_kept_keys(blender):
@@ -294,25 +264,40 @@ def test_key_marks_follow_the_kept_keys(blender):
 # --- rendering -----------------------------------------------------------------------------
 
 
-def _check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
+def render_clip(bpy, ext, layout="superimposed", methods=("bezier_slerp",), *, video=None, png_dir=None,
+                frames=None, every=4, size=(320, 180), reductions=(), asf=None, amc=None):  # fmt: skip
+    """``cli.py render``'s two steps in this Blender: the set-up of a clip, then the render."""
+    render = ext.sub("blender.render")
+    setup = render.SetupOptions(
+        asf or SAMPLES / "sample.asf", amc or SAMPLES / "sample.amc", n_skip=40, methods=list(methods),
+        layout=layout, reductions=list(reductions), frames=frames, every=every, resolution=size,
+    )  # fmt: skip
+    _, every, _ = render.setup_files(setup)
+    options = render.RenderOptions(video=video, png_dir=png_dir, every=every, resolution=size, progress=False)
+    return render.render(bpy.context.scene, options)
+
+
+def check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
+    """The MP4 holds the PNG frames; each figure is in frame, in its own colour."""
     info = mp4_video_track(result.video)
     assert info["codec"] == "avc1", info
     assert (info["width"], info["height"]) == size and info["entry_size"] == size
     assert info["samples"] == frames
-    assert not list(result.video.parent.glob(".*partial*"))
+    assert not [p for p in result.video.parent.iterdir() if p.name.startswith(".")]
     cmp = ext.sub("blender.comparison")
     figs, _ = cmp.figures_from_scene(bpy.context.scene)
     proxies = [bpy.data.objects[f.armature.name + ".proxy"] for f in figs]
     scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y = size
-    scene.render.resolution_percentage = 100
     palette = ext.sub("view.palette")
+    render = ext.sub("blender.render")
     for frame in check_frames:
         png = load_rgb(bpy, result.png_dir / f"frame_{frame:04d}.png")
         assert png.shape == (size[1], size[0], 3)
-        full, masks = figure_masks(bpy, scene, proxies, frame, tmp_path)
-        top = int(0.8 * size[1])  # above the stamp (its font size is the render's, restored since)
-        assert np.abs(full[:top] - png[:top]).max() < 0.02  # the PNG frame is what the scene renders
+        decoded = tmp_path / f"decoded_{frame}.png"
+        render.video_frame(result.video, result.frames.index(frame), decoded)
+        assert np.abs(load_rgb(bpy, decoded) - png).mean() < 0.01  # the video is made of these frames
+        full, masks = figure_masks(bpy, ext, scene, proxies, frame, tmp_path, size)
+        assert np.abs(full - png).max() < 0.02  # the PNG frame is what the set-up renders
         assert_visible(masks, f"on frame {frame}")
         for f, m in zip(figs, masks, strict=True):
             if f.method is not None:  # its own colour is there, inside its figure
@@ -322,15 +307,17 @@ def _check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
 @pytest.mark.parametrize("layout", ["superimposed", "side"])
 def test_render_embedded_sample(blender, layout, tmp_path):
     bpy, ext = blender
-    render = ext.sub("blender.render")
-    result, timings = render.render_files(
-        SAMPLES / "sample.asf", SAMPLES / "sample.amc", n_skip=40, methods=["bezier_slerp"],
-        layout=layout, video=tmp_path / "out" / f"{layout}.mp4", png_dir=tmp_path / "png",
-        frames=(101, 196), every=4, resolution=(320, 180), progress=False, log=lambda *a: None,
-    )  # fmt: skip
+    result = render_clip(
+        bpy,
+        ext,
+        layout,
+        video=tmp_path / "out" / f"{layout}.mp4",
+        png_dir=tmp_path / "png",
+        frames=(101, 196),
+    )
     assert result.frames == list(range(101, 197, 4)) and len(result.frames) == 24
     assert result.video_fps == 30
-    _check_render(
+    check_render(
         bpy, ext, result, frames=24, size=(320, 180), tmp_path=tmp_path, check_frames=(101, 145, 193)
     )
 
@@ -344,7 +331,8 @@ def _co(fcurve) -> np.ndarray:
 def _figure_state(bpy, ext):
     """What a comparison set-up is made of, per armature: action, tags, copy, place, colours, keys."""
     out = {}
-    for obj in sorted((o for o in bpy.context.scene.objects if o.type == "ARMATURE"), key=lambda o: o.name):
+    tagged = (o for o in bpy.context.scene.objects if o.type == "ARMATURE" and "mocap_comparison" in o)
+    for obj in sorted(tagged, key=lambda o: o.name):
         action = obj.animation_data.action
         tags = {k: (v.to_dict() if hasattr(v, "to_dict") else v.to_list() if hasattr(v, "to_list") else v)
                 for k, v in action.items() if k.startswith("mocap_")}  # fmt: skip
@@ -369,9 +357,17 @@ def test_setup_files_is_the_panel_set_up(blender, layout):
     asf, amc = SAMPLES / "sample.asf", SAMPLES / "sample.amc"
     methods = ["SLERP", "BEZIER_SLERP"]
     comparison, _, _ = render.setup_files(
-        asf, amc, n_skip=20, methods=[m.lower() for m in methods], layout=layout, frames=(101, 140),
-        resolution=(160, 90), ground=False,
-    )  # fmt: skip
+        render.SetupOptions(
+            asf,
+            amc,
+            n_skip=20,
+            methods=[m.lower() for m in methods],
+            layout=layout,
+            frames=(101, 140),
+            resolution=(160, 90),
+            ground=False,
+        )
+    )
     cli = _figure_state(bpy, ext)
     cli_figures = [(f.armature.name, f.label, f.method, f.keys) for f in comparison.figures]
     source = comparison.figures[0].armature.animation_data.action.name
@@ -399,14 +395,12 @@ def test_setup_files_is_the_panel_set_up(blender, layout):
 def test_render_martial_arts(blender, martial_arts, tmp_path):
     bpy, ext = blender
     asf, amc = martial_arts
-    render = ext.sub("blender.render")
-    result, timings = render.render_files(
-        asf, amc, n_skip=40, methods=["bezier_slerp", "slerp"], layout="side",
-        video=tmp_path / "ma.mp4", png_dir=tmp_path / "png", frames=(600, 648), every=2,
-        resolution=(320, 180), progress=False, log=lambda *a: None,
+    result = render_clip(
+        bpy, ext, "side", ["bezier_slerp", "slerp"], video=tmp_path / "ma.mp4", png_dir=tmp_path / "png",
+        frames=(600, 648), every=2, asf=asf, amc=amc,
     )  # fmt: skip
     assert len(result.frames) == 25 and result.video_fps == 60
-    _check_render(
+    check_render(
         bpy, ext, result, frames=25, size=(320, 180), tmp_path=tmp_path, check_frames=(600, 624, 648)
     )
 
@@ -431,9 +425,11 @@ def test_bad_cases_fail_before_rendering(blender, tmp_path, monkeypatch):
     scene = bpy.context.scene
     cmp.build_scene(scene, figs, "side", every=2)
     rendered = []
-    monkeypatch.setattr(render, "_render_animation", lambda s: rendered.append(s) or {"FINISHED"})
+    monkeypatch.setattr(render, "_render_frame", lambda s, path: rendered.append(path))
     blocker = tmp_path / "a_file"
     blocker.write_text("")
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "frame_0001.png").write_bytes(b"the user's frame")
     cases = {
         "cannot create the output folder": dict(video=blocker / "sub" / "v.mp4"),
         "not writable": dict(video=Path("/proc/v.mp4")),
@@ -441,16 +437,23 @@ def test_bad_cases_fail_before_rendering(blender, tmp_path, monkeypatch):
         "empty frame range": dict(video=tmp_path / "v.mp4", frame_start=10, frame_end=5),
         "nothing to render": dict(),
         "unknown render engine": dict(video=tmp_path / "v.mp4", engine="POVRAY"),
+        "is the video file": dict(video=tmp_path / "v.mp4", png_dir=tmp_path / "v.mp4"),
+        "is a file": dict(png_dir=blocker),
+        r"frame_0001.png: exists": dict(png_dir=tmp_path / "old", overwrite=False),
+        "is a directory": dict(video=tmp_path / "old.mp4"),
     }
+    (tmp_path / "old.mp4").mkdir()
     for message, kwargs in cases.items():
         with pytest.raises(render.RenderError, match=message):
-            render.render(scene, resolution=(64, 36), **kwargs)
+            render.render(scene, render.RenderOptions(resolution=(64, 36), progress=False, **kwargs))
     with pytest.raises(render.RenderError, match="unknown method"):
-        render.render_files(SAMPLES / "sample.asf", SAMPLES / "sample.amc", methods=["cubic_euler"])
+        render.setup_files(
+            render.SetupOptions(SAMPLES / "sample.asf", SAMPLES / "sample.amc", methods=["cubic_euler"])
+        )
     monkeypatch.setattr(ext.sub("blender.compat"), "has_ffmpeg", lambda: False)
     with pytest.raises(render.RenderError, match="no FFmpeg"):
-        render.render(scene, video=tmp_path / "v.mp4", resolution=(64, 36))
-    assert rendered == []
+        render.render(scene, render.RenderOptions(video=tmp_path / "v.mp4", resolution=(64, 36)))
+    assert rendered == [] and (tmp_path / "old" / "frame_0001.png").read_bytes() == b"the user's frame"
 
 
 def test_interrupted_render_leaves_no_file(blender, tmp_path, monkeypatch):
@@ -459,18 +462,27 @@ def test_interrupted_render_leaves_no_file(blender, tmp_path, monkeypatch):
     figs = _two_performers(bpy, ext, "side", frames=16)
     scene = bpy.context.scene
     cmp.build_scene(scene, figs, "side", every=2)
+    calls = []
 
-    def interrupted(s):
-        Path(bpy.path.abspath(s.render.filepath)).write_bytes(b"half a movie")
-        raise KeyboardInterrupt
+    def interrupted(s, path):
+        calls.append(path)
+        if len(calls) == 3:
+            Path(path).write_bytes(b"half a frame")
+            raise KeyboardInterrupt
+        real(s, path)
 
-    monkeypatch.setattr(render, "_render_animation", interrupted)
+    real = render._render_frame
+    monkeypatch.setattr(render, "_render_frame", interrupted)
     out = tmp_path / "v.mp4"
-    (tmp_path / ".v.partial-999999999.mp4").write_bytes(b"left by a killed render")
+    out.write_bytes(b"the old video")
+    (tmp_path / ".mocap_interp-partial-999999999").mkdir()  # left by a killed render
     with pytest.raises(KeyboardInterrupt):
-        render.render(scene, video=out, resolution=(64, 36))
-    assert not out.exists() and list(tmp_path.iterdir()) == []
-    assert scene.frame_step == 1 and scene.render.resolution_x == 1920
+        render.render(scene, render.RenderOptions(video=out, png_dir=tmp_path / "png", resolution=(64, 36)))
+    assert out.read_bytes() == b"the old video"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["png", "v.mp4"] and not list(
+        (tmp_path / "png").iterdir()
+    )
+    assert scene.frame_step == 1 and scene.render.resolution_x == 1920 and scene.camera is None
 
 
 def test_rebuilding_the_set_up_leaves_nothing_behind(blender):
@@ -483,7 +495,7 @@ def test_rebuilding_the_set_up_leaves_nothing_behind(blender):
     cmp.build_scene(scene, figs, "side", every=2, title="clip  N = 10")
     assert [len(c) for c in (bpy.data.objects, bpy.data.meshes, bpy.data.curves, bpy.data.actions)] == counts
     helpers = {o.name for o in bpy.data.collections[ext.sub("blender.figures").COLLECTION].objects}
-    expected = {"Capture.proxy", "Method.proxy", "Comparison camera", "Ground", "Key mark 1", "Title"}
+    expected = {"Capture.proxy", "Method.proxy", "Comparison camera", "Ground 0", "Key mark 1", "Title"}
     assert helpers >= expected
 
 
