@@ -214,10 +214,10 @@ class Screen:
 
 
 # Side by side: fractions of a cell (label band at its top) and of the frame (the footer line).
-LABEL_BAND = 0.16
-CELL_MARGIN = 0.04
-FOOTER = 0.055
-LABEL_SIZE = 0.058  # × frame height: the font size of a label (42 px at 720, 31 px at 540)
+LABEL_BAND = 0.135
+CELL_MARGIN = 0.03
+FOOTER = 0.035
+LABEL_SIZE = 0.054  # × frame height: the font size of a label (39 px at 720, 29 px at 540)
 GRID_ELEVATION = 10.0  # degrees: the side-by-side view looks slightly down onto each cell's ground
 
 
@@ -313,6 +313,13 @@ def _superimposed(scene, figures, frame_start, frame_end, coll, aspect, ground, 
     return c, Screen(framing.tan_x, framing.tan_y, 1.0)
 
 
+def _superimposed_shape(index: int, figure) -> dict:
+    """Bone thickness of a superimposed figure: the capture's ghost thin inside the others, each method a
+    little thinner than the one before, so that figures that agree never z-fight (the first one shows)."""
+    scale = 0.6 if figure.method is None else 1.0 - 0.07 * (index - 1)
+    return {"thickness": 0.13 * scale, "min_radius": 0.012 * scale, "max_radius": 0.06 * scale}
+
+
 def _legend_rows(figures) -> int:
     """Rows of the superimposed legend: up to three labels a row."""
     return max(1, math.ceil(len(figures) / 3))
@@ -363,7 +370,7 @@ def _grid(scene, figures, frame_start, frame_end, coll, aspect, ground):
         width = np.ptp(rel[..., 0])
         tile = _tile_corners(width, floor - centre[0, 2])
         local = np.concatenate([rel.reshape(-1, 3), tile]) @ rotation
-        lo, hi = np.percentile(local[:, :2], 0.2, axis=0), np.percentile(local[:, :2], 99.8, axis=0)
+        lo, hi = np.percentile(local[:, :2], 0.5, axis=0), np.percentile(local[:, :2], 99.5, axis=0)
         lo, hi = (
             np.minimum(lo, (tile @ rotation)[:, :2].min(0)),
             np.maximum(hi, (tile @ rotation)[:, :2].max(0)),
@@ -407,7 +414,7 @@ def _grid(scene, figures, frame_start, frame_end, coll, aspect, ground):
     return c, Screen(frame_w / 2, frame_h / 2, 1.0)
 
 
-TILE_DEPTH = 0.6  # metres
+TILE_DEPTH = 0.4  # metres
 
 
 def _tile_corners(width: float, z: float) -> np.ndarray:

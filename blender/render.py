@@ -116,15 +116,28 @@ def engine_id(engine: str) -> str:
 
 
 def _writable_folder(folder: Path, what: str) -> None:
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RenderError(f"cannot create the {what} folder {folder}: {exc.strerror or exc}") from None
+    """Refuse a folder that cannot be made or written into (checked on its nearest existing parent)."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise RenderError(f"cannot create the {what} folder {folder}: {existing} is not a folder")
     try:  # a real probe: os.access says yes to root even on read-only file systems
-        with tempfile.TemporaryFile(dir=folder):
+        with tempfile.TemporaryFile(dir=existing):
             pass
     except OSError:
         raise RenderError(f"the {what} folder {folder} is not writable") from None
+
+
+def _make_folder(folder: Path) -> list[Path]:
+    """``mkdir -p``; the folders it made, outermost first."""
+    made = []
+    path = folder
+    while not path.exists():
+        made.append(path)
+        path = path.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    return made[::-1]
 
 
 @dataclass
@@ -223,11 +236,14 @@ class _Saved:
         self.values = []
 
     def set(self, owner, attr: str, value) -> None:
-        self.values.append((owner, attr, getattr(owner, attr)))
+        self.keep(owner, attr)
         setattr(owner, attr, value)
 
     def keep(self, owner, attr: str) -> None:
-        self.values.append((owner, attr, getattr(owner, attr)))
+        value = getattr(owner, attr)
+        if hasattr(value, "__len__") and not isinstance(value, str):
+            value = tuple(value)  # a copy: an RNA array is a live view
+        self.values.append((owner, attr, value))
 
     def restore(self) -> None:
         for owner, attr, value in reversed(self.values):
@@ -377,6 +393,8 @@ class RenderJob:
         self.partials: list[str] = []
         self.frames_dir: Path | None = None
         self.started = None
+        self.made: list[Path] = []  # output folders this job made (removed again when it fails)
+        self.finished = False
 
     @property
     def total(self) -> int:
@@ -386,6 +404,9 @@ class RenderJob:
         self.started = time.perf_counter()
         helpers = bpy.data.collections[fig.COLLECTION]
         try:
+            for folder in (self.plan.png_dir, self.plan.video.parent if self.plan.video else None):
+                if folder is not None:
+                    self.made += _make_folder(folder)
             _look(self.scene, self.saved, self.plan, self.options, helpers)
             if self.plan.video is not None:
                 files.remove_stale_partials(self.plan.video.parent)
@@ -442,6 +463,7 @@ class RenderJob:
                 files.replace_with(partial, video)
             for src, dst in zip(rendered, self.plan.png_files, strict=False):
                 files.replace_with(src, dst)
+            self.finished = True
         finally:
             self.abort()
         return RenderResult(
@@ -455,6 +477,11 @@ class RenderJob:
         for path in self.partials:
             shutil.rmtree(path, ignore_errors=True)
         self.partials.clear()
+        if not self.finished:
+            for folder in reversed(self.made):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()  # only when empty
+        self.made.clear()
         helpers = bpy.data.collections.get(fig.COLLECTION)
         if helpers is not None:
             helpers.hide_render = True  # not in the user's own renders

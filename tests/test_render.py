@@ -12,13 +12,18 @@ disk, the console.
 from __future__ import annotations
 
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SAMPLES
+from conftest import ROOT, SAMPLES, run_cli
 
-from mocap_interp.view.media import mp4_video_track
+from mocap_interp.view.media import mp4_video_track, png_size
 
 # --- a hand-made performer (plain bpy) ---------------------------------------------------
 
@@ -523,3 +528,270 @@ def test_operator_renders_the_resample_set_up(blender, tmp_path):
     assert sorted(p.name for p in (tmp_path / "resampled").iterdir()) == [
         f"frame_{f:04d}.png" for f in (100, 104, 108, 112)
     ]
+
+
+# --- side effects, legibility, the modal job ------------------------------------------------
+
+
+def _settings(bpy, scene) -> dict:
+    """What a render must leave as the user had it."""
+    r, shading = scene.render, scene.display.shading
+    return dict(
+        camera=scene.camera.name if scene.camera else None, engine=r.engine,
+        size=(r.resolution_x, r.resolution_y), pct=r.resolution_percentage,
+        range=(scene.frame_start, scene.frame_end, scene.frame_step),
+        current=scene.frame_current, fps=(r.fps, r.fps_base), filepath=r.filepath,
+        fmt=r.image_settings.file_format, stamp=r.use_stamp, view=scene.view_settings.view_transform,
+        world=(scene.world.name, tuple(scene.world.color)) if scene.world else None,
+        shading=(shading.light, shading.color_type, shading.show_shadows, shading.show_object_outline),
+        hidden=sorted(o.name for o in scene.objects if o.hide_render),
+    )  # fmt: skip
+
+
+def test_only_the_comparison_renders_and_the_scene_is_left_as_it_was(blender, tmp_path):
+    """The default scene's Cube stands where the figure is: absent from the frame, back afterwards."""
+    bpy, ext = blender
+    render, cmp = ext.sub("blender.render"), ext.sub("blender.comparison")
+    bpy.ops.wm.read_homefile(use_factory_startup=True)  # Cube, Light, Camera
+    scene = bpy.context.scene
+    scene.render.engine = "BLENDER_WORKBENCH"  # the user's own renders (factory EEVEE compiles for a minute)
+    scene.render.resolution_x, scene.render.resolution_y = 160, 90
+    cube = bpy.data.objects["Cube"]
+    figs = _two_performers(bpy, ext, "superimposed", frames=16)
+    cube.location = figs[0].armature.matrix_world @ figs[0].armature.pose.bones["spine"].head
+    cmp.build_scene(scene, figs, "superimposed", every=2)
+    before = _settings(bpy, scene)
+    assert before["camera"] == "Camera" and not before["hidden"]
+
+    with_cube = still(bpy, ext, scene, tmp_path / "with", 4, (160, 90))
+    assert _settings(bpy, scene) == before and not cube.hide_render
+    cube.hide_render = True
+    without = still(bpy, ext, scene, tmp_path / "without", 4, (160, 90))
+    cube.hide_render = False
+    assert np.abs(with_cube - without).max() < 0.01  # the Cube is not in the comparison frame
+
+    def users_render(name):  # F12 through the user's camera, with the user's settings
+        scene.render.filepath = str(tmp_path / name)
+        scene.render.image_settings.file_format = "PNG"
+        bpy.ops.render.render(write_still=True)
+        return load_rgb(bpy, tmp_path / f"{name}.png")
+
+    shown = users_render("users")
+    cube.hide_render = True
+    assert np.abs(shown - users_render("users_no_cube")).max() > 0.2  # the Cube is back in the user's render
+    cube.hide_render = False
+    helpers = bpy.data.collections[ext.sub("blender.figures").COLLECTION]
+    for obj in list(helpers.objects):
+        obj.hide_render = True
+    assert np.abs(users_render("users_no_helpers") - shown).max() < 0.01  # the helpers stay out of it
+    for obj in list(helpers.objects):
+        obj.hide_render = False
+    assert "Camera" not in helpers.objects and cube.name not in helpers.objects
+    render.render(scene, render.RenderOptions(png_dir=tmp_path / "gone", every=8, resolution=(64, 36),
+                                              progress=False, keep_setup=False))  # fmt: skip
+    assert fig_collection_gone(bpy, ext) and _settings(bpy, scene)["camera"] == "Camera"
+
+
+def fig_collection_gone(bpy, ext) -> bool:
+    name = ext.sub("blender.figures").COLLECTION
+    coll = bpy.data.collections.get(name)
+    return (coll is None or not coll.objects) and not [
+        o for o in bpy.data.objects if o.name.endswith(".proxy")
+    ]
+
+
+def _mask_box(mask):
+    """Bounding box of a mask's solid parts (eroded once: stray specks of a pixel or two are gone)."""
+    mask = mask & np.roll(mask, 1, 0) & np.roll(mask, -1, 0) & np.roll(mask, 1, 1) & np.roll(mask, -1, 1)
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    return cols[0], rows[0], cols[-1], rows[-1]  # x0, y0, x1, y1 (pixels, y down)
+
+
+def test_six_figures_side_by_side_are_legible(blender, tmp_path):
+    """1280x720 / 960x540, six figures: each ≥ 35 % of the frame height, its label above it in its cell."""
+    bpy, ext = blender
+    methods = ["linear_euler", "bezier_euler", "slerp", "bezier_slerp", "cubic_quat"]
+    size = (960, 540)
+    render = ext.sub("blender.render")
+    comparison, _, _ = render.setup_files(
+        render.SetupOptions(
+            SAMPLES / "sample.asf",
+            SAMPLES / "sample.amc",
+            n_skip=20,
+            methods=methods,
+            layout="side",
+            frames=(200, 280),
+            resolution=size,
+        )  # fmt: skip
+    )
+    scene = bpy.context.scene
+    assert len(comparison.figures) == 6 and len(comparison.cells) == 6
+    full, masks = figure_masks(bpy, ext, scene, comparison.proxies, 238, tmp_path, size)
+    _, label_masks = figure_masks(bpy, ext, scene, comparison.labels[:6], 238, tmp_path / "l", size)
+    w, h = size
+    for i, (fm, lm, cell) in enumerate(zip(masks, label_masks, comparison.cells, strict=True)):
+        cx0, cy0, cx1, cy1 = (round(cell[0] * w), round(cell[1] * h), round(cell[2] * w), round(cell[3] * h))
+        inside = np.zeros_like(fm)
+        inside[cy0:cy1, cx0:cx1] = True
+        for m in (fm, lm):  # (a speck of anti-aliasing elsewhere may differ between two renders)
+            assert (m & ~inside).sum() <= 0.1 * m.sum(), (i, "leaves its cell")
+        fx0, fy0, fx1, fy1 = _mask_box(fm & inside)
+        lx0, ly0, lx1, ly1 = _mask_box(lm & inside)
+        assert (fy1 - fy0) >= 0.35 * h, (i, fy1 - fy0)  # the figure is large
+        assert ly1 < fy0, (i, "label not above its figure")
+        assert ly1 - ly0 >= 16, (i, "label too small to read at 960x540")  # cap height + descender
+        assert not (fm & lm).any()
+    legend = bpy.data.objects["Key legend"]
+    _, (legend_mask,) = figure_masks(bpy, ext, scene, [legend], 238, tmp_path / "k", size)
+    assert legend_mask.sum() > 100  # the key dots are explained on screen
+
+
+def test_superimposed_methods_keep_their_colours(blender, tmp_path):
+    bpy, ext = blender
+    render, palette = ext.sub("blender.render"), ext.sub("view.palette")
+    methods = ["slerp", "bezier_euler", "catmull_rom_quat"]
+    comparison, _, _ = render.setup_files(
+        render.SetupOptions(
+            SAMPLES / "sample.asf",
+            SAMPLES / "sample.amc",
+            n_skip=20,
+            methods=methods,
+            frames=(200, 280),
+            resolution=(640, 360),
+        )  # fmt: skip
+    )
+    scene = bpy.context.scene
+    full, masks = figure_masks(bpy, ext, scene, comparison.proxies, 238, tmp_path, (640, 360))
+    figures = np.any(masks, axis=0)
+    for m in methods:  # each method's own hue shows inside the figures (not one blend of them all)
+        assert (hue_pixels(full, palette.color(m), tol_deg=12) & figures).sum() >= 40, m
+    _, labels = figure_masks(bpy, ext, scene, comparison.labels[:4], 238, tmp_path / "l", (640, 360))
+    assert not (np.any(labels, axis=0) & figures).any()  # the legend stays clear of the figures
+
+
+def test_the_job_steps_frame_by_frame_and_cancels(blender, tmp_path):
+    """The operator's timer steps :class:`RenderJob`; Esc aborts it: old video intact, nothing left."""
+    bpy, ext = blender
+    render, cmp = ext.sub("blender.render"), ext.sub("blender.comparison")
+    figs = _two_performers(bpy, ext, "side", frames=16)
+    scene = bpy.context.scene
+    cmp.build_scene(scene, figs, "side", every=2)
+    out = tmp_path / "v.mp4"
+    out.write_bytes(b"the old video")
+    options = render.RenderOptions(video=out, every=2, resolution=(64, 36), progress=False)
+    before = _settings(bpy, scene)
+    job = render.RenderJob(scene, options)
+    job.start()
+    assert job.step() and job.step() and job.done == 2 and job.total == 8
+    assert len(list(job.frames_dir.glob("frame_*.png"))) == 2
+    assert scene.camera.name == "Comparison camera"  # the job's look, for its duration
+    job.abort()
+    assert out.read_bytes() == b"the old video" and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+    assert _settings(bpy, scene) == before
+
+    job = render.RenderJob(scene, options)
+    job.start()
+    steps = 1
+    while job.step():
+        steps += 1
+    result = job.finish()
+    assert steps == 8 and mp4_video_track(out)["samples"] == 8 and result.frames == list(range(0, 16, 2))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"] and _settings(bpy, scene) == before
+
+
+# --- cli.py render -----------------------------------------------------------------------------
+
+RENDER = ("render", "--asf", SAMPLES / "sample.asf", "--amc", SAMPLES / "sample.amc", "-N", 20)
+
+
+def _interruptible() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # as a terminal delivers it (a background job ignores it)
+
+
+def _partials(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith(".mocap_interp-partial-"))
+
+
+def test_cli_render_refuses_before_the_work(tmp_path):
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    (frames / "frame_0001.png").write_bytes(b"the user's frame")
+    video = tmp_path / "v.mp4"
+    cases = [
+        (["--png", frames], "frame_0001.png: exists"),
+        (["--out", video, "--png", video], "is the video file"),
+        ([], "nothing to render"),
+        (["--out", video, "--reduce", "poses:2"], "expected MODE:RATIO"),
+        (["--out", video, "--methods", "all", "--layout", "side"], "at most 6 figures"),
+        (["--out", SAMPLES / "sample.amc"], "must be an .mp4"),
+    ]
+    for extra, message in cases:
+        r = run_cli(*RENDER, *extra, check=False)
+        assert r.returncode == 2, (extra, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("cli.py render: error: ") and message in lines[0], (
+            lines
+        )
+    assert (frames / "frame_0001.png").read_bytes() == b"the user's frame" and not video.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frames"]
+
+
+def test_cli_render_all_methods_one_pass_quiet_console(tmp_path):
+    """``--methods all``; PNG + MP4 from one pass; the console: the progress bar, not Blender's chatter."""
+    video, frames = tmp_path / "all.mp4", tmp_path / "frames"
+    r = run_cli(*RENDER, "--methods", "all", "--frames", "101-116", "--every", 4, "--resolution", "64x36",
+                "--out", video, "--png", frames)  # fmt: skip
+    assert "8 figures" in r.stdout and "4 frames at 30 fps" in r.stdout
+    assert mp4_video_track(video)["samples"] == 4
+    assert [png_size(frames / f"frame_{f:04d}.png") for f in (101, 105, 109, 113)] == [(64, 36)] * 4
+    noise = [line for line in (r.stdout + r.stderr).splitlines() if "EGL" in line or "Saved:" in line
+             or "Video append" in line or "Fra:" in line]  # fmt: skip
+    assert noise == [] and "render [##############################] 4/4 frames" in r.stderr
+    r = run_cli(*RENDER, "--frames", "101-104", "--every", 4, "--resolution", "64x36", "--png", frames,
+                "--overwrite")  # fmt: skip
+    assert png_size(frames / "frame_0101.png") == (64, 36)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["INT", "TERM", "KILL"])
+def test_cli_render_signal_keeps_the_old_video(tmp_path, sig):
+    """A signal mid-render: the old video intact; 130 / 143 and nothing left, or (SIGKILL) a hidden
+    partial folder that the next render into the folder removes."""
+    video = tmp_path / "v.mp4"
+    video.write_bytes(b"the old video")
+    command = [sys.executable, str(ROOT / "cli.py"), *map(str, RENDER), "--frames", "1-400", "--every", "2",
+               "--resolution", "160x90", "--out", str(video)]  # fmt: skip
+    p = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_interruptible)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and p.poll() is None:
+        partial = _partials(tmp_path)
+        if partial and len(list((tmp_path / partial[0]).glob("frame_*.png"))) >= 3:
+            break
+        time.sleep(0.1)
+    assert p.poll() is None, p.communicate()
+    os.kill(p.pid, sig)
+    _, err = p.communicate(timeout=60)
+    assert video.read_bytes() == b"the old video"
+    if sig == signal.SIGKILL:
+        assert _partials(tmp_path) == [f".mocap_interp-partial-{p.pid}"]
+        run_cli(*RENDER, "--frames", "1-4", "--every", 4, "--resolution", "64x36", "--out", video)
+        assert mp4_video_track(video)["samples"] == 1
+    else:
+        assert p.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig], err
+        assert "Traceback" not in err and "Error in bpy.app.handlers" not in err
+    assert _partials(tmp_path) == []
+
+
+def test_cli_render_full_disk_keeps_the_old_files(full_disk):
+    video = full_disk / "v.mp4"
+    video.write_bytes(b"the old video")
+    for extra in (["--out", video], ["--png", full_disk / "png"]):
+        r = run_cli(
+            *RENDER, "--frames", "101-300", "--every", 2, "--resolution", "320x180", *extra, check=False
+        )
+        assert r.returncode == 1, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert lines[-1].startswith("cli.py render: error: ") and "not written completely" in lines[-1], lines
+        assert video.read_bytes() == b"the old video" and sorted(p.name for p in full_disk.iterdir()) == [
+            "v.mp4"
+        ]
