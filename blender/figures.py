@@ -61,8 +61,9 @@ def helper_collection(scene, name: str = COLLECTION):
     return coll
 
 
-def clear_helpers(name: str = COLLECTION) -> None:
-    """Remove every generated object (and its data) so a set-up can be rebuilt."""
+def clear_helpers(name: str = COLLECTION, *, collection: bool = False) -> None:
+    """Remove every generated object (and its data) so a set-up can be rebuilt; the collection too
+    with ``collection``."""
     coll = bpy.data.collections.get(name)
     if coll is None:
         return
@@ -75,12 +76,16 @@ def clear_helpers(name: str = COLLECTION) -> None:
     for obj in list(coll.objects):
         data = obj.data
         action = obj.animation_data.action if obj.animation_data else None
+        if obj.type == "ARMATURE":  # a cell's copy plays the user's own action: never ours to remove
+            action = None
         bpy.data.objects.remove(obj, do_unlink=True)
         for kind, store in stores:
             if isinstance(data, kind) and data.users == 0:
                 getattr(bpy.data, store).remove(data)
         if action is not None and action.users == 0:
             bpy.data.actions.remove(action)
+    if collection:
+        bpy.data.collections.remove(coll)
 
 
 # --- geometry ----------------------------------------------------------------------------

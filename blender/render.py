@@ -192,7 +192,8 @@ def check(scene, options: RenderOptions, *, methods=(), inputs=(), require_camer
             raise RenderError("this Blender build has no FFmpeg: cannot write MP4 (render PNG frames)")
         _writable_folder(video.parent, "output")
         try:
-            files.check_output(video, inputs)
+            if video.parent.is_dir():  # (a folder still to make holds nothing to replace)
+                files.check_output(video, inputs)
         except files.OutputError as exc:
             raise RenderError(str(exc)) from None
     if o.png_dir is not None:
@@ -486,7 +487,7 @@ class RenderJob:
         if helpers is not None:
             helpers.hide_render = True  # not in the user's own renders
             if not self.options.keep_setup:
-                fig.clear_helpers()
+                fig.clear_helpers(collection=True)
 
 
 def render(scene, options: RenderOptions, *, inputs=()) -> RenderResult:

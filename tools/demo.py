@@ -10,17 +10,21 @@
    ones on the CMU clips) beside the capture, and saves
    the scene as ``sample.blend`` (open it in Blender, press Play);
 3. writes the analysis report (graphs, tables, Blender's F-curve baseline);
-4. renders the side-by-side comparison video and one still of it.
+4. renders the side-by-side comparison video (960×540, H.264), a 1280×720
+   still of it, and decodes one frame of the video back to a PNG (what a
+   viewer of the MP4 sees).
 
 Steps 3 and 4 run ``cli.py report`` / ``cli.py render`` in their own
 processes (each a fresh Blender), so each output can also be remade alone.
-Prints where the outputs are.
+``--docs DIR`` also copies the still and the decoded frame there (the
+README's pictures).  Prints where the outputs are.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,7 +38,7 @@ SAMPLE_ASF = ROOT / "samples" / "sample.asf"
 SAMPLE_AMC = ROOT / "samples" / "sample.amc"
 N_SKIP = 20
 METHODS = ("linear_euler", "bezier_euler", "slerp", "bezier_slerp", "cubic_quat")
-STILL_FRAME = 238  # mid-spin: the methods visibly disagree
+STILL_FRAME = 237  # mid-spin, the methods visibly disagree; a frame of the video (1, 5, 9, ...)
 
 
 def step(title: str, started: float) -> None:
@@ -74,9 +78,24 @@ def blender_scene(out: Path, started: float) -> Path:
     return blend
 
 
+def video_frame(video: Path, scene_frame: int, png: Path) -> None:
+    """The video's picture of ``scene_frame`` as Blender's FFmpeg decodes it (in its own process)."""
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[1]); import extension; extension.load_source_package(); "
+        "from mocap_interp.blender.render import video_frame; "
+        "video_frame(sys.argv[2], int(sys.argv[3]), sys.argv[4])"
+    )
+    index = (scene_frame - 1) // 4  # the video starts at scene frame 1, every 4th frame (120 -> 30 fps)
+    subprocess.run(
+        [sys.executable, "-c", code, str(ROOT / "tools"), str(video), str(index), str(png)],
+        check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "demo")
+    parser.add_argument("--docs", type=Path, help="also copy the still and a decoded video frame here")
     args = parser.parse_args(argv)
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -110,37 +129,28 @@ def main(argv=None) -> None:
 
     video = out / "comparison.mp4"
     common = [
-        "--asf",
-        str(SAMPLE_ASF),
-        "--amc",
-        str(SAMPLE_AMC),
-        "-N",
-        str(N_SKIP),
-        "--methods",
-        *METHODS,
-        "--layout",
-        "side",
-        "--resolution",
-        "960x540",
-    ]
-    cli("render", *common, "--out", str(video), "--no-progress")
+        "--asf", str(SAMPLE_ASF), "--amc", str(SAMPLE_AMC), "-N", str(N_SKIP), "--methods", *METHODS,
+        "--layout", "side", "--no-progress",
+    ]  # fmt: skip
+    cli("render", *common, "--resolution", "960x540", "--out", str(video))
     step(f"video: {video}", started)
     still = out / "still"
-    cli(
-        "render",
-        *common,
-        "--png",
-        str(still),
-        "--frames",
-        f"{STILL_FRAME}-{STILL_FRAME}",
-        "--resolution",
-        "1280x720",
-        "--no-progress",
-    )
-    step(f"still: {sorted(still.glob('*.png'))[0] if still.exists() else still}", started)
+    frames = f"{STILL_FRAME}-{STILL_FRAME}"
+    cli("render", *common, "--png", str(still), "--frames", frames, "--resolution", "1280x720", "--overwrite")
+    still_png = still / f"frame_{STILL_FRAME:04d}.png"
+    step(f"still: {still_png}", started)
+    decoded = out / "comparison-h264.png"
+    video_frame(video, STILL_FRAME, decoded)
+    step(f"frame {STILL_FRAME} of the video, decoded: {decoded}", started)
+    if args.docs is not None:
+        args.docs.mkdir(parents=True, exist_ok=True)
+        pictures = {"side-by-side-1280x720.png": still_png, "side-by-side-h264-960x540.png": decoded}
+        for name, src in pictures.items():
+            shutil.copyfile(src, args.docs / name)
+        step(f"pictures for the README in {args.docs}", started)
 
     print(f"\nDone in {time.perf_counter() - started:.0f} s. Outputs in {out}:")
-    for path in (blend, report / "report.md", video, still):
+    for path in (blend, report / "report.md", video, still_png, decoded):
         print(f"  {path}")
 
 
