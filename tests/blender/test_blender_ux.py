@@ -8,7 +8,7 @@ import shutil
 import numpy as np
 import pytest
 from conftest import MOCAP, need_shared
-from test_import import FK_TOL, armature, fk_error, import_files
+from steps import FK_TOL, armature, fk_error, import_files
 
 RUN_ASF, RUN_AMC = "09-run.asf", "09_06-run.amc"
 WALK_AMC = "07_05-walk.amc"
@@ -192,10 +192,10 @@ def test_export_of_hand_keyed_and_one_key_actions(blender, tmp_path):
 def draw(bpy, panel_class, obj):
     from types import SimpleNamespace
 
-    from test_resample import _Layout
+    from steps import PanelLayout
 
     log = []
-    fake = SimpleNamespace(layout=_Layout(log), bitflag_filter_item=1 << 30)
+    fake = SimpleNamespace(layout=PanelLayout(log), bitflag_filter_item=1 << 30)
     panel_class.draw(fake, SimpleNamespace(scene=bpy.context.scene, active_object=obj))
     return [kw.get("text", "") for name, _, kw in log if name == "label"], log
 

@@ -6,7 +6,7 @@ import continuity
 import numpy as np
 import pytest
 from conftest import SAMPLES
-from test_import import armature, import_files
+from steps import armature, import_files
 
 ANGLE_TOL = 1e-4  # degrees: the target
 TRANSLATION_TOL = 1e-4  # ASF units (~6 µm on CMU)

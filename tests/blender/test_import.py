@@ -4,61 +4,17 @@ from __future__ import annotations
 
 import re
 import shutil
-from pathlib import Path
 
 import fk_reference as fk
 import numpy as np
 import pytest
 from conftest import MOCAP, SAMPLES, need_shared
-
-FK_TOL = 1e-5  # metres
-
-
-def import_files(bpy, *paths, **options):
-    """``import_anim.asf`` on files of one folder, as the file browser passes them."""
-    paths = [Path(p) for p in paths]
-    return bpy.ops.import_anim.asf(
-        filepath=str(paths[0]),
-        directory=str(paths[0].parent),
-        files=[{"name": p.name} for p in paths],
-        **options,
-    )
+from steps import FK_TOL, armature, fk_error, import_files
 
 
 def data_counts(bpy):
     names = ("objects", "armatures", "actions", "meshes", "collections")
     return {n: len(getattr(bpy.data, n)) for n in names}
-
-
-def armature(bpy):
-    (obj,) = [o for o in bpy.data.objects if o.type == "ARMATURE"]
-    return obj
-
-
-def fk_error(bpy, obj, asf_path, amc_path, *, step=10, frame_start=1, frame_step=1):
-    """Max distance (m) between the pose-bone heads/tails and the independent FK, every ``step`` frames."""
-    asf = fk.read_asf(asf_path)
-    amc = fk.read_amc(amc_path, asf)
-    n = (len(amc["root"]) + frame_step - 1) // frame_step
-    samples = np.arange(0, n, step)
-    heads, tails = fk.joint_positions(asf, amc, samples * frame_step)
-    scene = bpy.context.scene
-    worst = 0.0
-    mw = obj.matrix_world
-    for i, s in enumerate(samples):
-        scene.frame_set(int(frame_start + s))
-        for name in asf["order"][1:]:
-            pb = obj.pose.bones[name]
-            got_t = np.array(mw @ pb.tail)
-            got_h = np.array(mw @ pb.head)
-            want_t = fk.to_blender(tails[name][i], asf)
-            want_h = fk.to_blender(heads[name][i], asf)
-            if asf["bones"][name]["length"] > 0:
-                worst = max(worst, np.linalg.norm(got_t - want_t))
-            worst = max(worst, np.linalg.norm(got_h - want_h))
-        root = np.array(mw @ obj.pose.bones["root"].head)
-        worst = max(worst, np.linalg.norm(root - fk.to_blender(heads["root"][i], asf)))
-    return worst
 
 
 # --- registration ---------------------------------------------------------------

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from conftest import MOCAP, SAMPLES, need_shared
-from test_resample import _Layout, action_hash, import_clip, state
+from steps import PanelLayout, action_hash, import_clip, state
 
 pytestmark = pytest.mark.blender
 
@@ -309,7 +309,8 @@ def test_panel_draws_reduce_settings_and_summary(blender):
         ext.sub("blender.compat").assign_action(obj, action)
         log = []
         panel.VIEW3D_PT_mocap_reduce.draw(
-            SimpleNamespace(layout=_Layout(log)), SimpleNamespace(scene=bpy.context.scene, active_object=obj)
+            SimpleNamespace(layout=PanelLayout(log)),
+            SimpleNamespace(scene=bpy.context.scene, active_object=obj),
         )
         labels = [kw.get("text", "") for name, _, kw in log if name == "label"]
         summary = [a for a in bpy.data.actions if a.get("mocap_source")][0]["mocap_summary"]

@@ -10,48 +10,19 @@ key and its two neighbours for 131_04 and 135_06 (frame_set costs ~1 ms).
 
 from __future__ import annotations
 
-import hashlib
 import subprocess
 import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from conftest import MOCAP, ROOT, SAMPLES, need_shared
+from steps import PanelLayout, action_hash, import_clip, resample, state
 
 TOL_DEG = 1e-3
 TOL_M = 1e-5
 FULL = {"09_06-run.amc", "07_05-walk.amc"}  # every frame checked; the others strided
 RESULTS: dict = {}
-
-
-def import_clip(bpy, asf, amc, **options):
-    result = bpy.ops.import_anim.asf(
-        filepath=str(asf), directory=str(Path(asf).parent),
-        files=[{"name": Path(asf).name}, {"name": Path(amc).name}], **options,
-    )  # fmt: skip
-    assert result == {"FINISHED"}
-    return bpy.context.view_layer.objects.active
-
-
-def action_hash(ext, action) -> str:
-    """Hash of every key coordinate, handle, interpolation of ``action``'s curves."""
-    h = hashlib.sha256()
-    for fc in sorted(ext.sub("blender.compat").fcurves(action), key=lambda f: (f.data_path, f.array_index)):
-        h.update(f"{fc.data_path}[{fc.array_index}]".encode())
-        points = fc.keyframe_points
-        for prop, n, dtype in (("co", 2, np.float32), ("handle_left", 2, np.float32),
-                               ("handle_right", 2, np.float32), ("interpolation", 1, np.int32)):  # fmt: skip
-            buf = np.empty(n * len(points), dtype=dtype)
-            points.foreach_get(prop, buf)
-            h.update(buf.tobytes())
-    return h.hexdigest()
-
-
-def resample(bpy, **props):
-    props.setdefault("compare", "NONE")
-    return bpy.ops.anim.mocap_resample(**props)
 
 
 def reference(asf, amc, method, n_skip):
@@ -448,14 +419,6 @@ def test_rerun_keeps_the_key_marks_of_earlier_copies(blender, compare):
 # --- bad cases: a clear error, nothing changed --------------------------------------------
 
 
-def state(bpy, ext):
-    counts = {n: len(getattr(bpy.data, n)) for n in ("objects", "armatures", "actions")}
-    hashes = {a.name: action_hash(ext, a) for a in bpy.data.actions}
-    objs = {o.name: (o.animation_data.action.name if o.animation_data and o.animation_data.action else None)
-            for o in bpy.data.objects}  # fmt: skip
-    return counts, hashes, objs
-
-
 def assert_refused(bpy, ext, match, **props):
     before = state(bpy, ext)
     with pytest.raises(RuntimeError, match=match):
@@ -544,25 +507,6 @@ def test_undo_flag_and_registration(blender):
     assert hasattr(bpy.types, "ANIM_OT_mocap_resample") and hasattr(bpy.types.Scene, "mocap_resample")
 
 
-class _Layout:
-    """Records what a panel draws (headless Blender has no UI to draw into)."""
-
-    def __init__(self, log):
-        self.log = log
-
-    def __getattr__(self, name):
-        def call(*args, **kwargs):
-            self.log.append((name, args, kwargs))
-            if name == "operator":
-                return SimpleNamespace()
-            return self
-
-        return call
-
-    def __setattr__(self, name, value):
-        object.__setattr__(self, name, value)
-
-
 def test_panel_draws_settings_summary_and_buttons(blender):
     bpy, ext = blender
     panel = ext.sub("operators.panel")
@@ -571,7 +515,7 @@ def test_panel_draws_settings_summary_and_buttons(blender):
     settings.n_skip, settings.method = 7, "SQUAD"
     assert resample(bpy, n_skip=7, method="SQUAD") == {"FINISHED"}
     log = []
-    fake = SimpleNamespace(layout=_Layout(log))
+    fake = SimpleNamespace(layout=PanelLayout(log))
     panel.VIEW3D_PT_mocap_resample.draw(fake, SimpleNamespace(scene=bpy.context.scene, active_object=obj))
     labels = [kw.get("text", "") for name, _, kw in log if name == "label"]
     assert any(obj.animation_data.action["mocap_summary"] == t for t in labels), labels

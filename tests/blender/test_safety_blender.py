@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 from conftest import SAMPLES
-from test_resample import import_clip, resample, state
+from steps import import_clip, resample, state
 
 from mocap_interp.interp import keyframes, methods
 from mocap_interp.interp.channels import Channels
