@@ -1,4 +1,4 @@
-"""A Blender user's first hour (issue 20): motions never lost, real-speed playback, whole-motion export,
+"""A Blender user's first hour: motions never lost, real-speed playback, whole-motion export,
 visible keys, Reduce Keys on what plays; on the installed extension."""
 
 from __future__ import annotations

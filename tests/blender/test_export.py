@@ -1,4 +1,4 @@
-"""AMC export (issue 4): ASF + AMC → import → export AMC → parse gives back the input numbers."""
+"""AMC export: ASF + AMC → import → export AMC → parse gives back the input numbers."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from conftest import SAMPLES
 from steps import armature, import_files
 
-ANGLE_TOL = 1e-4  # degrees: the issue's target
+ANGLE_TOL = 1e-4  # degrees: what a round trip keeps
 TRANSLATION_TOL = 1e-4  # ASF units (~6 µm on CMU)
 
 

@@ -1,4 +1,4 @@
-"""Blender import of ASF/AMC (issue 4), on the installed extension: FK, options, errors, BVH round trip."""
+"""Blender import of ASF/AMC on the installed extension: FK, options, errors, BVH round trip."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Reduce Keys, the Blender side (issue 14), on the installed extension and real bpy.
+"""Reduce Keys, the Blender side, on the installed extension and real bpy.
 
 * ``interp.rig`` (bpy-free FK) equals Blender's own pose (``scene.frame_set``,
   ``pose_bone.head/tail``, ``matrix_world``) on CMU imports (Quaternion and

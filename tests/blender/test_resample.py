@@ -1,4 +1,4 @@
-"""Resample & Interpolate (issue 6) on the installed extension.
+"""Resample & Interpolate on the installed extension.
 
 Equality: the pose Blender evaluates for the new action (``scene.frame_set``,
 then the depsgraph-evaluated pose matrices taken back to ASF joint space)

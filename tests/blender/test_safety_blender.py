@@ -1,4 +1,5 @@
-"""Blender's side of issue #13: Resample's N and frame range, an AMC on a skeleton not its own."""
+"""Refusals on the Blender side: Resample's N and frame range, an AMC on a skeleton not its own, a renamed bone,
+a curve on a missing bone, a non-finite key, a range without keys — one line, nothing changed."""
 
 from __future__ import annotations
 
@@ -92,7 +93,7 @@ def test_skeleton_differences_by_name(blender):
     assert differences(a, c) == ["bones lwrist, leftwrist in one only"]
 
 
-# --- issue 23: a renamed bone, a curve on a missing bone, a NaN key, a range without keys --------
+# --- a renamed bone, a curve on a missing bone, a NaN key, a range without keys -----------------
 
 
 def assert_op_refused(bpy, ext, op, match, **props):

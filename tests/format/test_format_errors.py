@@ -1,4 +1,4 @@
-"""The error table of issue 3: one test per row, each naming file, line and expectation."""
+"""Format errors: one test per kind of bad input, each naming file, line and expectation."""
 
 from __future__ import annotations
 
@@ -201,7 +201,7 @@ def test_huge_file_amc(tmp_path):
     assert err.value.path == str(path) and "at most" in err.value.expected and "too big" in str(err.value)
 
 
-# -- hostile input (issue 13): through read_asf / read_amc, files generated into tmp_path --------
+# -- hostile input: through read_asf / read_amc, files generated into tmp_path --------
 # Each case: an AcclaimFormatError naming the file (and the line where there is one), or a
 # correct result; never another exception, a hang or NaN values.
 

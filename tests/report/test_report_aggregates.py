@@ -1,4 +1,4 @@
-"""The report's "All clips" table: max = the worst of the clips, p95 pooled over every sample (#13)."""
+"""The report's "All clips" table: max = the worst of the clips, p95 pooled over every sample."""
 
 import numpy as np
 from conftest import MOCAP, SAMPLES, need_shared
