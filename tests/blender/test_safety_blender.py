@@ -1,5 +1,5 @@
-"""Refusals on the Blender side: Resample's N and frame range, an AMC on a skeleton not its own, a renamed bone,
-a curve on a missing bone, a non-finite key, a range without keys — one line, nothing changed."""
+"""Refusals on the Blender side: Resample's N and frame range, an AMC on a skeleton not its own, a renamed
+bone, a curve on a missing bone, a non-finite key, a range without keys — one line, nothing changed."""
 
 from __future__ import annotations
 
