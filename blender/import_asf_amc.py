@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import bpy
@@ -116,6 +117,22 @@ def _remove(created: list) -> None:
     created.clear()
 
 
+@dataclass(frozen=True)
+class ImportOptions:
+    """How files become an armature and actions (:func:`load`'s keywords but the files and ``report``)."""
+
+    global_scale: float = 1.0
+    use_metric: bool = True
+    axis_matrix: np.ndarray = field(default_factory=ASF_TO_BLENDER.copy)  # (3, 3) ASF → Blender
+    rotate_mode: str = "QUATERNION"
+    frame_start: int = 1
+    frame_step: int = 1
+    frame_rate: float = DEFAULT_FRAME_RATE
+    update_scene_fps: bool = True
+    update_scene_duration: bool = True
+    use_limits: bool = False
+
+
 def load(
     context,
     filepath,
@@ -158,21 +175,20 @@ def load(
         if not paths:
             report({"ERROR"}, f"{folder}: no .amc file in the folder")
             return {"CANCELLED"}
-    a = ASF_TO_BLENDER if axis_matrix is None else np.asarray(axis_matrix, dtype=np.float64)[:3, :3]
-    frame_step = max(1, int(frame_step))
+    axes = ASF_TO_BLENDER if axis_matrix is None else np.asarray(axis_matrix, dtype=np.float64)[:3, :3]
+    o = ImportOptions(
+        global_scale=global_scale, use_metric=use_metric, axis_matrix=axes,
+        rotate_mode=rotate_mode, frame_start=frame_start, frame_step=max(1, int(frame_step)),
+        frame_rate=frame_rate, update_scene_fps=update_scene_fps, update_scene_duration=update_scene_duration,
+        use_limits=use_limits,
+    )  # fmt: skip
     created: list = []
     progress = _Progress(context, 4)
     previous_active = context.view_layer.objects.active
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            result = _load(
-                context, paths, a, created, progress,
-                global_scale=global_scale, use_metric=use_metric, rotate_mode=rotate_mode,
-                frame_start=frame_start, frame_step=frame_step, frame_rate=frame_rate,
-                update_scene_fps=update_scene_fps, update_scene_duration=update_scene_duration,
-                use_limits=use_limits,
-            )  # fmt: skip
+            result = _load(context, paths, o, created, progress)
         for w in caught[:5]:
             report({"WARNING"}, str(w.message))
         if len(caught) > 5:
@@ -210,8 +226,13 @@ def _cleanup(context, created, previous_active) -> None:
         pass
 
 
-def _load(context, paths, a, created, progress, *, global_scale, use_metric, rotate_mode, frame_start,
-          frame_step, frame_rate, update_scene_fps, update_scene_duration, use_limits):  # fmt: skip
+def _load(context, paths, o: ImportOptions, created, progress):
+    frame_start, frame_step, frame_rate, rotate_mode = (
+        o.frame_start,
+        o.frame_step,
+        o.frame_rate,
+        o.rotate_mode,
+    )
     asfs = [p for p in paths if p.suffix.lower() == ".asf"]
     amcs = [p for p in paths if p.suffix.lower() == ".amc"]
     others = [p.name for p in paths if p.suffix.lower() not in {".asf", ".amc"}]
@@ -257,10 +278,10 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
     objects = {}
     result = []
     for asf, skeleton in skeletons.items():
-        scale = (metres_per_unit(skeleton.length_unit) if use_metric else 1.0) * float(global_scale)
+        scale = (metres_per_unit(skeleton.length_unit) if o.use_metric else 1.0) * float(o.global_scale)
         objects[asf] = build_armature(
-            context, skeleton, name=asf.stem, scale=scale, axis_matrix=a,
-            rotation_mode=rotate_mode, use_limits=use_limits, created=created,
+            context, skeleton, name=asf.stem, scale=scale, axis_matrix=o.axis_matrix,
+            rotation_mode=rotate_mode, use_limits=o.use_limits, created=created,
         )  # fmt: skip
         if not any(t[0] == asf for t in targets):
             result.append((asf.stem, None, len(skeleton.bone_names)))
@@ -296,9 +317,9 @@ def _load(context, paths, a, created, progress, *, global_scale, use_metric, rot
                 (int(frame_start), last) if span is None else (min(span[0], frame_start), max(span[1], last))
             )
         result.append((amc.stem, n, len(skeleton.bone_names)))
-        if update_scene_fps and i == 0:
+        if o.update_scene_fps and i == 0:
             _set_scene_fps(context.scene, motion.frame_rate / frame_step)
-    if update_scene_duration and span is not None:
+    if o.update_scene_duration and span is not None:
         _set_scene_range(context.scene, *span)
     progress(4)
     return result
