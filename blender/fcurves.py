@@ -506,3 +506,47 @@ def bake_values(action, paths, first: int, last: int) -> np.ndarray:
     finally:
         bpy.data.actions.remove(copy)
     return out
+
+
+# --- keys at some frames, the others kept (Fill Gaps) ------------------------------------
+
+
+def put_keys(fc, frames, values) -> None:
+    """Key ``values`` at ``frames`` on ``fc`` and keep its other keys as they are.
+
+    A key already at one of ``frames`` takes the new value (its handles moved
+    with it); the other frames get new keys with the interpolation of the key
+    before them (LINEAR before the first).  One ``foreach_get`` / ``foreach_set``
+    per property, then ``fcurve.update()`` sorts the keys and places the new
+    ones' handles.
+    """
+    f32 = np.asarray(frames, dtype=np.float32)
+    val = np.asarray(values, dtype=np.float32)
+    points = fc.keyframe_points
+    t, v = fcurve_keys(fc)
+    n_old = len(t)
+    idx = np.clip(np.searchsorted(t, f32), 0, max(n_old - 1, 0))
+    hit = (t[idx] == f32) if n_old else np.zeros(len(f32), dtype=bool)
+    if hit.any():
+        delta = np.zeros(n_old, dtype=np.float32)
+        delta[idx[hit]] = val[hit] - v[idx[hit]]
+        for prop in ("handle_left", "handle_right"):
+            h = np.empty(2 * n_old, dtype=np.float32)
+            points.foreach_get(prop, h)
+            h[1::2] += delta
+            points.foreach_set(prop, h)
+        v = v.copy()
+        v[idx[hit]] = val[hit]
+    new = ~hit
+    interp = np.empty(n_old, dtype=np.int32)
+    points.foreach_get("interpolation", interp)
+    before = np.searchsorted(t, f32[new]) - 1
+    linear = _INTERPOLATION["LINEAR"]
+    new_interp = np.where(before >= 0, interp[np.maximum(before, 0)] if n_old else linear, linear)
+    points.add(int(new.sum()))
+    co = np.empty((len(points), 2), dtype=np.float32)
+    co[:n_old, 0], co[:n_old, 1] = t, v
+    co[n_old:, 0], co[n_old:, 1] = f32[new], val[new]
+    points.foreach_set("co", co.ravel())
+    points.foreach_set("interpolation", np.concatenate([interp, new_interp.astype(np.int32)]))
+    fc.update()

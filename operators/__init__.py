@@ -9,9 +9,9 @@ unregister → register leaves Blender clean.
 
 import bpy
 
-from . import io, panel, reduce, render, resample
+from . import fill, io, panel, reduce, render, resample
 
-MODULES = (io, resample, reduce, panel, render)
+MODULES = (io, resample, reduce, fill, panel, render)
 
 
 def register():

@@ -12,6 +12,7 @@ import bpy
 from bpy.props import PointerProperty
 
 from ..blender import reduce, resample
+from . import fill as fill_op
 from . import reduce as reduce_op
 from .resample import ANIM_OT_mocap_resample, ResampleOptions
 
@@ -159,15 +160,64 @@ class VIEW3D_PT_mocap_reduce(_MocapSidebar, bpy.types.Panel):
             box.label(text=result.get("mocap_summary", result.name), icon="GRAPH")
 
 
-CLASSES = (MocapResampleSettings, MocapReduceSettings, VIEW3D_PT_mocap_resample, VIEW3D_PT_mocap_reduce)
+class MocapFillSettings(bpy.types.PropertyGroup, fill_op.FillOptions):
+    """The panel's values for the next Fill Gaps run."""
+
+
+class VIEW3D_PT_mocap_fill(_MocapSidebar, bpy.types.Panel):
+    """Sidebar panel (tab "Mocap"): Find Glitches and Fill Gaps on the active armature's action."""
+
+    bl_label = "Fill Gaps"
+    bl_idname = "VIEW3D_PT_mocap_fill"
+
+    def draw(self, context):
+        layout = _split(self.layout)
+        settings = context.scene.mocap_fill
+        _obj, action = active_action(context)
+        layout.operator(fill_op.ANIM_OT_mocap_find_glitches.bl_idname, icon="VIEWZOOM")
+        col = layout.column()
+        for name in fill_op.FillOptions.OPTIONS:
+            if name in ("frame_start", "frame_end") and settings.source != "SELECTED":
+                continue
+            col.prop(settings, name)
+        row = layout.row()
+        row.scale_y = 1.4
+        row.enabled = action is not None
+        op = row.operator(fill_op.ANIM_OT_mocap_fill_gaps.bl_idname, icon="MOD_SMOOTH")
+        for name in fill_op.FillOptions.OPTIONS:
+            setattr(op, name, getattr(settings, name))
+        if action is None:
+            return
+        lines = [action.get(key) for key in ("mocap_glitch_summary", "mocap_fill_summary")]
+        if not any(lines):
+            return
+        box = layout.box()
+        col = box.column(align=True)
+        if lines[0]:
+            col.label(text=lines[0], icon="VIEWZOOM")
+        if lines[1]:
+            col.label(text=lines[1], icon="CHECKMARK")
+            gaps = list(action.get("mocap_fill_gaps", ()))
+            for line in gaps[:MAX_LISTED]:
+                col.label(text=str(line))
+            if len(gaps) > MAX_LISTED:
+                col.label(text=f"… {len(gaps) - MAX_LISTED} more")
+
+
+CLASSES = (
+    MocapResampleSettings, MocapReduceSettings, MocapFillSettings,
+    VIEW3D_PT_mocap_resample, VIEW3D_PT_mocap_reduce, VIEW3D_PT_mocap_fill,
+)  # fmt: skip
 
 
 def register_properties():
     """(Called after the classes are registered) the scene's settings pointers."""
     bpy.types.Scene.mocap_resample = PointerProperty(type=MocapResampleSettings)
     bpy.types.Scene.mocap_reduce = PointerProperty(type=MocapReduceSettings)
+    bpy.types.Scene.mocap_fill = PointerProperty(type=MocapFillSettings)
 
 
 def unregister_properties():
+    del bpy.types.Scene.mocap_fill
     del bpy.types.Scene.mocap_reduce
     del bpy.types.Scene.mocap_resample
