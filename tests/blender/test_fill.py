@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from conftest import MOCAP, need_shared
 from test_reduce_blender import blender_points
-from test_resample import _Layout, action_hash, evaluated_pose, import_clip, key_values
+from test_resample import _Layout, action_hash, evaluated_pose, import_clip
 
 from mocap_interp.interp import gaps as G
 from mocap_interp.interp import glitches
@@ -40,7 +40,7 @@ def bone_curves(ext, action, bone):
 
 
 def delete_keys(ext, action, bones, first, last) -> int:
-    """Remove the keyframe points on frames ``first..last`` of ``bones``' curves (the Graph Editor's Delete)."""
+    """Remove the keys on frames ``first..last`` of ``bones``' curves (the Graph Editor's Delete)."""
     n = 0
     for bone in bones:
         for fc in bone_curves(ext, action, bone):
@@ -284,24 +284,40 @@ def test_bad_cases_refused_in_one_line(blender):
 
 
 def test_undo_restores_the_action(blender):
-    """In place with undo: the operator is registered with UNDO; ``ed.undo`` after a fill brings the
-    deleted keys' gap back (where headless Blender can undo at all)."""
+    """In place with undo: the operator is registered with UNDO (the UI pushes an undo step after it);
+    Edit > Undo after a fill brings back the action with its deleted keys, a second undo the deletion's.
+
+    Headless, ``ed.undo`` polls false but runs in the window's context; ``bpy.ops`` called from a
+    script pushes no undo step for any operator (``object.location_clear`` neither), so the test
+    pushes the steps the UI pushes."""
     bpy, ext = blender
     fill_op = ext.sub("operators.fill")
     assert {"REGISTER", "UNDO"} <= fill_op.ANIM_OT_mocap_fill_gaps.bl_options
     assert {"REGISTER", "UNDO"} <= fill_op.ANIM_OT_mocap_find_glitches.bl_options
+    bpy.ops.wm.read_homefile(use_factory_startup=True)  # a window: what undo runs in
+    for o in list(bpy.data.objects):
+        bpy.data.objects.remove(o)
     asf, amc = walk()
     obj = import_clip(bpy, asf, amc)
+    name = obj.name
+    imported = action_hash(ext, obj.animation_data.action)
+    bpy.ops.ed.undo_push(message="Import")
     delete_keys(ext, obj.animation_data.action, GAP_BONES, FIRST, LAST)
-    digest = action_hash(ext, obj.animation_data.action)
-    bpy.ops.ed.undo_push(message="keys deleted")
+    bpy.ops.ed.undo_push(message="Delete Keyframes")
+    deleted = action_hash(ext, obj.animation_data.action)
     assert fill_gaps(bpy) == {"FINISHED"}
-    assert action_hash(ext, obj.animation_data.action) != digest
-    if not bpy.ops.ed.undo.poll():
-        pytest.skip("ed.undo polls false in this headless Blender: only the UNDO flag is checked")
-    bpy.ops.ed.undo()
-    action = bpy.data.objects[obj.name].animation_data.action  # undo reloads the data: look it up again
-    assert action_hash(ext, action) == digest
+    bpy.ops.ed.undo_push(message="Fill Gaps")  # what the UI does after an UNDO operator
+    filled = action_hash(ext, bpy.data.objects[name].animation_data.action)
+    assert filled not in (deleted, imported)
+    win = bpy.context.window_manager.windows[0]
+
+    def undo():
+        with bpy.context.temp_override(window=win, area=win.screen.areas[0]):
+            assert bpy.ops.ed.undo() == {"FINISHED"}
+        return action_hash(ext, bpy.data.objects[name].animation_data.action)  # undo reloads the data
+
+    assert undo() == deleted
+    assert undo() == imported
 
 
 def test_panel_draws_fill_settings_and_summary(blender):
