@@ -11,16 +11,17 @@ The gaps come from the action itself (:func:`plan`):
 * ``GLITCHES``: what :func:`interp.glitches.find` finds (pops, flips, frozen
   bones), whose keys are there but wrong.
 
-The pose-bone curves go back to ASF joint space (:func:`fcurves.joint_clip`,
-as Resample & Interpolate reads our armatures), :func:`interp.gaps.fill`
+Two spaces, as Resample & Interpolate reads armatures: our ASF armatures in
+ASF joint space (:func:`fcurves.joint_clip`: the AMC's angles and dofs, the
+skeleton for the glitch finder's neighbours); any other armature (BVH, FBX,
+hand-made) in bone space (:func:`bone_channels`: each pose bone's rotation
+in its own mode as a 3-dof bone, the top bone with a location as the root,
+the armature's hierarchy for the neighbours).  :func:`interp.gaps.fill`
 refills the gaps and only the gap frames are keyed back
 (:func:`fcurves.put_keys`): known keys keep their values.  In place (the
 operator is undoable) or on a copy ``"<source>.filled"`` assigned to the
 armature, the source kept with a fake user.  Everything is computed before
 the first key changes, so a refused or failed fill leaves the file as it was.
-
-Armatures of our ASF importer only: another armature's bones have no joint
-frames, dofs or skeleton to fill and match on (refused with a message).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import bpy
 import numpy as np
@@ -36,6 +38,7 @@ from ..interp import euler as euler_angles
 from ..interp import gaps as gap_fill
 from ..interp import glitches, methods
 from ..interp import rotations as rot
+from ..interp.channels import Channels
 from . import armature as asf_armature
 from . import compat
 from . import fcurves as fcurve_io
@@ -70,15 +73,66 @@ class FillError(ValueError):
 
 @dataclass
 class Clip:
-    """An ASF armature's action read for a fill: the joint-space clip and where each bone's keys are."""
+    """An armature's action read for a fill: its channels and where each bone's keys are."""
 
     obj: object
     action: object
     curves: dict
     frames: np.ndarray  # (F,) integer scene frames of the range
     tracks: list
-    clip: object  # fcurves.JointClip
-    known: np.ndarray  # (F, B) bool, bones in clip.channels.names order: every curve of the bone keyed
+    channels: Channels  # joint space (ASF armatures) or bone space (the others, :func:`bone_channels`)
+    known: np.ndarray  # (F, B) bool, bones in channels.names order: every curve of the bone keyed
+    bones: list  # (B,) the pose bone of each channel (bone space: the root channel is "root")
+    near: list  # (B,) the neighbours of each bone (interp.glitches.neighbours)
+    joint: object = None  # fcurves.JointClip of an ASF armature, else None
+
+
+def bone_channels(obj, tracks) -> tuple[Channels, list[str]]:
+    """Bone-space tracks of any armature as ``Channels`` and the pose bone of each channel.
+
+    Every bone with a rotation is a 3-dof bone in its own Euler order (its
+    curves' angles themselves) or, for a quaternion bone, in XYZ (continuous
+    angles; the fill writes its quaternions).  The top bone with a location is
+    the channel ``"root"``, its location the root translation.
+    """
+    depth = {}
+    for b in obj.data.bones:
+        d, parent = 0, b.parent
+        while parent is not None:
+            d, parent = d + 1, parent.parent
+        depth[b.name] = d
+    located = [t for t in tracks if t.location is not None]
+    root = min(located, key=lambda t: depth.get(t.bone, 0)).bone if located else None
+    used = [t for t in tracks if t.rotation is not None or t.bone == root]
+    F = len(next(t.rotation if t.rotation is not None else t.location for t in used))
+    euler = np.zeros((F, len(used), 3))
+    orders, mask = [], np.zeros((len(used), 3), dtype=bool)
+    for b, t in enumerate(used):
+        orders.append("XYZ" if t.mode == "QUATERNION" else t.mode)
+        if t.rotation is None:
+            continue
+        mask[b] = True
+        if t.mode == "QUATERNION":
+            euler[:, b] = np.degrees(euler_angles.continuous(t.quaternions[:, None], ["XYZ"])[:, 0])
+        else:
+            euler[:, b] = np.degrees(t.rotation)
+    names = ["root" if t.bone == root else t.bone for t in used]
+    names = [f"{n} (bone)" if n == "root" and t.bone != root else n for n, t in zip(names, used, strict=True)]
+    translation = next((t.location for t in used if t.bone == root), np.zeros((F, 3)))
+    channels = Channels(names, euler, mask, orders, np.array(translation, dtype=np.float64))
+    return channels, [t.bone for t in used]
+
+
+def _hierarchy(obj, bones) -> dict:
+    """The parent of every channel's bone, as :func:`interp.glitches.neighbours` reads a skeleton."""
+    index = {n: b for b, n in enumerate(bones)}
+    parents = {}
+    for b, name in enumerate(bones):
+        parent = obj.data.bones[name].parent if name in obj.data.bones else None
+        while parent is not None and parent.name not in index:  # through bones with no curves
+            parent = parent.parent
+        parents[b] = index.get(parent.name) if parent is not None else None
+    return parents
 
 
 def read(context, *, what: str = "fill") -> Clip:
@@ -92,11 +146,6 @@ def read(context, *, what: str = "fill") -> Clip:
         raise FillError(f"{obj.name} has no action to {what}")
     if action.library is not None:
         raise FillError(f"{action.name} is linked from {action.library.filepath}: make it local first")
-    if not asf_armature.is_acclaim_armature(obj):
-        raise FillError(
-            f"{obj.name} is not an armature imported from ASF/AMC: Fill Gaps needs its joints and dofs "
-            "(other armatures are not supported yet)"
-        )
     curves = fcurve_io.pose_curves(action)
     if not any(prop.startswith("rotation") for _, prop in curves):
         raise FillError(f"{action.name} has no pose-bone rotation curves")
@@ -109,23 +158,34 @@ def read(context, *, what: str = "fill") -> Clip:
             f"({int(frames[0])}-{int(frames[-1])}): {what} works on a capture keyed on (nearly) every frame"
         )
     tracks = fcurve_io.read_tracks(obj, curves, frames)
-    clip = fcurve_io.joint_clip(obj, tracks)
-    names = clip.channels.names
+    joint = None
+    if asf_armature.is_acclaim_armature(obj):
+        joint = fcurve_io.joint_clip(obj, tracks)
+        channels, bones = joint.channels, list(joint.channels.names)
+        near = glitches.neighbours(joint.skeleton, bones)
+    else:
+        channels, bones = bone_channels(obj, tracks)
+        parents = _hierarchy(obj, bones)
+        skeleton = SimpleNamespace(bones={
+            channels.names[b]: SimpleNamespace(parent=None if p is None else channels.names[p])
+            for b, p in parents.items()
+        })  # fmt: skip
+        near = glitches.neighbours(skeleton, channels.names)
     times = {
         (fcurve_io.fcurve_path(bone, prop), i): t
         for (bone, prop), group in curves.items()
         for i, (_fc, t, _v) in group.items()
     }
     f32 = frames.astype(np.float32)
-    known = np.ones((len(frames), len(names)), dtype=bool)
-    index = {n: b for b, n in enumerate(names)}
+    known = np.ones((len(frames), len(bones)), dtype=bool)
+    index = {n: b for b, n in enumerate(bones)}
     for t in tracks:
         b = index.get(t.bone)
         if b is None:
             continue
         for path in t.paths:
             known[:, b] &= np.isin(f32, times[path])
-    return Clip(obj, action, curves, frames, tracks, clip, known)
+    return Clip(obj, action, curves, frames, tracks, channels, known, bones, near, joint)
 
 
 # --- Find Glitches --------------------------------------------------------------------------
@@ -133,13 +193,17 @@ def read(context, *, what: str = "fill") -> Clip:
 
 def find_glitches(c: Clip) -> list:
     """The glitches of ``c`` (:func:`interp.glitches.find`, frozen bones judged by their neighbours in the
-    skeleton), as :class:`interp.gaps.Gap` on frames ``0..F-1`` of ``c.frames``."""
-    names = c.clip.channels.names
-    return glitches.find(c.clip.channels, near=glitches.neighbours(c.clip.skeleton, names))
+    hierarchy), as :class:`interp.gaps.Gap` on frames ``0..F-1`` of ``c.frames``, channel names."""
+    return glitches.find(c.channels, near=c.near)
+
+
+def bone_of(c: Clip, channel: str) -> str:
+    """The pose bone of channel ``channel``."""
+    return c.bones[c.channels.names.index(channel)]
 
 
 def bone_paths(c: Clip) -> dict:
-    """``{bone: [(data_path, index)]}``: the curves each bone's pose was read from."""
+    """``{pose bone: [(data_path, index)]}``: the curves each bone's pose was read from."""
     return {t.bone: sorted(t.paths) for t in c.tracks}
 
 
@@ -148,7 +212,7 @@ def select_keys(c: Clip, gaps) -> int:
     other key of the action's pose curves; returns the keys selected."""
     frames_of = {}
     for g in gaps:
-        frames_of.setdefault(g.bone, []).append(c.frames[g.first : g.last + 1])
+        frames_of.setdefault(bone_of(c, g.bone), []).append(c.frames[g.first : g.last + 1])
     wanted = {}
     for bone, paths in bone_paths(c).items():
         if bone in frames_of:
@@ -166,12 +230,12 @@ def select_keys(c: Clip, gaps) -> int:
     return count
 
 
-def glitch_summary(gaps) -> str:
+def glitch_summary(c: Clip, gaps) -> str:
     if not gaps:
         return "No glitch found"
     kinds = Counter(k for g in gaps for k in g.kind.split("+"))
     what = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items()))
-    bones = sorted({g.bone for g in gaps})
+    bones = sorted({bone_of(c, g.bone) for g in gaps})
     shown = ", ".join(bones[:5]) + (", …" if len(bones) > 5 else "")
     return f"{len(gaps)} glitch{'es' if len(gaps) != 1 else ''} ({what}) on {shown}"
 
@@ -184,8 +248,8 @@ class Plan:
     """A checked fill: everything needed to run, made before anything changes."""
 
     c: Clip
-    mask: np.ndarray  # (F, B) bool: the frames to fill, bones in clip.channels.names order
-    gaps: list  # interp.gaps.Gap on frames 0..F-1
+    mask: np.ndarray  # (F, B) bool: the frames to fill, in c.channels' bone order
+    gaps: list  # interp.gaps.Gap on frames 0..F-1, channel names
     method: str
     new_action: bool
     source: str
@@ -204,9 +268,10 @@ def plan(
 ) -> Plan:  # fmt: skip
     """Check a fill (raising :class:`FillError` with the user's message); changes nothing."""
     c = read(context)
-    names = c.clip.channels.names
+    names = c.channels.names
     first, last = int(c.frames[0]), int(c.frames[-1])
-    keyed_bones = np.array([n in bone_paths(c) for n in names])
+    paths = bone_paths(c)
+    keyed_bones = np.array([bone in paths for bone in c.bones])
     if source == "MISSING":
         mask = ~c.known
         for b in range(len(names)):  # between the bone's first and last key only
@@ -223,8 +288,9 @@ def plan(
                 f"({first}-{last}); delete the bad keys first, or choose Selected Bones or Glitches"
             )
     elif source == "SELECTED":
-        bones = [n for n in selected_bones(c.obj) if n in names and keyed_bones[names.index(n)]]
-        if not bones:
+        chosen = set(selected_bones(c.obj))
+        cols = [b for b, bone in enumerate(c.bones) if bone in chosen and keyed_bones[b]]
+        if not cols:
             raise FillError(
                 f"No selected bone of {c.obj.name} has keys: select the bones to fill in pose mode"
             )
@@ -232,7 +298,7 @@ def plan(
         if lo < first or hi > last:
             raise FillError(f"The frame range {lo}-{hi} is outside {c.action.name} (frames {first}-{last})")
         mask = np.zeros_like(c.known)
-        mask[lo - first : hi - first + 1, [names.index(n) for n in bones]] = True
+        mask[lo - first : hi - first + 1, cols] = True
     elif source == "GLITCHES":
         found = find_glitches(c)
         if not found:
@@ -246,7 +312,7 @@ def plan(
         if not known[:, b].any():
             g = next(g for g in gaps if g.bone == names[b])
             a, z = int(c.frames[g.first]), int(c.frames[g.last])
-            raise FillError(f"{names[b]} has no known frame around frames {a}-{z}: nothing to fill from")
+            raise FillError(f"{c.bones[b]} has no known frame around frames {a}-{z}: nothing to fill from")
     method_id = method.upper()
     if method_id not in gap_fill.FILL_METHODS:
         raise FillError(f"Unknown method {method!r}; expected one of {', '.join(gap_fill.FILL_METHODS)}")
@@ -263,7 +329,8 @@ class Outcome:
 
 def gap_line(p: Plan, filled) -> str:
     """``"lfemur, ltibia 200-239 (40): PATTERN+CUBIC_QUAT"``: one filled gap in scene frames."""
-    bones = ", ".join(filled.bones[:4]) + (f" +{len(filled.bones) - 4}" if len(filled.bones) > 4 else "")
+    names = [bone_of(p.c, n) for n in filled.bones]
+    bones = ", ".join(names[:4]) + (f" +{len(names) - 4}" if len(names) > 4 else "")
     a, b = int(p.c.frames[filled.first]), int(p.c.frames[filled.last])
     return f"{bones} {a}-{b} ({filled.last - filled.first + 1}): {filled.method}"
 
@@ -271,32 +338,43 @@ def gap_line(p: Plan, filled) -> str:
 def bone_values(p: Plan, result) -> dict:
     """``{(data_path, index): (scene frames, values)}``: the gap frames' keys of every curve to write."""
     c = p.c
-    frames_of = asf_armature.joint_frames(c.obj, c.clip.skeleton)
-    names = list(frames_of.names)
-    index = {n: b for b, n in enumerate(c.clip.channels.names)}
-    maps = frames_of.euler_maps()
-    joint_q = result.rotations[:, [index[n] for n in names]]
-    bone_q = frames_of.to_bone(joint_q)
-    angles = None
+    index = {bone: b for b, bone in enumerate(c.bones)}
+    if c.joint is not None:  # joint space → the armature's bone space
+        frames_of = asf_armature.joint_frames(c.obj, c.joint.skeleton)
+        maps = frames_of.euler_maps()
+        bone_q = frames_of.to_bone(result.rotations[:, [index[n] for n in frames_of.names]])
+        bone_q = bone_q[:, [list(frames_of.names).index(n) for n in c.bones]]
+        root_location = frames_of.root_location(result.channels.translation)
+    else:
+        maps = [None] * len(c.bones)
+        bone_q = result.rotations
+        root_location = result.channels.translation
+    root = c.channels.names.index("root") if "root" in c.channels.names else None
+    angles = np.radians(result.channels.euler)
     out = {}
     for t in c.tracks:
-        if t.bone not in index:
+        b = index.get(t.bone)
+        if b is None:
             continue
-        b, j = names.index(t.bone), index[t.bone]
-        rows = np.flatnonzero(p.mask[:, j])
+        rows = np.flatnonzero(p.mask[:, b])
         if not len(rows):
             continue
         values = {}
         if t.rotation is not None and t.mode == "QUATERNION":
             values["rotation_quaternion"] = rot.quat_align(bone_q[rows, b], t.rotation[rows])
+        elif t.rotation is not None and c.joint is None:
+            values["rotation_euler"] = angles[rows, b]  # the bone's own order, continuous with its keys
         elif t.rotation is not None and maps[b] is not None and maps[b].order == t.mode:
-            if angles is None:
-                angles = np.radians(result.channels.euler)
-            values["rotation_euler"] = maps[b].to_bone(angles[rows, j])
+            values["rotation_euler"] = maps[b].to_bone(angles[rows, b])
         elif t.rotation is not None:
             values["rotation_euler"] = _euler_runs(bone_q[:, b], t.rotation, rows, t.mode)
-        if t.location is not None and t.bone == asf_armature.ROOT:
-            values["location"] = frames_of.root_location(result.channels.translation)[rows]
+        if t.location is not None and b == root:
+            values["location"] = root_location[rows]
+        elif t.location is not None:  # another bone's location (BVH keys one per bone): linear
+            known = np.setdiff1d(np.arange(len(c.frames)), rows)
+            values["location"] = np.stack(
+                [np.interp(rows, known, t.location[known, i]) for i in range(3)], axis=-1
+            )
         for prop, v in values.items():
             path = fcurve_io.fcurve_path(t.bone, prop)
             for i in range(v.shape[1]):
@@ -326,7 +404,7 @@ def run(context, p: Plan) -> Outcome:
     """Fill, then key the gap frames in place or on a new action; returns the outcome."""
     start = time.perf_counter()
     try:
-        result = gap_fill.fill(p.c.clip.channels, p.mask, p.method, full_3dof=True)
+        result = gap_fill.fill(p.c.channels, p.mask, p.method, full_3dof=True)
     except ValueError as exc:
         raise FillError(f"{p.c.action.name}: {exc}") from None
     writes = bone_values(p, result)

@@ -75,7 +75,7 @@ select their keys per bone for review"""
             return {"CANCELLED"}
         found = fill.find_glitches(c)
         n_keys = fill.select_keys(c, found)
-        summary = fill.glitch_summary(found)
+        summary = fill.glitch_summary(c, found)
         c.action[fill.GLITCH_TAG] = summary
         if found:
             how = "Fill Gaps with Gaps: Glitches refills them"

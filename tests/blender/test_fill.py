@@ -249,6 +249,53 @@ def test_find_glitches_selects_a_pop_and_fill_repairs_it(blender):
     assert f"lfemur 301-303 (3): {G.AUTO_SPLINE}" in list(action["mocap_fill_gaps"])
 
 
+@pytest.mark.parametrize("rotate_mode", ["NATIVE", "QUATERNION"])
+def test_bvh_import_bone_space(blender, tmp_path, rotate_mode):
+    """Blender's own BVH import of 07_05 (Euler or Quaternion bones, a location curve on every bone):
+    keys of lfemur + ltibia (200-239) and of the root (300-309, rotation and location) deleted and
+    filled in bone space come back within 2 cm; every other key as imported; a 60° pop is found."""
+    bpy, ext = blender
+    asf, amc = walk()
+    import_clip(bpy, asf, amc)
+    bvh = tmp_path / "walk.bvh"
+    assert bpy.ops.export_anim.bvh(filepath=str(bvh), frame_start=1, frame_end=517) == {"FINISHED"}
+    assert bpy.ops.import_anim.bvh(filepath=str(bvh), frame_start=1, rotate_mode=rotate_mode) == {"FINISHED"}
+    obj = bpy.context.active_object
+    action = obj.animation_data.action
+    assert not ext.sub("blender.armature").is_acclaim_armature(obj)
+    names = pose_names(obj)
+    frames = np.r_[FIRST : LAST + 1, 300:310]
+    truth = blender_points(bpy, obj, names, frames)
+    before = all_keys(ext, action)
+    delete_keys(ext, action, GAP_BONES, FIRST, LAST)
+    delete_keys(ext, action, ("root",), 300, 309)
+    assert fill_gaps(bpy, source="MISSING", method="AUTO") == {"FINISHED"}
+    after = all_keys(ext, action)
+    for path, (t, v) in before.items():
+        t2, v2 = after[path]
+        assert np.array_equal(t2, t), path
+        if any(f'["{b}"]' in path[0] for b in GAP_BONES):
+            keep = (t < FIRST) | (t > LAST)
+        elif '["root"]' in path[0]:
+            keep = (t < 300) | (t > 309)
+        else:
+            keep = np.ones(len(t), dtype=bool)
+        assert np.array_equal(v2[keep], v[keep]), path
+    got = blender_points(bpy, obj, names, frames)
+    mpjpe = np.linalg.norm(got - truth, axis=-1).mean(axis=1)
+    lines = list(action["mocap_fill_gaps"])
+    print(f"BVH {rotate_mode}: MPJPE {mpjpe[:40].mean():.3f} cm (lfemur, ltibia), "
+          f"{mpjpe[40:].mean():.3f} cm (root); {lines}")  # fmt: skip
+    assert mpjpe[:40].mean() < 2.0 and mpjpe[40:].mean() < 2.0
+    assert lines[0].startswith(f"lfemur, ltibia {FIRST}-{LAST} (40): ") and lines[1].startswith(
+        "root 300-309"
+    )
+    if rotate_mode == "QUATERNION":
+        inject_pop(ext, action, "rfemur", [101, 102, 103])
+        assert bpy.ops.anim.mocap_find_glitches() == {"FINISHED"}
+        assert selected_frames(ext, action, "rfemur") == {101, 102, 103}
+
+
 def reports(bpy, op, **props):
     """The operator's result and its report line, as Blender shows it (the last info/error report)."""
     try:
