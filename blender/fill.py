@@ -9,7 +9,9 @@ The gaps come from the action itself (:func:`plan`):
   missing a key on any of its curves misses that frame);
 * ``SELECTED``: the selected pose bones over a frame range;
 * ``GLITCHES``: what :func:`interp.glitches.find` finds (pops, flips, frozen
-  bones), whose keys are there but wrong.
+  bones), whose keys are there but wrong;
+* ``SELECTED_KEYS``: the frames of each bone's selected keys (Find Glitches
+  selects its finds, the user reviews the selection).
 
 Two spaces, as Resample & Interpolate reads armatures: our ASF armatures in
 ASF joint space (:func:`fcurves.joint_clip`: the AMC's angles and dofs, the
@@ -49,6 +51,8 @@ SOURCE_ITEMS = (
      "(keys deleted in the Dope Sheet or Graph Editor)"),
     ("SELECTED", "Selected Bones", "The selected pose bones over the frame range below"),
     ("GLITCHES", "Glitches", "What Find Glitches finds: pops, flipped and frozen bones"),
+    ("SELECTED_KEYS", "Selected Keys", "The frames of each bone's selected keys (what Find Glitches "
+     "selected, once reviewed)"),
 )  # fmt: skip
 FILLED_TAG = "mocap_filled_from"  # on a new action: the source action's name
 SUMMARY_TAG = "mocap_fill_summary"  # on the filled action: the last fill's summary line
@@ -153,9 +157,10 @@ def read(context, *, what: str = "fill") -> Clip:
     keyed = keyed_frames(curves)
     inside = np.count_nonzero(np.isin(frames, keyed))
     if inside < DENSE * len(frames):
+        tool = "Fill Gaps" if what == "fill" else "Find Glitches"
         raise FillError(
             f"{action.name} has keys on {inside} of its {len(frames)} frames "
-            f"({int(frames[0])}-{int(frames[-1])}): {what} works on a capture keyed on (nearly) every frame"
+            f"({int(frames[0])}-{int(frames[-1])}): {tool} works on a capture keyed on (nearly) every frame"
         )
     tracks = fcurve_io.read_tracks(obj, curves, frames)
     joint = None
@@ -255,6 +260,22 @@ class Plan:
     source: str
 
 
+def selected_frames(c: Clip) -> np.ndarray:
+    """``(F, B)`` bool: the frames where one of the bone's curves has a selected key."""
+    index = {bone: b for b, bone in enumerate(c.bones)}
+    f32 = c.frames.astype(np.float32)
+    mask = np.zeros_like(c.known)
+    for (bone, _prop), group in c.curves.items():
+        b = index.get(bone)
+        if b is None:
+            continue
+        for fc, t, _v in group.values():
+            sel = np.empty(len(t), dtype=bool)
+            fc.keyframe_points.foreach_get("select_control_point", sel)
+            mask[:, b] |= np.isin(f32, t[sel])
+    return mask
+
+
 def selected_bones(obj) -> list[str]:
     """The names of ``obj``'s selected pose bones (``PoseBone.select`` on 5.0, ``Bone.select`` before)."""
     if "select" in bpy.types.PoseBone.bl_rna.properties:
@@ -304,8 +325,20 @@ def plan(
         if not found:
             raise FillError(f"No glitch found in {c.action.name} (frames {first}-{last}): nothing to fill")
         mask = gap_fill.gaps_to_mask(found, names, len(c.frames))
+    elif source == "SELECTED_KEYS":
+        mask = selected_frames(c)
+        if not mask.any():
+            raise FillError(f"No key of {c.action.name}'s pose curves is selected: select the keys to refill")
+        every = [c.bones[b] for b in np.flatnonzero(mask.all(axis=0))]
+        if every:
+            raise FillError(
+                f"Every key of {every[0]} is selected: select only the keys to refill (Find Glitches "
+                "selects what it finds)"
+            )
     else:
-        raise FillError(f"Unknown gap source {source!r}; expected MISSING, SELECTED or GLITCHES")
+        raise FillError(
+            f"Unknown gap source {source!r}; expected MISSING, SELECTED, GLITCHES or SELECTED_KEYS"
+        )
     gaps = gap_fill.mask_to_gaps(mask, names)
     known = ~mask
     for b in np.flatnonzero(mask.any(axis=0)):

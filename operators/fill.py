@@ -78,7 +78,7 @@ select their keys per bone for review"""
         summary = fill.glitch_summary(c, found)
         c.action[fill.GLITCH_TAG] = summary
         if found:
-            how = "Fill Gaps with Gaps: Glitches refills them"
+            how = "review them, then Fill Gaps with Gaps: Selected Keys or Glitches"
             self.report({"INFO"}, f"{c.action.name}: {summary}; {n_keys} keys selected ({how})")
         else:
             self.report({"INFO"}, f"{c.action.name}: no glitch found; keys deselected")

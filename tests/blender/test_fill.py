@@ -249,6 +249,30 @@ def test_find_glitches_selects_a_pop_and_fill_repairs_it(blender):
     assert f"lfemur 301-303 (3): {G.AUTO_SPLINE}" in list(action["mocap_fill_gaps"])
 
 
+def test_reviewed_selection_fills_only_the_selected_keys(blender):
+    """Find Glitches, then the user deselects all but the pop's keys (review) and fills Selected Keys:
+    only lfemur 301-303 change, and the key types of the refilled keys are ordinary keyframes."""
+    bpy, ext = blender
+    asf, amc = walk()
+    obj = import_clip(bpy, asf, amc)
+    action = obj.animation_data.action
+    inject_pop(ext, action, "lfemur", [301, 302, 303])
+    before = all_keys(ext, action)
+    assert bpy.ops.anim.mocap_find_glitches() == {"FINISHED"}
+    for fc in ext.sub("blender.compat").fcurves(action):  # the review: the other finds are real moves
+        if '["lfemur"]' not in fc.data_path:
+            fc.keyframe_points.foreach_set("select_control_point", np.zeros(len(fc.keyframe_points), bool))
+    assert fill_gaps(bpy, source="SELECTED_KEYS") == {"FINISHED"}
+    after = all_keys(ext, action)
+    for path, (t, v) in before.items():
+        changed = set(t[after[path][1] != v].astype(int).tolist())
+        assert changed <= ({301, 302, 303} if '["lfemur"]' in path[0] else set()), (path, changed)
+        assert changed or '["lfemur"]' not in path[0], path
+    assert list(action["mocap_fill_gaps"]) == [f"lfemur 301-303 (3): {G.AUTO_SPLINE}"]
+    fc = bone_curves(ext, action, "lfemur")[0]
+    assert {fc.keyframe_points[i].type for i in range(299, 304)} == {"KEYFRAME"}
+
+
 @pytest.mark.parametrize("rotate_mode", ["NATIVE", "QUATERNION"])
 def test_bvh_import_bone_space(blender, tmp_path, rotate_mode):
     """Blender's own BVH import of 07_05 (Euler or Quaternion bones, a location curve on every bone):
@@ -316,6 +340,8 @@ def test_bad_cases_refused_in_one_line(blender):
     digest = action_hash(ext, action)
     result, message = reports(bpy, bpy.ops.anim.mocap_fill_gaps, source="MISSING")
     assert result == {"CANCELLED"} and "No gaps in" in message
+    result, message = reports(bpy, bpy.ops.anim.mocap_fill_gaps, source="SELECTED_KEYS")
+    assert result == {"CANCELLED"} and "Every key of root is selected" in message  # as imported
     compat_select(bpy, obj, {"lfemur"})
     result, message = reports(bpy, bpy.ops.anim.mocap_fill_gaps, source="SELECTED", frame_start=1,
                               frame_end=517)  # fmt: skip
@@ -328,6 +354,14 @@ def test_bad_cases_refused_in_one_line(blender):
                               frame_end=9)  # fmt: skip
     assert result == {"CANCELLED"} and "No selected bone" in message
     assert action_hash(ext, action) == digest  # nothing changed by the refusals
+    sparse = bpy.data.actions.new("hand-keyed")  # a few keys: no capture to fill
+    for i, value in enumerate((1.0, 0.0, 0.0, 0.0)):
+        ext.sub("blender.fcurves").key_curve(
+            sparse, 'pose.bones["lfemur"].rotation_quaternion', i, "lfemur", [1, 50, 100], [value] * 3
+        )
+    ext.sub("blender.compat").assign_action(obj, sparse)
+    result, message = reports(bpy, bpy.ops.anim.mocap_fill_gaps, source="MISSING")
+    assert result == {"CANCELLED"} and "has keys on 3 of its 100 frames" in message
 
 
 def test_undo_restores_the_action(blender):
