@@ -80,10 +80,14 @@ def pose_names(obj):
     return [b.name for b in obj.data.bones]
 
 
-@pytest.mark.parametrize("rotate_mode", ["QUATERNION", "NATIVE"])
-def test_deleted_keys_come_back(blender, rotate_mode):
-    """Keys of lfemur + ltibia deleted over 200-239, Fill Gaps (Auto) in place: the pose on those frames
-    within 2 cm of the capture, as the core fills the AMC; every other key as imported."""
+@pytest.mark.parametrize(
+    "rotate_mode, bones",
+    [("QUATERNION", GAP_BONES), ("NATIVE", (*GAP_BONES, "lfoot"))],  # lfoot: Euler angles by continuity
+)
+def test_deleted_keys_come_back(blender, rotate_mode, bones):
+    """Keys of lfemur + ltibia (+ lfoot, whose bone frame is no axis permutation of its joint's) deleted
+    over 200-239, Fill Gaps (Auto) in place: the pose on those frames within 2 cm of the capture, as the
+    core fills the AMC; every other key as imported."""
     bpy, ext = blender
     asf, amc = walk()
     obj = import_clip(bpy, asf, amc, rotate_mode=rotate_mode)
@@ -92,8 +96,8 @@ def test_deleted_keys_come_back(blender, rotate_mode):
     frames = np.arange(FIRST, LAST + 1)
     truth = blender_points(bpy, obj, names, frames)
     before = all_keys(ext, action)
-    assert delete_keys(ext, action, GAP_BONES, FIRST, LAST) == 40 * sum(
-        len(bone_curves(ext, action, b)) for b in GAP_BONES
+    assert delete_keys(ext, action, bones, FIRST, LAST) == 40 * sum(
+        len(bone_curves(ext, action, b)) for b in bones
     )
     assert fill_gaps(bpy, source="MISSING", method="AUTO") == {"FINISHED"}
     assert obj.animation_data.action == action  # in place
@@ -102,13 +106,17 @@ def test_deleted_keys_come_back(blender, rotate_mode):
     for path, (t, v) in before.items():
         t2, v2 = after[path]
         assert np.array_equal(t2, t), path  # a key on every frame again, no duplicate
-        gap_bone = any(f'["{b}"]' in path[0] for b in GAP_BONES)
+        gap_bone = any(f'["{b}"]' in path[0] for b in bones)
         keep = (t < FIRST) | (t > LAST) | (not gap_bone)
         bad = np.flatnonzero(v2[keep] != v[keep])
         assert not len(bad), (path, t[keep][bad][:10], v[keep][bad][:5], v2[keep][bad][:5])
+        if gap_bone and "rotation_euler" in path[0]:  # no turn or branch change into or out of the gap
+            near = (t >= FIRST - 1) & (t <= LAST + 1)
+            steps = np.abs(np.diff(v2[near])).max()
+            assert steps < max(2 * np.abs(np.diff(v[near])).max(), 0.02), (path, steps)
     got = blender_points(bpy, obj, names, frames)
     mpjpe = np.linalg.norm(got - truth, axis=-1).mean(axis=1)
-    result, amc_names, core_mpjpe = core_fill(asf, amc, GAP_BONES, FIRST, LAST)
+    result, amc_names, core_mpjpe = core_fill(asf, amc, bones, FIRST, LAST)
     print(f"{rotate_mode}: Blender MPJPE {mpjpe.mean():.3f} cm (worst frame {mpjpe.max():.3f}), "
           f"core {core_mpjpe:.3f} cm, {result.filled[0].method}")  # fmt: skip
     assert mpjpe.mean() < 2.0
@@ -120,8 +128,8 @@ def test_deleted_keys_come_back(blender, rotate_mode):
     deg = np.degrees(rot.quat_angle(q, result.rotations[frames - 1][:, idx]))
     assert deg.max() < 0.05, deg.max()
     lines = list(action["mocap_fill_gaps"])
-    assert lines == [f"lfemur, ltibia {FIRST}-{LAST} (40): {result.filled[0].method}"]
-    assert action["mocap_fill_summary"].startswith("1 gap filled (80 bone frames, in place)")
+    assert lines == [f"{', '.join(bones)} {FIRST}-{LAST} (40): {result.filled[0].method}"]
+    assert action["mocap_fill_summary"].startswith(f"1 gap filled ({40 * len(bones)} bone frames, in place)")
 
 
 def test_new_action_leaves_the_source(blender):
@@ -407,12 +415,15 @@ def test_panel_draws_fill_settings_and_summary(blender):
     asf, amc = walk()
     obj = import_clip(bpy, asf, amc)
     delete_keys(ext, obj.animation_data.action, ("lhand",), 10, 14)
+    assert bpy.ops.anim.mocap_find_glitches() == {"FINISHED"}
     assert fill_gaps(bpy) == {"FINISHED"}
     log = []
     fake = SimpleNamespaceLayout(log)
     panel.VIEW3D_PT_mocap_fill.draw(fake, _context(bpy, obj))
     labels = [kw.get("text", "") for name, _, kw in log if name == "label"]
     assert "lhand 10-14 (5): CUBIC_QUAT" in labels, labels
+    assert obj.animation_data.action["mocap_fill_summary"] in labels
+    assert any(t.startswith("7 glitches (2 frozen, 5 pop) on ") for t in labels), labels
     ops = [args[0] for name, args, _ in log if name == "operator"]
     assert ops == ["anim.mocap_find_glitches", "anim.mocap_fill_gaps"]
     props = [args[1] for name, args, _ in log if name == "prop"]
