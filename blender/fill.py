@@ -128,7 +128,7 @@ def bone_channels(obj, tracks) -> tuple[Channels, list[str]]:
 
 
 def _hierarchy(obj, bones) -> dict:
-    """The parent of every channel's bone, as :func:`interp.glitches.neighbours` reads a skeleton."""
+    """``{channel: parent channel or None}`` from the armature's hierarchy (through bones without curves)."""
     index = {n: b for b, n in enumerate(bones)}
     parents = {}
     for b, name in enumerate(bones):

@@ -11,7 +11,7 @@ other operations of the extension that are registered.
 import bpy
 from bpy.props import PointerProperty
 
-from ..blender import reduce, resample
+from ..blender import fill, reduce, resample
 from . import fill as fill_op
 from . import reduce as reduce_op
 from .resample import ANIM_OT_mocap_resample, ResampleOptions
@@ -188,7 +188,7 @@ class VIEW3D_PT_mocap_fill(_MocapSidebar, bpy.types.Panel):
             setattr(op, name, getattr(settings, name))
         if action is None:
             return
-        lines = [action.get(key) for key in ("mocap_glitch_summary", "mocap_fill_summary")]
+        lines = [action.get(key) for key in (fill.GLITCH_TAG, fill.SUMMARY_TAG)]
         if not any(lines):
             return
         box = layout.box()
@@ -197,7 +197,7 @@ class VIEW3D_PT_mocap_fill(_MocapSidebar, bpy.types.Panel):
             col.label(text=lines[0], icon="VIEWZOOM")
         if lines[1]:
             col.label(text=lines[1], icon="CHECKMARK")
-            gaps = list(action.get("mocap_fill_gaps", ()))
+            gaps = list(action.get(fill.GAPS_TAG, ()))
             for line in gaps[:MAX_LISTED]:
                 col.label(text=str(line))
             if len(gaps) > MAX_LISTED:
