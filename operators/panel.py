@@ -306,7 +306,8 @@ class VIEW3D_PT_mocap_fill(_MocapSidebar, bpy.types.Panel):
 
 
 CLASSES = (
-    MocapResampleSettings, MocapReduceSettings, MocapFillSettings, MOCAP_UL_motions, ANIM_OT_mocap_play_motion,
+    MocapResampleSettings, MocapReduceSettings, MocapFillSettings,
+    MOCAP_UL_motions, ANIM_OT_mocap_play_motion,
     VIEW3D_PT_mocap_motions, VIEW3D_PT_mocap_resample, VIEW3D_PT_mocap_reduce, VIEW3D_PT_mocap_fill,
 )  # fmt: skip
 
