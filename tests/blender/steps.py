@@ -109,3 +109,51 @@ class PanelLayout:
 
     def __setattr__(self, name, value):
         object.__setattr__(self, name, value)
+
+
+def evaluated_pose(bpy, ext, obj, frames):
+    """Joint-space rotations (F', B, 4) and root head (F', 3) of ``obj`` as Blender evaluates it."""
+    arm = ext.sub("blender.armature")
+    rot = ext.sub("interp.rotations")
+    jf = arm.joint_frames(obj)
+    names = jf.names
+    bones = obj.data.bones
+    order = [bones.find(n) for n in names]
+    parent = [bones.find(bones[n].parent.name) if bones[n].parent else -1 for n in names]
+    rest = np.array([np.array(b.matrix_local)[:3, :3] for b in bones])
+    scene = bpy.context.scene
+    n_bones = len(bones)
+    buf = np.empty(16 * n_bones, dtype=np.float32)
+    local = np.empty((len(frames), len(names), 3, 3))
+    heads = np.empty((len(frames), 3))
+    for i, f in enumerate(frames):
+        scene.frame_set(int(f))
+        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        ev.pose.bones.foreach_get("matrix", buf)
+        pose = buf.reshape(n_bones, 4, 4).transpose(0, 2, 1).astype(np.float64)  # column-major
+        for j, (b, p) in enumerate(zip(order, parent, strict=True)):
+            m = pose[b, :3, :3]
+            if p >= 0:  # P_b = P_p · R_p⁻¹ · R_b · B
+                m = rest[b].T @ rest[p] @ pose[p, :3, :3].T @ m
+            else:
+                m = rest[b].T @ m
+            local[i, j] = m
+        heads[i] = pose[order[0], :3, 3]
+    bone_q = rot.matrix_to_quat(local)
+    return jf.to_joint(bone_q), heads, jf
+
+
+def blender_points(bpy, obj, names, frames) -> np.ndarray:
+    """World heads then tails (cm) of ``names`` as Blender poses ``obj`` at ``frames``."""
+    scene = bpy.context.scene
+    scale = 100.0 * scene.unit_settings.scale_length
+    out = []
+    for f in frames:
+        scene.frame_set(int(f))
+        mw = np.array(obj.matrix_world)
+        pts = [np.array(obj.pose.bones[n].head) for n in names] + [
+            np.array(obj.pose.bones[n].tail) for n in names
+        ]
+        pts = np.c_[np.array(pts), np.ones(len(pts))] @ mw.T
+        out.append(pts[:, :3] * scale)
+    return np.array(out)

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import MOCAP, need_shared
-from test_reduce_blender import blender_points
-from test_resample import _Layout, action_hash, evaluated_pose, import_clip
+from steps import PanelLayout, action_hash, blender_points, evaluated_pose, import_clip
 
 from mocap_interp.interp import gaps as G
 from mocap_interp.interp import glitches
@@ -432,7 +431,7 @@ def test_panel_draws_fill_settings_and_summary(blender):
 
 class SimpleNamespaceLayout:
     def __init__(self, log):
-        self.layout = _Layout(log)
+        self.layout = PanelLayout(log)
 
 
 def _context(bpy, obj):

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from conftest import MOCAP, SAMPLES, need_shared
-from steps import PanelLayout, action_hash, import_clip, state
+from steps import PanelLayout, action_hash, blender_points, import_clip, state
 
 pytestmark = pytest.mark.blender
 
@@ -41,22 +41,6 @@ def run_clip(bpy, mode="QUATERNION"):
 def reduce(bpy, **props):
     props.setdefault("compare", "NONE")
     return bpy.ops.anim.mocap_reduce_keys(**props)
-
-
-def blender_points(bpy, obj, names, frames) -> np.ndarray:
-    """World heads then tails (cm) of ``names`` as Blender poses ``obj`` at ``frames``."""
-    scene = bpy.context.scene
-    scale = 100.0 * scene.unit_settings.scale_length
-    out = []
-    for f in frames:
-        scene.frame_set(int(f))
-        mw = np.array(obj.matrix_world)
-        pts = [np.array(obj.pose.bones[n].head) for n in names] + [
-            np.array(obj.pose.bones[n].tail) for n in names
-        ]
-        pts = np.c_[np.array(pts), np.ones(len(pts))] @ mw.T
-        out.append(pts[:, :3] * scale)
-    return np.array(out)
 
 
 def model_of(ext, obj, action, scene):

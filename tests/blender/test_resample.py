@@ -17,7 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from conftest import MOCAP, ROOT, SAMPLES, need_shared
-from steps import PanelLayout, action_hash, import_clip, resample, state
+from steps import PanelLayout, action_hash, evaluated_pose, import_clip, resample, state
 
 TOL_DEG = 1e-3
 TOL_M = 1e-5
@@ -36,38 +36,6 @@ def reference(asf, amc, method, n_skip):
     ch = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
     result = methods.run(ch, keyframes.uniform(ch.n_frames, n_skip), method)
     return result.rotations, result.translation, ch.names, result.schedule
-
-
-def evaluated_pose(bpy, ext, obj, frames):
-    """Joint-space rotations (F', B, 4) and root head (F', 3) of ``obj`` as Blender evaluates it."""
-    arm = ext.sub("blender.armature")
-    rot = ext.sub("interp.rotations")
-    jf = arm.joint_frames(obj)
-    names = jf.names
-    bones = obj.data.bones
-    order = [bones.find(n) for n in names]
-    parent = [bones.find(bones[n].parent.name) if bones[n].parent else -1 for n in names]
-    rest = np.array([np.array(b.matrix_local)[:3, :3] for b in bones])
-    scene = bpy.context.scene
-    n_bones = len(bones)
-    buf = np.empty(16 * n_bones, dtype=np.float32)
-    local = np.empty((len(frames), len(names), 3, 3))
-    heads = np.empty((len(frames), 3))
-    for i, f in enumerate(frames):
-        scene.frame_set(int(f))
-        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-        ev.pose.bones.foreach_get("matrix", buf)
-        pose = buf.reshape(n_bones, 4, 4).transpose(0, 2, 1).astype(np.float64)  # column-major
-        for j, (b, p) in enumerate(zip(order, parent, strict=True)):
-            m = pose[b, :3, :3]
-            if p >= 0:  # P_b = P_p · R_p⁻¹ · R_b · B
-                m = rest[b].T @ rest[p] @ pose[p, :3, :3].T @ m
-            else:
-                m = rest[b].T @ m
-            local[i, j] = m
-        heads[i] = pose[order[0], :3, 3]
-    bone_q = rot.matrix_to_quat(local)
-    return jf.to_joint(bone_q), heads, jf
 
 
 def check_frames(amc_name, n_frames, schedule):
@@ -180,7 +148,9 @@ def euler_curve_breaks(ext, obj, source, result, schedule) -> list[str]:
 
     frames = np.arange(schedule.n_frames) + 1
     src, new = key_values(ext, source, frames), key_values(ext, result, frames)
-    for fc in ext.sub("blender.compat").fcurves(result):  # a key on every frame
+    for fc in ext.sub("blender.compat").fcurves(result):  # a quaternion method's Euler angles: every frame
+        if not fc.data_path.endswith("rotation_euler"):
+            continue  # the root's location: the method's own curve, keys only
         co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
         fc.keyframe_points.foreach_get("co", co)
         assert np.array_equal(co[0::2], frames.astype(np.float32)), fc.data_path
