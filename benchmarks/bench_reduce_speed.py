@@ -44,9 +44,18 @@ def load_tree(name: str, folder: Path):
     return module
 
 
+def runner_of(pkg):
+    """The Reduce Keys runner of a tree: ``blender.reduce``, or ``scene.reduce`` in revisions before the
+    Blender side had its own package."""
+    try:
+        return importlib.import_module(f"{pkg.__name__}.blender.reduce")
+    except ModuleNotFoundError:
+        return importlib.import_module(f"{pkg.__name__}.scene.reduce")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--before", default="88a08f0", help="git revision to compare with")
+    parser.add_argument("--before", default="fd3f28c", help="git revision to compare with")
     parser.add_argument("--clip", default="135_06", choices=list(blender_bench.CLIPS))
     parser.add_argument("--ratio", type=float, default=0.048)
     parser.add_argument("--modes", nargs="+", default=["POSES", "CURVES"], type=str.upper)
@@ -69,9 +78,7 @@ def main() -> None:
     trees = {f"before ({args.before})": (before, None)}
     for n in args.threads:
         trees[f"after, {n or workers.count()} thread(s)"] = (after, n or None)
-    runners = {
-        label: importlib.import_module(f"{pkg.__name__}.blender.reduce") for label, (pkg, _) in trees.items()
-    }
+    runners = {label: runner_of(pkg) for label, (pkg, _) in trees.items()}
     cores = {
         label: importlib.import_module(f"{pkg.__name__}.interp.reduce") for label, (pkg, _) in trees.items()
     }
