@@ -144,6 +144,18 @@ def mask_to_gaps(mask, names) -> list[Gap]:
     return sorted(out, key=lambda g: (g.first, order[g.bone], g.last))
 
 
+def unkeyed_mask(names, keyed, first: int, last: int) -> np.ndarray:
+    """The frames ``first..last`` ``(F, B)`` (``F = last - first + 1``) at which each bone has no key:
+    ``keyed`` maps a bone name to its key frames (any numbers; a bone absent from it has none).  A
+    Blender action's gaps: the frames where the user deleted a bone's keys inside the action's range."""
+    mask = np.ones((last - first + 1, len(names)), dtype=bool)
+    for b, name in enumerate(names):
+        frames = np.round(np.asarray(keyed.get(name, ()), dtype=np.float64)).astype(np.int64) - first
+        frames = frames[(frames >= 0) & (frames <= last - first)]
+        mask[frames, b] = False
+    return mask
+
+
 def check_gaps(gaps, names, n_frames: int) -> None:
     """``ValueError`` naming the first gap that is on an unknown bone, outside the clip, or overlaps another
     on the same bone (gaps that merely touch are fine)."""

@@ -121,7 +121,8 @@ def match(
         cost = np.zeros(len(starts))
         for b in cols:  # a loop over bones (≤ 31); each an (S, n) array
             d = np.abs(rot.quat_dot(quats[src, b], target[None, :, b]))
-            cost += (1.0 - np.minimum(d, 1.0)) @ weights[:, b]
+            miss = np.where(known[src, b], 1.0 - np.minimum(d, 1.0), 1.0)  # a source frame in a gap: no match
+            cost += miss @ weights[:, b]
         found += zip(cost.tolist(), starts.tolist(), [n_src] * len(starts), strict=True)
     if not found:
         return None

@@ -290,3 +290,21 @@ def test_gaps_far_apart_fill_as_they_would_alone(method):
         assert np.allclose(both.channels.euler[m], alone.channels.euler[m], atol=1e-9)
         q = np.where(m[..., None], alone.rotations, both.rotations)
         assert np.allclose(both.rotations, q, atol=1e-12)
+
+
+def test_unkeyed_frames_are_the_gaps():
+    mask = G.unkeyed_mask(["root", "a", "b"], {"root": range(1, 11), "a": [1, 2, 3, 9, 10, 11.0]}, 1, 10)
+    assert mask.shape == (10, 3)
+    assert not mask[:, 0].any() and mask[:, 2].all()
+    assert [(g.bone, g.first, g.last) for g in G.mask_to_gaps(mask, ["root", "a", "b"])] == [
+        ("b", 0, 9), ("a", 3, 7),
+    ]  # fmt: skip
+
+
+def test_a_source_stretch_inside_another_gap_is_no_match():
+    ch = synthetic(n_frames=600, period=50)
+    mask = G.gaps_to_mask([G.Gap(n, 150, 229) for n in ("root", "a")], ch.names, 600)
+    clean = pattern.match(ch.quaternions(), ~mask, 150, 229, [0, 1])
+    mask[clean.source : clean.source + 20, 2] = True  # the other bone, matched inside the gap, lost there
+    other = pattern.match(ch.quaternions(), ~mask, 150, 229, [0, 1])
+    assert other.source != clean.source and other.cost < 0.1
