@@ -484,9 +484,7 @@ def test_interrupted_render_leaves_no_file(blender, tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         render.render(scene, render.RenderOptions(video=out, png_dir=tmp_path / "png", resolution=(64, 36)))
     assert out.read_bytes() == b"the old video"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["png", "v.mp4"] and not list(
-        (tmp_path / "png").iterdir()
-    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]  # (the PNG folder it made: gone too)
     assert scene.frame_step == 1 and scene.render.resolution_x == 1920 and scene.camera is None
 
 
@@ -795,3 +793,14 @@ def test_cli_render_full_disk_keeps_the_old_files(full_disk):
         assert video.read_bytes() == b"the old video" and sorted(p.name for p in full_disk.iterdir()) == [
             "v.mp4"
         ]
+
+
+def test_operator_full_disk_keeps_the_old_video(blender, full_disk):
+    bpy, ext = blender
+    _two_performers(bpy, ext, "side", frames=48)
+    video = full_disk / "v.mp4"
+    video.write_bytes(b"the old video")
+    with pytest.raises(RuntimeError, match="not written completely"):  # the operator's ERROR report
+        bpy.ops.anim.mocap_render_comparison(filepath=str(video), every=1, resolution_x=320, resolution_y=180)
+    assert video.read_bytes() == b"the old video" and sorted(p.name for p in full_disk.iterdir()) == ["v.mp4"]
+    assert bpy.context.scene.camera is None and bpy.context.scene.render.resolution_x == 1920
