@@ -301,7 +301,7 @@ def _superimposed(scene, figures, frame_start, frame_end, coll, aspect, ground, 
         scene, [f.armature for f in figures], frame_start, frame_end,
         camera_mod.FramingOptions(aspect=aspect, top=top, margin=0.12), collection=coll,
     )  # fmt: skip
-    proxies = [fig.build_proxy(f, coll) for f in figures]
+    proxies = [fig.build_proxy(f, coll, **_superimposed_shape(i, f)) for i, f in enumerate(figures)]
     c = Comparison(
         figures, "SUPERIMPOSED", framing.camera, proxies, frame_start=frame_start, frame_end=frame_end
     )
