@@ -8,7 +8,9 @@ labels are) is solved in closed form, the sideways/vertical path is smoothed
 with a Gaussian, the distance is smoothed over a running maximum (so that
 smoothing never cuts anyone off), and the result is keyed with
 ``foreach_set`` (Bezier, auto-clamped).  The fit is pure numpy
-(:func:`view.framing.fit_positions`), testable without Blender.
+(:func:`view.framing.fit_positions`), testable without Blender.  A side-by-side
+grid uses :func:`orthographic` instead (still; the figures keep to their cells).
+The scene's own camera is never changed here.
 """
 
 from __future__ import annotations

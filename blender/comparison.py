@@ -4,10 +4,14 @@
 label, method, kept keys as custom properties), so the Resample & Interpolate
 operator can call it for its copies without rendering anything, and
 :func:`figures_from_scene` finds the set-up again later.  :func:`build_scene`
-adds what a render needs: proxy meshes, a ground, the framing camera, labels
-in each figure's colour (parented to the camera, so they stay put on
-screen), a dot beside a label on the kept keys (``hide_render`` keyed with
-``foreach_set``), and the frame counter (the render stamp).
+adds what a render needs, all in one collection the user can delete: proxy
+meshes, the ground, the camera (superimposed: one dollying view with a
+legend row above the figures; side by side: a grid of cells, each figure on
+its own tile and framed in its cell), labels in each figure's colour
+(parented to the camera, so they stay put on screen), a dot beside a label
+on the kept keys (``hide_render`` keyed with ``foreach_set``) and what the
+dot means, the clip and N.  The scene's own settings are not touched: the
+render job sets the look for its duration.
 """
 
 from __future__ import annotations

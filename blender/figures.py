@@ -7,8 +7,9 @@ the pose exactly, costs ~6 vertices per bone, and is built with numpy +
 ``foreach_set``.  Workbench draws it in the figure's object colour
 (``shading.color_type = 'OBJECT'``): the capture grey, each method the colour
 of :mod:`..view.palette` (the same as in the report's plots); an alpha
-below 1 draws it semi-transparent (the method figure of a superimposed
-layout).  An optional ground plane with a grid gives the travel a reference.
+below 1 draws it see-through (the capture's ghost in a superimposed
+layout).  A ground plane with a grid (or a tile per figure side by side)
+gives the travel a reference.
 """
 
 from __future__ import annotations
