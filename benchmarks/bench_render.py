@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     print(f"set-up, whole clip as in make videos (2 figures, camera over every frame): {t['setup']:.2f} s")
 
     def warm():  # EGL context, shaders, first depsgraph evaluation
-        warm()
+        run((320, 180), video=out / "warm.mp4", frame_start=frames[0], frame_end=frames[0] + 3 * every)
 
     def run(size, **kwargs):
         scene = bpy.context.scene
