@@ -804,3 +804,17 @@ def test_operator_full_disk_keeps_the_old_video(blender, full_disk):
         bpy.ops.anim.mocap_render_comparison(filepath=str(video), every=1, resolution_x=320, resolution_y=180)
     assert video.read_bytes() == b"the old video" and sorted(p.name for p in full_disk.iterdir()) == ["v.mp4"]
     assert bpy.context.scene.camera is None and bpy.context.scene.render.resolution_x == 1920
+
+
+def test_render_with_a_reduced_figure(blender, tmp_path):
+    bpy, ext = blender
+    result = render_clip(
+        bpy, ext, "superimposed", [], reductions=[("POSES", 0.05)], video=tmp_path / "reduced.mp4",
+        png_dir=tmp_path / "png", frames=(101, 149), every=8,
+    )  # fmt: skip
+    figs, _ = ext.sub("blender.comparison").figures_from_scene(bpy.context.scene)
+    assert [f.method for f in figs] == [None, "reduce_poses"]
+    assert figs[1].label.startswith("Reduced POSES ") and figs[1].label.endswith(" %")
+    action = figs[1].armature.animation_data.action
+    assert action.name.startswith("sample.reduced.POSES.") and action["mocap_reduce_mode"] == "POSES"
+    check_render(bpy, ext, result, frames=7, size=(320, 180), tmp_path=tmp_path, check_frames=(101, 149))

@@ -159,19 +159,3 @@ def test_report_runs_decimate_in_blender(tmp_path):
     assert "*Blender Decimate*: Blender" in md and "| Blender Decimate (ratio) |" in md
     ratio = float(rows["reduce_curves"]["mpjpe_mean_cm"]) / float(dec["mpjpe_mean_cm"])
     assert f"| {ratio:.3f} |" in md  # ours / Decimate in the table
-
-
-def test_render_with_a_reduced_figure(blender, tmp_path):
-    from test_render import check_render, render_clip
-
-    bpy, ext = blender
-    result = render_clip(
-        bpy, ext, "superimposed", [], reductions=[("POSES", 0.05)], video=tmp_path / "reduced.mp4",
-        png_dir=tmp_path / "png", frames=(101, 149), every=8, asf=ASF, amc=AMC,
-    )  # fmt: skip
-    figs, _ = ext.sub("blender.comparison").figures_from_scene(bpy.context.scene)
-    assert [f.method for f in figs] == [None, "reduce_poses"]
-    assert figs[1].label.startswith("Reduced POSES ") and figs[1].label.endswith(" %")
-    action = figs[1].armature.animation_data.action
-    assert action.name.startswith("sample.reduced.POSES.") and action["mocap_reduce_mode"] == "POSES"
-    check_render(bpy, ext, result, frames=7, size=(320, 180), tmp_path=tmp_path, check_frames=(101, 149))
