@@ -282,8 +282,9 @@ def render_clip(bpy, ext, layout="superimposed", methods=("bezier_slerp",), *, v
     return render.render(bpy.context.scene, options)
 
 
-def check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
-    """The MP4 holds the PNG frames; each figure is in frame, in its own colour."""
+def check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames, covered_input=False):
+    """The MP4 holds the PNG frames; each figure is in frame, in its own colour (``covered_input``: the
+    superimposed input's ghost may lie wholly under a result that matches it)."""
     info = mp4_video_track(result.video)
     assert info["codec"] == "avc1", info
     assert (info["width"], info["height"]) == size and info["entry_size"] == size
@@ -303,7 +304,8 @@ def check_render(bpy, ext, result, *, frames, size, tmp_path, check_frames):
         assert np.abs(load_rgb(bpy, decoded) - png).mean() < 0.01  # the video is made of these frames
         full, masks = figure_masks(bpy, ext, scene, proxies, frame, tmp_path, size)
         assert np.abs(full - png).max() < 0.02  # the PNG frame is what the set-up renders
-        assert_visible(masks, f"on frame {frame}")
+        shown = [m for f, m in zip(figs, masks, strict=True) if f.method is not None or not covered_input]
+        assert_visible(shown, f"on frame {frame}")
         for f, m in zip(figs, masks, strict=True):
             if f.method is not None:  # its own colour is there, inside its figure
                 assert (hue_pixels(png, palette.color(f.method)) & m).sum() >= 10, (frame, f.label)
@@ -817,4 +819,13 @@ def test_render_with_a_reduced_figure(blender, tmp_path):
     assert figs[1].label.startswith("Reduced POSES ") and figs[1].label.endswith(" %")
     action = figs[1].armature.animation_data.action
     assert action.name.startswith("sample.reduced.POSES.") and action["mocap_reduce_mode"] == "POSES"
-    check_render(bpy, ext, result, frames=7, size=(320, 180), tmp_path=tmp_path, check_frames=(101, 149))
+    check_render(
+        bpy,
+        ext,
+        result,
+        frames=7,
+        size=(320, 180),
+        tmp_path=tmp_path,
+        check_frames=(101, 149),
+        covered_input=True,
+    )
