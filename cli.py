@@ -920,7 +920,7 @@ def _add_gap_bench_options(p) -> None:
 
 def run_gap_bench(args) -> int:
     """``evaluate --gaps-bench LENGTH ...`` (:func:`report.gap_bench.gap_rows`)."""
-    from mocap_interp.interp.arguments import method_ids
+    from mocap_interp.arguments import method_ids
     from mocap_interp.io_asf_amc.files import atomic_write
     from mocap_interp.report import gap_bench
 

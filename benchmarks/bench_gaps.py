@@ -52,7 +52,7 @@ def blender_baseline(files):
     import bpy
 
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
-    from mocap_interp.scene.baseline import BlenderClip
+    from mocap_interp.blender.baseline import BlenderClip
 
     opened = {}
     channels = {}
@@ -116,7 +116,7 @@ def main() -> None:
     parser.add_argument("--csv")
     args = parser.parse_args()
     trials = 10 if args.quick else args.trials
-    from mocap_interp.interp.arguments import method_ids
+    from mocap_interp.arguments import method_ids
     from mocap_interp.interp.gaps import FILL_METHODS
     from mocap_interp.report import gap_bench
 

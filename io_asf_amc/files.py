@@ -392,13 +392,9 @@ def remove_stale_partials(folder) -> None:
     for name in names:
         if not name.startswith(PARTIAL_PREFIX):
             continue
-        try:
-            pid = int(name[len(PARTIAL_PREFIX) :].split(".")[0])
-            os.kill(pid, 0)
-        except (ValueError, ProcessLookupError):
+        pid = name[len(PARTIAL_PREFIX) :].split(".")[0]
+        if not pid.isdigit() or not _alive(int(pid)):
             shutil.rmtree(os.path.join(folder, name), ignore_errors=True)
-        except PermissionError:  # alive, someone else's
-            pass
 
 
 def replace_with(finished, path) -> None:
@@ -415,5 +411,5 @@ def replace_with(finished, path) -> None:
         os.fchmod(fd, _mode_of(target))
     finally:
         os.close(fd)
-    os.replace(finished, target)
+    _commit(os.fspath(finished), target)
     _fsync_folder(os.path.dirname(target) or ".")
