@@ -90,6 +90,67 @@ _load_source_package()
 # --- helpers ---------------------------------------------------------------------------
 
 
+KEEP_LAST = "make the last frame a key"
+NO_PROGRESS = "no progress bar on stderr"
+
+#: Two or three example lines per subcommand, at the end of its --help.
+EXAMPLES = {
+    "interpolate": [
+        "cli.py interpolate 07-walk.asf 07_05-walk.amc -m slerp -N 20 -o walk_slerp.amc",
+        "cli.py interpolate 07-walk.asf 07_05-walk.amc -m bezier_euler -N 40 --mocapplayer -o walk.amc",
+    ],
+    "evaluate": [
+        "cli.py evaluate 07-walk.asf 07_05-walk.amc --methods all -N 5 10 20 40",
+        "cli.py evaluate 07-walk.asf 07_05-walk.amc 09-run.asf 09_06-run.amc --methods slerp squad --csv e",
+    ],
+    "render": [
+        "cli.py render --asf 07-walk.asf --amc 07_05-walk.amc --methods slerp bezier_slerp --out walk.mp4",
+        "cli.py render --asf 07-walk.asf --amc 07_05-walk.amc --layout side --frames 100-300 --png frames/",
+    ],
+    "report": [
+        "cli.py report 07-walk.asf 07_05-walk.amc -N 20 --out report/",
+        "cli.py report 135-martialArts.asf 135_06-martialArts.amc --frames 600-800 --reduce 0.025 0.048",
+    ],
+    "reduce": [
+        "cli.py reduce 07-walk.asf 07_05-walk.amc --ratio 0.048 -o walk_reduced.amc",
+        "cli.py reduce 07-walk.asf 07_05-walk.amc --tolerance-cm 0.5 --mode curves -o w.amc --keys-out k",
+    ],
+    "study": [
+        "cli.py study cmu/subjects --methods all -N 5 10 20 40 --out results/",
+        "cli.py study 'mocap/*.amc' --reduce 0.025 0.048 --workers 2 --out results/",
+    ],
+}
+
+
+class _Help(argparse.RawDescriptionHelpFormatter):
+    """Help text with every option's default (unless the text gives it), the examples as written."""
+
+    def _get_help_string(self, action) -> str:
+        text = action.help or ""
+        if not action.option_strings or "default" in text or action.default is argparse.SUPPRESS:
+            return text
+        if action.required:
+            return f"{text} (required)"
+        default = action.default
+        if isinstance(action, argparse.BooleanOptionalAction):
+            shown = "yes" if default else "no" if default is not None else "automatic"
+        elif isinstance(action, argparse._StoreTrueAction | argparse._StoreFalseAction):
+            shown = "off"
+        elif default is None:
+            shown = "none"
+        elif isinstance(default, list | tuple):
+            shown = " ".join(map(str, default)) or "none"
+        else:
+            shown = str(default)
+        return f"{text} (default: {shown.replace('%', '%%')})"
+
+
+def _with_examples(command: str, parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = _Help
+    if command in EXAMPLES:
+        parser.epilog = "examples:\n" + "\n".join(f"  {line}" for line in EXAMPLES[command])
+
+
 class UsageError(Exception):
     """A bad argument or argument combination: one line on stderr, exit status 2."""
 
@@ -220,11 +281,14 @@ def Progress(total: int, *, enabled: bool = True):
 
 def add_interpolate(sub) -> None:
     p = sub.add_parser("interpolate", help="drop N frames between keys, refill them, write an AMC")
-    p.add_argument("asf")
-    p.add_argument("amc")
-    p.add_argument("--method", "-m", default="bezier_slerp", type=str.lower, choices=method_names())
+    p.add_argument("asf", help="the skeleton (.asf)")
+    p.add_argument("amc", help="the motion (.amc)")
+    p.add_argument(
+        "--method", "-m", default="bezier_slerp", type=str.lower, choices=method_names(),
+        help="the interpolator that refills the dropped frames",
+    )  # fmt: skip
     p.add_argument("-N", "--n-skip", dest="n_skip", type=int, default=40, help="frames dropped between keys")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, help="the refilled motion (.amc)")
     p.add_argument(
         "--mocapplayer",
         action="store_true",
@@ -336,8 +400,11 @@ def add_evaluate(sub) -> None:
     p = sub.add_parser("evaluate", help="error of each method on dropped frames (Markdown table, CSV)")
     p.add_argument("files", nargs="+", metavar="ASF AMC", help="pairs of skeleton and motion files")
     p.add_argument("--methods", nargs="+", default=["all"], help="'all' or method ids (lower case)")
-    p.add_argument("-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40])
-    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument(
+        "-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40],
+        help="frames dropped between keys, one table group each",
+    )  # fmt: skip
+    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True, help=KEEP_LAST)
     p.add_argument("--csv", help="also write the rows as CSV")
     p.add_argument("--frames", type=_frame_range, help="AMC frames (from 1) to evaluate on, e.g. 600-800")
     p.add_argument(
@@ -351,7 +418,7 @@ def add_evaluate(sub) -> None:
         help="also key reduction at these fractions of keys kept: rows reduce_poses, reduce_curves (N: the "
         "fraction; errors over every frame)",
     )  # fmt: skip
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
     p.set_defaults(func=run_evaluate)
 
 
@@ -495,18 +562,24 @@ def add_report(sub) -> None:
     )
     p.add_argument("--methods", nargs="+", default=["all"], help="'all' or method ids (lower case)")
     p.add_argument("--joint", default="lfemur", help="joint of the first two channel graphs")
-    p.add_argument("--axis", default="x", type=str.lower, choices=["x", "y", "z"])
+    p.add_argument("--axis", default="x", type=str.lower, choices=["x", "y", "z"], help="its rotation axis")
     p.add_argument(
         "--frames", type=_frame_range, default=None,
         help="AMC frames (from 1) of the channel graphs, e.g. 600-800 (default: 600-800, or a part of a "
         "shorter clip)",
     )  # fmt: skip
-    p.add_argument("--root-axis", default="z", type=str.lower, choices=["x", "y", "z"])
+    p.add_argument(
+        "--root-axis",
+        default="z",
+        type=str.lower,
+        choices=["x", "y", "z"],
+        help="the root translation graphed",
+    )
     p.add_argument(
         "--root-frames", type=_frame_range, default=None,
         help="frames of the root graphs (default: 200-500, or a part of a shorter clip)",
     )  # fmt: skip
-    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True, help=KEEP_LAST)
     p.add_argument(
         "--blender-baseline",
         action=argparse.BooleanOptionalAction,
@@ -519,7 +592,7 @@ def add_report(sub) -> None:
         "Reduce Keys POSES and CURVES, Blender's Decimate with the baseline)",
     )  # fmt: skip
     p.add_argument("--out", default="report", help="output folder (default: report/)")
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
     p.set_defaults(func=run_report)
 
 
@@ -584,8 +657,8 @@ def add_reduce(sub) -> None:
     p = sub.add_parser(
         "reduce", help="keep the fewest Bezier keys (poses or per curve) that hold a budget or tolerance"
     )
-    p.add_argument("asf")
-    p.add_argument("amc")
+    p.add_argument("asf", help="the skeleton (.asf)")
+    p.add_argument("amc", help="the motion (.amc)")
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument(
         "--ratio", type=float,
@@ -601,13 +674,16 @@ def add_reduce(sub) -> None:
         "--tolerance-kind",
         choices=["max", "mean"],
         default="max",
-        help="--tolerance-cm bounds every frame's mean joint error (max, default) or the clip's (mean)",
+        help="--tolerance-cm bounds every frame's mean joint error (max) or the clip's (mean)",
     )
     p.add_argument("--mode", type=str.lower, choices=["poses", "curves"], default="poses",
                    help="poses: the same key frames on every channel; curves: keys per channel")  # fmt: skip
-    p.add_argument("--handles", type=str.lower, choices=["aligned", "free"], default="free")
+    p.add_argument(
+        "--handles", type=str.lower, choices=["aligned", "free"], default="free",
+        help="aligned: both handles of a key on one line (smooth, editable); free: each fitted on its own",
+    )  # fmt: skip
     p.add_argument("-o", "--output", required=True, help="the dense reconstruction (AMC)")
-    p.add_argument("--keys-out", help="the kept keys and handles per channel (JSON, AMC frame numbers)")
+    p.add_argument("--keys-out", help="also the kept keys and handles per channel (JSON, AMC frame numbers)")
     p.set_defaults(func=run_reduce)
 
 
@@ -689,21 +765,27 @@ def add_study(sub) -> None:
         "inputs", nargs="+", metavar="DIR_OR_GLOB", help="folders (searched deep), .amc files or globs"
     )
     p.add_argument("--methods", nargs="+", default=["all"], help="'all' or method ids (lower case)")
-    p.add_argument("-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40])
-    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument(
+        "-N", "--n-skip", dest="n_skip", nargs="+", type=int, default=[5, 10, 20, 40],
+        help="frames dropped between keys",
+    )  # fmt: skip
+    p.add_argument("--keep-last", action=argparse.BooleanOptionalAction, default=True, help=KEEP_LAST)
     p.add_argument(
         "--reduce", nargs="+", type=float, default=[], metavar="RATIO",
         help="also key reduction (POSES and CURVES) at these budgets, e.g. 0.025 0.048 0.091 (≈ N 40 20 10)",
     )  # fmt: skip
     p.add_argument("--out", default="results", help="results folder (default: results/); rerun to resume")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: the number of cores)")
+    p.add_argument(
+        "--workers", type=int, default=None,
+        help="processes (default: the number of cores; never more than cores or clips)",
+    )  # fmt: skip
     p.add_argument(
         "--scheduler", help="local (a Dask LocalCluster) or tcp://HOST:PORT (a running Dask cluster)"
     )
     p.add_argument("--asf", help="one skeleton for every clip (default: NN.asf beside NN_MM.amc)")
     p.add_argument("--index", help="the CMU index text (01_01<TAB>description): a table per category")
     p.add_argument("--parquet", action="store_true", help="also results/study.parquet (needs pyarrow)")
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
     p.set_defaults(func=run_study)
 
 
@@ -766,6 +848,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for add in SUBCOMMANDS:
         add(sub)
+    for command, subparser in sub.choices.items():
+        _with_examples(command, subparser)
     return parser
 
 

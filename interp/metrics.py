@@ -38,6 +38,19 @@ def joint_errors_cm(pa, pb, skeleton: Skeleton) -> np.ndarray:
     return np.linalg.norm(np.asarray(pa) - np.asarray(pb), axis=-1) * cm_per_unit(skeleton)
 
 
+def check_finite_positions(positions, skeleton: Skeleton, names, what: str) -> None:
+    """``ValueError`` naming the bone and frame (from 1) of the first joint position ``(F, J, 3)``
+    that is not finite, in ASF units or in cm."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        bad = ~np.isfinite(positions * cm_per_unit(skeleton)).all(axis=-1)
+    if bad.any():
+        frame, joint = np.argwhere(bad)[0]
+        raise ValueError(
+            f"{what}: the position of {names[joint]} at frame {int(frame) + 1} is not a finite number "
+            "(bone lengths, directions, units or root offsets too large or too small for float64)"
+        )
+
+
 def dropped_errors(
     skeleton: Skeleton, channels: Channels, truth_q, result: Interpolation, *, truth_positions=None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -163,6 +176,7 @@ class Evaluator:
         self.channels = channels
         self.truth_rotations = channels.quaternions()
         self.truth_positions = forward_kinematics(skeleton, channels, rotations_q=self.truth_rotations)
+        check_finite_positions(self.truth_positions, skeleton, channels.names, skeleton.source or "the clip")
         self.rotating = channels.dof_mask.any(axis=1)
 
     def errors(self, result: Interpolation) -> tuple[np.ndarray, np.ndarray]:
@@ -172,8 +186,18 @@ class Evaluator:
         )
 
     def score(self, result: Interpolation, errors=None) -> Evaluation:
-        """Summaries of ``result``'s errors (``errors``: :meth:`errors` when already computed)."""
+        """Summaries of ``result``'s errors (``errors``: :meth:`errors` when already computed);
+        ``ValueError`` naming the frame if one is not a finite number."""
         geo, per_frame = self.errors(result) if errors is None else errors
+        bad = ~np.isfinite(geo).all(axis=-1)
+        if len(per_frame):
+            bad |= ~np.isfinite(per_frame)
+        if bad.any():
+            frame = int(np.flatnonzero(result.schedule.dropped)[np.argmax(bad)]) + 1
+            raise ValueError(
+                f"{result.method.lower()}: its result at frame {frame} is not a finite number "
+                "(the clip's values are too large for its arithmetic)"
+            )
         return Evaluation(
             result.method, int(result.schedule.dropped.sum()), Summary.of(geo), Summary.of(per_frame)
         )

@@ -37,6 +37,9 @@ from .motion import DEFAULT_FRAME_RATE, Motion
 from .skeleton import ROTATION_DOFS, Skeleton
 from .text_file import decode
 
+#: The sections of an ASF skeleton: one in an AMC header means the files were given the wrong way round.
+ASF_SECTIONS = ("version", "name", "units", "documentation", "root", "bonedata", "hierarchy")
+
 # Reading holds the values (8 bytes per number, less than the text's bytes per number) and a
 # block of text: about the file's size.  1 GiB is an hour of CMU capture at 120 fps three times
 # over; past it, the interpolation and Blender need many times the file's size.
@@ -194,6 +197,10 @@ class _Header:
             if self.angle_unit not in (None, unit):
                 raise _error(self.path, "both :DEGREES and :RADIANS", line, text, "one angle unit")
             self.angle_unit = unit
+        elif keyword[1:].lower() in ASF_SECTIONS:
+            what = f"an ASF section ({keyword.lower()}): this is a skeleton, not a motion"
+            expected = "an AMC motion file (are the ASF and AMC arguments swapped?)"
+            raise _error(self.path, what, line, text, expected)
         else:
             warn_format(f"unknown keyword {keyword!r} skipped", path=self.path, line=line)
 
@@ -629,8 +636,21 @@ def _amc_texts(motion: Motion, skeleton: Skeleton, force_3dof: bool, precision: 
     yield "\n".join(lines) + "\n"
     frames = np.asarray(motion.frame_numbers, dtype=np.int64)
     values = np.column_stack(blocks) if blocks else np.zeros((len(frames), 0))
+    _check_finite(values, frames, [(name, d) for name, n in heads for d in columns[name][:n]])
     for f0 in range(0, len(frames), _WRITE_FRAMES):
         yield _frame_texts(frames[f0 : f0 + _WRITE_FRAMES], values[f0 : f0 + _WRITE_FRAMES], heads, precision)
+
+
+def _check_finite(values: np.ndarray, frames: np.ndarray, names) -> None:
+    """``ValueError`` naming the first value that is not a finite number (an AMC holds only numbers)."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        bone, dof = names[col]
+        raise ValueError(
+            f"{bone} {dof} at frame {int(frames[row])} is {values[row, col]!r}, not a finite number "
+            f"({int(bad.sum())} such values): refusing to write them into an AMC"
+        )
 
 
 def _frame_texts(frames: np.ndarray, values: np.ndarray, heads, precision: int | None) -> str:

@@ -32,6 +32,8 @@ _NUMBER = re.compile(NUMBER.pattern.decode())
 _INTEGER = re.compile(r"[0-9]+")
 _LIMIT = re.compile(r"[+-]?inf", re.IGNORECASE)  # a limit may be infinite: no limit that way
 _SECTIONS = ("version", "name", "units", "documentation", "root", "bonedata", "hierarchy")
+#: The keywords of an AMC header: one before any ASF section means the files were given the wrong way round.
+AMC_KEYWORDS = (":FULLY-SPECIFIED", ":DEGREES", ":RADIANS", ":FORCE-ALL-JOINTS-BE-3DOF")
 
 
 def read_asf(path) -> Skeleton:
@@ -92,6 +94,11 @@ class _AsfParser:
                 tokens = stripped.split("#", 1)[0].split() or [stripped]
                 head = _Entry(i, tokens, raw)
                 key = tokens[0][1:].lower()
+                if key not in _SECTIONS and not sections and tokens[0].upper() in AMC_KEYWORDS:
+                    raise self.error(
+                        f"an AMC keyword ({tokens[0]}): this is a motion, not a skeleton", head,
+                        "an ASF skeleton file (are the ASF and AMC arguments swapped?)",
+                    )  # fmt: skip
                 if key not in _SECTIONS:
                     self.warn(f"unknown section {tokens[0]!r} skipped", i)
                     key = None
@@ -113,6 +120,10 @@ class _AsfParser:
             if not tokens:
                 continue
             if key is None:
+                if not sections and len(tokens) == 1 and tokens[0].isdigit():
+                    what = "a frame number before any section: this is a motion, not a skeleton"
+                    expected = "an ASF skeleton file (are the ASF and AMC arguments swapped?)"
+                    raise self.error(what, _Entry(i, tokens, raw), expected)
                 if not sections:
                     self.warn("text before the first section skipped", i)
                 continue
@@ -262,6 +273,9 @@ class _AsfParser:
                 fields[key] = self.floats(e, values, 3, "direction")
                 if not fields[key].any():
                     raise self.error("direction is the zero vector", e, "a nonzero direction")
+                largest = float(np.abs(fields[key]).max())
+                if not 1e-150 < largest < 1e150:  # its length would overflow or vanish: the same direction
+                    fields[key] = fields[key] / largest
             elif key in ("length", "bodymass", "cofmass"):
                 fields[key] = float(self.floats(e, values, 1, key)[0])
             elif key == "axis":

@@ -31,6 +31,7 @@ from ..io_asf_amc.files import atomic_write, write_text  # noqa: E402
 from ..view import palette  # noqa: E402
 from . import graphs as graph_data  # noqa: E402
 from . import reduction  # noqa: E402
+from .evaluation import relative  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
 BLENDER_LABEL = "Blender F-curves"
@@ -104,7 +105,7 @@ def _ratios(group: list[dict]) -> None:
     ref = {r["method"]: r["mpjpe_mean_cm"] for r in group}
     for r in group:
         for col, m in (("mpjpe_vs_slerp", "slerp"), ("mpjpe_vs_blender", BLENDER.lower())):
-            r[col] = r["mpjpe_mean_cm"] / ref[m] if ref.get(m) else float("nan")
+            r[col] = relative(r["mpjpe_mean_cm"], ref.get(m))
 
 
 def study_clip(name, skeleton, channels, method_ids, ns, n_graph, *, baseline=None, keep_last=True,

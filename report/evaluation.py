@@ -7,6 +7,7 @@ format and interpolation layers and this module.
 from __future__ import annotations
 
 import csv
+import math
 import time
 
 from ..interp import keyframes
@@ -49,13 +50,27 @@ def evaluate_rows(clips, method_ids, n_skips, *, keep_last=True, progress=None, 
                     progress.step(f"{name} N={n} {method}")
             slerp = next((r["mpjpe_mean_cm"] for r in group if r["method"] == "slerp"), None)
             for r in group:
-                r["mpjpe_vs_slerp"] = r["mpjpe_mean_cm"] / slerp if slerp else float("nan")
+                r["mpjpe_vs_slerp"] = relative(r["mpjpe_mean_cm"], slerp)
             rows.extend(group)
         if budgets:
             dec = None if decimate is None else (lambda keep, name=name: decimate(name, keep))
             points = reduction_points(name, skeleton, channels, budgets, decimate=dec, progress=progress)
             rows.extend({**p, "N": p["budget"], "mpjpe_vs_slerp": float("nan")} for p in points)
     return rows
+
+
+def relative(error: float, reference: float | None) -> float:
+    """A method's mean error over a reference's (SLERP, Blender) on the same keys: 1 when both are 0
+    (N = 0: no frame dropped, every method exact), NaN without a reference or when only it is exact."""
+    if reference is None or not math.isfinite(reference):
+        return float("nan")
+    if reference == 0:
+        return 1.0 if error == 0 else float("nan")
+    return error / reference
+
+
+def _ratio(x: float) -> str:
+    return f"{x:.3f}" if math.isfinite(x) else "–"
 
 
 def markdown_table(rows: list[dict]) -> str:
@@ -68,7 +83,7 @@ def markdown_table(rows: list[dict]) -> str:
         lines.append(
             f"| {r['clip']} | {r['N']} | {r['method']} | {r['geo_mean_deg']:.3f} | {r['geo_p95_deg']:.3f} "
             f"| {r['geo_max_deg']:.2f} | {r['mpjpe_mean_cm']:.3f} | {r['mpjpe_p95_cm']:.3f} "
-            f"| {r['mpjpe_max_cm']:.2f} | {r['mpjpe_vs_slerp']:.3f} |"
+            f"| {r['mpjpe_max_cm']:.2f} | {_ratio(r['mpjpe_vs_slerp'])} |"
         )
     return "\n".join(lines)
 

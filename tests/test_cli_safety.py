@@ -37,8 +37,8 @@ def _interruptible() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)  # as from a terminal (a background job ignores it)
 
 
-def cli(*args, timeout=TIMEOUT, **kwargs) -> subprocess.CompletedProcess:
-    command = [sys.executable, str(ROOT / "cli.py"), *map(str, args)]
+def cli(*args, timeout=TIMEOUT, prefix=(), **kwargs) -> subprocess.CompletedProcess:
+    command = [*prefix, sys.executable, str(ROOT / "cli.py"), *map(str, args)]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, cwd=ROOT.parent, **kwargs)
 
 
@@ -529,3 +529,170 @@ def test_ctrl_c_while_starting_gives_no_traceback(run_clip, out_dir, when):
     assert p.returncode == 130 and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1 and "SIGINT" in err
     assert listing(out_dir) == []
+
+
+# --- wrong results -------------------------------------------------------------------------------------
+
+
+def _sample_files(folder: Path, *, asf=None, amc=None) -> tuple[Path, Path]:
+    from conftest import SAMPLES
+
+    a, m = folder / "s.asf", folder / "s.amc"
+    a.write_text(asf((SAMPLES / "sample.asf").read_text()) if asf else (SAMPLES / "sample.asf").read_text())
+    m.write_text(amc((SAMPLES / "sample.amc").read_text()) if amc else (SAMPLES / "sample.amc").read_text())
+    return a, m
+
+
+def _huge_root(text: str) -> str:
+    """Root tx ±1.79e308 on frames 1 and 3 (both keys at N = 1)."""
+    out, frame = [], 0
+    for line in text.split("\n"):
+        if line.strip().isdigit():
+            frame = int(line)
+        if line.startswith("root ") and frame in (1, 3):
+            parts = line.split()
+            parts[1] = "1.79e308" if frame == 1 else "-1.79e308"
+            line = " ".join(parts)
+        out.append(line)
+    return "\n".join(out)
+
+
+def test_a_non_finite_result_is_never_written(tmp_path, out_dir):
+    asf, amc = _sample_files(tmp_path, amc=_huge_root)
+    out = out_dir / "o.amc"
+    r = cli("interpolate", asf, amc, "-m", "bezier_euler", "-N", 1, "-o", out)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert re.fullmatch(
+        r"cli\.py interpolate: error: root tx at frame 2 is nan, not a finite number .*", lines[-1]
+    )
+    assert listing(out_dir) == []
+    message = one_error(cli("evaluate", asf, amc, "--methods", "bezier_euler", "-N", 1, "--no-progress"),
+                        "evaluate")  # fmt: skip
+    assert "not a finite number" in message and "frame" in message
+
+
+ASF_EDITS = {
+    "length 1e308": (("length 7.4", "length 1e308"), False),
+    "units length 1e-308": (("  length 0.45", "  length 1e-308"), False),
+    "direction 1e308": (("direction 0.340136 -0.940376 0\n    length 7.4",
+                         "direction 1e308 1e308 0\n    length 7.4"), True),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", ASF_EDITS, ids=list(ASF_EDITS))
+def test_evaluate_never_prints_inf_or_nan(tmp_path, case):
+    (old, new), finite = ASF_EDITS[case]
+    asf, amc = _sample_files(tmp_path, asf=lambda text: text.replace(old, new, 1))
+    r = cli("evaluate", asf, amc, "--methods", "slerp", "-N", 10, "--no-progress")
+    if finite:  # a direction is a direction, whatever its length
+        assert r.returncode == 0, r.stderr
+        assert not re.search(r"\b(inf|nan)\b", r.stdout) and "| 1.000 |" in r.stdout
+    else:
+        message = one_error(r, "evaluate")
+        assert re.search(r"the position of \w+ at frame \d+ is not a finite number", message), message
+        assert r.stdout == ""
+
+
+def test_vs_slerp_at_n_0(tmp_path):
+    asf, amc = _sample_files(tmp_path)
+    r = cli("evaluate", asf, amc, "--methods", "slerp", "linear_euler", "-N", 0, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    rows = [line for line in r.stdout.splitlines() if line.startswith("| s | 0 |")]
+    assert len(rows) == 2 and all(row.endswith("| 1.000 |") for row in rows)  # every method exact, as SLERP
+    assert "nan" not in r.stdout
+
+
+def test_study_copy_under_another_name_is_its_own_row(tmp_path, database):
+    (database / "09_07-copy.amc").write_bytes((database / "09_06-run.amc").read_bytes())
+    r = cli("study", database, "--methods", "slerp", "-N", 10, "--out", tmp_path / "r", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert "2 clip(s): 2 studied, 0 already done, 0 failed" in r.stderr
+    clips = {row.split(",")[0] for row in (tmp_path / "r" / "study.csv").read_text().splitlines()[1:]}
+    assert clips == {"09_06-run", "09_07-copy"}
+    twin = tmp_path / "twin"
+    twin.mkdir()
+    (twin / "09_06-run.amc").write_bytes((database / "09_06-run.amc").read_bytes())
+    (twin / "09-run.asf").write_bytes((database / "09-run.asf").read_bytes())
+    r = cli(
+        "study", database, twin, "--methods", "slerp", "-N", 10, "--out", tmp_path / "r2", "--no-progress"
+    )
+    assert r.returncode == 0, r.stderr
+    assert "the same clip as" in r.stderr and "1 duplicate(s) of another clip" in r.stderr
+
+
+def test_study_reports_an_unreadable_folder(tmp_path, database):
+    locked = database / "locked"
+    locked.mkdir()
+    (locked / "09_08.amc").write_bytes((database / "09_06-run.amc").read_bytes())
+    locked.chmod(0)
+    prefix = ()
+    if os.geteuid() == 0:  # root reads any folder: without the capabilities that allow it
+        dropped = "-dac_override,-dac_read_search"
+        prefix = ("setpriv", "--bounding-set", dropped, "--inh-caps", dropped)
+        if subprocess.run([*prefix, "ls", locked], capture_output=True).returncode == 0:
+            pytest.skip("cannot drop root's reading of any folder here")
+    try:
+        r = cli("study", database, "--methods", "slerp", "-N", 10, "--out", tmp_path / "r", "--no-progress",
+                prefix=prefix)  # fmt: skip
+    finally:
+        locked.chmod(0o755)
+    out = tmp_path
+    assert r.returncode == 0, r.stderr
+    assert "2 clip(s)" not in r.stderr and "1 failed" in r.stderr, r.stderr
+    failures = (out / "r" / "failures.csv").read_text()
+    assert f"{locked}: cannot read the folder: Permission denied" in failures
+
+
+# --- the command line reads like the add-on ------------------------------------------------------------
+
+
+def test_swapped_arguments_are_one_line_at_once(out_dir):
+    asf, amc = need_shared(MOCAP / "07-walk.asf"), need_shared(MOCAP / "07_05-walk.amc")
+    started = time.monotonic()
+    message = one_error(cli("interpolate", amc, asf, "-o", out_dir / "o.amc"), "interpolate")
+    assert "this is a motion, not a skeleton" in message and "swapped" in message
+    assert time.monotonic() - started < 20
+    message = one_error(cli("interpolate", asf, asf, "-o", out_dir / "o.amc"), "interpolate")
+    assert "this is a skeleton, not a motion" in message and "swapped" in message
+    message = one_error(cli("reduce", amc, asf, "--ratio", 0.05, "-o", out_dir / "o.amc"), "reduce")
+    assert "swapped" in message
+
+
+def test_repeated_warnings_are_capped(tmp_path, out_dir):
+    def odd_header(text: str) -> str:
+        return "".join(f":UNKNOWN-{k}\n" for k in range(40)) + text
+
+    asf, amc = _sample_files(tmp_path, amc=odd_header)
+    r = cli("interpolate", asf, amc, "-m", "slerp", "-o", out_dir / "o.amc")
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if "unknown keyword" in line]
+    assert (
+        len(warnings) == 5
+        and r.stderr.strip().splitlines()[-1] == "cli.py interpolate: warning: … and 35 more warnings"
+    )
+
+
+SUBCOMMANDS = ["interpolate", "evaluate", "report", "reduce", "study"]
+
+
+@pytest.mark.parametrize("command", SUBCOMMANDS)
+def test_help_gives_every_default_and_examples(command):
+    r = cli(command, "--help")
+    assert r.returncode == 0, r.stderr
+    text = r.stdout
+    options = text.split("options:", 1)[1].split("examples:", 1)[0]
+    entries = re.split(r"\n  (?=-)", "\n" + options.strip("\n"))
+    for entry in entries[1:]:
+        flat = " ".join(entry.split())
+        if flat.startswith("-h, --help"):
+            continue
+        assert "default" in flat or "required" in flat, f"{command}: {flat}"
+    examples = [line for line in text.split("examples:", 1)[1].splitlines() if line.strip()]
+    assert 2 <= len(examples) <= 3 and all(line.strip().startswith("cli.py " + command) for line in examples)
+
+
+@pytest.mark.parametrize("command", ["evaluate", "report", "study"])
+def test_methods_all_everywhere(command):
+    r = cli(command, "--help")
+    assert "'all'" in r.stdout or "all" in r.stdout.split("--methods", 1)[1].split("\n  -", 1)[0]
