@@ -464,6 +464,7 @@ def run_evaluate(args) -> int:
     clips = []
     for asf_path, amc_path in pairs:
         skeleton, _motion, channels = _load_clip(asf_path, amc_path)
+        del _motion  # the channels hold its values
         frames = _check_frames(args.frames, channels, Path(amc_path).name)
         if frames is not None:
             channels = _sub_clip(channels, *frames)

@@ -1,13 +1,15 @@
-"""Peak memory of reading big AMC files, and of the whole ``cli.py interpolate`` process on them.
+"""Peak memory of reading big AMC files, and of every numpy command of ``cli.py`` on them.
 
-    python benchmarks/bench_memory.py [--sizes 50 250] [--method slerp] [-N 40] [--keep DIR]
+    python benchmarks/bench_memory.py [--sizes 50 250] [--commands interpolate evaluate reduce study]
+        [--method slerp] [-N 40] [--keep DIR]
 
 Generates, in a temporary folder, AMC files of about each size in MB: 135_06-martialArts repeated,
 frames renumbered (so that the file is one valid motion).  For each, in a fresh process: the peak
 RSS of ``read_amc`` (with ``read_asf``), that of a process that only imports the package (the fixed
 overhead), the reader's peak over the file size (target: peak ≤ 3 × size + 100 MB), its wall time;
-then the peak RSS and wall time of ``python cli.py interpolate A.asf M.amc --method … -N … -o out.amc``
-(parse, interpolation, writing).
+then the peak RSS and wall time of each command's whole process (its worker processes included, for
+``study``): ``interpolate`` (parse, interpolation, writing), ``evaluate`` (one method at one N),
+``reduce`` (``--ratio 0.048``), ``study`` (one clip, one method at one N), against the same bound.
 """
 
 from __future__ import annotations
@@ -41,9 +43,26 @@ import importlib.util
 spec = importlib.util.spec_from_file_location("mocap_interp_cli", {str(ROOT / "cli.py")!r})
 cli = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(cli)
-cli.main(sys.argv[1:])
+status = cli.main(sys.argv[1:])
 """
-PEAK = "\nprint('peak_kib', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+PEAK = """
+_peaks = [resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+print('peak_kib', max(_peaks))
+"""
+
+
+def _command(command: str, amc: Path, out: Path, method: str, n: int) -> list[str]:
+    """The arguments of one benchmarked ``cli.py`` run on ``amc``."""
+    asf, amc, out, n = str(ASF), str(amc), str(out), str(n)
+    return {
+        "interpolate": ["interpolate", asf, amc, "--method", method, "-N", n, "-o", out],
+        "evaluate": ["evaluate", asf, amc, "--methods", method, "-N", n, "--no-progress"],
+        "reduce": ["reduce", asf, amc, "--ratio", "0.048", "-o", out],
+        "study": ["study", amc, "--asf", asf, "--methods", method, "-N", n, "--out", out, "--no-progress"],
+    }[command]
+
+
+COMMANDS = ("interpolate", "evaluate", "reduce", "study")
 
 
 def make_amc(path: Path, megabytes: float) -> int:
@@ -66,7 +85,10 @@ def make_amc(path: Path, megabytes: float) -> int:
 def run(code: str, *args: str) -> tuple[float, float, str]:
     """Peak RSS (MB) and wall seconds of a fresh Python process running ``code``; its stdout."""
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-c", code + PEAK, *args], check=True, capture_output=True, text=True)
+    # cli.main returns its exit status; the peak is printed either way
+    r = subprocess.run([sys.executable, "-c", code + PEAK, *args], capture_output=True, text=True)
+    if "peak_kib" not in r.stdout:
+        raise SystemExit(f"{args[:1]}: {r.stderr.strip().splitlines()[-1:]}")
     wall = time.perf_counter() - t0
     peak = int(re.search(r"peak_kib (\d+)", r.stdout).group(1)) * 1024 / 1e6
     return peak, wall, r.stdout
@@ -75,6 +97,7 @@ def run(code: str, *args: str) -> tuple[float, float, str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=float, nargs="+", default=[50, 250])
+    parser.add_argument("--commands", nargs="+", default=list(COMMANDS), choices=COMMANDS)
     parser.add_argument("--method", default="slerp")
     parser.add_argument("-N", type=int, default=40)
     parser.add_argument("--keep", help="folder for the generated files (default: a temporary one, removed)")
@@ -98,12 +121,22 @@ def main() -> None:
                 f"({(peak - base) / size:.2f} x above the fixed overhead); "
                 f"limit 3 x size + 100 MB = {3 * size + 100:.0f} MB; {wall:.1f} s"
             )
-            cli = ["interpolate", str(ASF), str(path), "--method", args.method, "-N", str(args.N)]
-            peak, wall, _ = run(LOAD + CLI, *cli, "-o", str(folder / "out.amc"))
-            print(
-                f"  interpolate: peak {peak:7.0f} MB = {peak / size:.2f} x size; {wall:.1f} s ({args.method})"
-            )
-            (folder / "out.amc").unlink(missing_ok=True)
+            out = folder / "out"
+            for command in args.commands:
+                peak, wall, _ = run(LOAD + CLI, *_command(command, path, out, args.method, args.N))
+                bound = 3 * size + 100
+                verdict = "within" if peak <= bound else "OVER"
+                print(
+                    f"  {command + ':':12} peak {peak:7.0f} MB = {peak / size:5.2f} x size, {verdict} the "
+                    f"bound ({bound:.0f} MB); {wall:.1f} s"
+                )
+                for p in (out, out / "rows"):
+                    if p.is_dir():
+                        for f in p.iterdir():
+                            if f.is_file():
+                                f.unlink()
+                if out.is_file():
+                    out.unlink()
             path.unlink()
 
 

@@ -17,6 +17,9 @@ from ..io_asf_amc.motion import Motion
 from ..io_asf_amc.skeleton import ROTATION_DOFS, TRANSLATION_DOFS, Skeleton
 from . import rotations
 
+#: Frames converted at a time (the temporaries of a block only).
+_BLOCK = 4096
+
 
 @dataclass
 class Channels:
@@ -52,7 +55,11 @@ class Channels:
     def quaternions(self, frames=None) -> np.ndarray:
         """Local rotations ``L`` as quaternions ``(F, B, 4)``, sign-continuous along frames."""
         euler = self.euler if frames is None else self.euler[frames]
-        return rotations.quat_continuous(euler_to_quats(euler, self.orders, self.order_groups()), axis=0)
+        groups = self.order_groups()
+        q = np.empty(euler.shape[:-1] + (4,))
+        for start in range(0, len(euler), _BLOCK):  # the conversion's temporaries: a block's only
+            q[start : start + _BLOCK] = euler_to_quats(euler[start : start + _BLOCK], self.orders, groups)
+        return rotations.quat_continuous(q, axis=0, in_place=True)
 
     @classmethod
     def from_motion(cls, skeleton: Skeleton, motion: Motion) -> Channels:

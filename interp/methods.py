@@ -333,6 +333,14 @@ class Interpolation:
             self._dropped_quats = self._curve(frames)
         return self._dropped_quats[part]
 
+    def dropped_rotations(self, part: slice = _ALL) -> np.ndarray:
+        """Local rotations ``(d, B, 4)`` of the dropped frames ``part`` (a slice of the dropped frames),
+        up to each quaternion's sign (:attr:`rotations` makes them continuous); nothing kept."""
+        if self._euler is None:
+            return self._dropped(part)
+        frames = np.flatnonzero(self.schedule.dropped)[part]
+        return euler_to_quats(self._euler[frames], self.source.orders)
+
     @cached_property
     def rotations(self) -> np.ndarray:
         """Local rotations ``(F, B, 4)`` (quaternion methods: as computed, no Euler round trip)."""

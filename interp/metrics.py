@@ -41,14 +41,34 @@ def joint_errors_cm(pa, pb, skeleton: Skeleton) -> np.ndarray:
 def check_finite_positions(positions, skeleton: Skeleton, names, what: str) -> None:
     """``ValueError`` naming the bone and frame (from 1) of the first joint position ``(F, J, 3)``
     that is not finite, in ASF units or in cm."""
+    scale = cm_per_unit(skeleton)
     with np.errstate(over="ignore", invalid="ignore"):
-        bad = ~np.isfinite(positions * cm_per_unit(skeleton)).all(axis=-1)
+        if not len(positions) or np.isfinite([positions.max() * scale, positions.min() * scale]).all():
+            return  # (NaN propagates through max and min: no temporary the size of the positions)
+        bad = ~np.isfinite(positions * scale).all(axis=-1)
     if bad.any():
         frame, joint = np.argwhere(bad)[0]
         raise ValueError(
             f"{what}: the position of {names[joint]} at frame {int(frame) + 1} is not a finite number "
             "(bone lengths, directions, units or root offsets too large or too small for float64)"
         )
+
+
+#: Dropped frames whose errors are computed at a time: the temporaries of FK stay a few MB.
+ERROR_BLOCK = 4096
+
+
+def positions_in_blocks(skeleton: Skeleton, channels: Channels, rotations_q, translation) -> np.ndarray:
+    """:func:`forward_kinematics` ``(F, J, 3)`` of every frame, :data:`ERROR_BLOCK` frames at a time (the
+    same numbers: each frame's own; the temporaries of a block only)."""
+    n = len(rotations_q)
+    out = np.empty((n, len(channels.names), 3))
+    for start in range(0, n, ERROR_BLOCK):
+        part = slice(start, start + ERROR_BLOCK)
+        out[part] = forward_kinematics(
+            skeleton, channels, rotations_q=rotations_q[part], translation=translation[part]
+        )
+    return out
 
 
 def dropped_errors(
@@ -61,22 +81,31 @@ def dropped_errors(
     (degrees, bones with rotation dofs) and the per-frame MPJPE ``(D,)`` (cm,
     the mean over joints).  ``truth_positions`` ``(F, J, 3)``: the true
     forward kinematics when already known (else computed on the dropped frames only).
+    Computed :data:`ERROR_BLOCK` dropped frames at a time (each frame's numbers do not depend on the
+    others'; both measures ignore a quaternion's sign).
     """
-    d = result.schedule.dropped
+    frames = np.flatnonzero(result.schedule.dropped)
     rotating = channels.dof_mask.any(axis=1)
-    truth = np.asarray(truth_q)[d]
-    rebuilt = result.rotations[d]
-    geo = geodesic_degrees(truth[:, rotating], rebuilt[:, rotating])
-    if not d.any():
-        return geo, np.zeros(0)
-    if truth_positions is None:
-        true_pos = forward_kinematics(
-            skeleton, channels, rotations_q=truth, translation=channels.translation[d]
+    truth_q = np.asarray(truth_q)
+    geo = np.empty((len(frames), int(rotating.sum())))
+    per_frame = np.empty(len(frames))
+    for start in range(0, len(frames), ERROR_BLOCK):
+        part = slice(start, start + ERROR_BLOCK)
+        d = frames[part]
+        truth = truth_q[d]
+        rebuilt = result.dropped_rotations(part)
+        geo[part] = geodesic_degrees(truth[:, rotating], rebuilt[:, rotating])
+        if truth_positions is None:
+            true_pos = forward_kinematics(
+                skeleton, channels, rotations_q=truth, translation=channels.translation[d]
+            )
+        else:
+            true_pos = truth_positions[d]
+        new_pos = forward_kinematics(
+            skeleton, channels, rotations_q=rebuilt, translation=result.translation[d]
         )
-    else:
-        true_pos = truth_positions[d]
-    new_pos = forward_kinematics(skeleton, channels, rotations_q=rebuilt, translation=result.translation[d])
-    return geo, joint_errors_cm(true_pos, new_pos, skeleton).mean(axis=1)
+        per_frame[part] = joint_errors_cm(true_pos, new_pos, skeleton).mean(axis=1)
+    return geo, per_frame
 
 
 class TruthCache:
@@ -175,7 +204,9 @@ class Evaluator:
         self.skeleton = skeleton
         self.channels = channels
         self.truth_rotations = channels.quaternions()
-        self.truth_positions = forward_kinematics(skeleton, channels, rotations_q=self.truth_rotations)
+        self.truth_positions = positions_in_blocks(
+            skeleton, channels, self.truth_rotations, channels.translation
+        )
         check_finite_positions(self.truth_positions, skeleton, channels.names, skeleton.source or "the clip")
         self.rotating = channels.dof_mask.any(axis=1)
 

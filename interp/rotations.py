@@ -76,16 +76,20 @@ def quat_align(q, ref) -> np.ndarray:
     return np.where((quat_dot(q, ref) < 0.0)[..., None], -q, q)
 
 
-def quat_continuous(q, axis: int = 0) -> np.ndarray:
-    """Flip signs along ``axis`` so each quaternion has ``q_i · q_{i-1} ≥ 0``."""
+def quat_continuous(q, axis: int = 0, *, in_place: bool = False) -> np.ndarray:
+    """Flip signs along ``axis`` so each quaternion has ``q_i · q_{i-1} ≥ 0`` (``in_place``: in ``q``, a
+    float64 array the caller owns, instead of a copy)."""
     q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
     if len(q) < 2:
-        return np.moveaxis(q.copy(), 0, axis)
+        return np.moveaxis(q if in_place else q.copy(), 0, axis)
     a, b = q[1:], q[:-1]
     dot = a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2] + a[..., 3] * b[..., 3]
     flips = dot < 0.0
     sign = np.ones(q.shape[:-1])
     sign[1:] = np.where(np.cumsum(flips, axis=0) % 2 == 1, -1.0, 1.0)
+    if in_place:
+        q *= sign[..., None]
+        return np.moveaxis(q, 0, axis)
     return np.moveaxis(q * sign[..., None], 0, axis)
 
 
