@@ -416,45 +416,74 @@ def _shift_moments(offset: int) -> np.ndarray:
 
 
 class PosesDP:
-    """Exactly-K keys on every channel: ``best[k][b]`` the least cost of ``k`` segments from 0 to ``b``."""
+    """Exactly-K keys on every channel: ``best[k][b]`` the least cost of ``k`` segments from 0 to ``b``.
+
+    The rows ``best[k]`` are kept at every :data:`CHECKPOINT`-th stage only (and the last): a
+    backtrack recomputes the rows of one span of stages at a time from the checkpoint below, the same
+    numbers, so that memory grows with ``K / CHECKPOINT + CHECKPOINT`` rows, not ``K``.
+    """
+
+    CHECKPOINT = 128
 
     def __init__(self, cost: np.ndarray, lengths: np.ndarray):
         self.cost, self.lengths = cost, np.asarray(lengths)
         self.by_length = np.ascontiguousarray(cost.T)  # (L, F): each stage reads whole rows
         self.n_frames = cost.shape[0]
-        self.best = [np.where(np.arange(self.n_frames) == 0, 0.0, np.inf)]
+        first = np.where(np.arange(self.n_frames) == 0, 0.0, np.inf)
+        self.checkpoints = {0: first}  # stage -> best[stage]
+        self.last, self.stage = first, 0
+        self.ends = [float(first[-1])]  # best[k][-1] of every stage
+
+    def _step(self, prev: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+        """``best[k + 1]`` from ``best[k]`` (whole arrays, one per length)."""
+        n = self.n_frames
+        best = np.full(n, np.inf)
+        for i, length in enumerate(self.lengths):
+            if length >= n:
+                break
+            t = tmp[: n - length]
+            np.add(prev[: n - length], self.by_length[i, : n - length], out=t)
+            np.minimum(best[length:], t, out=best[length:])
+        return best
 
     def extend(self, n_segments: int) -> None:
-        """Run the stages up to ``n_segments`` segments (each stage: whole arrays, one per length)."""
-        n = self.n_frames
-        tmp = np.empty(n)
-        while len(self.best) <= n_segments:
-            prev = self.best[-1]
-            best = np.full(n, np.inf)
-            for i, length in enumerate(self.lengths):
-                if length >= n:
-                    break
-                t = tmp[: n - length]
-                np.add(prev[: n - length], self.by_length[i, : n - length], out=t)
-                np.minimum(best[length:], t, out=best[length:])
-            self.best.append(best)
+        """Run the stages up to ``n_segments`` segments."""
+        tmp = np.empty(self.n_frames)
+        while self.stage < n_segments:
+            self.last = self._step(self.last, tmp)
+            self.stage += 1
+            self.ends.append(float(self.last[-1]))
+            if self.stage % self.CHECKPOINT == 0:
+                self.checkpoints[self.stage] = self.last
+
+    def _rows(self, first: int, last: int) -> dict[int, np.ndarray]:
+        """``best[k]`` for ``first <= k <= last`` (within one span above a checkpoint), recomputed."""
+        rows = {first: self.checkpoints[first]}
+        tmp = np.empty(self.n_frames)
+        for k in range(first + 1, last + 1):
+            rows[k] = self.last if k == self.stage else self._step(rows[k - 1], tmp)
+        return rows
 
     def total(self, n_keys: int) -> float:
         self.extend(n_keys - 1)
-        return float(self.best[n_keys - 1][-1])
+        return self.ends[n_keys - 1]
 
     def keys(self, n_keys: int) -> np.ndarray:
         """The optimal ``n_keys`` key frames (first and last frame included)."""
         self.extend(n_keys - 1)
-        if not np.isfinite(self.best[n_keys - 1][-1]):
+        if not np.isfinite(self.ends[n_keys - 1]):
             raise ValueError(f"{n_keys} keys cannot cover {self.n_frames} frames with these lengths")
         out = [self.n_frames - 1]
         b = self.n_frames - 1
+        rows: dict[int, np.ndarray] = {}
         for k in range(n_keys - 1, 0, -1):  # the segment into b that achieves best[k][b]
+            if k - 1 not in rows:  # the span of stages below: from its checkpoint
+                base = (k - 1) // self.CHECKPOINT * self.CHECKPOINT
+                rows = self._rows(base, min(k - 1, base + self.CHECKPOINT - 1))
             starts = b - self.lengths
             ok = starts >= 0
             cand = np.full(len(self.lengths), np.inf)
-            cand[ok] = self.best[k - 1][starts[ok]] + self.cost[starts[ok], np.flatnonzero(ok)]
+            cand[ok] = rows[k - 1][starts[ok]] + self.cost[starts[ok], np.flatnonzero(ok)]
             b = int(starts[int(np.argmin(cand))])
             out.append(b)
         return np.asarray(out[::-1], dtype=np.int64)
