@@ -319,27 +319,28 @@ def add_interpolate(sub) -> None:
     p.set_defaults(func=run_interpolate)
 
 
-def _leaves_dofs(skeleton, method: str) -> list[str]:
-    """The bones whose ``method`` result can leave their dofs: 2-dof bones, for a quaternion method.
+def _leaves_dofs(skeleton, method: str, bones=None) -> list[str]:
+    """The 2-dof bones (of ``bones``, default every bone) whose ``method`` result can leave their dofs:
+    none for an Euler method; a quaternion method, pattern fill and ``auto`` turn a bone freely.
 
     (A 1-dof bone's quaternion result stays on its axis, an Euler method on every bone's dofs.)
     """
-    from mocap_interp.interp.methods import get_method
+    from mocap_interp.interp.methods import METHODS
     from mocap_interp.io_asf_amc.skeleton import ROTATION_DOFS
 
-    if get_method(method).rotation != "quaternion":
+    known = METHODS.get(method.upper())
+    if known is not None and known.rotation != "quaternion":
         return []
-    names = [n for n in skeleton.bone_names if n != "root"]
-    return [n for n in names if sum(d.lower() in ROTATION_DOFS for d in skeleton.dofs_of(n)) == 2]
+    names = skeleton.bone_names if bones is None else bones
+    return [
+        n for n in names if n != "root" and sum(d.lower() in ROTATION_DOFS for d in skeleton.dofs_of(n)) == 2
+    ]
 
 
-def _reads_back(motion, frames, digits: int) -> bool:
-    """Whether every value of ``motion`` on ``frames`` (the keys) reads back exactly from ``%.{digits}g``."""
-    import numpy as np
-
+def _reads_back(values, digits: int) -> bool:
+    """Whether every one of ``values`` (the values that must stay exact) reads back from ``%.{digits}g``."""
     from mocap_interp.io_asf_amc.amc import fits_digits
 
-    values = np.concatenate([v[frames].ravel() for v in motion.channels.values()])
     if digits <= 15:  # the vectorised check is sure where it says yes (tiny values: not decided)
         values = values[~fits_digits(values, digits)]
     fmt = f"%.{digits}g"
@@ -348,6 +349,8 @@ def _reads_back(motion, frames, digits: int) -> bool:
 
 def run_interpolate(args) -> int:
     _keep_freed_memory()  # numpy only: a short process (not the Blender subcommands' renders)
+    import numpy as np
+
     from mocap_interp.interp import keyframes, methods
     from mocap_interp.io_asf_amc.amc import write_amc
     from mocap_interp.io_asf_amc.files import atomic_write
@@ -378,7 +381,10 @@ def run_interpolate(args) -> int:
     # write twice as fast as the exact text; the keys must stay exact copies, or all goes out exact.
     digits = args.digits if args.digits is not None else (6 if args.mocapplayer else 10)
     precision = None  # exact: every value reads back bit for bit
-    if 0 < digits < 17 and _reads_back(out, ~schedule.dropped, digits):
+    keys = ~schedule.dropped
+    if 0 < digits < 17 and _reads_back(
+        np.concatenate([v[keys].ravel() for v in out.channels.values()]), digits
+    ):
         precision = digits
     with atomic_write(args.output) as f:  # the old file stays whole until the new one is complete
         write_amc(f, out, skeleton, force_3dof=three, precision=precision)
@@ -920,36 +926,10 @@ def _fill_gaps(args, skeleton, channels):
     return found
 
 
-def _leaves_dofs_in(skeleton, method: str, bones) -> list[str]:
-    """The 2-dof bones among ``bones`` whose fill by ``method`` can leave their dofs (not Euler methods)."""
-    from mocap_interp.interp.methods import METHODS
-    from mocap_interp.io_asf_amc.skeleton import ROTATION_DOFS
-
-    if method.upper() in METHODS and METHODS[method.upper()].rotation != "quaternion":
-        return []
-    return [
-        n for n in bones if n != "root" and sum(d.lower() in ROTATION_DOFS for d in skeleton.dofs_of(n)) == 2
-    ]
-
-
-def _known_read_back(motion, mask, names, digits: int) -> bool:
-    """Whether every known value of ``motion`` (``mask`` ``(F, B)``, True: filled) reads back exactly from
-    ``%.{digits}g``."""
-    import numpy as np
-
-    from mocap_interp.io_asf_amc.amc import fits_digits
-
-    index = {n: b for b, n in enumerate(names)}
-    parts = [v[~mask[:, index[n]]].ravel() if n in index else v.ravel() for n, v in motion.channels.items()]
-    values = np.concatenate(parts) if parts else np.zeros(0)
-    if digits <= 15:
-        values = values[~fits_digits(values, digits)]
-    fmt = f"%.{digits}g"
-    return all(float(fmt % x) == x for x in values.tolist())
-
-
 def run_fill(args) -> int:
     _keep_freed_memory()
+    import numpy as np
+
     from mocap_interp.interp import gaps
     from mocap_interp.io_asf_amc.amc import write_amc
     from mocap_interp.io_asf_amc.files import atomic_write
@@ -961,7 +941,7 @@ def run_fill(args) -> int:
         _warn("no gaps to fill: the output is a copy of the input")
     three = args.force_3dof
     if not three and not args.project_dofs:
-        leaving = _leaves_dofs_in(skeleton, args.method, sorted({g.bone for g in found}))
+        leaving = _leaves_dofs(skeleton, args.method, sorted({g.bone for g in found}))
         if leaving:
             three = True
             shown = ", ".join(leaving[:4]) + (", …" if len(leaving) > 4 else "")
@@ -976,7 +956,11 @@ def run_fill(args) -> int:
     out = result.channels.to_motion(skeleton, motion, force_3dof=three)
     digits = args.digits
     precision = None
-    if 0 < digits < 17 and _known_read_back(out, result.mask, channels.names, digits):
+    index = {n: b for b, n in enumerate(channels.names)}
+    known = [
+        v[~result.mask[:, index[n]]].ravel() if n in index else v.ravel() for n, v in out.channels.items()
+    ]
+    if 0 < digits < 17 and _reads_back(np.concatenate(known), digits):
         precision = digits
     with atomic_write(args.output) as f:
         write_amc(f, out, skeleton, force_3dof=three, precision=precision)
