@@ -337,6 +337,21 @@ def _leaves_dofs(skeleton, method: str, bones=None) -> list[str]:
     ]
 
 
+def _three_dof_layout(args, skeleton, bones=None, *, forced: bool) -> bool:
+    """Whether the AMC is written ``:FORCE-ALL-JOINTS-BE-3DOF``: ``forced``, or (without
+    ``--project-dofs``) where ``args.method`` can turn a 2-dof bone of ``bones`` off its dofs, said once."""
+    if forced or args.project_dofs:
+        return bool(forced)
+    leaving = _leaves_dofs(skeleton, args.method, bones)
+    if leaving:
+        shown = ", ".join(leaving[:4]) + (", …" if len(leaving) > 4 else "")
+        _warn(
+            f"{args.method} leaves the dofs of the 2-dof bones ({shown}): writing :FORCE-ALL-JOINTS-BE-3DOF "
+            "so that the AMC holds the computed rotations (--project-dofs: plain layout, projected)"
+        )
+    return bool(leaving)
+
+
 def _reads_back(values, digits: int) -> bool:
     """Whether every one of ``values`` (the values that must stay exact) reads back from ``%.{digits}g``."""
     from mocap_interp.io_asf_amc.amc import fits_digits
@@ -362,17 +377,7 @@ def run_interpolate(args) -> int:
     _check_n(args.n_skip, channels, Path(args.amc).name)
     keep_last = (not args.mocapplayer) if args.keep_last is None else args.keep_last
     schedule = keyframes.uniform(channels.n_frames, args.n_skip, keep_last=keep_last)
-    three = args.mocapplayer or args.force_3dof
-    if not three and not args.project_dofs:
-        leaving = _leaves_dofs(skeleton, args.method)
-        if leaving:
-            three = True
-            shown = ", ".join(leaving[:4]) + (", …" if len(leaving) > 4 else "")
-            _warn(
-                f"{args.method} leaves the dofs of the 2-dof bones ({shown}): writing "
-                ":FORCE-ALL-JOINTS-BE-3DOF so that the AMC holds the computed rotations "
-                "(--project-dofs: plain layout, projected)"
-            )
+    three = _three_dof_layout(args, skeleton, forced=args.mocapplayer or args.force_3dof)
     result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
     del channels  # the source's angles: the result holds its own (peak memory: one clip's less)
     out = result.to_motion(skeleton, motion, force_3dof=three)
@@ -939,16 +944,7 @@ def run_fill(args) -> int:
     found = _fill_gaps(args, skeleton, channels)
     if not found:
         _warn("no gaps to fill: the output is a copy of the input")
-    three = args.force_3dof
-    if not three and not args.project_dofs:
-        leaving = _leaves_dofs(skeleton, args.method, sorted({g.bone for g in found}))
-        if leaving:
-            three = True
-            shown = ", ".join(leaving[:4]) + (", …" if len(leaving) > 4 else "")
-            _warn(
-                f"{args.method} fills 2-dof bones ({shown}): writing :FORCE-ALL-JOINTS-BE-3DOF so that the "
-                "AMC holds the computed rotations (--project-dofs: plain layout, projected)"
-            )
+    three = _three_dof_layout(args, skeleton, sorted({g.bone for g in found}), forced=args.force_3dof)
     result = gaps.fill(channels, found, args.method, full_3dof=three)
     for f in result.filled:
         bones = "all bones" if len(f.bones) == channels.n_bones else ", ".join(f.bones)

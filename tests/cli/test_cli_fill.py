@@ -58,7 +58,7 @@ def test_a_quaternion_fill_of_a_2dof_bone_writes_3dof_with_a_warning(tmp_path, r
     asf, amc = run_clip
     out = tmp_path / "filled.amc"
     r = run_cli("fill", asf, amc, "--gaps", "lfoot:30-45", "-m", "slerp", "-o", out)
-    assert "warning: slerp fills 2-dof bones (lfoot)" in r.stderr
+    assert "warning: slerp leaves the dofs of the 2-dof bones (lfoot)" in r.stderr
     assert ":FORCE-ALL-JOINTS-BE-3DOF" in out.read_text()
     run_cli("fill", asf, amc, "--gaps", "lfoot:30-45", "-m", "slerp", "--project-dofs", "-o", out)
     assert ":FORCE-ALL-JOINTS-BE-3DOF" not in out.read_text()
