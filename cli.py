@@ -57,9 +57,9 @@ from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent
 
-# OpenBLAS starts a thread pool when numpy is imported: ~30 ms wall and ~0.1 s of system time at every
-# start on a 2-core machine, for nothing, since no subcommand does a large matrix product (numpy's
-# elementwise work is single-threaded anyway).  One thread, unless the user chose a number.
+# OpenBLAS starts a thread pool when numpy is imported, a cost at every start for nothing: no
+# subcommand does a large matrix product (numpy's elementwise work is single-threaded anyway).
+# One thread, unless the user chose a number.
 if not {"OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS"} & os.environ.keys():
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
@@ -568,7 +568,7 @@ def add_render(sub) -> None:
     p.add_argument("--no-shadows", dest="shadows", action="store_false", help="no shadows (default: soft)")
     p.add_argument(
         "--aa", default="fxaa", type=str.lower, choices=["off", "fxaa", "5", "8", "11", "16", "32"],
-        help="Workbench anti-aliasing (default: fxaa; off: ~3x faster on a CPU)",
+        help="Workbench anti-aliasing (default: fxaa; off: much faster on a CPU)",
     )  # fmt: skip
     p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     p.set_defaults(func=run_render)

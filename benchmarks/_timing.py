@@ -31,3 +31,21 @@ def export_revision(rev: str) -> Path:
     with tarfile.open(fileobj=io.BytesIO(data)) as tar:
         tar.extractall(out, filter="data")
     return out
+
+
+def blender_with_extension(*needed: Path):
+    """``(bpy, tmp)``: Blender with the extension built and installed from this tree (a user's install);
+    stops with a message when a file of ``needed`` (the shared clips) is missing."""
+    import sys
+
+    missing = [str(p) for p in needed if not Path(p).exists()]
+    if missing:
+        raise SystemExit(f"needs {', '.join(missing)}")
+    import bpy
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import extension
+
+    tmp = Path(tempfile.mkdtemp(prefix="mocap_interp_bench_out_"))
+    extension.install(bpy, extension.build(tmp))
+    return bpy, tmp

@@ -29,6 +29,7 @@ ASF, AMC = MOCAP / "135-martialArts.asf", MOCAP / "135_06-martialArts.amc"
 
 sys.path.insert(0, str(ROOT / "tools"))
 import extension  # noqa: E402
+from _timing import blender_with_extension  # noqa: E402
 
 os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_bench_")
 
@@ -44,12 +45,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args(sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:])
-    if not (ASF.exists() and AMC.exists()):
-        raise SystemExit(f"needs {ASF} and {AMC}")
-    import bpy
-
-    tmp = Path(tempfile.mkdtemp(prefix="mocap_interp_bench_out_"))
-    extension.install(bpy, extension.build(tmp))
+    bpy, tmp = blender_with_extension(ASF, AMC)
     bvh = tmp / "135_06.bvh"
     extension.fresh_scene(bpy)  # memory first: max RSS only grows
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

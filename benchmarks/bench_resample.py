@@ -27,6 +27,7 @@ TARGET_S, TARGET_RATIO = 0.2, 0.25
 
 sys.path.insert(0, str(ROOT / "tools"))
 import extension  # noqa: E402
+from _timing import blender_with_extension  # noqa: E402
 
 os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="mocap_interp_bench_")
 
@@ -48,12 +49,7 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=40, help="N, frames dropped between keys")
     parser.add_argument("--rotate-mode", default="QUATERNION", choices=["QUATERNION", "NATIVE"])
     args = parser.parse_args(sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:])
-    if not (ASF.exists() and AMC.exists()):
-        raise SystemExit(f"needs {ASF} and {AMC}")
-    import bpy
-
-    tmp = Path(tempfile.mkdtemp(prefix="mocap_interp_bench_out_"))
-    extension.install(bpy, extension.build(tmp))
+    bpy, tmp = blender_with_extension(ASF, AMC)
     from bl_ext.user_default.mocap_interp.interp.methods import METHODS
 
     bvh = tmp / "135_06.bvh"
