@@ -9,7 +9,7 @@
         [--every 4] [--png DIR]
     python cli.py report ASF AMC [ASF AMC ...] -N 20 [--methods ...] [--ns 5 10 20 40 60]
         [--joint lfemur --axis x --frames 600-800] [--root-axis z --root-frames 200-500]
-        [--no-blender-baseline] --out report/
+        [--gaps 5 10 20 40 80 [--gap-trials 20] [--gap-seed 0]] [--no-blender-baseline] --out report/
     python cli.py reduce ASF AMC (--ratio 0.048 | --count K | --tolerance-cm 0.5 [--tolerance-kind max|mean]
         | --tolerance-deg D) [--mode poses|curves] [--handles aligned|free] -o out.amc [--keys-out keys.json]
     python cli.py study DIR_OR_GLOB [...] --methods all -N 5 10 20 40 [--reduce 0.025 0.048 0.091]
@@ -604,6 +604,14 @@ def add_report(sub) -> None:
         help="key-reduction section at these fractions of keys kept, e.g. 0.025 0.048 0.091 (uniform keys, "
         "Reduce Keys POSES and CURVES, Blender's Decimate with the baseline)",
     )  # fmt: skip
+    p.add_argument(
+        "--gaps", nargs="+", type=int, default=[], metavar="LENGTH",
+        help="Fill Gaps section at these gap lengths (frames), e.g. 5 10 20 40 80: seeded random gaps per "
+        "clip (as evaluate --gaps-bench), MPJPE on the gap frames per fill method, Blender's refill with the "
+        "baseline, a graph of --joint --axis over a filled gap",
+    )  # fmt: skip
+    p.add_argument("--gap-trials", type=int, default=20, help="gaps per length and clip (default: 20)")
+    p.add_argument("--gap-seed", type=int, default=0, help="the seed of the gaps (default: 0)")
     p.add_argument("--out", default="report", help="output folder (default: report/)")
     p.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(func=run_report)
@@ -617,12 +625,15 @@ def run_report(args) -> int:
     if use_blender and not _bpy_available():
         raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
     _check_budgets(args.reduce)
+    if args.gaps and (args.gap_trials < 1 or min(args.gaps) < 1):
+        raise UsageError("--gaps: expected gap lengths and --gap-trials of at least 1")
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {args.out}: is a file; expected a folder")
     from mocap_interp.io_asf_amc.files import refuse_inputs
 
-    for name in ("report.md", "report.csv", "reduction.csv"):  # (the folder is made by the report)
+    # (the folder is made by the report)
+    for name in ("report.md", "report.csv", "reduction.csv", "gaps.csv"):
         refuse_inputs(out_dir / name, args.files)
     from mocap_interp.report import document as report  # matplotlib: imported here only
 
@@ -648,6 +659,9 @@ def run_report(args) -> int:
             root_frames=args.root_frames,
         ),
         argv=getattr(args, "argv", None),
+        gaps=args.gaps,
+        gap_trials=args.gap_trials,
+        gap_seed=args.gap_seed,
     )  # fmt: skip
     path = report.make_report(
         clips,

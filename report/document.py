@@ -29,17 +29,20 @@ from ..interp import keyframes, methods  # noqa: E402
 from ..interp.metrics import ROW_COLUMNS, SUMMARY_COLUMNS, Evaluator  # noqa: E402
 from ..io_asf_amc.files import atomic_write, write_text  # noqa: E402
 from ..view import palette  # noqa: E402
+from . import gap_bench, reduction  # noqa: E402
+from . import gaps as gap_study  # noqa: E402
 from . import graphs as graph_data  # noqa: E402
-from . import reduction  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
 BLENDER_LABEL = "Blender F-curves"
+BLENDER_REFILL = "Blender's refill (F-curves)"
 DPI = 100
 #: Figure sizes in inches; PNGs are these × :data:`DPI` pixels exactly.
 CHANNEL_SIZE = (10.0, 4.5)
 ERROR_SIZE = (8.0, 5.0)
 JOINT_SIZE = (14.0, 5.0)
 REDUCTION_SIZE = (11.0, 5.0)
+GAP_SIZE = (9.0, 5.0)
 CSV_COLUMNS = (*ROW_COLUMNS, "mpjpe_vs_slerp", "mpjpe_vs_blender")
 
 
@@ -48,6 +51,8 @@ def label(method: str) -> str:
         return BLENDER_LABEL
     if method.lower() in reduction.LABELS:
         return reduction.LABELS[method.lower()]
+    if method.upper() in gap_study.LABELS:
+        return gap_study.LABELS[method.upper()]
     return methods.get_method(method).label
 
 
@@ -68,6 +73,7 @@ class ClipStudy:
     samples: dict[tuple, tuple] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)  # shown under the clip's heading
     reduction: list[dict] = field(default_factory=list)  # :data:`reduction.POINT_COLUMNS` rows, --reduce
+    gaps: gap_study.GapStudy | None = None  # the Fill Gaps section, --gaps
 
 
 #: The channel graphs' default AMC frame ranges (from 1), used where the clip is long enough.
@@ -85,6 +91,9 @@ class ReportOptions:
     budgets: list[float] = field(default_factory=list)  # the key-reduction section's fractions of keys kept
     graphs: dict | None = None  # graph ranges: joint, axis, frames, root_axis, root_frames (graph_ranges)
     argv: list[str] | None = None  # the command line, quoted in the report
+    gaps: list[int] = field(default_factory=list)  # the Fill Gaps section's gap lengths (frames)
+    gap_trials: int = 20  # seeded gaps per length and clip
+    gap_seed: int = 0
 
 
 def graph_ranges(options: dict | None, name: str, n_frames: int) -> tuple[dict, list[str]]:
@@ -189,6 +198,8 @@ def _style(method: str | None) -> dict:
         return dict(_REDUCTION_STYLE[method.lower()])
     if method.upper() == BLENDER:
         return dict(color=palette.hex_color(BLENDER), lw=1.8, ls=(0, (5, 2)), path_effects=_STROKE, zorder=3)
+    if method.upper() == gap_study.G.AUTO:  # dotted: the method it chose shows through
+        return dict(color=palette.hex_color(method), lw=2.0, ls=(0, (1.5, 1.5)), zorder=4)
     return dict(color=palette.hex_color(method), lw=1.7, zorder=2)
 
 
@@ -208,20 +219,28 @@ def draw_channel(graph: graph_data.ChannelGraph, stem: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=CHANNEL_SIZE, dpi=DPI, layout="constrained")
     for k in graph.key_frames:
         ax.axvline(k, color="0.85", lw=0.8, zorder=0)
+    if graph.gap is not None:
+        first, last = graph.gap
+        gap = f"gap (frames {first}–{last})"
+        ax.axvspan(first - 0.5, last + 0.5, color="0.88", lw=0, zorder=0, label=gap)
     ax.plot(graph.frames, graph.capture.values, label="Input (capture)", **_style(None))
+    shown = slice(None)
+    if graph.gap is not None:  # a refill is the capture outside its gap: drawn from the frame before to after
+        shown = (graph.frames >= graph.gap[0] - 1) & (graph.frames <= graph.gap[1] + 1)
     for s in graph.results:
-        ax.plot(graph.frames, s.values, label=s.label, **_style(s.method))
-    ax.plot(
-        graph.key_frames,
-        graph.key_values,
-        "o",
-        ms=5.5,
-        mfc="white",
-        mec="black",
-        mew=1.2,
-        zorder=4,
-        label=f"keys (1 frame in {graph.n_skip + 1})",
-    )
+        ax.plot(graph.frames[shown], s.values[shown], label=s.label, **_style(s.method))
+    if len(graph.key_frames):
+        ax.plot(
+            graph.key_frames,
+            graph.key_values,
+            "o",
+            ms=5.5,
+            mfc="white",
+            mec="black",
+            mew=1.2,
+            zorder=4,
+            label=f"keys (1 frame in {graph.n_skip + 1})",
+        )
     ax.set_title(graph.title, fontsize=11)
     ax.set_xlabel("frame")
     ax.set_ylabel(f"{graph.joint} r{graph.axis} (degrees, unwrapped)")
@@ -242,6 +261,34 @@ def draw_error_curves(curves: dict[str, tuple], title: str, stem: Path) -> list[
     ax.set_title(title, fontsize=11)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=9)
+    return _save(fig, stem)
+
+
+def gap_label(method: str) -> str:
+    return BLENDER_REFILL if method.upper() == BLENDER else label(method)
+
+
+def draw_gap_errors(curves: dict[str, tuple], title: str, stem: Path) -> list[Path]:
+    """MPJPE on the gap frames against gap length per fill method (log-log), Blender's refill dashed."""
+    fig, ax = plt.subplots(figsize=GAP_SIZE, dpi=DPI, layout="constrained")
+    lengths = sorted({int(n) for x, _ in curves.values() for n in x})
+    for m, (x, y) in curves.items():
+        style = _style(m)
+        if m.upper() == BLENDER:
+            style.update(lw=2.4, zorder=5)
+        ax.plot(x, y, marker="o", ms=4, label=gap_label(m), **style)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xticks(lengths, [str(n) for n in lengths])
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+    ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("gap length (frames missing, 120 fps)")
+    ax.set_ylabel("MPJPE on the gap frames (cm)")
+    ax.set_title(title, fontsize=11)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return _save(fig, stem)
 
 
@@ -485,6 +532,61 @@ REDUCTION_NOTE = (
 )
 
 
+def gap_table(rows: list[dict]) -> str:
+    """Method × gap length: MPJPE on the gap frames (cm) and, with Blender's refill, its ratio to Blender's;
+    the lowest of each length in bold."""
+    lengths = sorted({r["gap"] for r in rows})
+    cell = {(r["method"], r["gap"]): r for r in rows}
+    best = {n: min(r["mpjpe_cm"] for r in rows if r["gap"] == n) for n in lengths}
+    lines = [
+        "| method | " + " | ".join(f"{n} frames" for n in lengths) + " |",
+        "|---|" + "---:|" * len(lengths),
+    ]
+    for m in dict.fromkeys(r["method"] for r in rows):
+        cells = []
+        for n in lengths:
+            r = cell.get((m, n))
+            if r is None:
+                cells.append("–")
+                continue
+            text = f"{r['mpjpe_cm']:.3f}"
+            text = f"**{text}**" if r["mpjpe_cm"] == best[n] else text
+            if math.isfinite(r["vs_blender"]) and m != BLENDER.lower():
+                text += f" ({r['vs_blender']:.2f}×)"
+            cells.append(text)
+        lines.append(f"| {gap_label(m)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def gap_note(blender: bool, trials: int, seed: int) -> str:
+    what = (
+        "Blender's refill (dashed): the clip imported with Euler bones, the gap frames' keys deleted on "
+        "every rotation and root location F-curve, the keys left Bezier with auto-clamped handles, evaluated "
+        "by Blender; a one-limb trial takes the limb's bones from it (F-curves are per channel). "
+        "*(0.45×)*: MPJPE relative to Blender's refill on the same gaps."
+        if blender
+        else "*Blender's refill*: not included (no `bpy` in this Python, or `--no-blender-baseline`)."
+    )
+    return (
+        f"Seeded random gaps (seed {seed}), {trials} per gap length and clip (where the clip holds the gap "
+        f"and {gap_bench.MARGIN} known frames each side): even trials the whole body, odd ones one limb "
+        "(a leg or an arm). Each method refills the gap from the capture around it (`interp.gaps.fill`, "
+        "as `cli.py fill`); the score is the MPJPE (cm) over the gap's frames, the mean over the trials. "
+        "Pattern fill: the best-matching stretch of the same clip blended onto the gap's ends; auto: per "
+        f"gap, the C2 spline, averaged with pattern fill on gaps of {gap_study.G.AUTO_PATTERN_MIN} frames "
+        f"or more where the clip holds a match. {what} The gap graphs: one whole-body gap of "
+        f"{gap_study.GRAPH_LENGTH} frames in the middle of each clip (shaded). Data, with the boundary "
+        "accelerations against the capture's 99th percentile: [gaps.csv](gaps.csv)."
+    )
+
+
+def write_gaps_csv(path: Path, rows: list[dict]) -> None:
+    with atomic_write(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=gap_study.CSV_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+
 def write_reduction_csv(path: Path, points: list[dict]) -> None:
     with atomic_write(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=reduction.POINT_COLUMNS, extrasaction="ignore")
@@ -506,8 +608,61 @@ def _link(path: Path, out: Path) -> str:
     return path.relative_to(out).as_posix()
 
 
+def _figure(alt: str, stem: Path, out: Path) -> str:
+    return f"![{alt}]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))"
+
+
+def gap_section(clips: list[ClipStudy], out: Path, graphs_dir: Path, notes=()) -> list[str]:
+    """The Fill Gaps section's Markdown lines, its figures and ``gaps.csv`` (nothing without clips)."""
+    if not clips:
+        return []
+    rows = [r for c in clips for r in c.gaps.rows]
+    write_gaps_csv(out / "gaps.csv", rows)
+    md = ["## Fill Gaps: error against gap length", ""]
+    for note in notes:
+        md += [note, ""]
+    if len(clips) > 1:
+        mean = gap_study.mean_rows(rows)
+        stem = graphs_dir / "all_gaps"
+        title = "MPJPE on the gap frames against gap length, mean of the clips"
+        draw_gap_errors(gap_study.curves(mean), title, stem)
+        md += ["Mean of the clips (each clip weighing the same):", "", gap_table(mean), ""]
+        md += [_figure("MPJPE against gap length", stem, out), ""]
+    for c in clips:
+        md += [f"### {c.name}: gaps", "", gap_table(c.gaps.rows), ""]
+        stem = graphs_dir / f"{c.name}_gaps"
+        title = f"{c.name}: MPJPE on the gap frames against gap length"
+        draw_gap_errors(gap_study.curves(c.gaps.rows), title, stem)
+        md += [_figure("MPJPE against gap length", stem, out), ""]
+        g = c.gaps.graph
+        if g is None:
+            continue
+        first, last = g.gap
+        stem = graphs_dir / f"{c.name}_{g.joint}_r{g.axis}_gap{last - first + 1}"
+        draw_channel(g, stem)
+        md += [_figure(g.title, stem, out), ""]
+        chosen = c.gaps.filled.get(gap_study.G.AUTO)
+        if chosen:
+            f = chosen[0]
+            used = gap_study.G.PATTERN in f.method
+            match = ""
+            if f.match:
+                source = f"the clip's frames from {f.match[0] + 1}, {f.match[1]:.2f}° RMS match"
+                match = f" ({source})" if used else f" (the best pattern, {source}, not taken)"
+            md += [f"Auto on this gap: `{f.method.lower()}`{match}.", ""]
+    return md
+
+
 def write_report(
-    clips: list[ClipStudy], out: Path, *, n_graph: int, ns, command: str = "", notes=(), reduction_notes=()
+    clips: list[ClipStudy],
+    out: Path,
+    *,
+    n_graph: int,
+    ns,
+    command: str = "",
+    notes=(),
+    reduction_notes=(),
+    gap_notes=(),
 ) -> Path:
     """Graphs into ``out/graphs``, ``out/report.md``, ``out/report.csv``; returns the report path."""
     graphs_dir = out / "graphs"
@@ -558,6 +713,7 @@ def write_report(
                 f"![MPJPE against keys kept]({_link(stem, out)}.png) ([SVG]({_link(stem, out)}.svg))",
                 "",
             ]
+    md += gap_section([c for c in clips if c.gaps is not None], out, graphs_dir, gap_notes)
     if len(clips) > 1:
         summary = summary_rows(rows, [c.samples for c in clips])
         stem = graphs_dir / "all_mpjpe_vs_N"
@@ -618,6 +774,10 @@ def make_report(clips_in, options: ReportOptions, out, *, blender=None, progress
     n_methods = len(options.methods)
     total = len(clips_in) * len(set(options.ns) | {options.n_graph}) * (n_methods + (blender is not None))
     total += len(clips_in) * reduction.steps(len(options.budgets), n_methods, blender is not None)
+    gap_methods = gap_study.fill_methods(options.methods)
+    if options.gaps:
+        frames = [c[2].n_frames for c in clips_in]
+        total += sum(1 + gap_study.n_trials(f, options.gaps, options.gap_trials) for f in frames)
     progress = progress_factory(total) if progress_factory else None
     studies = []
     notes = []
@@ -633,6 +793,14 @@ def make_report(clips_in, options: ReportOptions, out, *, blender=None, progress
             one = study_clip(name, skeleton, channels, options, baseline=baseline, progress=progress)
             if options.budgets:
                 one.reduction = _clip_reduction(name, skeleton, channels, options, clip, progress)
+            if options.gaps:
+                graph = options.graphs or {}
+                one.gaps = gap_study.study(
+                    name, skeleton, channels, gap_methods, sorted(options.gaps), trials=options.gap_trials,
+                    seed=options.gap_seed, joint=graph.get("joint", "lfemur"), axis=graph.get("axis", "x"),
+                    baseline=baseline, labels={m: gap_label(m) for m in (*gap_methods, BLENDER)},
+                    progress=progress,
+                )  # fmt: skip
             studies.append(one)
         finally:
             if clip is not None:
@@ -651,6 +819,7 @@ def make_report(clips_in, options: ReportOptions, out, *, blender=None, progress
             if blender is not None
             else "*Blender Decimate*: not included (no `bpy` in this Python, or `--no-blender-baseline`)."
         )
+    gap_notes = [gap_note(blender is not None, options.gap_trials, options.gap_seed)] if options.gaps else []
     argv = options.argv
     command = "python cli.py " + " ".join(shlex.quote(a) for a in argv) if argv else ""
     path = write_report(
@@ -661,6 +830,7 @@ def make_report(clips_in, options: ReportOptions, out, *, blender=None, progress
         command=command,
         notes=notes,
         reduction_notes=reduction_notes,
+        gap_notes=gap_notes,
     )
     print(
         f"[report] {len(studies)} clip(s), {time.perf_counter() - started:.1f} s -> {path}", file=sys.stderr

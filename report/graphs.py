@@ -96,9 +96,16 @@ class ChannelGraph:
     results: list[Series] = field(default_factory=list)
     key_frames: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # within the range
     key_values: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the capture there (plotted)
+    gap: tuple[int, int] | None = None  # a gap graph's missing frames (AMC, from 1, inclusive)
 
     @property
     def title(self) -> str:
+        if self.gap is not None:
+            first, last = self.gap
+            return (
+                f"{self.clip}: {self.joint} {self.axis.upper()} rotation refilled over a "
+                f"{last - first + 1}-frame whole-body gap (frames {first}–{last})"
+            )
         names = " vs ".join(s.label for s in self.results)
         return f"{self.clip}: {self.joint} {self.axis.upper()} rotation, N = {self.n_skip} — {names}"
 
@@ -160,6 +167,39 @@ def channel_graph(
     keys = schedule.keys[(schedule.keys >= first - 1) & (schedule.keys <= last - 1)]
     graph.key_frames = keys + 1
     graph.key_values = euler_in[keys - (first - 1), c]
+    return graph
+
+
+def gap_graph(
+    clip: str,
+    capture: Channels,
+    fills: dict[str, Channels],
+    first: int,
+    last: int,
+    joint: str,
+    axis: str,
+    *,
+    context: int | None = None,
+    labels: dict[str, str] | None = None,
+) -> ChannelGraph:
+    """One Euler channel of the capture and of each refill (method id → the filled clip's Euler
+    channels, e.g. :attr:`interp.gaps.GapFill.channels`) around the gap ``first..last`` (0-based).
+
+    Shown: ``context`` frames each side (default: the gap's length), clipped to the clip; each fill's
+    values are its channels up to whole turns (:func:`unwrap_degrees`, from the capture's branch).
+    """
+    b, c = capture.index(joint), AXES[axis.lower()]
+    pad = last - first + 1 if context is None else int(context)
+    idx = np.arange(max(first - pad, 0), min(last + pad, capture.n_frames - 1) + 1)
+    euler_in = _unwrap_columns(capture.euler[idx, b], capture.euler[idx[:1], b])
+    capture_series = Series(None, "Input", capture.euler[idx, b, c], euler_in[:, c], euler_in)
+    graph = ChannelGraph(clip, joint, axis.lower(), 0, idx + 1, capture_series, gap=(first + 1, last + 1))
+    labels = labels or {}
+    for method, filled in fills.items():
+        raw3 = filled.euler[idx, b]
+        euler = _unwrap_columns(raw3, euler_in)
+        name = method.upper()
+        graph.results.append(Series(name, labels.get(method, method), raw3[:, c], euler[:, c], euler))
     return graph
 
 

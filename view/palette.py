@@ -19,6 +19,9 @@ METHOD_COLORS: dict[str, tuple[float, float, float]] = {
     "CATMULL_ROM_QUAT": (0.00, 0.62, 0.45),  # green
     "CUBIC_QUAT": (0.35, 0.20, 0.60),  # violet
     "BLENDER_FCURVE": (0.94, 0.89, 0.26),  # yellow: Blender's own F-curves
+    # Fill Gaps: pattern fill and the per-gap choice
+    "PATTERN": (0.55, 0.55, 0.00),  # olive
+    "AUTO": (0.10, 0.10, 0.10),  # near black
     # key reduction (Reduce Keys' results, Blender's Decimate)
     "REDUCE_POSES": (0.90, 0.10, 0.75),  # magenta
     "REDUCE_CURVES": (0.45, 0.80, 0.05),  # lime
