@@ -80,15 +80,19 @@ videos: $(STAMP)
 
 # The analysis report (graphs PNG + SVG, report.md, report.csv) on the four CMU clips, with
 # Blender's own F-curves as the baseline, and the key-reduction section (uniform keys, Reduce Keys, Blender's
-# Decimate) at REDUCE_BUDGETS; on the embedded sample when $(MOCAP) is absent.
+# Decimate) at REDUCE_BUDGETS, and the Fill Gaps section (GAP_TRIALS seeded gaps per length of GAP_LENGTHS
+# frames, Blender's refill as the baseline); on the embedded sample when $(MOCAP) is absent.
 REPORT_CLIPS := 07-walk.asf 07_05-walk.amc 09-run.asf 09_06-run.amc 131-dance.asf 131_04-dance.amc \
 	135-martialArts.asf 135_06-martialArts.amc
 REPORT_ARGS ?=
 REDUCE_BUDGETS ?= 0.025 0.048 0.091
+GAP_LENGTHS ?= 5 10 20 40 80
+GAP_TRIALS ?= 20
 report: $(STAMP)
 	@if [ -d $(MOCAP) ]; then files="$(addprefix $(MOCAP)/,$(REPORT_CLIPS))"; \
 	else echo "[report] $(MOCAP) is absent: the embedded sample only"; files="samples/sample.asf samples/sample.amc"; fi; \
-	start=$$(date +%s); $(BIN)/python cli.py report $$files -N 20 --reduce $(REDUCE_BUDGETS) --out out/report \
+	start=$$(date +%s); $(BIN)/python cli.py report $$files -N 20 --reduce $(REDUCE_BUDGETS) \
+		--gaps $(GAP_LENGTHS) --gap-trials $(GAP_TRIALS) --out out/report \
 		$(REPORT_ARGS) && \
 	echo "[report] $$(( $$(date +%s) - start )) s -> out/report/report.md"
 
