@@ -9,7 +9,6 @@ extension zip (``tools/`` is excluded from the build).
 
 from __future__ import annotations
 
-import csv
 import math
 import shlex
 import sys
@@ -32,7 +31,7 @@ from ..view import palette  # noqa: E402
 from . import gap_bench, reduction  # noqa: E402
 from . import gaps as gap_study  # noqa: E402
 from . import graphs as graph_data  # noqa: E402
-from .evaluation import relative  # noqa: E402
+from .evaluation import relative, write_csv  # noqa: E402
 
 BLENDER = "BLENDER_FCURVE"
 BLENDER_LABEL = "Blender F-curves"
@@ -581,27 +580,6 @@ def gap_note(blender: bool, trials: int, seed: int) -> str:
     )
 
 
-def write_gaps_csv(path: Path, rows: list[dict]) -> None:
-    with atomic_write(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=gap_study.CSV_COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
-
-
-def write_reduction_csv(path: Path, points: list[dict]) -> None:
-    with atomic_write(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=reduction.POINT_COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(points)
-
-
-def write_csv(path: Path, rows: list[dict]) -> None:
-    with atomic_write(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
-
-
 # --- the whole report ----------------------------------------------------------------------------
 
 
@@ -618,7 +596,7 @@ def gap_section(clips: list[ClipStudy], out: Path, graphs_dir: Path, notes=()) -
     if not clips:
         return []
     rows = [r for c in clips for r in c.gaps.rows]
-    write_gaps_csv(out / "gaps.csv", rows)
+    write_csv(out / "gaps.csv", rows, gap_study.CSV_COLUMNS)
     md = ["## Fill Gaps: error against gap length", ""]
     for note in notes:
         md += [note, ""]
@@ -669,7 +647,7 @@ def write_report(
     graphs_dir = out / "graphs"
     graphs_dir.mkdir(parents=True, exist_ok=True)
     rows = [r for c in clips for r in c.rows]
-    write_csv(out / "report.csv", rows)
+    write_csv(out / "report.csv", rows, CSV_COLUMNS)
     md = ["# Keyframe interpolation report", ""]
     if command:
         md += [f"Made by `{command}`.", ""]
@@ -685,7 +663,7 @@ def write_report(
     ]
     points = [p for c in clips for p in c.reduction]
     if points:
-        write_reduction_csv(out / "reduction.csv", points)
+        write_csv(out / "reduction.csv", points, reduction.POINT_COLUMNS)
         md += ["## Key reduction against uniform keys", "", REDUCTION_NOTE, ""]
         for note in reduction_notes:
             md += [note, ""]

@@ -89,9 +89,9 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_csv(path, rows: list[dict]) -> None:
-    """The rows as CSV, :data:`CSV_COLUMNS` (floats as Python writes them: they read back exactly)."""
+def write_csv(path, rows: list[dict], columns=CSV_COLUMNS) -> None:
+    """The rows as CSV, ``columns`` of each (floats as Python writes them: they read back exactly)."""
     with atomic_write(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
