@@ -155,7 +155,11 @@ class ProcessPool:
                     # no more than one task per process: when one dies, the in-flight ones are the suspects
                     while pending and len(inflight) < self.workers:
                         item = pending.pop()
-                        inflight[pool.submit(fn, item)] = item
+                        try:
+                            inflight[pool.submit(fn, item)] = item
+                        except BrokenProcessPool:  # a process died since the last wait: not run, kept
+                            pending.append(item)
+                            break
                     done, _ = wait(inflight, return_when=FIRST_COMPLETED)
                     broken = False
                     for future in done:
