@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -56,6 +57,24 @@ def check_finite_positions(positions, skeleton: Skeleton, names, what: str) -> N
 
 #: Dropped frames whose errors are computed at a time: the temporaries of FK stay a few MB.
 ERROR_BLOCK = 4096
+#: The true rotations of a clip are kept up to this size (the longest CMU clips are well under it).
+KEEP_TRUTH_BYTES = 32 << 20
+
+
+class _TruthBlocks:
+    """The true local rotations of any frames, converted when indexed (``truth[frames]``), up to each
+    quaternion's sign: what the errors need, without the whole ``(F, B, 4)`` array."""
+
+    def __init__(self, channels: Channels):
+        self.channels, self.groups = channels, channels.order_groups()
+
+    def __len__(self) -> int:
+        return self.channels.n_frames
+
+    def __getitem__(self, frames) -> np.ndarray:
+        from .channels import euler_to_quats
+
+        return euler_to_quats(self.channels.euler[frames], self.channels.orders, self.groups)
 
 
 def positions_in_blocks(skeleton: Skeleton, channels: Channels, rotations_q, translation) -> np.ndarray:
@@ -86,7 +105,7 @@ def dropped_errors(
     """
     frames = np.flatnonzero(result.schedule.dropped)
     rotating = channels.dof_mask.any(axis=1)
-    truth_q = np.asarray(truth_q)
+    truth_q = truth_q if isinstance(truth_q, _TruthBlocks) else np.asarray(truth_q)
     geo = np.empty((len(frames), int(rotating.sum())))
     per_frame = np.empty(len(frames))
     for start in range(0, len(frames), ERROR_BLOCK):
@@ -203,18 +222,27 @@ class Evaluator:
     def __init__(self, skeleton: Skeleton, channels: Channels):
         self.skeleton = skeleton
         self.channels = channels
-        self.truth_rotations = channels.quaternions()
-        self.truth_positions = positions_in_blocks(
-            skeleton, channels, self.truth_rotations, channels.translation
-        )
+        if channels.n_frames * channels.n_bones * 32 <= KEEP_TRUTH_BYTES:  # kept: each method reuses it
+            truth = self.truth_rotations
+        else:  # a long clip: converted again for each method, a block at a time
+            truth = _TruthBlocks(channels)
+        self.truth_positions = positions_in_blocks(skeleton, channels, truth, channels.translation)
         check_finite_positions(self.truth_positions, skeleton, channels.names, skeleton.source or "the clip")
         self.rotating = channels.dof_mask.any(axis=1)
 
+    @cached_property
+    def truth_rotations(self) -> np.ndarray:
+        """The true local rotations ``(F, B, 4)``, sign-continuous (kept once asked for; the errors of
+        :meth:`errors` take them a block at a time instead)."""
+        return self.channels.quaternions()
+
     def errors(self, result: Interpolation) -> tuple[np.ndarray, np.ndarray]:
         """The samples behind :meth:`score`: geodesic degrees ``(D, B')`` and per-frame MPJPE ``(D,)`` cm."""
+        truth = self.__dict__.get("truth_rotations")
         return dropped_errors(
-            self.skeleton, self.channels, self.truth_rotations, result, truth_positions=self.truth_positions
-        )
+            self.skeleton, self.channels, _TruthBlocks(self.channels) if truth is None else truth, result,
+            truth_positions=self.truth_positions,
+        )  # fmt: skip
 
     def score(self, result: Interpolation, errors=None) -> Evaluation:
         """Summaries of ``result``'s errors (``errors``: :meth:`errors` when already computed);
