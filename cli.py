@@ -20,6 +20,16 @@ The source tree is loaded as the package ``mocap_interp`` (no install
 needed).  A subcommand is a ``run_*(args) -> int`` function plus an
 ``add_*(subparsers)`` registration listed in :data:`SUBCOMMANDS`; Blender
 subcommands import ``bpy`` inside their function, never at module level.
+What every subcommand gets from :func:`main`: a bad argument raised as
+:class:`UsageError` (or ``ValueError``, a format error, a refused output)
+exits 2 with ``cli.py CMD: error: …`` on one line, an ``OSError`` exits 1;
+SIGINT / SIGTERM / SIGHUP raise (``KeyboardInterrupt`` / :class:`Terminated`)
+so that ``finally`` blocks run, and exit 128 + the signal; warnings are one
+line each, five at most.  Its outputs are checked before the work with
+:func:`_outputs` and written with :func:`io_asf_amc.files.atomic_write`
+(or ``atomic_path`` for a writer that needs a file name); every option has
+help text (the default is added to it), and :data:`EXAMPLES` holds its
+``--help`` example lines.
 """
 
 from __future__ import annotations
