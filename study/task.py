@@ -94,6 +94,8 @@ def study_clip(task: ClipTask) -> ClipOutcome:
         skeleton = read_asf(task.asf)
         motion = read_amc(task.amc, skeleton)
         channels = Channels.from_motion(skeleton, motion)
+        fps = motion.frame_rate
+        del motion  # the channels hold its values (peak memory: a clip's less)
         options = task.options
         rows = evaluate_rows(
             [(task.name, skeleton, channels)],
@@ -101,7 +103,7 @@ def study_clip(task: ClipTask) -> ClipOutcome:
             list(options.ns),
             keep_last=options.keep_last,
         )
-        extra = {"subject": task.subject, "frames": channels.n_frames, "fps": motion.frame_rate}
+        extra = {"subject": task.subject, "frames": channels.n_frames, "fps": fps}
         out = [{c: {**r, **extra}[c] for c in STUDY_COLUMNS} for r in rows]
         reductions = [{**extra, **r} for r in reduction_rows(task.name, skeleton, channels, options.reduce)]
     except Exception as exc:  # one clip's failure is one failure row, whatever it is
