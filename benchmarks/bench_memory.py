@@ -43,7 +43,7 @@ import importlib.util
 spec = importlib.util.spec_from_file_location("mocap_interp_cli", {str(ROOT / "cli.py")!r})
 cli = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(cli)
-status = cli.main(sys.argv[1:])
+print("status", cli.main(sys.argv[1:]))
 """
 PEAK = """
 _peaks = [resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
@@ -87,7 +87,7 @@ def run(code: str, *args: str) -> tuple[float, float, str]:
     t0 = time.perf_counter()
     # cli.main returns its exit status; the peak is printed either way
     r = subprocess.run([sys.executable, "-c", code + PEAK, *args], capture_output=True, text=True)
-    if "peak_kib" not in r.stdout:
+    if "peak_kib" not in r.stdout or re.search(r"status (?!0\b)", r.stdout):
         raise SystemExit(f"{args[:1]}: {r.stderr.strip().splitlines()[-1:]}")
     wall = time.perf_counter() - t0
     peak = int(re.search(r"peak_kib (\d+)", r.stdout).group(1)) * 1024 / 1e6
@@ -121,8 +121,8 @@ def main() -> None:
                 f"({(peak - base) / size:.2f} x above the fixed overhead); "
                 f"limit 3 x size + 100 MB = {3 * size + 100:.0f} MB; {wall:.1f} s"
             )
-            out = folder / "out"
             for command in args.commands:
+                out = folder / f"out_{command}"
                 peak, wall, _ = run(LOAD + CLI, *_command(command, path, out, args.method, args.N))
                 bound = 3 * size + 100
                 verdict = "within" if peak <= bound else "OVER"
