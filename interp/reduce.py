@@ -148,19 +148,26 @@ def sensitivities(model, *, samples: int = 24, degrees: bool = False, channels=N
 
 
 def frame_errors(model, values: np.ndarray, *, truth_positions=None, truth_rotations=None,
-                 degrees: bool = True) -> dict:  # fmt: skip
+                 degrees: bool = True, block: int = 4096) -> dict:  # fmt: skip
     """Exact errors of ``values`` against ``model.values``, per frame.
 
     ``mpjpe`` ``(F,)``: mean over joints of the joint distance (cm);
     ``deg`` ``(F,)`` (with ``degrees``): the largest joint angle error of the frame (degrees).
+    Computed ``block`` frames at a time (each frame's numbers are its own; the angle ignores a
+    quaternion's sign): the model's temporaries stay a block's.
     """
-    if truth_positions is None:
-        truth_positions = model.positions(model.values)
-    out = {"mpjpe": np.linalg.norm(model.positions(values) - truth_positions, axis=-1).mean(-1)}
+    n = len(values)
+    out = {"mpjpe": np.empty(n)}
     if degrees:
-        qa = model.rotations(model.values) if truth_rotations is None else truth_rotations
-        dot = np.abs((qa * model.rotations(values)).sum(-1)).clip(0.0, 1.0)
-        out["deg"] = np.degrees(2.0 * np.arccos(dot)).max(-1)
+        out["deg"] = np.empty(n)
+    for start in range(0, n, block):
+        part = slice(start, start + block)
+        truth = model.positions(model.values[part]) if truth_positions is None else truth_positions[part]
+        out["mpjpe"][part] = np.linalg.norm(model.positions(values[part]) - truth, axis=-1).mean(-1)
+        if degrees:
+            qa = model.rotations(model.values[part]) if truth_rotations is None else truth_rotations[part]
+            dot = np.abs((qa * model.rotations(values[part])).sum(-1)).clip(0.0, 1.0)
+            out["deg"][part] = np.degrees(2.0 * np.arccos(dot)).max(-1)
     return out
 
 
