@@ -52,7 +52,7 @@ def blender_baseline(files):
     import bpy
 
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
-    from mocap_interp.scene.baseline import BlenderClip
+    from mocap_interp.blender.baseline import BlenderClip
 
     opened = {}
     channels = {}
@@ -145,7 +145,10 @@ def main() -> None:
         g = gap_bench.glitch_rows(clips, trials=trials, seed=args.seed)
         print("\n## Glitch finder: recall (%) on injected glitches; gaps flagged on the clips as they are\n")
         print(gap_bench.markdown(g, ("clip", "kind", "trials", "found", "per_1000", "seconds")))
-        print("\n(per_1000: recall in % for injected kinds; flagged gaps per 1000 frames for the clean clip)")
+        print(
+            "\n(per_1000: recall in % for injected kinds; flagged gaps per 1000 frames on the clip as it is:"
+            " all of them, and those on the main bones, counted as false: gap_bench.END_BONES)"
+        )
     channels = dict((name, ch) for name, _sk, ch in clips)["135_06-martialArts"]
     print("\n## 40 gaps × 40 frames (whole body) on 135_06 at once: seconds (best of 3)\n")
     for m in methods:

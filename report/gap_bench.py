@@ -186,6 +186,16 @@ def inject(channels, kind: str, bone: int, first: int, n: int, rng):
     return out
 
 
+#: The end bones that one or two CMU markers carry (hands, fingers, thumbs, wrists, toes): their markers
+#: really swap and drop out, so the finder's flags there on a clip as it is are mostly true glitches.  The
+#: flags on the other bones (the main bones, each tracked by several markers) are counted as false gaps:
+#: an upper bound, every one taken as false without looking.
+END_BONES = (
+    *("lhand", "rhand", "lfingers", "rfingers", "lthumb", "rthumb"),
+    *("lwrist", "rwrist", "ltoes", "rtoes"),
+)
+
+
 #: An injected glitch that moves the bone less than this (degrees) is no glitch (a freeze of a still bone).
 NO_OP_DEG = 2.0
 
@@ -200,7 +210,8 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
     """Per clip and glitch kind: recall of :func:`interp.glitches.find` on ``trials`` injected glitches
     (one per trial on a random bone that moves, away from what the finder flags on the clean clip; a glitch
     that moves the bone less than :data:`NO_OP_DEG` is skipped), and the gaps it flags on the clip as it
-    is (per 1000 frames)."""
+    is (per 1000 frames): all of them (``clean clip``) and those on the main bones (``false gaps``, not on
+    :data:`END_BONES`)."""
     rows = []
     for name, skeleton, channels in clips:
         near = glitches.neighbours(skeleton, channels.names)
@@ -214,6 +225,9 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
         busy = G.gaps_to_mask(clean, channels.names, F)
         rows.append(dict(clip=name, kind="clean clip", trials=F, found=len(clean),
                          per_1000=1000.0 * len(clean) / F, seconds=seconds))  # fmt: skip
+        main = [g for g in clean if g.bone not in END_BONES]
+        rows.append(dict(clip=name, kind="false gaps", trials=F, found=len(main),
+                         per_1000=1000.0 * len(main) / F, seconds=np.nan))  # fmt: skip
         for kind in KINDS:
             rng = np.random.default_rng([seed, KINDS.index(kind)])
             hits = done = 0

@@ -272,6 +272,19 @@ def test_the_glitch_finder_finds_injected_glitches(walk):
         assert err.max() < 8.0, (kind, err.max())
 
 
+def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
+    from mocap_interp.report import gap_bench
+
+    skeleton, ch = walk
+    rows = {r["kind"]: r for r in gap_bench.glitch_rows([("07_05", skeleton, ch)], trials=1)}
+    clean = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    main = [g for g in clean if g.bone not in gap_bench.END_BONES]
+    assert len(main) < len(clean)  # the walk's flags are mostly on toes and hands
+    assert rows["clean clip"]["found"] == len(clean)
+    assert rows["false gaps"]["found"] == len(main)
+    assert rows["false gaps"]["per_1000"] == pytest.approx(1000.0 * len(main) / ch.n_frames)
+
+
 def test_robust_z_ignores_the_outliers_it_finds():
     x = np.r_[np.zeros(50), 1.0, np.zeros(49)] + np.linspace(0, 0.01, 100)
     z = glitches.robust_z(x)
