@@ -116,7 +116,7 @@ def main() -> None:
     parser.add_argument("--csv")
     args = parser.parse_args()
     trials = 10 if args.quick else args.trials
-    from mocap_interp.interp.arguments import method_ids
+    from mocap_interp.arguments import method_ids
     from mocap_interp.interp.gaps import FILL_METHODS
     from mocap_interp.report import gap_bench
 

@@ -35,7 +35,9 @@ FILL_METHODS = (*METHODS, PATTERN, AUTO)
 #: length apart (the uniform schedule the method was designed for, the gap its middle segment);
 #: ``"mixed"`` (the C2 spline, at its frame times) the two frames next to the gap on each side, which
 #: carry the capture's velocity and acceleration into it, and two more a gap length and two out, which
-#: carry the trend at the gap's own scale (the best of the layouts on the benchmark).
+#: carry the trend at the gap's own scale; ``"choose"`` (the C2 spline) whichever of :data:`CHOICE`
+#: refills known frames of the clip best (:func:`choose_layout`: slow smooth moves such as a walk's
+#: favour ``"stride"``, fast ones ``"mixed"``).
 KEY_LAYOUT = {
     "LINEAR_EULER": "stride",
     "BEZIER_EULER": "stride",
@@ -43,8 +45,16 @@ KEY_LAYOUT = {
     "BEZIER_SLERP": "stride",
     "SQUAD": "stride",
     "CATMULL_ROM_QUAT": "stride",
-    "CUBIC_QUAT": "mixed",
+    "CUBIC_QUAT": "choose",
 }
+#: ``"choose"``: the layouts tried, and the probe gaps over the clip that judge them
+#: (:func:`choose_layout`).
+CHOICE = ("mixed", "stride")
+PROBES = 40
+MIN_PROBES = 16
+#: Longer gaps keep the first layout: on the benchmark the probes misjudge them.
+CHOICE_MAX = 30
+CHOICE_MARGIN = 0.8
 #: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
 DENSE_CONTEXT = 6
 #: ``AUTO``: the spline it uses, the shortest gap it tries pattern fill on, and the weight of an accepted
@@ -263,6 +273,37 @@ def _spline(method_id: str, keys, values, frames, space):
     return curve(keys, values, SPHERE if space is SPHERE else EUCLID)(held)
 
 
+def choose_layout(quats, known, length: int, bones, method_id: str = "CUBIC_QUAT") -> int:
+    """The index in :data:`CHOICE` of the layout whose ``method_id`` curve best refills probe gaps of
+    ``length`` frames of ``bones`` spread over the clip (up to :data:`PROBES`, on frames all the bones
+    know): per bone the sum of its rotation angles off the capture against the first layout's, the median
+    over the bones; another layout than the first only where it is clearly better (:data:`CHOICE_MARGIN`)
+    and on :data:`MIN_PROBES` probes at least, for gaps up to :data:`CHOICE_MAX` frames.
+    ``quats`` ``(F, B, 4)`` the clip's rotations, ``known`` ``(F,)`` the frames the bones have."""
+    L, F = length, len(known)
+    clear = np.concatenate(([0], np.cumsum(~known)))
+    starts = np.arange(1, max(F - L, 1), max(L + 1, (F - L) // PROBES))
+    probes = starts[clear[starts + L] - clear[starts] == 0]  # never a gap: it is not known
+    if len(probes) < MIN_PROBES or L > CHOICE_MAX:
+        return 0
+    errors = np.zeros((len(CHOICE), len(bones)))
+    for i, layout in enumerate(CHOICE):
+        for s in probes:
+            held = known.copy()
+            held[s : s + L] = False
+            keys = key_frames(held, s, s + L - 1, layout)
+            if len(keys) == 0:
+                errors[i] = np.inf
+                break
+            curve = _spline(method_id, keys, quats[keys][:, bones], np.arange(s, s + L), SPHERE)
+            errors[i] += rot.quat_angle(curve, quats[s : s + L][:, bones]).sum(axis=0)
+    # the bones' median error ratio: the hands' and toes' large errors (their markers flip) do not outvote
+    # the body's, and one layout for all the bones keeps their errors consistent along the chain
+    ratio = np.median(errors / np.maximum(errors[0], 1e-12), axis=1)
+    best = int(np.argmin(ratio))
+    return best if ratio[best] < CHOICE_MARGIN else 0
+
+
 # --- the fill ---------------------------------------------------------------------------
 
 
@@ -399,6 +440,7 @@ def fill(
     clip = _Clip(channels, mask, dof_mask)
     known_all = ~mask
     report = []
+    layouts: dict[tuple, str] = {}
     for (first, last), bones in _groups(mask).items():
         known = known_all[:, bones].all(axis=1)
         length = last - first + 1
@@ -410,7 +452,13 @@ def fill(
             chosen = AUTO_SPLINE
         q = None
         if method_id != PATTERN or not use_pattern:
-            keys = key_frames(known, first, last, KEY_LAYOUT[chosen])
+            layout = KEY_LAYOUT[chosen]
+            if layout == "choose":  # the probes depend on the gap's length and bones only
+                at = (length, tuple(bones), chosen)
+                if at not in layouts:
+                    layouts[at] = CHOICE[choose_layout(clip.quats, known, length, bones, chosen)]
+                layout = layouts[at]
+            keys = key_frames(known, first, last, layout)
             if len(keys) == 0:
                 raise ValueError(f"frames {first}-{last}: nothing known to fill from")
             q = _fill_spline(clip, chosen, first, last, bones, keys)

@@ -210,6 +210,24 @@ def _mpjpe(skeleton, ch, out, frames):
     return np.linalg.norm(pos - truth, axis=-1).mean() * cm_per_unit(skeleton)
 
 
+def test_the_c2_spline_takes_the_layout_that_refills_the_clip_best(walk, monkeypatch):
+    skeleton, ch = walk
+    bones = list(range(len(ch.names)))
+    known = np.ones(ch.n_frames, dtype=bool)
+    # the walk's slow smooth moves: keys a gap length apart beat the mixed layout on its own frames
+    assert G.CHOICE[G.choose_layout(ch.quaternions(), known, 10, bones)] == "stride"
+    assert G.choose_layout(ch.quaternions(), known, 80, bones) == 0  # long gaps keep the first layout
+    errors = {}
+    for layout in ("choose", "mixed"):
+        monkeypatch.setitem(G.KEY_LAYOUT, "CUBIC_QUAT", layout)
+        errors[layout] = np.mean([
+            _mpjpe(skeleton, ch, G.fill(ch, [G.Gap(n, f, f + 9) for n in ch.names], "cubic_quat"),
+                   slice(f, f + 10))
+            for f in range(40, 480, 37)
+        ])  # fmt: skip
+    assert errors["choose"] < 0.9 * errors["mixed"], errors
+
+
 def test_whole_body_and_limb_gaps_on_the_walk(walk):
     skeleton, ch = walk
     limb = ["lfemur", "ltibia", "lfoot", "ltoes"]
