@@ -18,7 +18,8 @@ Three kinds, each measured against the clip itself:
   frames or more while its neighbours (:func:`neighbours`) move, and then
   catches up with a step well above its speed before (a bone that merely
   stopped starts again smoothly); a bone held at a value its dof reaches
-  elsewhere as its extreme is at a joint limit, and bones still most of the
+  elsewhere as its extreme is at a joint limit (frozen only if it leaves it
+  far faster than it ever moves otherwise), and bones still most of the
   time (held on purpose) are never frozen.
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
@@ -58,6 +59,8 @@ CATCH_UP = 1.5
 STEP_DEG = 0.5
 #: How close (degrees) to a dof's extreme a held value is at that joint limit.
 LIMIT_DEG = 1e-6
+#: A step leaving a joint limit ends a freeze if it is this many times the bone's fastest step elsewhere.
+LIMIT_FAST = 1.3
 
 
 def neighbours(skeleton, names, hops: int = 2) -> list[list[int]]:
@@ -197,13 +200,18 @@ def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, mo
             continue
         for f, last in zip(*runs(still[:, b]), strict=True):
             n = last - f + 1  # still steps f → last + 1: frames f + 1 .. last + 1 repeat frame f
-            if n + 1 < frozen_min or last + 1 >= len(speed) or _at_limit(channels, b, f, last + 1):
+            if n + 1 < frozen_min or last + 1 >= len(speed):
                 continue
             moving = np.median(speed[f : last + 1][:, near[b]], axis=0).max()
             # A held bone catches up when the capture comes back: a step far above its speed before
             # (a bone that stopped, at a joint limit or at rest, starts again smoothly).
             before = np.median(speed[max(f - 5, 0) : f, b]) if f else 0.0
             jump = speed[last + 1, b]
+            # held at a joint limit (a knee straight): frozen only if it leaves it far faster than it moves
+            if _at_limit(channels, b, f, last + 1):
+                elsewhere = np.r_[speed[: max(f - 1, 0), b], speed[last + 3 :, b]]
+                if not len(elsewhere) or jump <= LIMIT_FAST * elsewhere.max():
+                    continue
             if moving > moving_deg and jump > max(CATCH_UP * before, STEP_DEG):
                 out.append(Gap(names[b], int(f + 1), int(last + 1), float(jump), "frozen"))
     return out

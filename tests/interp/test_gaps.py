@@ -303,6 +303,21 @@ def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
     assert rows["false gaps"]["per_1000"] == pytest.approx(1000.0 * len(main) / ch.n_frames)
 
 
+def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(walk):
+    skeleton, ch = walk
+    near = glitches.neighbours(skeleton, ch.names)
+    b = ch.index("rtibia")
+    frozen = ch.copy()
+    frozen.euler[40:47, b] = ch.euler[39, b]  # the knee straight at frame 39 (its limit), held 7 frames
+    assert glitches._at_limit(frozen, b, 39, 46)
+    hits = [
+        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
+    ]
+    assert hits and "frozen" in hits[0].kind, hits
+    # the walk's own knees, straight at every step and leaving it at their usual speed, are not frozen
+    assert not [g for g in glitches.find(ch, near=near) if g.bone in ("ltibia", "rtibia")]
+
+
 def test_robust_z_ignores_the_outliers_it_finds():
     x = np.r_[np.zeros(50), 1.0, np.zeros(49)] + np.linspace(0, 0.01, 100)
     z = glitches.robust_z(x)
