@@ -47,12 +47,11 @@ KEY_LAYOUT = {
     "CATMULL_ROM_QUAT": "stride",
     "CUBIC_QUAT": "choose",
 }
-#: ``"choose"``: the layouts tried, and the probe gaps over the clip that judge them
-#: (:func:`choose_layout`).
+#: ``"choose"`` (:func:`choose_layout`): the layouts tried (the first by default), the probe gaps over the
+#: clip that judge them (at most, at least), the longest gap judged (longer ones keep the first layout: the
+#: probes misjudge them on the benchmark) and how much better another layout must do on the probes.
 CHOICE = ("mixed", "stride")
-PROBES = 40
-MIN_PROBES = 16
-#: Longer gaps keep the first layout: on the benchmark the probes misjudge them.
+PROBES, MIN_PROBES = 40, 16
 CHOICE_MAX = 30
 CHOICE_MARGIN = 0.8
 #: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
@@ -281,10 +280,12 @@ def choose_layout(quats, known, length: int, bones, method_id: str = "CUBIC_QUAT
     and on :data:`MIN_PROBES` probes at least, for gaps up to :data:`CHOICE_MAX` frames.
     ``quats`` ``(F, B, 4)`` the clip's rotations, ``known`` ``(F,)`` the frames the bones have."""
     L, F = length, len(known)
+    if L > CHOICE_MAX:
+        return 0
     clear = np.concatenate(([0], np.cumsum(~known)))
     starts = np.arange(1, max(F - L, 1), max(L + 1, (F - L) // PROBES))
     probes = starts[clear[starts + L] - clear[starts] == 0]  # never a gap: it is not known
-    if len(probes) < MIN_PROBES or L > CHOICE_MAX:
+    if len(probes) < MIN_PROBES:
         return 0
     errors = np.zeros((len(CHOICE), len(bones)))
     for i, layout in enumerate(CHOICE):
