@@ -17,10 +17,12 @@ Three kinds, each measured against the clip itself:
 * ``frozen``: a bone's rotation is exactly still for :data:`FROZEN_MIN`
   frames or more while its neighbours (:func:`neighbours`) move, and then
   catches up with a step well above its speed before (a bone that merely
-  stopped starts again smoothly); a bone held at a value its dof reaches
-  elsewhere as its extreme is at a joint limit (frozen only if it leaves it
-  far faster than it ever moves otherwise), and bones still most of the
-  time (held on purpose) are never frozen.
+  stopped starts again smoothly) or was moving before and stays held
+  :data:`FROZEN_LONG` frames or more (its capture back near the held pose);
+  a bone held at a value its dof reaches elsewhere as its extreme is at a
+  joint limit (frozen only if it leaves it far faster than it ever moves
+  otherwise), and bones still most of the time (held on purpose) are never
+  frozen.
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
 surer) and the kind, overlapping gaps of a bone merged.
@@ -57,6 +59,8 @@ MOVING_DEG = 0.05
 #: at least STEP_DEG degrees.
 CATCH_UP = 1.5
 STEP_DEG = 0.5
+#: Still frames that make a frozen bone without a catch-up step (a bone that was moving just before).
+FROZEN_LONG = 12
 #: How close (degrees) to a dof's extreme a held value is at that joint limit.
 LIMIT_DEG = 1e-6
 #: A step leaving a joint limit ends a freeze if it is this many times the bone's fastest step elsewhere.
@@ -212,7 +216,10 @@ def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, mo
                 elsewhere = np.r_[speed[: max(f - 1, 0), b], speed[last + 3 :, b]]
                 if not len(elsewhere) or jump <= LIMIT_FAST * elsewhere.max():
                     continue
-            if moving > moving_deg and jump > max(CATCH_UP * before, STEP_DEG):
+            # or held longer than the bone ever holds still elsewhere while it moved before (its capture
+            # back near the held pose, so no step shows)
+            held_long = n + 1 >= FROZEN_LONG and before > moving_deg
+            if moving > moving_deg and (held_long or jump > max(CATCH_UP * before, STEP_DEG)):
                 out.append(Gap(names[b], int(f + 1), int(last + 1), float(jump), "frozen"))
     return out
 

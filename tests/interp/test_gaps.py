@@ -318,6 +318,22 @@ def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(w
     assert not [g for g in glitches.find(ch, near=near) if g.bone in ("ltibia", "rtibia")]
 
 
+def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
+    asf, amc = need_shared(MOCAP / "09-run.asf"), need_shared(MOCAP / "09_06-run.amc")
+    skeleton = read_asf(asf)
+    ch = Channels.from_motion(skeleton, read_amc(amc, skeleton))
+    near = glitches.neighbours(skeleton, ch.names)
+    b = ch.index("rtibia")
+    frozen = ch.copy()
+    frozen.euler[50:65, b] = ch.euler[49, b]  # half a stride held: the knee comes back near it by frame 65
+    assert abs(ch.euler[65, b, 0] - ch.euler[49, b, 0]) < 5.0
+    hits = [
+        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
+    ]
+    assert hits and "frozen" in hits[0].kind, hits
+    assert not [g for g in glitches.find(ch, near=near) if "frozen" in g.kind]  # the run as it is
+
+
 def test_robust_z_ignores_the_outliers_it_finds():
     x = np.r_[np.zeros(50), 1.0, np.zeros(49)] + np.linspace(0, 0.01, 100)
     z = glitches.robust_z(x)
