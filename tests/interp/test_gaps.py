@@ -210,6 +210,24 @@ def _mpjpe(skeleton, ch, out, frames):
     return np.linalg.norm(pos - truth, axis=-1).mean() * cm_per_unit(skeleton)
 
 
+def test_the_c2_spline_takes_the_layout_that_refills_the_clip_best(walk, monkeypatch):
+    skeleton, ch = walk
+    bones = list(range(len(ch.names)))
+    known = np.ones(ch.n_frames, dtype=bool)
+    # the walk's slow smooth moves: keys a gap length apart beat the mixed layout on its own frames
+    assert G.CHOICE[G.choose_layout(ch.quaternions(), known, 10, bones)] == "stride"
+    assert G.choose_layout(ch.quaternions(), known, 80, bones) == 0  # long gaps keep the first layout
+    errors = {}
+    for layout in ("choose", "mixed"):
+        monkeypatch.setitem(G.KEY_LAYOUT, "CUBIC_QUAT", layout)
+        errors[layout] = np.mean([
+            _mpjpe(skeleton, ch, G.fill(ch, [G.Gap(n, f, f + 9) for n in ch.names], "cubic_quat"),
+                   slice(f, f + 10))
+            for f in range(40, 480, 37)
+        ])  # fmt: skip
+    assert errors["choose"] < 0.9 * errors["mixed"], errors
+
+
 def test_whole_body_and_limb_gaps_on_the_walk(walk):
     skeleton, ch = walk
     limb = ["lfemur", "ltibia", "lfoot", "ltoes"]
@@ -270,6 +288,50 @@ def test_the_glitch_finder_finds_injected_glitches(walk):
             rot.quat_angle(fixed.rotations[first : last + 1, b], ch.quaternions()[first : last + 1, b])
         )
         assert err.max() < 8.0, (kind, err.max())
+
+
+def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
+    from mocap_interp.report import gap_bench
+
+    skeleton, ch = walk
+    rows = {r["kind"]: r for r in gap_bench.glitch_rows([("07_05", skeleton, ch)], trials=1)}
+    clean = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    main = [g for g in clean if g.bone not in gap_bench.END_BONES]
+    assert len(main) < len(clean)  # the walk's flags are mostly on toes and hands
+    assert rows["clean clip"]["found"] == len(clean)
+    assert rows["false gaps"]["found"] == len(main)
+    assert rows["false gaps"]["per_1000"] == pytest.approx(1000.0 * len(main) / ch.n_frames)
+
+
+def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(walk):
+    skeleton, ch = walk
+    near = glitches.neighbours(skeleton, ch.names)
+    b = ch.index("rtibia")
+    frozen = ch.copy()
+    frozen.euler[40:47, b] = ch.euler[39, b]  # the knee straight at frame 39 (its limit), held 7 frames
+    assert glitches._at_limit(frozen, b, 39, 46)
+    hits = [
+        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
+    ]
+    assert hits and "frozen" in hits[0].kind, hits
+    # the walk's own knees, straight at every step and leaving it at their usual speed, are not frozen
+    assert not [g for g in glitches.find(ch, near=near) if g.bone in ("ltibia", "rtibia")]
+
+
+def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
+    asf, amc = need_shared(MOCAP / "09-run.asf"), need_shared(MOCAP / "09_06-run.amc")
+    skeleton = read_asf(asf)
+    ch = Channels.from_motion(skeleton, read_amc(amc, skeleton))
+    near = glitches.neighbours(skeleton, ch.names)
+    b = ch.index("rtibia")
+    frozen = ch.copy()
+    frozen.euler[50:65, b] = ch.euler[49, b]  # half a stride held: the knee comes back near it by frame 65
+    assert abs(ch.euler[65, b, 0] - ch.euler[49, b, 0]) < 5.0
+    hits = [
+        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
+    ]
+    assert hits and "frozen" in hits[0].kind, hits
+    assert not [g for g in glitches.find(ch, near=near) if "frozen" in g.kind]  # the run as it is
 
 
 def test_robust_z_ignores_the_outliers_it_finds():
