@@ -17,8 +17,8 @@ the Blender 4.2 / 4.4 / 5.0 API differences.
 
 The work on actions and the comparison scene:
 
-* ``resample`` (Resample & Interpolate), ``reduce`` (Reduce Keys): plan, run,
-  write the result beside the source;
+* ``resample`` (Resample & Interpolate), ``reduce`` (Reduce Keys), ``fill``
+  (Fill Gaps, Find Glitches): plan, run, write the result;
 * ``comparison``, ``figures``, ``camera``: the comparison scene (proxy
   figures, labels, a camera that keeps everyone in frame); ``render``, the
   render driver;
