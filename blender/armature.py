@@ -43,7 +43,7 @@ TINY = 0.01  # zero-length bones: this fraction of the median bone length
 
 
 class SkeletonError(ValueError):
-    """An armature of ours whose ASF bones are no longer all there (renamed or deleted)."""
+    """An armature of ours whose ASF bones are not all there (renamed or deleted)."""
 
 
 def check_skeleton(obj) -> None:

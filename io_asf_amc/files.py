@@ -382,7 +382,7 @@ def partial_folder(folder) -> str:
 
 
 def remove_stale_partials(folder) -> None:
-    """Delete the :func:`partial_folder` s in ``folder`` whose process no longer runs."""
+    """Delete the :func:`partial_folder` s in ``folder`` whose process has ended."""
     import shutil
 
     try:
