@@ -1289,4 +1289,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    # the run is over, its outputs complete: a signal now (while Python shuts down, with its default
+    # handlers back) would only turn the exit status into "killed"
+    _signal.pthread_sigmask(_signal.SIG_BLOCK, STOP_SIGNALS)
+    sys.exit(status)

@@ -527,7 +527,8 @@ def test_ctrl_c_while_starting_gives_no_traceback(run_clip, out_dir, when):
     if p.returncode == 0:
         pytest.skip("finished before the signal")
     assert p.returncode == 130 and "Traceback" not in err, err
-    assert len(err.strip().splitlines()) == 1 and "SIGINT" in err
+    lines = err.strip().splitlines()  # the run's own warnings, if it got that far, then one line
+    assert "SIGINT" in lines[-1] and all(": warning: " in line for line in lines[:-1]), err
     assert listing(out_dir) == []
 
 
