@@ -138,6 +138,7 @@ def test_continuous_equals_the_loop_on_generated_paths():
         assert np.abs(fast - slow).max() < TOL
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("clip", range(len(CMU_CLIPS) + 1))
 def test_continuous_and_refill_equal_the_loops_on_clips(gen_folder, clip):
     """On every shared clip and the sample: the capture's rotations, and SLERP / cubic results."""
@@ -156,6 +157,7 @@ def test_continuous_and_refill_equal_the_loops_on_clips(gen_folder, clip):
             assert np.abs(fast - slow).max() < TOL
 
 
+@pytest.mark.slow
 def test_refill_equals_the_loop_on_generated_clips(gen_folder):
     for seed in (0, 1, 9):
         ch = channels_of(*generated_clip(gen_folder, seed))
@@ -227,6 +229,7 @@ def run_cli(*args):
     assert cli().main([str(a) for a in args]) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", QUAT)
 def test_cli_output_is_euler_continuous(gen_folder, tmp_path, method):
     """The written AMC read back: keys exact, rotations kept, no step another triple makes shorter.
