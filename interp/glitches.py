@@ -211,7 +211,7 @@ def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, mo
             # (a bone that stopped, at a joint limit or at rest, starts again smoothly).
             before = np.median(speed[max(f - 5, 0) : f, b]) if f else 0.0
             jump = speed[last + 1, b]
-            # held at a joint limit (a knee straight): frozen only if it leaves it with a leap beyond its steps
+            # held at a joint limit (a knee straight): frozen only if it leaves it with a leap
             if _at_limit(channels, b, f, last + 1):
                 elsewhere = np.r_[speed[: max(f - 1, 0), b], speed[last + 3 :, b]]
                 if not len(elsewhere) or jump <= LIMIT_FAST * elsewhere.max():
