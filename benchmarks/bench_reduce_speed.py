@@ -32,16 +32,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench_reduce_blender as blender_bench  # noqa: E402
 from _timing import export_revision  # noqa: E402
 
-
-def load_tree(name: str, folder: Path):
-    """The source tree ``folder`` as the package ``name``."""
-    spec = importlib.util.spec_from_file_location(
-        name, folder / "__init__.py", submodule_search_locations=[str(folder)]
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+sys.path.insert(0, str(ROOT / "tools"))
+from source_package import load_source_package  # noqa: E402
 
 
 def runner_of(pkg):
@@ -71,8 +63,8 @@ def main() -> None:
     blender_bench.extension.install(bpy, blender_bench.extension.build(tmp))
     ext = blender_bench.Extension("bl_ext.user_default.mocap_interp")
     clip = blender_bench.Clip(bpy, ext, args.clip, "QUATERNION")
-    before = load_tree("mocap_interp_before", export_revision(args.before))
-    after = load_tree("mocap_interp", ROOT)
+    before = load_source_package("mocap_interp_before", export_revision(args.before))
+    after = load_source_package()
     workers = importlib.import_module("mocap_interp.parallel.workers")
     os.environ.pop("MOCAP_INTERP_THREADS", None)
     trees = {f"before ({args.before})": (before, None)}

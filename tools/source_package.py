@@ -10,14 +10,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def load_source_package():
-    """``mocap_interp`` from ``ROOT``; once per process (later calls return the loaded package)."""
-    if "mocap_interp" in sys.modules:
-        return sys.modules["mocap_interp"]
+def load_source_package(name: str = "mocap_interp", root: Path = ROOT):
+    """The tree ``root`` (default this one) as the package ``name``; once per process and name (later
+    calls return the loaded package).  Another name loads another tree beside it (benchmarks)."""
+    if name in sys.modules:
+        return sys.modules[name]
     spec = importlib.util.spec_from_file_location(
-        "mocap_interp", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
+        name, Path(root) / "__init__.py", submodule_search_locations=[str(root)]
     )
     module = importlib.util.module_from_spec(spec)
-    sys.modules["mocap_interp"] = module
+    sys.modules[name] = module
     spec.loader.exec_module(module)
     return module
