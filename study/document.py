@@ -19,12 +19,23 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..interp import keyframes, methods  # noqa: E402
+from ..io_asf_amc.files import atomic_write  # noqa: E402
 from ..view import palette  # noqa: E402
 from . import clips as clip_files  # noqa: E402
 from .results import write_atomic  # noqa: E402
 
 DPI = 100
 KEY = "mpjpe_mean_cm"
+
+
+def save_png(fig, path: Path) -> Path:
+    """``fig`` as a PNG at ``path``, whole or not at all (the one safe write), then closed."""
+    try:
+        with atomic_write(path) as f:
+            fig.savefig(f, format="png")
+    finally:
+        plt.close(fig)
+    return path
 
 
 def label(method: str) -> str:
@@ -150,9 +161,7 @@ def draw_error_vs_n(rows, path: Path) -> Path:
     axes[0].set_title(f"MPJPE against N: median and IQR over {n_clips} clips", fontsize=11)
     axes[1].set_title("Geodesic error against N: median and IQR", fontsize=11)
     axes[0].legend(fontsize=9)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_png(fig, path)
 
 
 def draw_winners(rows, path: Path) -> Path:
@@ -176,9 +185,7 @@ def draw_winners(rows, path: Path) -> Path:
     ax.set_title("The winning method per clip", fontsize=11)
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=9)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_png(fig, path)
 
 
 def draw_reduction(curves, path: Path) -> Path:
@@ -205,9 +212,7 @@ def draw_reduction(curves, path: Path) -> Path:
     ax.set_title("Key reduction against uniform keys: median over the clips", fontsize=11)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=9)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_png(fig, path)
 
 
 # --- the document ----------------------------------------------------------------------------------
