@@ -9,8 +9,8 @@ RSS of ``read_amc`` (with ``read_asf``), that of a process that only imports the
 overhead), the reader's peak over the file size (target: peak ≤ 3 × size + 100 MB), its wall time;
 then the peak RSS and wall time of each command's whole process (its worker processes included, for
 ``study``): ``interpolate`` (parse, interpolation, writing), ``evaluate`` (one method at one N),
-``reduce`` (``--ratio 0.048``), ``study`` (one clip, one method at one N), ``fill`` (``--glitches``: the finder over the whole clip,
-then the fill of what it flags), against the same bound.
+``reduce`` (``--ratio 0.048``), ``study`` (one clip, one method at one N), ``fill`` (``--glitches``:
+the finder over the whole clip, then the fill of what it flags), against the same bound.
 """
 
 from __future__ import annotations
