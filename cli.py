@@ -364,12 +364,22 @@ def _three_dof_layout(args, skeleton, bones=None, *, forced: bool) -> bool:
 
 def _reads_back(values, digits: int) -> bool:
     """Whether every one of ``values`` (the values that must stay exact) reads back from ``%.{digits}g``."""
+    import numpy as np
+
     from mocap_interp.io_asf_amc.amc import fits_digits
 
-    if digits <= 15:  # the vectorised check is sure where it says yes (tiny values: not decided)
-        values = values[~fits_digits(values, digits)]
     fmt = f"%.{digits}g"
-    return all(float(fmt % x) == x for x in values.tolist())
+    values = np.asarray(values).ravel()
+    for start in range(0, len(values), _CHECK_BLOCK):  # in blocks: the check's temporaries stay small
+        block = values[start : start + _CHECK_BLOCK]
+        if digits <= 15:  # the vectorised check is sure where it says yes (tiny values: not decided)
+            block = block[~fits_digits(block, digits)]
+        if not all(float(fmt % x) == x for x in block.tolist()):
+            return False
+    return True
+
+
+_CHECK_BLOCK = 1 << 16
 
 
 def run_interpolate(args) -> int:
@@ -957,7 +967,6 @@ def _fill_gaps(args, skeleton, channels):
 
 def run_fill(args) -> int:
     _keep_freed_memory()
-    import numpy as np
 
     from mocap_interp.interp import gaps
     from mocap_interp.io_asf_amc.amc import write_amc
@@ -973,14 +982,15 @@ def run_fill(args) -> int:
     for f in result.filled:
         bones = "all bones" if len(f.bones) == channels.n_bones else ", ".join(f.bones)
         print(f"filled frames {f.first + 1}-{f.last + 1} of {bones}: {f.method.lower()}", file=sys.stderr)
-    out = result.channels.to_motion(skeleton, motion, force_3dof=three)
+    index, filled, result = {n: b for b, n in enumerate(channels.names)}, result.mask, result.channels
+    del channels  # the source's angles: the result holds its own (peak memory: one clip's less)
+    out = result.to_motion(skeleton, motion, force_3dof=three)
+    del result, motion  # the text is written from ``out`` alone
     digits = args.digits
     precision = None
-    index = {n: b for b, n in enumerate(channels.names)}
-    known = [
-        v[~result.mask[:, index[n]]].ravel() if n in index else v.ravel() for n, v in out.channels.items()
-    ]
-    if 0 < digits < 17 and _reads_back(np.concatenate(known), digits):
+    if 0 < digits < 17 and all(
+        _reads_back(v[~filled[:, index[n]]] if n in index else v, digits) for n, v in out.channels.items()
+    ):
         precision = digits
     with atomic_write(args.output) as f:
         write_amc(f, out, skeleton, force_3dof=three, precision=precision)

@@ -36,6 +36,9 @@ UP = 1
 #: Stretches averaged (the best ones at least a gap length apart and at most 1.5× + 0.5° the best's RMS
 #: cost, each brought onto the boundaries).
 TOP = 3
+#: Source stretches start at most this many frames before or after the gap (100 s at 120 fps): a move
+#: repeats within a take, and the search's cost and memory per gap stay bounded on a long clip.
+SEARCH = 12000
 
 
 @dataclass(frozen=True)
@@ -77,12 +80,13 @@ def match(
     exclude=(0,),
     top: int = TOP,
     scales=SCALES,
+    search: int = SEARCH,
 ) -> Match | None:
     """The best source stretch for the gap ``first..last`` of ``bones``, or None (no room, or no stretch).
 
     ``quats`` ``(F, B, 4)`` the clip's rotations, ``known`` ``(F, B)`` bool.  Needs ``window`` known frames
     on both sides of the gap; ``exclude``: bones left out of the cost (the root: its heading differs
-    between repetitions of a move).
+    between repetitions of a move); ``search``: how far (frames) from the gap a source may start.
     """
     quats = np.asarray(quats)
     F, B = known.shape
@@ -111,6 +115,7 @@ def match(
     found = []  # (cost, start, source length)
     for n_src in sorted({max(1, int(round(length * k))) for k in scales}):
         starts = _valid_starts(gap_known, window, window, n_src)
+        starts = starts[np.abs(starts - first) <= search]
         if not len(starts):
             continue
         # The source frame of each window offset: 1:1 around the gap, time-scaled inside it.

@@ -157,6 +157,18 @@ def test_pattern_fill_copies_a_repeating_motion_onto_the_gap():
     assert np.abs(out["PATTERN"].channels.translation - ch.translation).max() < 1e-6
 
 
+def test_pattern_search_stays_near_the_gap():
+    """``search`` bounds how far from the gap a source may start (the search's cost on a long clip)."""
+    ch = synthetic(n_frames=1200, period=50)
+    truth = ch.quaternions()
+    known = ~G.gaps_to_mask([G.Gap(n, 900, 949) for n in ch.names], ch.names, 1200)
+    anywhere = pattern.match(truth, known, 900, 949, [0, 1, 2])
+    near = pattern.match(truth, known, 900, 949, [0, 1, 2], search=120)
+    assert anywhere.accept and near.accept
+    assert all(abs(s - 900) <= 120 for s in near.sources)
+    assert any(abs(s - 900) > 120 for s in pattern.match(truth, known, 900, 949, [0, 1, 2], top=20).sources)
+
+
 def test_pattern_fill_joins_the_boundaries_in_value_and_velocity():
     ch = synthetic(n_frames=600, period=50)
     ch.euler[:, 1, 0] += np.linspace(0, 30, 600)  # a drift the copy must be brought onto
