@@ -6,6 +6,8 @@ dies (``prctl(PR_SET_PDEATHSIG)``), so that a parent killed by SIGKILL, or
 by SIGHUP when its terminal closes, leaves no worker behind.  The child
 ignores the terminal's SIGINT and SIGHUP, which reach the whole process
 group: the parent handles them and ends its children (:func:`end`).
+A Dask worker that a ``LocalCluster`` starts gets the same through
+:func:`dask_setup` (this file as its preload).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import signal
 import sys
 
 PR_SET_PDEATHSIG = 1
+#: The environment variable naming the process that a cluster's worker ends with (:func:`dask_setup`).
+PARENT_PID = "MOCAP_INTERP_PARENT_PID"
 
 
 def die_with_parent(parent_pid: int | None = None) -> None:
@@ -33,6 +37,15 @@ def die_with_parent(parent_pid: int | None = None) -> None:
             pass
     if parent_pid is not None and os.getppid() != parent_pid:  # the parent died before the prctl
         os._exit(1)
+
+
+def dask_setup(worker=None) -> None:
+    """A Dask worker's preload (``preload=[this file]``): :func:`die_with_parent` of the process that
+    :data:`PARENT_PID` names.  The kernel ends the worker with it, even a worker that cannot run Python
+    code then (stopped, or in a C call that holds the GIL): Dask's own watch of the parent is a thread
+    of the worker, which must run to see it gone."""
+    pid = os.environ.get(PARENT_PID)
+    die_with_parent(int(pid) if pid else None)
 
 
 def end(processes) -> None:

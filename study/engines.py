@@ -19,6 +19,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from ..parallel import children
 from ..parallel.children import die_with_parent, end
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
@@ -222,9 +223,11 @@ class DaskCluster:
             ) from None
         try:
             if self.scheduler == "local":
+                # each worker ends with this process, however it ends (:func:`parallel.children.dask_setup`)
                 self.cluster = LocalCluster(
-                    n_workers=self.workers, threads_per_worker=1, processes=True, dashboard_address=None
-                )
+                    n_workers=self.workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                    preload=[children.__file__], env={children.PARENT_PID: str(os.getpid())},
+                )  # fmt: skip
                 self.client = Client(self.cluster)
             else:
                 if self.scheduler.startswith("tcp://"):

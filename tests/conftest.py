@@ -69,6 +69,18 @@ def need_shared(path: Path) -> Path:
     return path
 
 
+def need_distributed():
+    """Dask distributed (``requirements/study.txt``, which ``make test`` installs): skip without it on a
+    developer machine, fail in CI."""
+    try:
+        import distributed
+    except ImportError as exc:
+        if IN_CI:
+            pytest.fail(f"Dask distributed is required when CI=true (make test installs it): {exc}")
+        pytest.skip(f"Dask distributed not installed (pip install -r requirements/study.txt): {exc}")
+    return distributed
+
+
 @pytest.fixture(params=CMU_CLIPS, ids=CMU_IDS)
 def cmu_clip(request):
     """(asf path, amc path, frame count) of each CMU clip in turn."""

@@ -8,6 +8,7 @@ temporary file left, no special file replaced.
 
 from __future__ import annotations
 
+import contextlib
 import http.server
 import json
 import os
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import MOCAP, ROOT, need_shared
+from conftest import MOCAP, ROOT, need_distributed, need_shared
 
 from mocap_interp.io_asf_amc import files, text_file
 from mocap_interp.io_asf_amc.amc import read_amc, write_amc
@@ -466,6 +467,75 @@ def test_study_workers_end_with_the_parent(tmp_path, slow_database, sig):
         assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("cli.py study: terminated")
 
 
+def _descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (children, theirs, …), from /proc."""
+    parents = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = Path(f"/proc/{entry}/stat").read_text()
+            except OSError:
+                continue
+            parents[int(entry)] = int(stat.rsplit(")", 1)[1].split()[1])
+    out, todo = [], [pid]
+    while todo:
+        above = todo.pop()
+        below = [p for p, parent in parents.items() if parent == above]
+        out += below
+        todo += below
+    return out
+
+
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc and PR_SET_PDEATHSIG: Linux")
+@pytest.mark.parametrize(
+    "sig, stop",
+    [(signal.SIGKILL, True), (signal.SIGKILL, False), (signal.SIGHUP, False), (signal.SIGTERM, False),
+     (signal.SIGINT, False)],
+    ids=["KILL-workers-stopped", "KILL", "HUP", "TERM", "INT"],
+)  # fmt: skip
+def test_study_dask_local_cluster_ends_with_the_parent(tmp_path, slow_database, sig, stop):
+    """Every process of a LocalCluster study ends with it; ``stop``: its workers stopped (SIGSTOP) when it
+    dies, as a worker that cannot run Python code then (a C call holding the GIL): only the kernel's
+    parent-death signal ends them, not Dask's own watch of the parent (a thread of the worker)."""
+    need_distributed()
+    out = tmp_path / "r"
+    p = popen("study", slow_database, "--methods", "all", "-N", 5, 10, 20, "--reduce", 0.05, "--workers", 2,
+              "--scheduler", "local", "--out", out, "--no-progress")  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not (out / "rows").is_dir() or not any((out / "rows").glob("*.csv")):  # the workers run tasks
+        assert p.poll() is None, p.communicate()[1]
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    tree = _descendants(p.pid)
+    workers = [pid for pid in tree if b"spawn_main" in _cmdline(pid)]
+    try:
+        assert len(workers) == 2, [_cmdline(pid) for pid in tree]
+        assert p.poll() is None, "the study ended before the signal"
+        for pid in workers if stop else ():
+            os.kill(pid, signal.SIGSTOP)
+        p.send_signal(sig)
+        p.wait(timeout=60)
+        assert _gone(tree), f"processes {tree} of the study outlived it"
+    finally:
+        for pid in tree:  # whatever outlived the study (the test failed): not left to the machine
+            with contextlib.suppress(OSError):
+                if _cmdline(pid):
+                    os.kill(pid, signal.SIGKILL)
+        if p.poll() is None:
+            p.kill()
+    _out, err = p.communicate(timeout=60)  # its pipes: held by the workers too, until they end
+    assert p.returncode == (-9 if sig == signal.SIGKILL else 128 + sig), err
+    if sig != signal.SIGKILL:
+        assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("cli.py study: "), err
+
+
 def test_workers_capped_at_the_clips_and_cores(tmp_path, database):
     p = popen("study", database, "--methods", "all", "-N", 5, 10, "--workers", 1000, "--out", tmp_path / "r",
               "--no-progress")  # fmt: skip
@@ -487,7 +557,7 @@ class _Http(http.server.BaseHTTPRequestHandler):
 
 
 def test_a_scheduler_address_that_is_not_dask_fails_in_one_line(tmp_path, database):
-    pytest.importorskip("distributed")
+    need_distributed()
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _Http)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()

@@ -19,7 +19,7 @@ from pathlib import Path
 import fk_reference as ref
 import numpy as np
 import pytest
-from conftest import CMU_CLIPS, MOCAP, ROOT, SAMPLES, need_shared
+from conftest import CMU_CLIPS, MOCAP, ROOT, SAMPLES, need_distributed, need_shared
 from conftest import run_cli as cli
 
 from mocap_interp.console import ProgressBar
@@ -141,7 +141,7 @@ def test_study_md_has_the_graphs_and_the_categories(pool_run):
 
 
 def test_dask_local_cluster_gives_the_same_rows(pool_run, database, tmp_path):
-    pytest.importorskip("distributed")
+    need_distributed()
     out = tmp_path / "results"
     files = [database / "07_*.amc", database / "09_*.amc", database / "131_*.amc", database / "sample.amc"]
     r = cli("study", *files, *OPTIONS, "--out", out, "--scheduler", "local", "--workers", 2, "--no-progress")
@@ -205,7 +205,7 @@ def test_worker_crash_is_one_failure_and_the_others_finish(tmp_path, evaluated):
 
 
 def test_dask_worker_crash_is_one_failure_and_the_others_finish(tmp_path, evaluated):
-    pytest.importorskip("distributed")
+    need_distributed()
     import cloudpickle
     import dask
 
