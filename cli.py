@@ -13,6 +13,7 @@
     python cli.py reduce ASF AMC (--ratio 0.048 | --count K | --tolerance-cm 0.5 [--tolerance-kind max|mean]
         | --tolerance-deg D) [--mode poses|curves] [--handles aligned|free] -o out.amc [--keys-out keys.json]
     python cli.py study DIR_OR_GLOB [...] --methods all -N 5 10 20 40 [--reduce 0.025 0.048 0.091]
+        [--gaps-bench [--gap-lengths 5 10 20 40 80] [--gap-trials 20] [--seed 0]]
         --out results/ [--workers K] [--scheduler local|tcp://HOST:PORT] [--asf A.asf] [--index FILE]
     python cli.py fill ASF AMC (--gaps BONE:FROM-TO[,...] | --glitches) [--method M|auto] -o out.amc
     blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
@@ -120,6 +121,7 @@ EXAMPLES = {
     "study": [
         "cli.py study cmu/subjects --methods all -N 5 10 20 40 --out results/",
         "cli.py study 'mocap/*.amc' --reduce 0.025 0.048 --workers 2 --out results/",
+        "cli.py study 'mocap/*.amc' --gaps-bench --gap-lengths 10 40 --gap-trials 10 --out results/",
     ],
 }
 
@@ -1070,6 +1072,21 @@ def add_study(sub) -> None:
         "--reduce", nargs="+", type=float, default=[], metavar="RATIO",
         help="also key reduction (POSES and CURVES) at these budgets, e.g. 0.025 0.048 0.091 (≈ N 40 20 10)",
     )  # fmt: skip
+    p.add_argument(
+        "--gaps-bench", action="store_true",
+        help="also the gap benchmark per clip (as evaluate --gaps-bench, without Blender): seeded random "
+        "gaps, half whole-body, half one limb, refilled by the methods, pattern fill and auto; MPJPE on the "
+        "gap frames into gaps.csv, and study.md's Fill Gaps section (the mean over the clips)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gap-lengths", nargs="+", type=int, default=None, metavar="LENGTH",
+        help="the gap lengths of --gaps-bench, in frames (default: 5 10 20 40 80)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gap-trials", type=int, default=None, metavar="N",
+        help="gaps per length and clip for --gaps-bench (default: 20)",
+    )  # fmt: skip
+    p.add_argument("--seed", type=int, default=None, help="the seed of --gaps-bench's gaps (default: 0)")
     p.add_argument("--out", default="results", help="results folder (default: results/); rerun to resume")
     p.add_argument(
         "--workers", type=int, default=None,
@@ -1083,6 +1100,25 @@ def add_study(sub) -> None:
     p.add_argument("--parquet", action="store_true", help="also results/study.parquet (needs pyarrow)")
     p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
     p.set_defaults(func=run_study)
+
+
+def _gap_bench_options(args) -> dict:
+    """``--gaps-bench``'s part of the study's options (checked): gap lengths, trials, seed."""
+    from mocap_interp.study.task import GAP_LENGTHS, GAP_TRIALS
+
+    given = [o for o, v in (("--gap-lengths", args.gap_lengths), ("--gap-trials", args.gap_trials),
+                            ("--seed", args.seed)) if v is not None]  # fmt: skip
+    if not args.gaps_bench:
+        if given:
+            raise UsageError(f"{given[0]} goes with --gaps-bench")
+        return {}
+    lengths = tuple(args.gap_lengths or GAP_LENGTHS)
+    trials = GAP_TRIALS if args.gap_trials is None else args.gap_trials
+    if min(lengths) < 1:
+        raise UsageError(f"--gap-lengths {min(lengths)}: expected gap lengths of at least 1 frame")
+    if trials < 1:
+        raise UsageError(f"--gap-trials {trials}: expected at least 1 gap per length and clip")
+    return {"gaps": lengths, "gap_trials": trials, "gap_seed": args.seed or 0}
 
 
 def run_study(args) -> int:
@@ -1109,8 +1145,9 @@ def run_study(args) -> int:
                 "--scheduler needs Dask distributed: pip install -r requirements/study.txt"
             ) from None
     options = StudyOptions(
-        tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last, tuple(args.reduce)
-    )
+        tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last, tuple(args.reduce),
+        **_gap_bench_options(args),
+    )  # fmt: skip
     try:
         run = study(
             args.inputs, options, args.out, asf=args.asf, workers=args.workers, scheduler=args.scheduler,

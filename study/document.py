@@ -1,5 +1,6 @@
 """``study.md`` of a database study: error against N (median and IQR over the clips), the winning
-method per clip, the key-reduction curves, and per category with the CMU index.
+method per clip, the key-reduction curves, the gap benchmark (mean over the clips), and per category
+with the CMU index.
 
 The aggregates are plain numpy functions (tested); the drawing is matplotlib
 (PNG into ``graphs/``), imported with this module only.
@@ -20,6 +21,7 @@ import numpy as np  # noqa: E402
 
 from ..interp import keyframes, methods  # noqa: E402
 from ..io_asf_amc.files import atomic_write  # noqa: E402
+from ..report import gap_bench  # noqa: E402
 from ..view import palette  # noqa: E402
 from . import clips as clip_files  # noqa: E402
 from .results import write_atomic  # noqa: E402
@@ -222,8 +224,37 @@ def _fmt(v: float, digits: int = 3) -> str:
     return f"{v:.{digits}f}" if math.isfinite(v) else "–"
 
 
+def gap_section(gaps, graphs: Path) -> list[str]:
+    """The Fill Gaps lines of ``study.md`` and ``graphs/gaps.png``: MPJPE on the gap frames against gap
+    length per method, the mean over the clips (:func:`report.gaps.mean_rows`, drawn and tabled as the
+    report's Fill Gaps section)."""
+    from ..report import document as report_document
+    from ..report import gaps as gap_study
+
+    mean = gap_study.mean_rows(gaps)
+    title = "MPJPE on the gap frames against gap length, mean of the clips"
+    report_document.draw_gap_errors(gap_study.curves(mean), title, graphs / "gaps")
+    trials = sorted({r["trials"] for r in gaps})
+    per_length = f"{trials[0]}" if len(trials) == 1 else f"{trials[0]}–{trials[-1]}"
+    return [
+        "## Fill Gaps: error against gap length",
+        "",
+        f"Seeded random gaps, {per_length} per gap length and clip (where the clip holds the gap and "
+        f"{gap_bench.MARGIN} known frames each side): even trials the whole body, odd ones one limb. Each "
+        "method refills the gap from the capture around it (`interp.gaps.fill`, as `cli.py fill`); "
+        "MPJPE (cm) over the gap's frames, the mean over the trials, then over the clips that hold the gap "
+        "(each clip weighing the same); the lowest of each length in bold. No Blender refill (it needs "
+        "`bpy`: `cli.py report --gaps`). Data, per clip: [gaps.csv](gaps.csv).",
+        "",
+        report_document.gap_table(mean),
+        "",
+        "![error against gap length](graphs/gaps.png)",
+        "",
+    ]
+
+
 def write_study_report(
-    rows, out, *, failures=(), descriptions=None, reductions=(), keep_last=True, argv=None
+    rows, out, *, failures=(), descriptions=None, reductions=(), gaps=(), keep_last=True, argv=None
 ) -> Path:
     """``out/study.md`` and its graphs (``out/graphs/*.png``); returns the path."""
     out = Path(out)
@@ -306,6 +337,8 @@ def write_study_report(
                     f"| {_fmt(peak)} |"
                 )
         md.append("")
+    if gaps:
+        md += gap_section(gaps, graphs)
     if failures:
         md += ["## Failures", "", "| clip | error |", "|---|---|"]
         for f in list(failures)[:50]:

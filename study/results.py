@@ -1,12 +1,13 @@
 """A study's results folder, resumable: one small file per finished clip, merged at the end of every run.
 
 ``rows/<key>.csv`` holds one clip's rows (``rows/<key>.reduction.csv`` its key
-reduction rows, written first: the rows file marks the clip done); ``key`` hashes the ASF and AMC
+reduction rows, ``rows/<key>.gaps.csv`` its gap benchmark rows, both written first: the rows file marks
+the clip done); ``key`` hashes the ASF and AMC
 contents, the options and the clip's name, so a clip already studied with the same options is
 skipped, and a changed file or option is studied again.  Every file is written
 by :func:`io_asf_amc.files.atomic_write`: a run killed at any point leaves
 whole files only, and the next run finishes the rest.
-``study.csv``, ``reduction.csv`` and ``failures.csv`` are rebuilt from them at the end of a run.
+``study.csv``, ``reduction.csv``, ``gaps.csv`` and ``failures.csv`` are rebuilt from them at the end of a run.
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ import json
 from pathlib import Path
 
 from ..io_asf_amc.files import atomic_write, clean_stale, write_text
-from .task import REDUCTION_COLUMNS, STUDY_COLUMNS
+from .task import GAP_COLUMNS, REDUCTION_COLUMNS, STUDY_COLUMNS
 
 FAILURE_COLUMNS = ("clip", "amc", "asf", "error")
-_INTEGER_COLUMNS = {"N", "frames", "keys"}
+_INTEGER_COLUMNS = {"N", "frames", "keys", "gap", "trials"}
 _TEXT_COLUMNS = {"clip", "subject", "method", "mode"}
 
 
@@ -92,24 +93,35 @@ class ResultStore:
     def reduction_path(self, key: str) -> Path:
         return self.rows_dir / f"{key}.reduction.csv"
 
-    def save(self, key: str, rows: list[dict], reductions: list[dict] = ()) -> None:
+    def gaps_path(self, key: str) -> Path:
+        return self.rows_dir / f"{key}.gaps.csv"
+
+    def save(self, key: str, rows: list[dict], reductions: list[dict] = (), gaps: list[dict] = ()) -> None:
         if reductions:
             write_atomic(self.reduction_path(key), csv_text(list(reductions), REDUCTION_COLUMNS))
+        if gaps:
+            write_atomic(self.gaps_path(key), csv_text(list(gaps), GAP_COLUMNS))
         write_atomic(self.path(key), csv_text(rows, STUDY_COLUMNS))
 
-    def merge(self, keys, *, reduction: bool = False) -> tuple[list[dict], list[dict]]:
-        """``study.csv`` (and ``reduction.csv``) from the clips ``keys``, each once, in the given order;
-        returns both lists of rows."""
-        rows, reductions = [], []
+    def merge(
+        self, keys, *, reduction: bool = False, gaps: bool = False
+    ) -> tuple[list[dict], list[dict], list[dict]]:
+        """``study.csv`` (and ``reduction.csv``, ``gaps.csv``) from the clips ``keys``, each once, in the
+        given order; returns the three lists of rows."""
+        rows, reductions, gap_rows = [], [], []
         for key in dict.fromkeys(keys):
             if self.has(key):
                 rows.extend(read_rows(self.path(key)))
                 if reduction and self.reduction_path(key).is_file():
                     reductions.extend(read_rows(self.reduction_path(key)))
+                if gaps and self.gaps_path(key).is_file():
+                    gap_rows.extend(read_rows(self.gaps_path(key)))
         write_atomic(self.out / "study.csv", csv_text(rows, STUDY_COLUMNS))
         if reduction:
             write_atomic(self.out / "reduction.csv", csv_text(reductions, REDUCTION_COLUMNS))
-        return rows, reductions
+        if gaps:
+            write_atomic(self.out / "gaps.csv", csv_text(gap_rows, GAP_COLUMNS))
+        return rows, reductions, gap_rows
 
     def write_failures(self, failures: list[dict]) -> None:
         write_atomic(self.out / "failures.csv", csv_text(failures, FAILURE_COLUMNS))

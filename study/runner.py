@@ -4,10 +4,10 @@ Finds the clips (:mod:`.clips`), skips those whose results are already in the
 results folder (:mod:`.results`, keyed by content and options), runs the rest
 as one task per clip on an engine (:mod:`.engines`: process pool or Dask),
 saves each clip's rows as soon as they arrive, then writes ``study.csv``,
-``reduction.csv`` (with key-reduction budgets), ``failures.csv`` and
-``study.md`` (:mod:`.database_report`) from every clip of the run.  A clip
-that fails (bad file, no skeleton, its process died) is one failure row; the
-others finish.
+``reduction.csv`` (with key-reduction budgets), ``gaps.csv`` (with the gap
+benchmark), ``failures.csv`` and ``study.md`` (:mod:`.document`) from every
+clip of the run.  A clip that fails (bad file, no skeleton, its process died)
+is one failure row; the others finish.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ class StudyRun:
 
     rows: list[dict] = field(default_factory=list)
     reductions: list[dict] = field(default_factory=list)  # with --reduce
+    gaps: list[dict] = field(default_factory=list)  # with --gaps-bench
     failures: list[dict] = field(default_factory=list)
     clips: int = 0
     skipped: int = 0  # already in the results folder
@@ -81,7 +82,7 @@ def run_study(
     task_fn=study_clip,
     warn=None,
 ) -> StudyRun:
-    """The whole study into ``out``: rows/, study.csv, reduction.csv, failures.csv, study.md.
+    """The whole study into ``out``: rows/, study.csv, reduction.csv, gaps.csv, failures.csv, study.md.
 
     ``warn(message)`` tells the user of what the counts summarise (duplicates).
     """
@@ -121,7 +122,7 @@ def run_study(
             for task, outcome, crash in engine.map_unordered(task_fn, largest_first(list(todo.values()))):
                 error = crash if outcome is None else outcome.error
                 if error is None:
-                    store.save(task.key, outcome.rows, outcome.reductions)
+                    store.save(task.key, outcome.rows, outcome.reductions, outcome.gaps)
                     run.studied += 1
                 else:
                     failures[task.key] = {
@@ -137,7 +138,9 @@ def run_study(
         error = f"{folder}: cannot read the folder: {exc.strerror or exc}"
         run.failures.append({"clip": os.path.basename(os.path.normpath(folder)), "amc": folder, "asf": "",
                              "error": error})  # fmt: skip
-    run.rows, run.reductions = store.merge((t.key for t in tasks), reduction=bool(options.reduce))
+    run.rows, run.reductions, run.gaps = store.merge(
+        (t.key for t in tasks), reduction=bool(options.reduce), gaps=bool(options.gaps)
+    )
     store.write_failures(run.failures)
     if parquet:
         store.write_parquet(run.rows)
@@ -149,6 +152,7 @@ def run_study(
         failures=run.failures,
         descriptions=descriptions,
         reductions=run.reductions,
+        gaps=run.gaps,
         keep_last=options.keep_last,
         argv=sys.argv,
     )

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from ..interp.metrics import SUMMARY_COLUMNS
 from ..io_asf_amc.errors import AcclaimFormatError
 from ..parallel.heap import keep_freed_memory
+from ..report import gap_bench
+from ..report.gaps import CSV_COLUMNS as _GAP_BENCH_COLUMNS
 
 #: One row of ``study.csv``: one (clip, method, N).
 STUDY_COLUMNS = ("clip", "subject", "frames", "fps", "method", "N", *SUMMARY_COLUMNS, "seconds")
@@ -24,6 +26,15 @@ REDUCTION_COLUMNS = (
     "clip", "subject", "frames", "fps", "mode", "budget", "keys", "key_ratio",
     "mpjpe_mean_cm", "mpjpe_p95_cm", "mpjpe_max_cm", "seconds",
 )  # fmt: skip
+#: One row of ``gaps.csv``: one (clip, gap length, fill method) of the gap benchmark
+#: (:func:`report.gap_bench.gap_rows`, no Blender baseline, so no ``vs_blender``).
+GAP_COLUMNS = (
+    "clip", "subject", "frames", "fps",
+    *(c for c in _GAP_BENCH_COLUMNS if c not in ("clip", "vs_blender")),
+)  # fmt: skip
+#: The gap lengths (frames) and trials per length of ``--gaps-bench`` unless given.
+GAP_LENGTHS = gap_bench.LENGTHS
+GAP_TRIALS = 20
 
 
 @dataclass(frozen=True)
@@ -34,11 +45,16 @@ class StudyOptions:
     ns: tuple[int, ...]
     keep_last: bool = True
     reduce: tuple[float, ...] = ()  # key-reduction budgets (ratios), POSES and CURVES each
+    gaps: tuple[int, ...] = ()  # the gap benchmark's gap lengths (frames)
+    gap_trials: int = GAP_TRIALS  # its seeded gaps per length
+    gap_seed: int = 0
 
     def as_key(self) -> dict:
         key = {"methods": list(self.methods), "ns": list(self.ns), "keep_last": self.keep_last}
         if self.reduce:
             key["reduce"] = list(self.reduce)
+        if self.gaps:
+            key["gaps"] = {"lengths": list(self.gaps), "trials": self.gap_trials, "seed": self.gap_seed}
         return key
 
 
@@ -60,6 +76,7 @@ class ClipOutcome:
 
     rows: list[dict] = field(default_factory=list)
     reductions: list[dict] = field(default_factory=list)
+    gaps: list[dict] = field(default_factory=list)
     error: str | None = None
     seconds: float = 0.0
 
@@ -106,10 +123,11 @@ def study_clip(task: ClipTask) -> ClipOutcome:
         extra = {"subject": task.subject, "frames": channels.n_frames, "fps": fps}
         out = [{c: {**r, **extra}[c] for c in STUDY_COLUMNS} for r in rows]
         reductions = [{**extra, **r} for r in reduction_rows(task.name, skeleton, channels, options.reduce)]
+        gaps = [{**extra, **r} for r in gap_rows(task.name, skeleton, channels, options)]
     except Exception as exc:  # one clip's failure is one failure row, whatever it is
         message = str(exc) if isinstance(exc, FileNotFoundError) and not exc.filename else _message(exc, task)
         return ClipOutcome(error=" ".join(message.split()), seconds=time.perf_counter() - started)
-    return ClipOutcome(rows=out, reductions=reductions, seconds=time.perf_counter() - started)
+    return ClipOutcome(rows=out, reductions=reductions, gaps=gaps, seconds=time.perf_counter() - started)
 
 
 def reduction_rows(name, skeleton, channels, budgets) -> list[dict]:
@@ -142,6 +160,17 @@ def reduction_rows(name, skeleton, channels, budgets) -> list[dict]:
                 }
             )
     return out
+
+
+def gap_rows(name, skeleton, channels, options: StudyOptions) -> list[dict]:
+    """The gap benchmark of the clip (:func:`report.gap_bench.gap_rows`, without Blender's refill): the
+    study's methods, pattern fill and auto, as the report's Fill Gaps section."""
+    if not options.gaps:
+        return []
+    from ..report.gaps import fill_methods
+
+    return gap_bench.gap_rows([(name, skeleton, channels)], fill_methods(options.methods), options.gaps,
+                              trials=options.gap_trials, seed=options.gap_seed)  # fmt: skip
 
 
 def noop(task):

@@ -316,6 +316,50 @@ def test_reduce_rows_are_cli_reduce_measured_by_the_independent_fk(tmp_path):
     assert "## Key reduction" in md and (tmp_path / "r" / "graphs" / "reduction.png").is_file()
 
 
+GAP_SCORES = ("mpjpe_cm", "mpjpe_p95_cm", "boundary_within_p99", "capture_within_p99", "boundary_vs_capture")
+
+
+def test_gap_bench_rows_are_evaluate_gaps_bench_per_clip(tmp_path):
+    """``--gaps-bench`` on two clips: per clip the rows of ``cli.py evaluate --gaps-bench`` (the study's
+    methods, pattern fill and auto; the same seed), finite; a rerun finds both done and keeps them."""
+    folder = tmp_path / "db"
+    folder.mkdir()
+    clips = [("09-run.asf", "09_06-run.amc"), ("07-walk.asf", "07_05-walk.amc")]
+    for asf, amc in clips:
+        shutil.copy(need_shared(MOCAP / asf), folder)
+        shutil.copy(need_shared(MOCAP / amc), folder)
+    out = tmp_path / "r"
+    bench = ["--gaps-bench", "--gap-lengths", 5, 30, "--gap-trials", 3, "--seed", 7]
+    command = ["study", folder, "--methods", *METHODS, "-N", 10, *bench, "--out", out, "--no-progress"]
+    r = cli(*command)
+    assert "2 clip(s): 2 studied, 0 already done, 0 failed" in r.stderr
+    rows = read_rows(out / "gaps.csv")
+    methods = [*METHODS, "pattern", "auto"]
+    assert [(r["clip"], r["gap"], r["method"]) for r in rows] == [
+        (amc[:-4], gap, m) for _, amc in sorted(clips, key=lambda c: c[1]) for gap in (5, 30) for m in methods
+    ]
+    for row in rows:
+        assert row["trials"] == 3 and row["fps"] == 120.0 and row["subject"] == row["clip"].split("_")[0]
+        assert all(np.isfinite(row[c]) for c in (*GAP_SCORES, "seconds")) and row["mpjpe_cm"] > 0
+    reference = tmp_path / "evaluate.csv"
+    pairs = [folder / name for clip in clips for name in clip]
+    cli("evaluate", *pairs, "--methods", *methods, "--gaps-bench", 5, 30, "--trials", 3, "--seed", 7,
+        "--csv", reference, "--no-progress")  # fmt: skip
+    with open(reference, newline="") as f:
+        expected = {(r["clip"], int(r["gap"]), r["method"]): r for r in csv.DictReader(f)}
+    assert len(expected) == len(rows)
+    for row in rows:
+        key = (row["clip"], row["gap"], row["method"])
+        for c in GAP_SCORES:
+            assert row[c] == pytest.approx(float(expected[key][c]), rel=1e-12), (key, c)
+    md = (out / "study.md").read_text()
+    assert "## Fill Gaps: error against gap length" in md and "(graphs/gaps.png)" in md
+    assert (out / "graphs" / "gaps.png").stat().st_size > 10_000
+    again = cli(*command)
+    assert "2 clip(s): 0 studied, 2 already done, 0 failed" in again.stderr
+    assert read_rows(out / "gaps.csv") == rows
+
+
 # --- the parts -----------------------------------------------------------------------------------
 
 
