@@ -1118,6 +1118,8 @@ def _gap_bench_options(args) -> dict:
         raise UsageError(f"--gap-lengths {min(lengths)}: expected gap lengths of at least 1 frame")
     if trials < 1:
         raise UsageError(f"--gap-trials {trials}: expected at least 1 gap per length and clip")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: expected a seed of 0 or more")
     return {"gaps": lengths, "gap_trials": trials, "gap_seed": args.seed or 0}
 
 

@@ -135,6 +135,7 @@ STUDY_REFUSALS = {
     "gap trials 0": (["{db}", "--gaps-bench", "--gap-trials", "0"],
                      r"^--gap-trials 0: expected at least 1 gap per length and clip$"),
     "gap lengths alone": (["{db}", "--gap-lengths", "5"], r"^--gap-lengths goes with --gaps-bench$"),
+    "seed -1": (["{db}", "--gaps-bench", "--seed", "-1"], r"^--seed -1: expected a seed of 0 or more$"),
 }  # fmt: skip
 
 
