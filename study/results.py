@@ -1,13 +1,14 @@
 """A study's results folder, resumable: one small file per finished clip, merged at the end of every run.
 
 ``rows/<key>.csv`` holds one clip's rows (``rows/<key>.reduction.csv`` its key
-reduction rows, ``rows/<key>.gaps.csv`` its gap benchmark rows, both written first: the rows file marks
-the clip done); ``key`` hashes the ASF and AMC
-contents, the options and the clip's name, so a clip already studied with the same options is
-skipped, and a changed file or option is studied again.  Every file is written
-by :func:`io_asf_amc.files.atomic_write`: a run killed at any point leaves
-whole files only, and the next run finishes the rest.
-``study.csv``, ``reduction.csv``, ``gaps.csv`` and ``failures.csv`` are rebuilt from them at the end of a run.
+reduction rows, ``rows/<key>.gaps.csv`` its gap benchmark rows, both written
+first: the rows file marks the clip done); ``key`` hashes the ASF and AMC
+contents, the options and the clip's name, so a clip already studied with the
+same options is skipped, and a changed file or option is studied again.  Every
+file is written by :func:`io_asf_amc.files.atomic_write`: a run killed at any
+point leaves whole files only, and the next run finishes the rest.
+``study.csv``, ``reduction.csv``, ``gaps.csv`` and ``failures.csv`` are rebuilt
+from them at the end of a run.
 """
 
 from __future__ import annotations

@@ -413,6 +413,11 @@ def test_result_key_follows_content_and_options(tmp_path):
     assert clip_key(str(amc), str(asf), dict(a)) == key
     assert clip_key(str(amc), str(asf), StudyOptions(METHODS, (10,)).as_key()) != key
     assert clip_key(str(amc), str(asf), StudyOptions(METHODS, NS, keep_last=False).as_key()) != key
+    benches = [{"gaps": (5,)}, {"gaps": (5, 10)}, {"gaps": (5,), "gap_trials": 3}]
+    benches.append({"gaps": (5,), "gap_seed": 1})
+    gap_keys = {clip_key(str(amc), str(asf), StudyOptions(METHODS, NS, **g).as_key()) for g in benches}
+    assert len(gap_keys) == 4 and key not in gap_keys  # the gap benchmark's options are the clip's too
+    assert clip_key(str(amc), str(asf), StudyOptions(METHODS, NS, gap_trials=3).as_key()) == key  # no bench
     moved = tmp_path / "moved.amc"
     shutil.copy(amc, moved)
     assert clip_key(str(moved), str(asf), a) == key  # the content, not the path
