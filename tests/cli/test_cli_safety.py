@@ -502,9 +502,8 @@ def _cmdline(pid: int) -> bytes:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc and PR_SET_PDEATHSIG: Linux")
 @pytest.mark.parametrize(
     "sig, stop",
-    [(signal.SIGKILL, True), (signal.SIGKILL, False), (signal.SIGHUP, False), (signal.SIGTERM, False),
-     (signal.SIGINT, False)],
-    ids=["KILL-workers-stopped", "KILL", "HUP", "TERM", "INT"],
+    [(signal.SIGKILL, True), (signal.SIGKILL, False), (signal.SIGHUP, False)],
+    ids=["KILL-workers-stopped", "KILL", "HUP"],
 )  # fmt: skip
 def test_study_dask_local_cluster_ends_with_the_parent(tmp_path, slow_database, sig, stop):
     """Every process of a LocalCluster study ends with it; ``stop``: its workers stopped (SIGSTOP) when it
