@@ -948,7 +948,7 @@ def _fill_gaps(args, skeleton, channels):
             return gaps.parse_gaps(args.gaps, channels.names, channels.n_frames)
         except ValueError as exc:
             raise UsageError(f"--gaps: {exc}") from None
-    found = glitches.find(channels, near=glitches.neighbours(skeleton, channels.names))
+    found = glitches.find(channels, skeleton=skeleton)
     for g in found:
         print(f"glitch: {g.bone} frames {g.first + 1}-{g.last + 1} ({g.kind}, score {g.score:.1f})",
               file=sys.stderr)  # fmt: skip

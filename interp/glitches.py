@@ -9,7 +9,11 @@ Three kinds, each measured against the clip itself:
   has a tiny MAD).  Spikes close together make one candidate (a pop of
   ``n`` frames raises spikes on its first and last frames and their
   neighbours); it is a pop when its frames lie off the path the frames
-  around them predict (a fast but real move stays on it: a foot strike);
+  around them predict (a fast but real move stays on it: a foot strike)
+  and, given the skeleton, the pose below the bone leaves its path with it
+  (:func:`_passed_down`: a spike a descendant cancels is a rotation the
+  solver moved from one joint to another, as the upper arm's twist at a
+  straightened elbow);
 * ``flip``: the Euler angles jump by more than :data:`FLIP_DEG` between two
   frames while the rotation barely moves (a change of branch or of whole
   turns), and jump back within :data:`FLIP_MAX` frames: the frames between
@@ -19,10 +23,11 @@ Three kinds, each measured against the clip itself:
   catches up with a step well above its speed before (a bone that merely
   stopped starts again smoothly) or was moving before and stays held
   :data:`FROZEN_LONG` frames or more (its capture back near the held pose);
-  a bone held at a value its dof reaches elsewhere as its extreme is at a
-  joint limit (frozen only if it leaves it far faster than it ever moves
+  a bone held at a value its dof reaches elsewhere as its extreme, or
+  never passes elsewhere, is at a joint limit (frozen only if it leaves it far faster than it ever moves
   otherwise), and bones still most of the time (held on purpose) are never
-  frozen.
+  frozen.  A run from the clip's first frame includes that frame: nothing
+  before it shows the held value is a capture.
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
 surer) and the kind, overlapping gaps of a bone merged.
@@ -30,11 +35,14 @@ surer) and the kind, overlapping gaps of a bone merged.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from . import rotations as rot
 from .channels import Channels
 from .gaps import Gap, runs
+from .kinematics import world_pose
 
 #: Robust z-score (|x − median| / (1.4826 · MAD)) above which an acceleration or speed is a spike.
 Z_THRESHOLD = 12.0
@@ -45,6 +53,9 @@ SPEED_FLOOR_DEG = 12.0
 #: frames are more than this far (degrees) from their prediction from the frames around it.
 MERGE = 6
 RESIDUAL_DEG = 10.0
+#: A descendant off its path by less than this fraction of a spike turns a part of it back
+#: (:func:`_passed_down`).
+PASSED = 0.75
 #: Euler jump (degrees, largest angle) with a rotation step below :data:`FLIP_STEP_DEG`: a flip.
 FLIP_DEG = 90.0
 FLIP_STEP_DEG = 30.0
@@ -117,6 +128,17 @@ def _merge(gaps: list[Gap]) -> list[Gap]:
     return sorted(out, key=lambda g: (g.first, g.bone))
 
 
+def _hermite(x, a: int, z: int) -> np.ndarray:
+    """Frames ``a..z`` of ``x`` ``(F, ...)`` predicted from the two frames on each side (a cubic Hermite,
+    the tangents their differences); ``2 <= a``, ``z <= F - 3``."""
+    n = z - a + 1
+    p0, p1, m0, m1 = x[a - 1], x[z + 1], x[a - 1] - x[a - 2], x[z + 2] - x[z + 1]
+    span = n + 1
+    t = (np.arange(1, n + 1) / span).reshape((n,) + (1,) * (x.ndim - 1))
+    h = (2 * t**3 - 3 * t**2 + 1) * p0 + (t**3 - 2 * t**2 + t) * m0 * span
+    return h + (-2 * t**3 + 3 * t**2) * p1 + (t**3 - t**2) * m1 * span
+
+
 def _predicted(q, a: int, z: int) -> np.ndarray:
     """The rotations ``(z - a + 1, 4)`` of frames ``a..z`` predicted from the two frames on each side (a cubic
     Hermite on the sign-continuous quaternion components, renormalised); one side only: held."""
@@ -125,17 +147,104 @@ def _predicted(q, a: int, z: int) -> np.ndarray:
     if a < 2 or z > F - 3:
         hold = q[a - 1] if a >= 1 else q[min(z + 1, F - 1)]
         return np.broadcast_to(hold, (n, 4))
-    p0, p1 = q[a - 1], rot.quat_align(q[z + 1], q[a - 1])
-    m0, m1 = (q[a - 1] - rot.quat_align(q[a - 2], q[a - 1])), (rot.quat_align(q[z + 2], p1) - p1)
-    span = n + 1
-    t = (np.arange(1, n + 1) / span)[:, None]
-    h = (2 * t**3 - 3 * t**2 + 1) * p0 + (t**3 - 2 * t**2 + t) * m0 * span
-    h += (-2 * t**3 + 3 * t**2) * p1 + (t**3 - t**2) * m1 * span
-    return rot.quat_normalize(h)
+    after = rot.quat_align(q[z + 1], q[a - 1])
+    around = np.stack([rot.quat_align(q[a - 2], q[a - 1]), q[a - 1], after, rot.quat_align(q[z + 2], after)])
+    x = np.empty((z + 3 - (a - 2), 4))
+    x[[0, 1, -2, -1]] = around
+    return rot.quat_normalize(_hermite(x, 2, n + 1))
+
+
+def _points_off_path(arm, a: int, z: int) -> float:
+    """The largest angle (degrees) at which points ``arm`` ``(F, P, 3)`` (seen from a joint) on frames
+    ``a..z`` lie off their prediction from the frames around them (:func:`_hermite`), as seen from that
+    joint; near the clip's ends: 0 (nothing to tell)."""
+    if a < 2 or z > len(arm) - 3:
+        return 0.0
+    off = np.linalg.norm(arm[a : z + 1] - _hermite(arm, a, z), axis=-1)
+    reach = np.linalg.norm(arm[a : z + 1], axis=-1)
+    return float(np.degrees(np.max(off / np.maximum(reach, 1e-9))))
+
+
+def descendants(skeleton, names) -> list[list[int]]:
+    """The bones below every bone ``(B,)`` in the skeleton's hierarchy (children, grandchildren…), as
+    indices in ``names``; every other bone for the root."""
+    index = {n: b for b, n in enumerate(names)}
+    parent = [index.get(skeleton.bones[n].parent) if n in skeleton.bones else None for n in names]
+    out: list[list[int]] = [[] for _ in names]
+    for d in range(len(names)):
+        p = parent[d]
+        while p is not None:
+            out[p].append(d)
+            p = parent[p]
+    return out
+
+
+def _off_path(q, a: int, z: int) -> np.ndarray:
+    """Degrees ``(z - a + 1,)`` between the rotations ``q`` ``(F, 4)`` of frames ``a..z`` and their
+    prediction from the frames around them (:func:`_predicted`)."""
+    return np.degrees(rot.quat_angle(q[a : z + 1], _predicted(q, a, z)))
+
+
+class _Below:
+    """The hierarchy of a clip's bones and its pose (:func:`kinematics.world_pose`, computed when first
+    asked for): what a pop candidate is judged by in :func:`_passed_down`."""
+
+    def __init__(self, skeleton, channels: Channels, quats):
+        names = channels.names
+        index = {n: b for b, n in enumerate(names)}
+        self.skeleton, self.channels, self.quats = skeleton, channels, quats
+        self.parent = [index.get(skeleton.bones[n].parent) if n in skeleton.bones else None for n in names]
+        self.children = [[c for c, p in enumerate(self.parent) if p == b] for b in range(len(names))]
+        self.descendants = descendants(skeleton, names)
+
+    @functools.cached_property
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint positions ``(F, B, 3)`` and world rotations ``(F, B, 4)``."""
+        return world_pose(self.skeleton, self.channels, rotations_q=self.quats)
+
+
+def _passed_down(below, b: int, a: int, z: int, spike_deg: float, residual_deg: float) -> bool:
+    """Whether the spike of bone ``b`` (``spike_deg`` off its path on frames ``a..z``) carries to the pose
+    below it.
+
+    A pop turns the bone and all it carries as one: each descendant's rotation relative to the bone's
+    parent leaves its path by the pop, and the joints it carries (its end, its children's ends) leave
+    theirs as seen from the bone's start.  Two spikes that are no pop:
+
+    * one descendant stays on its path (within ``residual_deg``, the bone's own test): the spike was
+      cancelled below it, the capture's solver trading a rotation between two joints;
+    * the joints it carries stay on their path (within half ``residual_deg``) and a descendant turns
+      back a part of the spike (off its path by less than :data:`PASSED` of it): a twist about the
+      straightened limb, which the elbow's and wrist's markers do not see, spun by the solver and
+      partly returned at the wrist (the upper arm as a punch locks the elbow).
+
+    A pop about the bone's own axis on a straight limb moves no joint either, but every descendant
+    turns with it whole.  Bones with nothing below are judged by their own path alone.
+    """
+    if not below.descendants[b]:
+        return True
+    lo, hi = max(a - 2, 0), min(z + 3, len(below.quats))
+    pos, world = below.pose[0][lo:hi], below.pose[1][lo:hi]
+    w, p = world[:, below.descendants[b]], below.parent[b]  # (n, D, 4)
+    if p is not None:
+        w = rot.quat_multiply(rot.quat_conjugate(world[:, p])[:, None], w)
+    w = rot.quat_continuous(w, axis=0)
+    off = min(_off_path(w[:, d], a - lo, z - lo).max() for d in range(w.shape[1]))
+    if off <= residual_deg:
+        return False
+    if off >= PASSED * spike_deg:
+        return True
+    # the joints at the ends of the bone and of its children, seen from the bone's start in its parent's
+    # frame (the root: from its position, in the world's)
+    carried = below.children[b] if p is None else [b, *below.children[b]]
+    arm = pos[:, carried] - pos[:, b if p is None else p][:, None]
+    if p is not None:
+        arm = np.einsum("fji,fpj->fpi", rot.quat_to_matrix(world[:, p]), arm)  # Rᵀ · arm
+    return _points_off_path(arm, a - lo, z - lo) > 0.5 * residual_deg
 
 
 def _pops(
-    names, quats, omega, rotating, z_threshold, acc_floor, speed_floor, merge, residual_deg
+    names, quats, omega, rotating, z_threshold, acc_floor, speed_floor, merge, residual_deg, below=None
 ) -> list[Gap]:
     speed = np.linalg.norm(omega, axis=-1)  # (F-1, B): frame f → f + 1
     acc = np.linalg.norm(np.diff(omega, axis=0), axis=-1)  # (F-2, B): at frame f + 1
@@ -154,8 +263,10 @@ def _pops(
         cuts = np.flatnonzero(np.diff(frames) > merge) + 1
         for part in np.split(frames, cuts):  # a candidate: a pop leaves the path and comes back to it
             a, z = int(part[0]), int(part[-1])
-            off = np.degrees(rot.quat_angle(quats[a : z + 1, b], _predicted(quats[:, b], a, z)))
+            off = _off_path(quats[:, b], a, z)
             if off.max() <= residual_deg:
+                continue
+            if below is not None and not _passed_down(below, b, a, z, float(off.max()), residual_deg):
                 continue
             wrong = np.flatnonzero(off > 0.5 * residual_deg)
             out.append(Gap(names[b], a + int(wrong[0]), a + int(wrong[-1]), float(off.max()), "pop"))
@@ -182,14 +293,15 @@ def _flips(channels: Channels, omega, flip_deg, step_deg, flip_max) -> list[Gap]
 
 def _at_limit(channels: Channels, b: int, f: int, last: int) -> bool:
     """Whether bone ``b`` is held on frames ``f..last`` at a value one of its dofs reaches elsewhere in the
-    clip as its extreme (a joint limit the capture clamps to, not a freeze)."""
+    clip as its extreme, or goes no further than anywhere else in the clip (a joint limit the capture
+    clamps to, not a freeze: a knee held straight, reached only once in the clip)."""
     dofs = channels.dof_mask[b]
     e = channels.euler[:, b][:, dofs]
     outside = np.r_[e[:f], e[last + 1 :]]
     if not len(outside):
         return False
     held = e[f]
-    near = np.abs(held - outside.min(axis=0)) < LIMIT_DEG, np.abs(outside.max(axis=0) - held) < LIMIT_DEG
+    near = held - outside.min(axis=0) < LIMIT_DEG, outside.max(axis=0) - held < LIMIT_DEG
     return bool(np.any(near[0] | near[1]))
 
 
@@ -220,13 +332,15 @@ def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, mo
             # back near the held pose, so no step shows)
             held_long = n + 1 >= FROZEN_LONG and before > moving_deg
             if moving > moving_deg and (held_long or jump > max(CATCH_UP * before, STEP_DEG)):
-                out.append(Gap(names[b], int(f + 1), int(last + 1), float(jump), "frozen"))
+                # held from the clip's first frame: that frame is the held value, no capture shows it good
+                out.append(Gap(names[b], int(f + 1) if f else 0, int(last + 1), float(jump), "frozen"))
     return out
 
 
 def find(
     channels: Channels,
     *,
+    skeleton=None,
     near=None,
     z_threshold: float = Z_THRESHOLD,
     acc_floor_deg: float = ACC_FLOOR_DEG,
@@ -242,8 +356,10 @@ def find(
 ) -> list[Gap]:
     """The suspicious frames of ``channels`` as gaps (``kind`` pop, flip or frozen; ``score`` larger: surer).
 
-    ``near``: the neighbours of every bone (:func:`neighbours`), for frozen bones; default every other
-    bone.  Bones without rotation dofs are never reported.
+    ``skeleton``: the clip's skeleton (:mod:`io_asf_amc.asf`), for pops judged by the pose below the
+    bone (:func:`_passed_down`) and the default ``near``.  ``near``: the neighbours of every bone
+    (:func:`neighbours`), for frozen bones; default the skeleton's, else every other bone.  Bones without
+    rotation dofs are never reported.
     """
     names = channels.names
     F, B = channels.n_frames, channels.n_bones
@@ -253,10 +369,21 @@ def find(
     quats = channels.quaternions()
     omega = angular_velocity(quats)
     if near is None:
-        near = [[c for c in range(B) if c != b and rotating[c]] for b in range(B)]
+        near = neighbours(skeleton, names) if skeleton is not None else [list(range(B)) for _ in range(B)]
+        near = [[c for c in n if c != b] for b, n in enumerate(near)]
     near = [[c for c in n if rotating[c]] for n in near]
+    below = _Below(skeleton, channels, quats) if skeleton is not None else None
     gaps = _pops(
-        names, quats, omega, rotating, z_threshold, acc_floor_deg, speed_floor_deg, merge, residual_deg
+        names,
+        quats,
+        omega,
+        rotating,
+        z_threshold,
+        acc_floor_deg,
+        speed_floor_deg,
+        merge,
+        residual_deg,
+        below,
     )
     gaps += _flips(channels, omega, flip_deg, flip_step_deg, flip_max)
     gaps += _frozen(channels, omega, rotating, near, frozen_min, still_deg, moving_deg)

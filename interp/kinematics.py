@@ -47,7 +47,16 @@ def rest_offsets(skeleton: Skeleton, names: list[str]) -> np.ndarray:
 def forward_kinematics(
     skeleton: Skeleton, channels: Channels, *, rotations_q=None, translation=None
 ) -> np.ndarray:
-    """Joint positions ``(F, B, 3)``: the root's position, then every bone's end point.
+    """Joint positions ``(F, B, 3)``: the root's position, then every bone's end point (:func:`world_pose`'s
+    first)."""
+    return world_pose(skeleton, channels, rotations_q=rotations_q, translation=translation)[0]
+
+
+def world_pose(
+    skeleton: Skeleton, channels: Channels, *, rotations_q=None, translation=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions ``(F, B, 3)`` (the root's position, then every bone's end point) and every bone's
+    world rotation ``(F, B, 4)`` (the root's and the joints' frames composed, parents before children).
 
     Local rotations come from ``channels`` (Euler) unless ``rotations_q``
     ``(F, B, 4)`` quaternions are given; likewise ``translation`` ``(F, 3)``.
@@ -72,7 +81,7 @@ def forward_kinematics(
         p = index[skeleton.bones[name].parent]
         w = world[:, b] = mul(world[:, p], local[:, b])
         pos[:, b] = pos[:, p] + mul(mul(w, offsets[b]), conj(w))[:, 1:]  # W · offset · W⁻¹
-    return pos
+    return pos, world
 
 
 def cm_per_unit(skeleton: Skeleton) -> float:

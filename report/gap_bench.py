@@ -216,7 +216,7 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
     for name, skeleton, channels in clips:
         near = glitches.neighbours(skeleton, channels.names)
         t = time.perf_counter()
-        clean = glitches.find(channels, near=near)
+        clean = glitches.find(channels, skeleton=skeleton, near=near)
         seconds = time.perf_counter() - t
         F = channels.n_frames
         speed = np.degrees(np.linalg.norm(glitches.angular_velocity(channels.quaternions()), axis=-1))
@@ -241,7 +241,7 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
                 bad = inject(channels, kind, bone, first, n, rng)
                 if kind != "flip" and _change_deg(channels, bad, bone, first, n) < NO_OP_DEG:
                     continue  # a freeze of a bone at rest changes nothing: not a glitch
-                found = glitches.find(bad, near=near)
+                found = glitches.find(bad, skeleton=skeleton, near=near)
                 done += 1
                 bone_name = channels.names[bone]
                 hits += any(

@@ -334,6 +334,77 @@ def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
     assert not [g for g in glitches.find(ch, near=near) if "frozen" in g.kind]  # the run as it is
 
 
+def _clip(asf, amc):
+    skeleton = read_asf(need_shared(MOCAP / asf))
+    return skeleton, Channels.from_motion(skeleton, read_amc(need_shared(MOCAP / amc), skeleton))
+
+
+#: 135_06's punches locking the elbow: the upper arm's twist spins for a few frames (frames 0-based).
+ELBOW_LOCKS = {
+    "lhumerus": ((693, 711), (758, 773), (1818, 1830), (1903, 1914), (2126, 2131)),
+    "rhumerus": ((1580, 1582), (2049, 2052)),
+}
+
+
+def test_the_upper_arms_twist_at_a_punchs_locked_elbow_is_no_pop():
+    """135_06's punches: the elbow locks straight and the upper arm's twist spins for a few frames while
+    the elbow and wrist stay on their paths and the wrist turns it back: no pop with the skeleton (the
+    pose below the arm), a spike of the arm's own rotation without it."""
+    skeleton, ch = _clip("135-martialArts.asf", "135_06-martialArts.amc")
+    found = glitches.find(ch, skeleton=skeleton)
+    alone = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    for bone, spans in ELBOW_LOCKS.items():
+        for a, z in spans:
+            assert not _found(found, bone, a, z), (bone, a, z, [g for g in found if g.bone == bone])
+            assert _found(alone, bone, a, z), (bone, a, z)
+
+
+def test_pops_next_to_a_punchs_locked_elbow_are_found():
+    """Pops injected (the benchmark's: 15-90° about a random axis the bone turns about) on the upper arm
+    as the punch straightens it, on the forearm's twist (lwrist, about its own axis: it moves no joint
+    of a straight hand, but the hand turns with it whole) and on the elbow, at the twist spikes' frames."""
+    from mocap_interp.report import gap_bench
+
+    skeleton, ch = _clip("135-martialArts.asf", "135_06-martialArts.amc")
+    rng = np.random.default_rng(24)
+    cases = [("rhumerus", 1576, 3), ("rhumerus", 2046, 2), ("lhumerus", 1815, 3), ("lhumerus", 1900, 1)]
+    cases += [("lwrist", 1825, 3), ("lwrist", 760, 2), ("rradius", 1580, 2), ("lradius", 2127, 4)]
+    for bone, first, n in cases:
+        for _ in range(3):
+            bad = gap_bench.inject(ch, "pop", ch.index(bone), first, n, rng)
+            found = glitches.find(bad, skeleton=skeleton)
+            assert _found(found, bone, first, first + n - 1), (bone, first, n)
+
+
+def test_a_knee_held_straight_once_in_a_clip_is_at_its_limit():
+    """131_04's right knee straightens (0°, which it passes nowhere else in the clip) for 7 frames and
+    bends again at the speed it came in at: a joint limit, not frozen; the same knee frozen mid-bend is."""
+    skeleton, ch = _clip("131-dance.asf", "131_04-dance.amc")
+    b = ch.index("rtibia")
+    assert np.all(np.abs(ch.euler[694:701, b, 0]) < 1e-6) and ch.euler[:694, b, 0].min() > 1.0
+    assert glitches._at_limit(ch, b, 694, 700)
+    assert not [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rtibia"]
+    frozen = ch.copy()
+    frozen.euler[710:720, b] = ch.euler[709, b]
+    hits = [g for g in glitches.find(frozen, skeleton=skeleton) if g.bone == "rtibia"]
+    assert hits and "frozen" in hits[0].kind and hits[0].first == 710 and 719 <= hits[0].last <= 721, hits
+
+
+def test_a_bone_frozen_from_the_clips_first_frame_is_refilled_from_the_frame_after(walk):
+    """07_05's right foot is at its rest pose (0°, 0°) on frames 0-6 while the leg moves, then jumps 21°:
+    the gap takes in frame 0 (nothing before it shows the held value is a capture), and the fill holds
+    the first frame after it instead of easing out of the rest pose."""
+    skeleton, ch = walk
+    b = ch.index("rfoot")
+    assert np.all(ch.euler[:7, b] == 0.0) and np.abs(ch.euler[7, b]).max() > 20.0
+    hits = [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rfoot"]
+    assert [(g.first, g.last, g.kind) for g in hits] == [(0, 6, "frozen")]
+    fixed = G.fill(ch, hits, "auto")
+    q = fixed.rotations[:, b]
+    err = np.degrees(rot.quat_angle(q[:7], ch.quaternions()[7:8, b]))
+    assert err.max() < 2.0, err
+
+
 def test_robust_z_ignores_the_outliers_it_finds():
     x = np.r_[np.zeros(50), 1.0, np.zeros(49)] + np.linspace(0, 0.01, 100)
     z = glitches.robust_z(x)
