@@ -23,11 +23,12 @@ Three kinds, each measured against the clip itself:
   catches up with a step well above its speed before (a bone that merely
   stopped starts again smoothly) or was moving before and stays held
   :data:`FROZEN_LONG` frames or more (its capture back near the held pose);
-  a bone held at a value its dof reaches elsewhere as its extreme, or
-  never passes elsewhere, is at a joint limit (frozen only if it leaves it far faster than it ever moves
-  otherwise), and bones still most of the time (held on purpose) are never
-  frozen.  A run from the clip's first frame includes that frame: nothing
-  before it shows the held value is a capture.
+  a bone held at a value its dof reaches elsewhere as its extreme, or that
+  its dofs all pass nowhere else, is at a joint limit (frozen only if it
+  leaves it far faster than it ever moves otherwise), and bones still most
+  of the time (held on purpose) are never frozen.  A run from the clip's
+  first frame takes that frame in: nothing before it shows the held value
+  is a capture.
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
 surer) and the kind, overlapping gaps of a bone merged.
@@ -157,21 +158,19 @@ def _predicted(q, a: int, z: int) -> np.ndarray:
 def _points_off_path(arm, a: int, z: int) -> float:
     """The largest angle (degrees) at which points ``arm`` ``(F, P, 3)`` (seen from a joint) on frames
     ``a..z`` lie off their prediction from the frames around them (:func:`_hermite`), as seen from that
-    joint; near the clip's ends: 0 (nothing to tell)."""
+    joint; near the clip's ends, with one side to predict from: infinite (no path to stay on)."""
     if a < 2 or z > len(arm) - 3:
-        return 0.0
+        return np.inf
     off = np.linalg.norm(arm[a : z + 1] - _hermite(arm, a, z), axis=-1)
     reach = np.linalg.norm(arm[a : z + 1], axis=-1)
     return float(np.degrees(np.max(off / np.maximum(reach, 1e-9))))
 
 
-def descendants(skeleton, names) -> list[list[int]]:
-    """The bones below every bone ``(B,)`` in the skeleton's hierarchy (children, grandchildren…), as
-    indices in ``names``; every other bone for the root."""
-    index = {n: b for b, n in enumerate(names)}
-    parent = [index.get(skeleton.bones[n].parent) if n in skeleton.bones else None for n in names]
-    out: list[list[int]] = [[] for _ in names]
-    for d in range(len(names)):
+def _descendants(parent) -> list[list[int]]:
+    """The bones below every bone (children, grandchildren…) from each bone's ``parent`` index (None at
+    the top)."""
+    out: list[list[int]] = [[] for _ in parent]
+    for d in range(len(parent)):
         p = parent[d]
         while p is not None:
             out[p].append(d)
@@ -195,7 +194,7 @@ class _Below:
         self.skeleton, self.channels, self.quats = skeleton, channels, quats
         self.parent = [index.get(skeleton.bones[n].parent) if n in skeleton.bones else None for n in names]
         self.children = [[c for c, p in enumerate(self.parent) if p == b] for b in range(len(names))]
-        self.descendants = descendants(skeleton, names)
+        self.descendants = _descendants(self.parent)
 
     @functools.cached_property
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -292,17 +291,20 @@ def _flips(channels: Channels, omega, flip_deg, step_deg, flip_max) -> list[Gap]
 
 
 def _at_limit(channels: Channels, b: int, f: int, last: int) -> bool:
-    """Whether bone ``b`` is held on frames ``f..last`` at a value one of its dofs reaches elsewhere in the
-    clip as its extreme, or goes no further than anywhere else in the clip (a joint limit the capture
-    clamps to, not a freeze: a knee held straight, reached only once in the clip)."""
+    """Whether bone ``b`` is held on frames ``f..last`` at a joint limit the capture clamps to, not a
+    freeze: at a value one of its dofs reaches elsewhere in the clip as its extreme, or at or beyond the
+    extremes of every one of its dofs elsewhere (a knee held straight, and straight nowhere else; a limit
+    stops one dof, so a bone whose other dofs are held too must be at each one's limit)."""
     dofs = channels.dof_mask[b]
     e = channels.euler[:, b][:, dofs]
     outside = np.r_[e[:f], e[last + 1 :]]
     if not len(outside):
         return False
     held = e[f]
-    near = held - outside.min(axis=0) < LIMIT_DEG, outside.max(axis=0) - held < LIMIT_DEG
-    return bool(np.any(near[0] | near[1]))
+    low, high = held - outside.min(axis=0), outside.max(axis=0) - held
+    reached = (np.abs(low) < LIMIT_DEG) | (np.abs(high) < LIMIT_DEG)
+    beyond = (low < LIMIT_DEG) | (high < LIMIT_DEG)
+    return bool(reached.any() or beyond.all())
 
 
 def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, moving_deg) -> list[Gap]:

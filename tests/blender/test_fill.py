@@ -236,7 +236,7 @@ def test_find_glitches_selects_a_pop_and_fill_repairs_it(blender):
     skeleton = read_asf(str(asf))
     ch = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
     expected: dict = {}
-    for g in glitches.find(ch, near=glitches.neighbours(skeleton, ch.names)):
+    for g in glitches.find(ch, skeleton=skeleton):
         expected.setdefault(g.bone, set()).update(range(g.first + 1, g.last + 2))  # scene frames
     pop = [301, 302, 303]
     truth = blender_points(bpy, obj, names, pop)
@@ -246,7 +246,7 @@ def test_find_glitches_selects_a_pop_and_fill_repairs_it(blender):
     assert bpy.ops.anim.mocap_find_glitches() == {"FINISHED"}
     expected["lfemur"] = set(pop)
     assert {n: selected_frames(ext, action, n) for n in names} == {n: expected.get(n, set()) for n in names}
-    n_pops = sum(1 for _ in glitches.find(ch)) + 1
+    n_pops = len(glitches.find(ch, skeleton=skeleton)) + 1
     assert action["mocap_glitch_summary"].startswith(f"{n_pops} glitches ("), action["mocap_glitch_summary"]
     broken = np.linalg.norm(blender_points(bpy, obj, names, pop) - truth, axis=-1).mean()
     assert fill_gaps(bpy, source="GLITCHES") == {"FINISHED"}

@@ -254,7 +254,7 @@ def _found(gaps, bone, first, last):
 def test_the_glitch_finder_finds_injected_glitches(walk):
     skeleton, ch = walk
     near = glitches.neighbours(skeleton, ch.names)
-    clean = glitches.find(ch, near=near)
+    clean = glitches.find(ch, skeleton=skeleton, near=near)
     core = {"root", "lowerback", "upperback", "thorax", "lfemur", "rfemur", "ltibia", "rtibia", "lhumerus"}
     assert not [g for g in clean if g.bone in core], clean  # the walk's noisy ends (toes, hands) aside
     b = ch.index("lfemur")
@@ -276,7 +276,7 @@ def test_the_glitch_finder_finds_injected_glitches(walk):
     frozen.euler[150:170, b] = ch.euler[149, b]
     cases.append((frozen, 150, 169, "frozen"))
     for bad, first, last, kind in cases:
-        found = glitches.find(bad, near=near)
+        found = glitches.find(bad, skeleton=skeleton, near=near)
         hits = [g for g in found if g.bone == "lfemur" and g.first <= last and g.last >= first]
         assert hits, (kind, first, found)
         assert kind in hits[0].kind and hits[0].score > 0
@@ -295,7 +295,7 @@ def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
 
     skeleton, ch = walk
     rows = {r["kind"]: r for r in gap_bench.glitch_rows([("07_05", skeleton, ch)], trials=1)}
-    clean = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    clean = glitches.find(ch, skeleton=skeleton)
     main = [g for g in clean if g.bone not in gap_bench.END_BONES]
     assert len(main) < len(clean)  # the walk's flags are mostly on toes and hands
     assert rows["clean clip"]["found"] == len(clean)
@@ -311,11 +311,13 @@ def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(w
     frozen.euler[40:47, b] = ch.euler[39, b]  # the knee straight at frame 39 (its limit), held 7 frames
     assert glitches._at_limit(frozen, b, 39, 46)
     hits = [
-        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
+        g
+        for g in glitches.find(frozen, skeleton=skeleton, near=near)
+        if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
     ]
     assert hits and "frozen" in hits[0].kind, hits
     # the walk's own knees, straight at every step and leaving it at their usual speed, are not frozen
-    assert not [g for g in glitches.find(ch, near=near) if g.bone in ("ltibia", "rtibia")]
+    assert not [g for g in glitches.find(ch, skeleton=skeleton, near=near) if g.bone in ("ltibia", "rtibia")]
 
 
 def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
@@ -328,10 +330,14 @@ def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
     frozen.euler[50:65, b] = ch.euler[49, b]  # half a stride held: the knee comes back near it by frame 65
     assert abs(ch.euler[65, b, 0] - ch.euler[49, b, 0]) < 5.0
     hits = [
-        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
+        g
+        for g in glitches.find(frozen, skeleton=skeleton, near=near)
+        if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
     ]
     assert hits and "frozen" in hits[0].kind, hits
-    assert not [g for g in glitches.find(ch, near=near) if "frozen" in g.kind]  # the run as it is
+    assert not [
+        g for g in glitches.find(ch, skeleton=skeleton, near=near) if "frozen" in g.kind
+    ]  # the run as it is
 
 
 def _clip(asf, amc):
