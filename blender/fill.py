@@ -198,7 +198,8 @@ def read(context, *, what: str = "fill") -> Clip:
 
 def find_glitches(c: Clip) -> list:
     """The glitches of ``c`` (:func:`interp.glitches.find`, frozen bones judged by their neighbours in the
-    hierarchy), as :class:`interp.gaps.Gap` on frames ``0..F-1`` of ``c.frames``, channel names."""
+    hierarchy, pops of an ASF armature by the pose below the bone), as :class:`interp.gaps.Gap` on
+    frames ``0..F-1`` of ``c.frames``, channel names."""
     skeleton = c.joint.skeleton if c.joint is not None else None  # bone-space clips: no skeleton
     return glitches.find(c.channels, skeleton=skeleton, near=c.near)
 
