@@ -266,7 +266,7 @@ def _found(gaps, bone, first, last):
 def test_the_glitch_finder_finds_injected_glitches(walk):
     skeleton, ch = walk
     near = glitches.neighbours(skeleton, ch.names)
-    clean = glitches.find(ch, near=near)
+    clean = glitches.find(ch, skeleton=skeleton, near=near)
     core = {"root", "lowerback", "upperback", "thorax", "lfemur", "rfemur", "ltibia", "rtibia", "lhumerus"}
     assert not [g for g in clean if g.bone in core], clean  # the walk's noisy ends (toes, hands) aside
     b = ch.index("lfemur")
@@ -288,7 +288,7 @@ def test_the_glitch_finder_finds_injected_glitches(walk):
     frozen.euler[150:170, b] = ch.euler[149, b]
     cases.append((frozen, 150, 169, "frozen"))
     for bad, first, last, kind in cases:
-        found = glitches.find(bad, near=near)
+        found = glitches.find(bad, skeleton=skeleton, near=near)
         hits = [g for g in found if g.bone == "lfemur" and g.first <= last and g.last >= first]
         assert hits, (kind, first, found)
         assert kind in hits[0].kind and hits[0].score > 0
@@ -307,7 +307,7 @@ def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
 
     skeleton, ch = walk
     rows = {r["kind"]: r for r in gap_bench.glitch_rows([("07_05", skeleton, ch)], trials=1)}
-    clean = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    clean = glitches.find(ch, skeleton=skeleton)
     main = [g for g in clean if g.bone not in gap_bench.END_BONES]
     assert len(main) < len(clean)  # the walk's flags are mostly on toes and hands
     assert rows["clean clip"]["found"] == len(clean)
@@ -323,11 +323,13 @@ def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(w
     frozen.euler[40:47, b] = ch.euler[39, b]  # the knee straight at frame 39 (its limit), held 7 frames
     assert glitches._at_limit(frozen, b, 39, 46)
     hits = [
-        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
+        g
+        for g in glitches.find(frozen, skeleton=skeleton, near=near)
+        if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
     ]
     assert hits and "frozen" in hits[0].kind, hits
     # the walk's own knees, straight at every step and leaving it at their usual speed, are not frozen
-    assert not [g for g in glitches.find(ch, near=near) if g.bone in ("ltibia", "rtibia")]
+    assert not [g for g in glitches.find(ch, skeleton=skeleton, near=near) if g.bone in ("ltibia", "rtibia")]
 
 
 def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
@@ -340,10 +342,85 @@ def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
     frozen.euler[50:65, b] = ch.euler[49, b]  # half a stride held: the knee comes back near it by frame 65
     assert abs(ch.euler[65, b, 0] - ch.euler[49, b, 0]) < 5.0
     hits = [
-        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
+        g
+        for g in glitches.find(frozen, skeleton=skeleton, near=near)
+        if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
     ]
     assert hits and "frozen" in hits[0].kind, hits
-    assert not [g for g in glitches.find(ch, near=near) if "frozen" in g.kind]  # the run as it is
+    assert not [
+        g for g in glitches.find(ch, skeleton=skeleton, near=near) if "frozen" in g.kind
+    ]  # the run as it is
+
+
+def _clip(asf, amc):
+    skeleton = read_asf(need_shared(MOCAP / asf))
+    return skeleton, Channels.from_motion(skeleton, read_amc(need_shared(MOCAP / amc), skeleton))
+
+
+#: 135_06's punches locking the elbow: the upper arm's twist spins for a few frames (frames 0-based).
+ELBOW_LOCKS = {
+    "lhumerus": ((693, 711), (758, 773), (1818, 1830), (1903, 1914), (2126, 2131)),
+    "rhumerus": ((1580, 1582), (2049, 2052)),
+}
+
+
+def test_the_upper_arms_twist_at_a_punchs_locked_elbow_is_no_pop():
+    """135_06's punches: the elbow locks straight and the upper arm's twist spins for a few frames while
+    the elbow and wrist stay on their paths and the wrist turns it back: no pop with the skeleton (the
+    pose below the arm), a spike of the arm's own rotation without it."""
+    skeleton, ch = _clip("135-martialArts.asf", "135_06-martialArts.amc")
+    found = glitches.find(ch, skeleton=skeleton)
+    alone = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    for bone, spans in ELBOW_LOCKS.items():
+        for a, z in spans:
+            assert not _found(found, bone, a, z), (bone, a, z, [g for g in found if g.bone == bone])
+            assert _found(alone, bone, a, z), (bone, a, z)
+
+
+def test_pops_next_to_a_punchs_locked_elbow_are_found():
+    """Pops injected (the benchmark's: 15-90° about a random axis the bone turns about) on the upper arm
+    as the punch straightens it, on the forearm's twist (lwrist, about its own axis: it moves no joint
+    of a straight hand, but the hand turns with it whole) and on the elbow, at the twist spikes' frames."""
+    from mocap_interp.report import gap_bench
+
+    skeleton, ch = _clip("135-martialArts.asf", "135_06-martialArts.amc")
+    rng = np.random.default_rng(24)
+    cases = [("rhumerus", 1576, 3), ("rhumerus", 2046, 2), ("lhumerus", 1815, 3), ("lhumerus", 1900, 1)]
+    cases += [("lwrist", 1825, 3), ("lwrist", 760, 2), ("rradius", 1580, 2), ("lradius", 2127, 4)]
+    for bone, first, n in cases:
+        for _ in range(3):
+            bad = gap_bench.inject(ch, "pop", ch.index(bone), first, n, rng)
+            found = glitches.find(bad, skeleton=skeleton)
+            assert _found(found, bone, first, first + n - 1), (bone, first, n)
+
+
+def test_a_knee_held_straight_once_in_a_clip_is_at_its_limit():
+    """131_04's right knee straightens (0°, which it passes nowhere else in the clip) for 7 frames and
+    bends again at the speed it came in at: a joint limit, not frozen; the same knee frozen mid-bend is."""
+    skeleton, ch = _clip("131-dance.asf", "131_04-dance.amc")
+    b = ch.index("rtibia")
+    assert np.all(np.abs(ch.euler[694:701, b, 0]) < 1e-6) and ch.euler[:694, b, 0].min() > 1.0
+    assert glitches._at_limit(ch, b, 694, 700)
+    assert not [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rtibia"]
+    frozen = ch.copy()
+    frozen.euler[710:720, b] = ch.euler[709, b]
+    hits = [g for g in glitches.find(frozen, skeleton=skeleton) if g.bone == "rtibia"]
+    assert hits and "frozen" in hits[0].kind and hits[0].first == 710 and 719 <= hits[0].last <= 721, hits
+
+
+def test_a_bone_frozen_from_the_clips_first_frame_is_refilled_from_the_frame_after(walk):
+    """07_05's right foot is at its rest pose (0°, 0°) on frames 0-6 while the leg moves, then jumps 21°:
+    the gap takes in frame 0 (nothing before it shows the held value is a capture), and the fill holds
+    the first frame after it instead of easing out of the rest pose."""
+    skeleton, ch = walk
+    b = ch.index("rfoot")
+    assert np.all(ch.euler[:7, b] == 0.0) and np.abs(ch.euler[7, b]).max() > 20.0
+    hits = [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rfoot"]
+    assert [(g.first, g.last, g.kind) for g in hits] == [(0, 6, "frozen")]
+    fixed = G.fill(ch, hits, "auto")
+    q = fixed.rotations[:, b]
+    err = np.degrees(rot.quat_angle(q[:7], ch.quaternions()[7:8, b]))
+    assert err.max() < 2.0, err
 
 
 def test_robust_z_ignores_the_outliers_it_finds():
