@@ -37,6 +37,7 @@ surer) and the kind, overlapping gaps of a bone merged.
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 
 import numpy as np
 
@@ -77,6 +78,12 @@ FROZEN_LONG = 12
 LIMIT_DEG = 1e-6
 #: A step leaving a joint limit ends a freeze if it is this many times the bone's fastest step elsewhere.
 LIMIT_FAST = 1.3
+#: Clips longer than :data:`WINDOW` frames are searched window by window, the windows overlapping by
+#: :data:`OVERLAP` frames (a quarter of a shorter window; each keeps the gaps that start in its half of
+#: the overlaps): the statistics are a window's (over two minutes at 120 fps, plenty for a median), and
+#: memory and time grow linearly with the clip's length.
+WINDOW = 16384
+OVERLAP = 512
 
 
 def neighbours(skeleton, names, hops: int = 2) -> list[list[int]]:
@@ -355,14 +362,54 @@ def find(
     frozen_min: int = FROZEN_MIN,
     still_deg: float = STILL_DEG,
     moving_deg: float = MOVING_DEG,
+    window: int = WINDOW,
 ) -> list[Gap]:
     """The suspicious frames of ``channels`` as gaps (``kind`` pop, flip or frozen; ``score`` larger: surer).
 
     ``skeleton``: the clip's skeleton (:mod:`io_asf_amc.asf`), for pops judged by the pose below the
     bone (:func:`_passed_down`) and the default ``near``.  ``near``: the neighbours of every bone
     (:func:`neighbours`), for frozen bones; default the skeleton's, else every other bone.  Bones without
-    rotation dofs are never reported.
+    rotation dofs are never reported.  ``window``: the longest stretch searched at once (:data:`WINDOW`).
     """
+    options = dict(
+        skeleton=skeleton, near=near, z_threshold=z_threshold, acc_floor_deg=acc_floor_deg,
+        speed_floor_deg=speed_floor_deg, merge=merge, residual_deg=residual_deg, flip_deg=flip_deg,
+        flip_step_deg=flip_step_deg, flip_max=flip_max, frozen_min=frozen_min, still_deg=still_deg,
+        moving_deg=moving_deg,
+    )  # fmt: skip
+    F = channels.n_frames
+    if F <= window:
+        return _find(channels, **options)
+    overlap = min(OVERLAP, window // 4)
+    half = overlap // 2
+    found = []
+    for a in range(0, F - overlap, window - overlap):
+        z = min(a + window, F)
+        part = replace(channels, euler=channels.euler[a:z], translation=channels.translation[a:z])
+        own = (a + half if a else 0, z - half if z < F else F)  # the frames whose gaps this window reports
+        found += [replace(g, first=g.first + a, last=g.last + a) for g in _find(part, **options)
+                  if own[0] <= g.first + a < own[1]]  # fmt: skip
+    return _merge(found)
+
+
+def _find(
+    channels: Channels,
+    *,
+    skeleton,
+    near,
+    z_threshold: float,
+    acc_floor_deg: float,
+    speed_floor_deg: float,
+    merge: int,
+    residual_deg: float,
+    flip_deg: float,
+    flip_step_deg: float,
+    flip_max: int,
+    frozen_min: int,
+    still_deg: float,
+    moving_deg: float,
+) -> list[Gap]:
+    """:func:`find` on one stretch of a clip."""
     names = channels.names
     F, B = channels.n_frames, channels.n_bones
     if F < 4:

@@ -263,6 +263,23 @@ def _found(gaps, bone, first, last):
     return any(g.bone == bone and g.first <= last and g.last >= first for g in gaps)
 
 
+def test_a_long_clip_is_searched_window_by_window(walk):
+    """A clip longer than the window: the windows' gaps joined (one per glitch, in clip frames), the same
+    as the whole clip's on the walk, and a pop across two windows' overlap found once."""
+    skeleton, ch = walk
+    whole = glitches.find(ch, skeleton=skeleton)
+    windowed = glitches.find(ch, skeleton=skeleton, window=300)
+    assert windowed == whole
+    b, first = ch.index("lfemur"), 240  # frames 240-242: in the overlap of the windows 0-299 and 225-524
+    bad = ch.copy()
+    q = rot.quat_multiply(
+        rot.quat_exp(np.radians(20.0) * np.array([1.0, 0.0, 0.0])), bad.quaternions()[240:243, b]
+    )
+    bad.euler[240:243, b] = np.degrees(rot.quat_to_euler(q, ch.orders[b]))
+    hits = [g for g in glitches.find(bad, skeleton=skeleton, window=300) if g.bone == "lfemur"]
+    assert [(g.first, g.last, g.kind) for g in hits] == [(first, first + 2, "pop")]
+
+
 def test_the_glitch_finder_finds_injected_glitches(walk):
     skeleton, ch = walk
     near = glitches.neighbours(skeleton, ch.names)
