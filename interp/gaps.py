@@ -60,7 +60,7 @@ DENSE_CONTEXT = 6
 #: pattern fill averaged with the spline (the benchmark's best on the four clips).
 AUTO_SPLINE = "CUBIC_QUAT"
 AUTO_PATTERN_MIN = 40
-AUTO_BLEND = 0.5
+AUTO_BLEND = 0.75
 
 
 @dataclass(frozen=True, order=True)

@@ -6,10 +6,10 @@ better guess for the gap than any curve.  :func:`match` finds the stretch
 whose surroundings best match the gap's (the gap's bones on the frames
 before and after it, the other bones on every frame of the window: a limb's
 gap is matched on the whole body's phase); :func:`apply` copies it and adds
-a smooth correction, a cubic Hermite offset in the tangent space of the
-rotations (and in R³ for the root translation), that takes the copy onto
-the boundary poses and their velocities, so that the fill joins the capture
-with continuous position and velocity.
+a smooth correction, an offset in the tangent space of the rotations (and
+in R³ for the root translation) that takes the copy onto the boundary poses
+and their velocities, so that the fill joins the capture with continuous
+position and velocity (:func:`_offset`).
 """
 
 from __future__ import annotations
@@ -33,6 +33,13 @@ INSIDE_WEIGHT = 0.5
 SCALES = (1.0,)
 #: The vertical axis of the root translation (ASF: y), which the root turns about between repetitions.
 UP = 1
+#: How fast the velocity part of the offset fades into the gap (:func:`_offset`: the exponent ``p`` of its
+#: slope basis ``τ (1 - τ)^p``) for a match costing at most ``FADE_DEG`` (RMS degrees); a poorer match keeps
+#: the cubic Hermite's 2: its copy is off the capture anyway, and the boundary velocities carried deep
+#: into the gap (as a spline does) are its better guess there (on the benchmark clips, the fade helps the
+#: matches up to about 10° and hurts the poorer ones).
+FADE = 6
+FADE_DEG = 10.0
 #: Stretches averaged (the best ones at least a gap length apart and at most 1.5× + 0.5° the best's RMS
 #: cost, each brought onto the boundaries).
 TOP = 3
@@ -139,16 +146,25 @@ def match(
     return Match(start, rms, rms <= accept_deg, tuple(p[1] for p in picked), tuple(p[2] for p in picked))
 
 
-def _hermite(h0, h1, m0, m1, tau):
-    """Cubic Hermite ``(L, ...)`` at ``tau`` ``(L,)``: values ``h0, h1``, slopes ``m0, m1`` per unit τ."""
+def _offset(h0, h1, m0, m1, tau, fade: int = 2):
+    """The offset ``(L, ...)`` at ``tau`` ``(L,)``: values ``h0, h1`` at τ = 0, 1, slopes ``m0, m1`` per
+    unit τ there.  The values are blended by the cubic Hermite's (smoothstep) weights; the slopes by
+    ``τ (1 - τ)^fade`` and ``-τ^fade (1 - τ)``, which have the unit slope at their own end and none at
+    the other.  ``fade = 2`` is the cubic Hermite.  A larger ``fade`` confines the velocity correction
+    to the gap's ends: the velocity mismatch between the copy and the capture at a boundary is local
+    (a step's timing), and the cubic carries it deep into the gap (its slope basis peaks at τ = 1/3 at
+    0.15 × the gap's length × the mismatch per frame, and is 0.125 × at the middle), where it pushes a
+    copy that moves like the capture off it; with ``fade = 6`` it peaks at τ = 1/7, 40 % as high, and
+    is gone by the middle (0.008 ×)."""
     t = tau.reshape((-1,) + (1,) * np.ndim(h0))
-    t2, t3 = t * t, t * t * t
-    return (2 * t3 - 3 * t2 + 1) * h0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * h1 + (t3 - t2) * m1
+    s = t * t * (3.0 - 2.0 * t)
+    return (1.0 - s) * h0 + s * h1 + t * (1.0 - t) ** fade * m0 - t**fade * (1.0 - t) * m1
 
 
 def _ends(off, first: int, last: int, span: int):
-    """Hermite ends from offsets at frames ``first - 3 .. first - 1`` (``off[0:3]``) and ``last + 1 ..
-    last + 3`` (``off[3:6]``): values at the boundary frames, slopes per unit τ (centred on 2 frames)."""
+    """:func:`_offset`'s ends from offsets at frames ``first - 3 .. first - 1`` (``off[0:3]``) and
+    ``last + 1 .. last + 3`` (``off[3:6]``): values at the boundary frames, slopes per unit τ (centred on
+    2 frames)."""
     h0, h1 = off[2], off[3]
     m0 = (off[2] - off[0]) * 0.5 * span
     m1 = (off[5] - off[3]) * 0.5 * span
@@ -160,8 +176,10 @@ def apply(quats, translation, found: Match, first: int, last: int, bones):
     and the root translation ``(L, 3)``, continuous in value and velocity with the frames around the gap."""
     sources = found.sources or (found.source,)
     lengths = found.lengths or (last - first + 1,) * len(sources)
+    fade = FADE if found.cost <= FADE_DEG else 2
     parts = [
-        _onto(quats, translation, s, n, first, last, bones) for s, n in zip(sources, lengths, strict=True)
+        _onto(quats, translation, s, n, first, last, bones, fade)
+        for s, n in zip(sources, lengths, strict=True)
     ]
     if len(parts) == 1:
         return parts[0]
@@ -171,8 +189,9 @@ def apply(quats, translation, found: Match, first: int, last: int, bones):
     return rot.quat_normalize(q), np.mean([t for _q, t in parts], axis=0)
 
 
-def _onto(quats, translation, s: int, n_src: int, first: int, last: int, bones):
-    """The stretch of ``n_src`` frames from ``s`` time-scaled and brought onto the gap ``first..last``."""
+def _onto(quats, translation, s: int, n_src: int, first: int, last: int, bones, fade: int = 2):
+    """The stretch of ``n_src`` frames from ``s`` time-scaled and brought onto the gap ``first..last``
+    (:func:`_offset` with ``fade``)."""
     L = last - first + 1
     target_frames = np.r_[first - 3 : first, last + 1 : last + 4]
     source_frames = np.r_[s - 3 : s, s + n_src : s + n_src + 3]
@@ -189,7 +208,7 @@ def _onto(quats, translation, s: int, n_src: int, first: int, last: int, bones):
     h = rot.quat_log(delta)  # (6, n, 3)
     span = L + 1
     tau = np.arange(1, L + 1) / span
-    H = _hermite(*_ends(h, first, last, span), tau)  # (L, n, 3)
+    H = _offset(*_ends(h, first, last, span), tau, fade)  # (L, n, 3)
     a, b = quats[lo][:, bones], quats[np.minimum(lo + 1, len(quats) - 1)][:, bones]
     source = rot.slerp(a, b, frac)  # frac (L, 1) over the bones
     q = rot.quat_multiply(rot.quat_exp(H), source)
@@ -208,5 +227,5 @@ def _onto(quats, translation, s: int, n_src: int, first: int, last: int, bones):
 
     d = translation[target_frames] - turned(source_frames)
     path = turned(lo) * (1.0 - frac) + turned(np.minimum(lo + 1, len(translation) - 1)) * frac
-    t = path + _hermite(*_ends(d, first, last, span), tau)
+    t = path + _offset(*_ends(d, first, last, span), tau, fade)
     return q, t

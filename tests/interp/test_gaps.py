@@ -244,6 +244,43 @@ def test_whole_body_and_limb_gaps_on_the_walk(walk):
     assert e["PATTERN"] < e["CUBIC_QUAT"] < e["SLERP"]
 
 
+def test_pattern_fill_beats_the_spline_on_the_walk_at_80_frames(walk, monkeypatch):
+    skeleton, ch = walk
+    limbs = (
+        list(ch.names),
+        ["lfemur", "ltibia", "lfoot", "ltoes"],
+        ["rhumerus", "rradius", "rwrist", "rhand"],
+    )
+    firsts = np.random.default_rng(24).integers(30, ch.n_frames - 80 - 30, 9)
+    cases = [
+        ([G.Gap(n, int(f), int(f) + 79) for n in limbs[i % 3]], slice(f, f + 80))
+        for i, f in enumerate(firsts)
+    ]
+
+    def error(method):
+        return np.mean([_mpjpe(skeleton, ch, G.fill(ch, gaps, method), frames) for gaps, frames in cases])
+
+    e = {m: error(m) for m in ("PATTERN", "CUBIC_QUAT")}
+    assert e["PATTERN"] < 0.75 * e["CUBIC_QUAT"], e
+    monkeypatch.setattr(pattern, "FADE", 2)  # the cubic Hermite offset: the boundary velocities carried on
+    assert e["PATTERN"] < 0.85 * error("PATTERN"), e
+
+
+def test_the_offset_meets_the_ends_in_value_and_slope():
+    rng = np.random.default_rng(1)
+    h0, h1, m0, m1 = rng.normal(size=(4, 3))
+    tau = np.array([0.0, 1e-6, 1.0 - 1e-6, 1.0])
+    for fade in (2, pattern.FADE):
+        v = pattern._offset(h0, h1, m0, m1, tau, fade)
+        assert np.allclose(v[0], h0) and np.allclose(v[3], h1)
+        assert np.allclose((v[1] - v[0]) / 1e-6, m0, atol=1e-4)
+        assert np.allclose((v[3] - v[2]) / 1e-6, m1, atol=1e-4)
+    cubic = pattern._offset(h0, h1, m0, m1, np.array([0.5]), 2)
+    assert np.allclose(cubic, (h0 + h1) / 2 + (m0 - m1) / 8)  # the cubic Hermite's middle
+    faded = pattern._offset(h0, h1, m0, m1, np.array([0.5]), pattern.FADE)
+    assert np.abs(faded - (h0 + h1) / 2).max() < 0.1 * np.abs((m0 - m1) / 8).max()
+
+
 # --- glitch finder ------------------------------------------------------------------------
 
 
