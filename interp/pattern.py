@@ -29,8 +29,9 @@ SAMPLES = 24
 ACCEPT_DEG = 6.0
 #: Weight of the other bones' frames inside the gap against the gap bones' frames around it.
 INSIDE_WEIGHT = 0.5
-#: Source stretch lengths tried, as factors of the gap's (a repeated move is rarely exactly as fast).
-SCALES = (1.0,)
+#: Source stretch lengths tried, as factors of the gap's (a repeated move is rarely exactly as fast: the
+#: window after the gap is matched at the source's own end, so a faster or slower repetition is found).
+SCALES = (0.95, 1.0, 1.05)
 #: The vertical axis of the root translation (ASF: y), which the root turns about between repetitions.
 UP = 1
 #: How fast the velocity part of the offset fades into the gap (:func:`_offset`: the exponent ``p`` of its
