@@ -401,7 +401,7 @@ def run_interpolate(args) -> int:
     schedule = keyframes.uniform(channels.n_frames, args.n_skip, keep_last=keep_last)
     three = _three_dof_layout(args, skeleton, forced=args.mocapplayer or args.force_3dof)
     result = methods.interpolate(channels, schedule, args.method, full_3dof=three)
-    del channels  # the source's angles: the result holds its own (peak memory: one clip's less)
+    del channels  # filled in place: the result's arrays are the source's
     out = result.to_motion(skeleton, motion, force_3dof=three)
     del result, motion  # the text is written from ``out`` alone
     # 10 digits (6 for mocapPlayer's %g) are far below any visible or float32 F-curve difference and
@@ -980,12 +980,12 @@ def run_fill(args) -> int:
     if not found:
         _warn("no gaps to fill: the output is a copy of the input")
     three = _three_dof_layout(args, skeleton, sorted({g.bone for g in found}), forced=args.force_3dof)
-    result = gaps.fill(channels, found, args.method, full_3dof=three)
+    result = gaps.fill(channels, found, args.method, full_3dof=three, in_place=True)
     for f in result.filled:
         bones = "all bones" if len(f.bones) == channels.n_bones else ", ".join(f.bones)
         print(f"filled frames {f.first + 1}-{f.last + 1} of {bones}: {f.method.lower()}", file=sys.stderr)
     index, filled, result = {n: b for b, n in enumerate(channels.names)}, result.mask, result.channels
-    del channels  # the source's angles: the result holds its own (peak memory: one clip's less)
+    del channels  # filled in place: the result's arrays are the source's
     out = result.to_motion(skeleton, motion, force_3dof=three)
     del result, motion  # the text is written from ``out`` alone
     digits = args.digits

@@ -272,13 +272,15 @@ def _spline(method_id: str, keys, values, frames, space):
     return curve(keys, values, SPHERE if space is SPHERE else EUCLID)(held)
 
 
-def choose_layout(quats, known, length: int, bones, method_id: str = "CUBIC_QUAT") -> int:
+def choose_layout(rotations, known, length: int, bones, method_id: str = "CUBIC_QUAT") -> int:
     """The index in :data:`CHOICE` of the layout whose ``method_id`` curve best refills probe gaps of
     ``length`` frames of ``bones`` spread over the clip (up to :data:`PROBES`, on frames all the bones
     know): per bone the sum of its rotation angles off the capture against the first layout's, the median
     over the bones; another layout than the first only where it is clearly better (:data:`CHOICE_MARGIN`)
     and on :data:`MIN_PROBES` probes at least, for gaps up to :data:`CHOICE_MAX` frames.
-    ``quats`` ``(F, B, 4)`` the clip's rotations, ``known`` ``(F,)`` the frames the bones have."""
+    ``rotations(frames, bones)`` the clip's rotations ``(n, len(bones), 4)`` at those frames (only the
+    probes' are asked for: a long clip's rotations are never all made), ``known`` ``(F,)`` the frames the
+    bones have."""
     L, F = length, len(known)
     if L > CHOICE_MAX:
         return 0
@@ -296,8 +298,9 @@ def choose_layout(quats, known, length: int, bones, method_id: str = "CUBIC_QUAT
             if len(keys) == 0:
                 errors[i] = np.inf
                 break
-            curve = _spline(method_id, keys, quats[keys][:, bones], np.arange(s, s + L), SPHERE)
-            errors[i] += rot.quat_angle(curve, quats[s : s + L][:, bones]).sum(axis=0)
+            frames = np.arange(s, s + L)
+            curve = _spline(method_id, keys, rotations(keys, bones), frames, SPHERE)
+            errors[i] += rot.quat_angle(curve, rotations(frames, bones)).sum(axis=0)
     # the bones' median error ratio: the hands' and toes' large errors (their markers flip) do not outvote
     # the body's, and one layout for all the bones keeps their errors consistent along the chain
     ratio = np.median(errors / np.maximum(errors[0], 1e-12), axis=1)
@@ -313,12 +316,13 @@ class _Clip:
     result being built; the Euler angles of the filled rotations are decomposed at the end, all the gaps
     of a set of bones at once (:meth:`finish`)."""
 
-    def __init__(self, channels: Channels, mask, dof_mask):
+    def __init__(self, channels: Channels, mask, dof_mask, in_place: bool = False):
         self.source = channels
         self.mask = np.asarray(mask, dtype=bool)
         self.dof_mask = dof_mask
-        self.euler = channels.euler.copy()
-        self.translation = channels.translation.copy()
+        # in place, the source's missing frames are overwritten: a fill reads the source's known frames only
+        self.euler = channels.euler if in_place else channels.euler.copy()
+        self.translation = channels.translation if in_place else channels.translation.copy()
         self.root = channels.names.index("root") if "root" in channels.names else None
         self.parts: list = []  # (first, last, bones, quats): every filled rotation
         self.pending: list = []  # the same, for quaternion results: Euler angles still to decompose
@@ -333,6 +337,15 @@ class _Clip:
         if "quats" in self.__dict__:
             return self.quats[keys][:, bones]
         return euler_to_quats(self.source.euler[keys][:, bones], [self.source.orders[b] for b in bones])
+
+    def around(self, first: int, last: int, reach: int) -> tuple[int, np.ndarray]:
+        """The first frame and the source's rotations ``(n, B, 4)`` of the frames within ``reach`` of the
+        gap ``first..last``: the whole clip's (made once) where they cover it, else that stretch's (a
+        long clip's rotations are never all made at once)."""
+        lo, hi = max(first - reach, 0), min(last + reach + 1, self.source.n_frames)
+        if lo == 0 and hi == self.source.n_frames:
+            return 0, self.quats
+        return lo, self.source.quaternions(slice(lo, hi))
 
     def put_quats(self, q, first: int, last: int, bones) -> None:
         self.parts.append((first, last, bones, q))
@@ -414,6 +427,7 @@ def fill(
     *,
     full_3dof: bool = False,
     pattern_options: dict | None = None,
+    in_place: bool = False,
 ) -> GapFill:
     """The clip with its gaps refilled by ``method`` (a registry id, ``PATTERN`` or ``AUTO``; any case).
 
@@ -421,7 +435,9 @@ def fill(
     frames is filled from the known frames around it; bones missing the same run are filled together,
     each bone's curve on the frames all of them know.  ``full_3dof``: a 2-dof bone's quaternion result
     may use all three Euler slots (else it is projected on the bone's dofs, as the AMC layout needs).
-    ``pattern_options``: keyword arguments of :func:`interp.pattern.match`.
+    ``pattern_options``: keyword arguments of :func:`interp.pattern.match`.  ``in_place``: the result's
+    arrays are ``channels``' own, its missing frames overwritten (a caller that gives the source up: a
+    long clip is not copied).
     """
     from . import pattern as patterns
 
@@ -438,7 +454,7 @@ def fill(
     dof_mask = channels.dof_mask.copy()
     if full_3dof:
         dof_mask[dof_mask.sum(axis=1) > 1] = True
-    clip = _Clip(channels, mask, dof_mask)
+    clip = _Clip(channels, mask, dof_mask, in_place)
     known_all = ~mask
     report = []
     layouts: dict[tuple, str] = {}
@@ -447,7 +463,16 @@ def fill(
         length = last - first + 1
         chosen, found = method_id, None
         if method_id == PATTERN or (method_id == AUTO and length >= AUTO_PATTERN_MIN):
-            found = patterns.match(clip.quats, known_all, first, last, bones, **(pattern_options or {}))
+            # the search's stretch of the clip: sources start within ``search`` of the gap, with their
+            # window on each side, up to the longest source length
+            options = pattern_options or {}
+            reach = (
+                options.get("search", patterns.SEARCH) + options.get("window", patterns.WINDOW) + 2 * length
+            )
+            lo, around = clip.around(first, last, reach)
+            found = patterns.match(
+                around, known_all[lo : lo + len(around)], first - lo, last - lo, bones, **options
+            )
         use_pattern = found is not None and (method_id == PATTERN or found.accept)
         if chosen in (PATTERN, AUTO):
             chosen = AUTO_SPLINE
@@ -457,14 +482,14 @@ def fill(
             if layout == "choose":  # the probes depend on the gap's length and bones only
                 at = (length, tuple(bones), chosen)
                 if at not in layouts:
-                    layouts[at] = CHOICE[choose_layout(clip.quats, known, length, bones, chosen)]
+                    layouts[at] = CHOICE[choose_layout(clip.key_quats, known, length, bones, chosen)]
                 layout = layouts[at]
             keys = key_frames(known, first, last, layout)
             if len(keys) == 0:
                 raise ValueError(f"frames {first}-{last}: nothing known to fill from")
             q = _fill_spline(clip, chosen, first, last, bones, keys)
         if use_pattern:
-            p, t = patterns.apply(clip.quats, channels.translation, found, first, last, bones)
+            p, t = patterns.apply(around, channels.translation[lo:], found, first - lo, last - lo, bones)
             chosen = PATTERN
             if method_id == AUTO:  # the two predictions averaged: their errors are largely independent
                 w = AUTO_BLEND
@@ -476,7 +501,7 @@ def fill(
                 clip.translation[first : last + 1] = t
         if q is not None:
             clip.put_quats(q, first, last, bones)
-        match = None if found is None else (found.source, found.cost)
+        match = None if found is None else (found.source + lo, found.cost)
         report.append(FilledGap(first, last, tuple(names[b] for b in bones), chosen, match))
     clip.finish()
     out = replace(channels, euler=clip.euler, translation=clip.translation)

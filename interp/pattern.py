@@ -47,6 +47,8 @@ TOP = 3
 #: Source stretches start at most this many frames before or after the gap (100 s at 120 fps): a move
 #: repeats within a take, and the search's cost and memory per gap stay bounded on a long clip.
 SEARCH = 12000
+#: Source starts compared at once.
+BLOCK = 4096
 
 
 @dataclass(frozen=True)
@@ -130,12 +132,13 @@ def match(
         rel = np.where(offsets < window, offsets - window, 0)
         rel = np.where(inside, np.round((offsets - window + 1) * (n_src + 1) / (length + 1)) - 1, rel)
         rel = np.where(offsets >= window + length, n_src + offsets - window - length, rel).astype(np.int64)
-        src = starts[:, None] + rel[None, :]  # (S, n)
         cost = np.zeros(len(starts))
-        for b in cols:  # a loop over bones (≤ 31); each an (S, n) array
-            d = np.abs(rot.quat_dot(quats[src, b], target[None, :, b]))
-            miss = np.where(known[src, b], 1.0 - np.minimum(d, 1.0), 1.0)  # a source frame in a gap: no match
-            cost += miss @ weights[:, b]
+        for c0 in range(0, len(starts), BLOCK):  # blocks of starts: the gathers' temporaries stay small
+            src = starts[c0 : c0 + BLOCK, None] + rel[None, :]  # (S, n)
+            for b in cols:  # a loop over bones (≤ 31); each an (S, n) array
+                d = np.abs(rot.quat_dot(quats[src, b], target[None, :, b]))
+                miss = np.where(known[src, b], 1.0 - np.minimum(d, 1.0), 1.0)  # a source frame in a gap: none
+                cost[c0 : c0 + BLOCK] += miss @ weights[:, b]
         found += zip(cost.tolist(), starts.tolist(), [n_src] * len(starts), strict=True)
     if not found:
         return None

@@ -226,9 +226,11 @@ def test_the_c2_spline_takes_the_layout_that_refills_the_clip_best(walk, monkeyp
     skeleton, ch = walk
     bones = list(range(len(ch.names)))
     known = np.ones(ch.n_frames, dtype=bool)
+    q = ch.quaternions()
+    rotations = lambda frames, bones: q[frames][:, bones]  # noqa: E731
     # the walk's slow smooth moves: keys a gap length apart beat the mixed layout on its own frames
-    assert G.CHOICE[G.choose_layout(ch.quaternions(), known, 10, bones)] == "stride"
-    assert G.choose_layout(ch.quaternions(), known, 80, bones) == 0  # long gaps keep the first layout
+    assert G.CHOICE[G.choose_layout(rotations, known, 10, bones)] == "stride"
+    assert G.choose_layout(rotations, known, 80, bones) == 0  # long gaps keep the first layout
     errors = {}
     for layout in ("choose", "mixed"):
         monkeypatch.setitem(G.KEY_LAYOUT, "CUBIC_QUAT", layout)
@@ -298,6 +300,19 @@ def test_the_offset_meets_the_ends_in_value_and_slope():
 
 def _found(gaps, bone, first, last):
     return any(g.bone == bone and g.first <= last and g.last >= first for g in gaps)
+
+
+def test_a_fill_in_place_is_the_fill_of_a_copy(walk):
+    """``in_place``: the source's arrays take the result (no copy of a long clip), the same values."""
+    _skeleton, ch = walk
+    gaps = [G.Gap(n, 200, 299) for n in ch.names] + [G.Gap("lfemur", 40, 60), G.Gap("ltibia", 40, 60)]
+    copied = G.fill(ch, gaps, "auto")
+    source = ch.copy()
+    inplace = G.fill(source, gaps, "auto", in_place=True)
+    assert inplace.channels.euler is source.euler and inplace.channels.translation is source.translation
+    assert np.array_equal(inplace.channels.euler, copied.channels.euler)
+    assert np.array_equal(inplace.channels.translation, copied.channels.translation)
+    assert [f.method for f in inplace.filled] == [f.method for f in copied.filled]
 
 
 def test_a_long_clip_is_searched_window_by_window(walk):
