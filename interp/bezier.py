@@ -251,6 +251,10 @@ class _Unknowns:
     def straight_line(self, v, keys):
         raise NotImplementedError
 
+    def end_unknowns(self, n: int, end: int) -> dict:
+        """``{index: "value" | "slope"}``: the unknowns of the first (``end`` 0) or last (1) key, of ``n``."""
+        return {}
+
 
 def _thirds_of_line(v):
     return v[:-1] + (v[1:] - v[:-1]) / 3.0, v[1:] - (v[1:] - v[:-1]) / 3.0
@@ -269,6 +273,9 @@ class _FreeFitted(_Unknowns):
 
     def curve(self, u, data_keys, seg_len):
         return u[0::3], u[1::3], u[2::3]
+
+    def end_unknowns(self, n, end):
+        return {(0, n - 1)[end]: "value"}
 
     def straight_line(self, v, keys):
         r, lft = _thirds_of_line(v)
@@ -317,6 +324,9 @@ class _AlignedFitted(_Unknowns):
     def curve(self, u, data_keys, seg_len):
         return _aligned_curve(u[0::2], u[1::2], seg_len)
 
+    def end_unknowns(self, n, end):
+        return {0: "value", 1: "slope"} if end == 0 else {n - 2: "value", n - 1: "slope"}
+
     def straight_line(self, v, keys):
         return np.stack((v, _key_slopes(v, keys)), -1).ravel()
 
@@ -334,6 +344,9 @@ class _AlignedSlopes(_Unknowns):
 
     def curve(self, u, data_keys, seg_len):
         return _aligned_curve(data_keys.copy(), u, seg_len)
+
+    def end_unknowns(self, n, end):
+        return {(0, n - 1)[end]: "slope"}
 
     def straight_line(self, v, keys):
         return _key_slopes(v, keys)
@@ -354,6 +367,7 @@ def fit(
     handles: str = "FREE",
     fit_values: bool = True,
     ridge: float = 1e-9,
+    pinned_ends: tuple = (None, None),
 ) -> Fit:
     """Least-squares key values and handle values of every channel, handle x at 1/3 and 2/3.
 
@@ -364,7 +378,9 @@ def fit(
     handle values); ALIGNED: ``[v0, m0, v1, m1, …]`` (values and slopes per
     frame).  Without ``fit_values`` the key values are the data's.  A tiny
     ``ridge`` pulls unknowns no frame determines (segments of 1-2 frames)
-    towards the straight line between their keys.
+    towards the straight line between their keys.  ``pinned_ends`` ``(first, last)``: at an end given
+    as slopes ``(C,)`` (per frame) rather than None, every channel's key value is the data's and an
+    ALIGNED key's slope the given one (where two fits meet: their curves join on one value and line).
     """
     handles = handles.upper()
     if handles not in HANDLE_TYPES:
@@ -399,6 +415,13 @@ def fit(
     scale = np.maximum(band[:, :, 0].max(axis=1, keepdims=True), 1.0)
     band[:, :, 0] += ridge * scale
     rhs += ridge * scale * prior
+    for end, slopes in enumerate(pinned_ends):
+        if slopes is None:
+            continue
+        for c, keys in enumerate(keys_per_channel):
+            given = {"value": data[keys[-end], c], "slope": slopes[c]}
+            pins = unknowns.end_unknowns(n_unknown[c], end).items()
+            _pin(band[c], rhs[c], {j: given[kind] for j, kind in pins})
     x = solve_banded_spd(band, rhs)
     values, right, left = [], [], []
     for c, keys in enumerate(keys_per_channel):
@@ -408,6 +431,26 @@ def fit(
         right.append(r)
         left.append(lft)
     return Fit(values, right, left)
+
+
+def _pin(band: np.ndarray, rhs: np.ndarray, pins: dict) -> None:
+    """Fix unknowns of one banded system ``(band (n, w + 1), rhs (n,))`` in place: ``{index: value}``.
+
+    Their columns move to the right-hand side and their rows become identity rows, so that the
+    solution holds exactly those values and the others are the least squares given them.
+    """
+    n, w1 = band.shape
+    for j, x in pins.items():
+        for d in range(1, w1):
+            if j + d < n:
+                rhs[j + d] -= band[j + d, d] * x  # A[j + d, j]
+            if j - d >= 0:
+                rhs[j - d] -= band[j, d] * x  # A[j, j - d]
+    for j, x in pins.items():
+        band[j, 1:] = 0.0
+        for d in range(1, min(w1, n - j)):
+            band[j + d, d] = 0.0
+        band[j, 0], rhs[j] = 1.0, x
 
 
 def _groups(keys_per_channel):

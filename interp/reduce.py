@@ -30,6 +30,7 @@ The chosen keys are then refitted globally (key values and handles,
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,6 +46,8 @@ from .sensitivity import Sensitivity, frame_errors, sensitivities
 
 MODES = ("POSES", "CURVES")
 TOLERANCE_KINDS = ("max_cm", "mean_cm", "max_deg")
+WINDOW = 4096  # frames: a longer clip is reduced window by window
+NO_JOINS = (None, None)  # the ends of a whole clip: joined to nothing
 FLAT_SPAN = 1e-6  # relative: a channel whose values differ by less is constant (see flat_channels)
 
 
@@ -135,6 +138,7 @@ class _Problem:
     fit_values: bool
     degrees: bool  # joint angle errors too (a joint angle tolerance)
     flat: np.ndarray  # (C,) bool: the channels keyed at their ends only
+    ends: tuple = NO_JOINS  # the capture's slopes (C,) at an end joined to a neighbouring window
 
     @cached_property
     def truth(self) -> np.ndarray:
@@ -168,7 +172,9 @@ class _Problem:
     def build(self, mode: str, keys: list[np.ndarray], *, exact_values: bool = False) -> Reduction:
         """The result keyed at ``keys``, fitted; ``exact_values``: the key values on the data."""
         fit_values = self.fit_values and not exact_values
-        fitted = bezier.fit(self.values, keys, handles=self.handles, fit_values=fit_values)
+        fitted = bezier.fit(
+            self.values, keys, handles=self.handles, fit_values=fit_values, pinned_ends=self.ends
+        )
         names = list(self.model.names)
         return Reduction(mode, self.handles, len(self.values), names, keys, fitted, self.measure)
 
@@ -247,6 +253,7 @@ def reduce(
     tolerance: tuple[str, float] | None = None,
     fit_values: bool = True,
     max_length: int | None = None,
+    window: int | None = WINDOW,
 ) -> Reduction:
     """Reduce ``model.values`` to Bezier keys: a budget (``ratio``/``count``) or a ``tolerance``.
 
@@ -255,12 +262,13 @@ def reduce(
     number of poses keyed on the moving channels, two keys on each flat one
     (about ``count / C`` poses when none is flat).  ``max_length``: the
     longest segment the DP considers (default grows with the budget).
+    ``window``: a clip of more frames is reduced window by window (None: in one piece).
     """
     with blas_threads.single_thread():  # many small products: threads that spin cost more than they save
-        return _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_length)
+        return _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_length, window)
 
 
-def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_length) -> Reduction:
+def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_length, window) -> Reduction:
     mode, handles = mode.upper(), handles.upper()
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
@@ -268,6 +276,22 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
     n_frames, n_ch = values.shape
     flat = flat_channels(values)
     target = _check_target(n_frames, n_ch, mode, ratio, count, tolerance, int(flat.sum()))
+    if window is not None and n_frames > window and not flat.all():
+        return _reduce_windows(model, values, flat, mode, handles, target, tolerance, fit_values,
+                               max_length, window)  # fmt: skip
+    return _reduce_piece(model, values, flat, mode, handles, target, tolerance, fit_values, max_length)
+
+
+def _reduce_piece(
+    model, values, flat, mode, handles, target, tolerance, fit_values, max_length, slopes=None, ends=NO_JOINS
+) -> Reduction:
+    """The reduction of ``values`` (the whole clip, or one window of it) in one piece.
+
+    ``target``: poses (POSES) or keyframe points (CURVES), None for a tolerance;
+    ``slopes``: the capture's slopes ``(F, C)`` (default: of ``values``); ``ends``:
+    the slopes at a window's ends where it joins another (:class:`_Problem`).
+    """
+    n_frames, n_ch = values.shape
     degrees = tolerance is not None and tolerance[0] == "max_deg"
     problem = _Problem(
         model,
@@ -277,6 +301,7 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
         fit_values,
         degrees,
         flat,
+        ends,
     )
     moving = ~flat
     if not moving.any():  # every channel constant: its two ends are exact
@@ -284,7 +309,10 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
     # the DP places keys on the moving channels only; the flat ones take their two ends
     placed, weights = values[:, moving], problem.sens.weights[moving]
     # ALIGNED: segments through the capture's own tangents at the keys
-    segments = Aligned(np.gradient(placed, axis=0)) if handles == "ALIGNED" else FREE
+    if handles == "ALIGNED":
+        segments = Aligned(np.gradient(placed, axis=0) if slopes is None else slopes[:, moving])
+    else:
+        segments = FREE
     if mode == "POSES":
         lengths = default_lengths(mode, n_frames, n_ch, target, max_length)
         dp = PosesDP(pose_costs(placed, lengths, weights, segments=segments), lengths)
@@ -298,6 +326,93 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
     if target is not None:
         return _curves_budget(problem, cost, lengths, target)
     return _curves_tolerance(problem, cost, lengths, tolerance)
+
+
+# --- long clips: window by window -----------------------------------------------------------
+
+
+class _Window:
+    """An error model over some of the frames of ``model`` (``values``: those frames' rows)."""
+
+    def __init__(self, model, values: np.ndarray):
+        self.model, self.values, self.names = model, values, model.names
+
+    def positions(self, values: np.ndarray) -> np.ndarray:
+        return self.model.positions(values)
+
+    def rotations(self, values: np.ndarray) -> np.ndarray:
+        return self.model.rotations(values)
+
+
+def _reduce_windows(model, values, flat, mode, handles, target, tolerance, fit_values, max_length, window):
+    """A clip of more than ``window`` frames, reduced window by window and joined (module docstring)."""
+    n_frames, n_ch = values.shape
+    n_flat, n_moving = int(flat.sum()), int((~flat).sum())
+    n_windows = -(-(n_frames - 1) // (window - 1))
+    least = 1 if mode == "POSES" else n_moving  # a window's fewest segments: its two ends keyed
+    if target is not None:  # segments between keys to share: poses - 1, or moving keyframe points - 1 each
+        segments = target - 1 if mode == "POSES" else target - 2 * n_flat - n_moving
+        n_windows = min(n_windows, segments // least)
+    if n_windows < 2:  # a budget too small to key every join
+        return _reduce_piece(model, values, flat, mode, handles, target, tolerance, fit_values, max_length)
+    bounds = np.round(np.linspace(0, n_frames - 1, n_windows + 1)).astype(np.int64)
+    if target is not None:
+        shares = _shares(segments, np.diff(bounds), least)
+        targets = shares + 1 if mode == "POSES" else shares + n_moving + 2 * n_flat
+    if tolerance is not None and tolerance[0] == "mean_cm":  # the joins (exact) are in two windows
+        tolerance = (tolerance[0], tolerance[1] * n_frames / (n_frames + n_windows - 1))
+    parts = []
+    for i, (a, b) in enumerate(itertools.pairwise(bounds.tolist())):
+        lo = max(a - 1, 0)  # the capture's slopes: central differences across the joins
+        slopes = np.gradient(values[lo : b + 2], axis=0)[a - lo : a - lo + b - a + 1]
+        ends = (slopes[0] if i > 0 else None, slopes[-1] if i < n_windows - 1 else None)
+        red = _reduce_piece(
+            _Window(model, values[a : b + 1]), values[a : b + 1], flat, mode, handles,
+            None if target is None else int(targets[i]), tolerance, fit_values, max_length, slopes, ends,
+        )  # fmt: skip
+        parts.append((red.keys, red.fitted))
+    return _joined(model, values, flat, mode, handles, fit_values, tolerance, bounds[:-1], parts)
+
+
+def _shares(total: int, sizes: np.ndarray, least: int) -> np.ndarray:
+    """``total`` in integers in proportion to ``sizes`` (largest remainders), each at least ``least``."""
+    exact = total * sizes / sizes.sum()
+    share = np.maximum(np.floor(exact).astype(np.int64), least)
+    rest = total - int(share.sum())
+    for i in np.argsort(np.floor(exact) - exact, kind="stable")[: max(rest, 0)]:
+        share[i] += 1
+    while rest < 0:  # a share raised to ``least``: taken back from the largest
+        share[int(np.argmax(share))] -= 1
+        rest += 1
+    return share
+
+
+def _joined(model, values, flat, mode, handles, fit_values, tolerance, starts, parts) -> Reduction:
+    """One reduction of the windows' ``parts`` (keys, fit), each from its frame in ``starts``.
+
+    A join is the last key of one window and the first of the next, with the
+    same value (the capture's): kept once.  A flat channel is keyed at the
+    clip's two ends, as in one piece.
+    """
+    n_frames = len(values)
+    keys, fitted = [], bezier.Fit([], [], [])
+    for c in range(len(flat)):  # every window after the first without its first key (the join)
+        keys.append(np.concatenate([k[c][int(a > 0) :] + a for (k, _), a in zip(parts, starts, strict=True)]))
+        fitted.values.append(np.concatenate([f.values[c][int(i > 0) :] for i, (_, f) in enumerate(parts)]))
+        fitted.right.append(np.concatenate([f.right[c] for _, f in parts]))
+        fitted.left.append(np.concatenate([f.left[c] for _, f in parts]))
+    if flat.any():
+        ends = np.array([0, n_frames - 1], dtype=np.int64)
+        whole = bezier.fit(values[:, flat], [ends] * int(flat.sum()), handles=handles, fit_values=fit_values)
+        for j, c in enumerate(np.flatnonzero(flat).tolist()):
+            keys[c] = ends
+            fitted.values[c], fitted.right[c], fitted.left[c] = whole.values[j], whole.right[j], whole.left[j]
+    degrees = tolerance is not None and tolerance[0] == "max_deg"
+
+    def measure(evaluated):
+        return frame_errors(model, evaluated, degrees=degrees)
+
+    return Reduction(mode, handles, n_frames, list(model.names), keys, fitted, measure)
 
 
 # --- budgets and tolerances -----------------------------------------------------------------
