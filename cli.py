@@ -841,10 +841,17 @@ def run_reduce(args) -> int:
     _outputs([args.output, args.keys_out], [args.asf, args.amc])
     skeleton, motion, channels = _load_clip(args.asf, args.amc)
     model = AmcErrorModel(skeleton, channels)
-    target = _reduce_target(args, channels.n_frames, model.n_channels)
+    del channels  # the model's values hold the frames (peak memory: one clip's angles less)
+    target = _reduce_target(args, *model.values.shape)
     red = reduction.reduce(model, mode=args.mode, handles=args.handles, **target)
-    out = model.to_channels(red.evaluate()).to_motion(skeleton, motion)
-    first = int(motion.frame_numbers[0])
+    values = red.evaluate()
+    e = red.measure(values)["mpjpe"]
+    rebuilt = model.to_channels(values)
+    red.measure = None  # measured: the clip's values go with the model (peak memory)
+    del values, model
+    out = rebuilt.to_motion(skeleton, motion)
+    del rebuilt, motion  # the text is written from ``out`` alone
+    first = int(out.frame_numbers[0])
     # both files replaced together, once both are complete: a failure leaves both as they were
     with contextlib.ExitStack() as outputs:
         f = outputs.enter_context(atomic_write(args.output))
@@ -863,7 +870,6 @@ def run_reduce(args) -> int:
                 ],
             }
             json.dump(doc, outputs.enter_context(atomic_write(args.keys_out, "w")))
-    e = red.errors["mpjpe"]
     share = 100.0 * red.ratio
     if red.mode == "POSES":
         kept = f"{len(red.poses)} keys of {red.n_frames} frames ({share:.1f} %)"

@@ -482,15 +482,23 @@ def curves_from_fit(
     return out
 
 
-def evaluate_fit(keys_per_channel: list[np.ndarray], fitted: Fit, n_frames: int) -> np.ndarray:
-    """The fitted curves ``(F, C)`` at frames ``0..F-1`` (handles at thirds: ``t`` linear, exact)."""
+def evaluate_fit(
+    keys_per_channel: list[np.ndarray], fitted: Fit, n_frames: int, *, block: int = 16384
+) -> np.ndarray:
+    """The fitted curves ``(F, C)`` at frames ``0..F-1`` (handles at thirds: ``t`` linear, exact).
+
+    ``block`` frames at a time (each frame's value is its own): the temporaries stay a block's.
+    """
     out = np.empty((n_frames, len(keys_per_channel)))
     for keys, cs in _groups(keys_per_channel):
-        frames, seg, t, _ = _segments_of(keys, n_frames)
         v, r, lft = (
             np.stack([part[c] for c in cs], axis=-1) for part in (fitted.values, fitted.right, fitted.left)
         )
-        out[frames[:, None], cs] = _bernstein(t[:, None], v[seg], r[seg], lft[seg], v[seg + 1])
+        for first in range(keys[0], keys[-1] + 1, block):
+            frames = np.arange(first, min(first + block, keys[-1] + 1))
+            seg = np.clip(np.searchsorted(keys, frames, side="right") - 1, 0, len(keys) - 2)
+            t = (frames - keys[seg]) / (keys[seg + 1] - keys[seg]).astype(np.float64)
+            out[frames[:, None], cs] = _bernstein(t[:, None], v[seg], r[seg], lft[seg], v[seg + 1])
         out[: keys[0], cs] = v[0]
         out[keys[-1] :, cs] = v[-1]
     return out

@@ -19,6 +19,7 @@ root translation, positions by :func:`interp.kinematics.forward_kinematics`.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Protocol
 
 import numpy as np
@@ -54,23 +55,27 @@ class AmcErrorModel:
     def __init__(self, skeleton: Skeleton, channels: Channels, rotation: str = "euler"):
         if rotation not in ("euler", "quaternion"):
             raise ValueError(f"rotation must be 'euler' or 'quaternion', not {rotation!r}")
-        self.skeleton, self.template, self.rotation = skeleton, channels, rotation
+        # the layout (names, dofs, orders) of the channels; their frames too for the quaternions, whose
+        # conversion back follows the source angles (in Euler mode ``values`` hold every frame)
+        self.template = channels if rotation == "quaternion" else _layout_of(channels)
+        self.skeleton, self.rotation = skeleton, rotation
         self.cm = cm_per_unit(skeleton)
         names = [f"root.t{a}" for a in AXES]
-        columns = [channels.translation]
         rotating = channels.dof_mask.any(axis=1)
         self.rotating = np.flatnonzero(rotating)
         if rotation == "euler":
             self.dofs = np.argwhere(channels.dof_mask)  # (D, 2) bone, axis
             self._groups = _order_groups(channels, self.dofs)
             names += [f"{channels.names[b]}.r{AXES[a]}" for b, a in self.dofs]
-            columns.append(channels.euler[:, self.dofs[:, 0], self.dofs[:, 1]])
+            self.values = np.empty((channels.n_frames, 3 + len(self.dofs)))
+            self.values[:, :3] = channels.translation
+            for d, (b, a) in enumerate(self.dofs.tolist()):  # column by column: no whole-clip temporary
+                self.values[:, 3 + d] = channels.euler[:, b, a]
         else:
             q = channels.quaternions()[:, self.rotating]  # (F, B', 4)
             names += [f"{channels.names[b]}.q{c}" for b in self.rotating for c in "wxyz"]
-            columns.append(q.reshape(len(q), -1))
+            self.values = np.concatenate([channels.translation, q.reshape(len(q), -1)], axis=1)
         self.names = names
-        self.values = np.concatenate(columns, axis=1)
 
     @property
     def n_channels(self) -> int:
@@ -140,6 +145,12 @@ class AmcErrorModel:
             self.skeleton, self.template, rotations_q=self.rotations(values), translation=values[:, :3]
         )
         return pos * self.cm
+
+
+def _layout_of(channels: Channels) -> Channels:
+    """``channels`` without their frames: names, dofs and orders only."""
+    n_bones = channels.n_bones
+    return replace(channels, euler=np.zeros((0, n_bones, 3)), translation=np.zeros((0, 3)))
 
 
 def _order_groups(channels: Channels, dofs: np.ndarray) -> dict:

@@ -26,6 +26,21 @@ so a segment's cost is independent of the other segments.  POSES: exactly
 channel with one common λ, which allocates the budget where it buys the most.
 The chosen keys are then refitted globally (key values and handles,
 :func:`bezier.fit`).
+
+Long clips: the tables, the DP and the fit grow with the clip (POSES' DP
+with the key count times the frames), so a clip of more than :data:`WINDOW`
+frames is cut into windows of about equal length (:func:`window_bounds`),
+each reduced as a clip of its own, and the windows joined.  Neighbouring
+windows share the frame between them, a key on every channel whose value is
+the capture's (and, for ALIGNED handles, whose slope is the capture's:
+``bezier.fit(pinned_ends=...)``), so the curves meet there on one value and,
+ALIGNED, one tangent; memory and time are a window's, times the windows.
+A budget is shared in proportion to the windows' lengths (each window keeps
+the clip's ratio; POSES: the poses, CURVES: the keyframe points, hit
+exactly once the joins are counted once); a tolerance holds in every window,
+hence on the clip (``mean_cm``: each window's bound lowered for the joins,
+exact frames that two windows count).  Flat channels are flat on the clip:
+keyed at its two ends.  A clip within the window is reduced in one piece.
 """
 
 from __future__ import annotations
@@ -115,7 +130,8 @@ def flat_channels(values: np.ndarray) -> np.ndarray:
     float32): the noise left on a component that a joint's dofs never move.
     """
     v = np.asarray(values, dtype=np.float64)
-    return np.ptp(v, axis=0) <= FLAT_SPAN * np.maximum(np.abs(v).max(axis=0), 1.0)
+    top, bottom = v.max(axis=0), v.min(axis=0)
+    return top - bottom <= FLAT_SPAN * np.maximum(np.maximum(np.abs(top), np.abs(bottom)), 1.0)
 
 
 def with_flat_ends(moving_keys, flat: np.ndarray, n_frames: int) -> list[np.ndarray]:
@@ -348,14 +364,15 @@ def _reduce_windows(model, values, flat, mode, handles, target, tolerance, fit_v
     """A clip of more than ``window`` frames, reduced window by window and joined (module docstring)."""
     n_frames, n_ch = values.shape
     n_flat, n_moving = int(flat.sum()), int((~flat).sum())
-    n_windows = -(-(n_frames - 1) // (window - 1))
     least = 1 if mode == "POSES" else n_moving  # a window's fewest segments: its two ends keyed
+    most = None
     if target is not None:  # segments between keys to share: poses - 1, or moving keyframe points - 1 each
         segments = target - 1 if mode == "POSES" else target - 2 * n_flat - n_moving
-        n_windows = min(n_windows, segments // least)
+        most = segments // least
+    bounds = window_bounds(n_frames, window, most)
+    n_windows = len(bounds) - 1
     if n_windows < 2:  # a budget too small to key every join
         return _reduce_piece(model, values, flat, mode, handles, target, tolerance, fit_values, max_length)
-    bounds = np.round(np.linspace(0, n_frames - 1, n_windows + 1)).astype(np.int64)
     if target is not None:
         shares = _shares(segments, np.diff(bounds), least)
         targets = shares + 1 if mode == "POSES" else shares + n_moving + 2 * n_flat
@@ -372,6 +389,15 @@ def _reduce_windows(model, values, flat, mode, handles, target, tolerance, fit_v
         )  # fmt: skip
         parts.append((red.keys, red.fitted))
     return _joined(model, values, flat, mode, handles, fit_values, tolerance, bounds[:-1], parts)
+
+
+def window_bounds(n_frames: int, window: int, most: int | None = None) -> np.ndarray:
+    """The first frame of every window and the last frame: a clip cut in windows of about equal length,
+    each of at most ``window`` frames (its ends included), or in ``most`` windows if fewer."""
+    n_windows = max(1, -(-(n_frames - 1) // (window - 1)))
+    if most is not None:
+        n_windows = max(1, min(n_windows, most))
+    return np.round(np.linspace(0, n_frames - 1, n_windows + 1)).astype(np.int64)
 
 
 def _shares(total: int, sizes: np.ndarray, least: int) -> np.ndarray:

@@ -360,3 +360,115 @@ def test_poses_budget_goes_to_the_moving_channels(run_clip):
         e_flat = red.errors["mpjpe"].mean()  # the model's FK: both key sets measured alike
         e_every = S.frame_errors(model, same_everywhere, degrees=False)["mpjpe"].mean()
         assert flat.sum() >= 10 and e_flat < e_every, (ratio, e_flat, e_every)
+
+
+# --- long clips: window by window -----------------------------------------------------------
+
+WINDOW = 600  # frames: the tests' window, a few of them in a tiled walk
+
+
+@pytest.fixture(scope="module")
+def walk_clip():
+    asf, amc = need_shared(MOCAP / "07-walk.asf"), need_shared(MOCAP / "07_05-walk.amc")
+    skeleton, _, channels = _load(asf, amc)
+    return skeleton, channels
+
+
+def _tiled(skeleton, channels: Channels, n_frames: int) -> AmcErrorModel:
+    """The walk forwards, backwards, forwards … to ``n_frames`` frames: a longer clip without jumps."""
+    forth = np.arange(channels.n_frames)
+    there_and_back = np.concatenate([forth, forth[-2:0:-1]])
+    rows = np.resize(there_and_back, n_frames)
+    tiled = Channels(
+        list(channels.names), channels.euler[rows], channels.dof_mask.copy(), list(channels.orders),
+        channels.translation[rows],
+    )  # fmt: skip
+    return AmcErrorModel(skeleton, tiled)
+
+
+def _assert_joined(red: R.Reduction, model, joins, handles: str) -> None:
+    """Every join a key of every moving channel on the capture's value, the curves continuous through it
+    (and ALIGNED: one tangent on both sides)."""
+    flat = R.flat_channels(model.values)
+    for c, curve in enumerate(red.curves()):
+        if flat[c]:
+            continue
+        at = np.searchsorted(curve.frames, joins)
+        assert np.array_equal(curve.frames[at], joins), red.names[c]
+        np.testing.assert_array_equal(curve.co[at, 1], model.values[joins, c])
+        third = np.diff(curve.frames) / 3.0
+        left = (curve.co[at, 1] - curve.handle_left[at, 1]) / third[at - 1]  # slopes either side
+        right = (curve.handle_right[at, 1] - curve.co[at, 1]) / third[at]
+        step = 2e-4  # beyond Blender's key threshold: the segments' own values
+        jump = np.abs(curve.evaluate(joins + step) - curve.evaluate(joins - step))
+        assert np.all(jump <= 1.01 * step * (np.abs(left) + np.abs(right)) + 1e-9), red.names[c]
+        if handles == "ALIGNED":
+            np.testing.assert_allclose(left, right, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "mode, handles, target",
+    [
+        ("POSES", "FREE", {"ratio": 0.048}),
+        ("POSES", "ALIGNED", {"count": 2000}),
+        ("CURVES", "FREE", {"ratio": 0.048}),
+        ("CURVES", "ALIGNED", {"count": 2000}),
+    ],
+)
+def test_a_long_clip_holds_the_budget_window_by_window(walk_clip, mode, handles, target):
+    """A clip of three windows: the clip's budget (CURVES: exactly; POSES: the same poses as in one
+    piece, on every moving channel), the windows joined on the capture's keys, continuous."""
+    skeleton, channels = walk_clip
+    model = _tiled(skeleton, channels, 3 * WINDOW - 100)
+    n_frames, n_ch = model.values.shape
+    bounds = R.window_bounds(n_frames, WINDOW)
+    assert len(bounds) == 4 and np.diff(bounds).max() < WINDOW
+    red = R.reduce(model, mode=mode, handles=handles, window=WINDOW, **target)
+    whole = R.reduce(model, mode=mode, handles=handles, window=None, **target)
+    count = target.get("count") or round(target["ratio"] * n_frames * n_ch)
+    if mode == "CURVES":
+        assert red.n_keys == whole.n_keys == count
+    else:
+        assert red.n_keys == whole.n_keys <= count and len(red.poses) == len(whole.poses)
+        flat = R.flat_channels(model.values)
+        for k, f in zip(red.keys, flat, strict=True):
+            assert np.array_equal(k, [0, n_frames - 1] if f else red.poses)
+    assert all(k[0] == 0 and k[-1] == n_frames - 1 and np.all(np.diff(k) > 0) for k in red.keys)
+    _assert_joined(red, model, bounds[1:-1], handles)
+    # Blender's evaluation is the dense reconstruction (but where a segment is flat within FLT_EPSILON)
+    np.testing.assert_allclose(red.evaluate(np.arange(float(n_frames))), red.evaluate(), atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "mode, tolerance", [("POSES", ("max_cm", 0.5)), ("CURVES", ("max_cm", 0.5)), ("CURVES", ("mean_cm", 0.3))]
+)
+def test_a_long_clip_holds_the_tolerance_window_by_window(walk_clip, mode, tolerance):
+    skeleton, channels = walk_clip
+    model = _tiled(skeleton, channels, 3 * WINDOW - 100)
+    red = R.reduce(model, mode=mode, tolerance=tolerance, window=WINDOW)
+    kind, value = tolerance
+    errors = S.frame_errors(model, red.evaluate(), degrees=False)["mpjpe"]
+    np.testing.assert_array_equal(errors, red.errors["mpjpe"])
+    assert (errors.max() if kind == "max_cm" else errors.mean()) <= value
+    assert red.ratio < 0.25
+    _assert_joined(red, model, R.window_bounds(len(model.values), WINDOW)[1:-1], "FREE")
+
+
+@pytest.mark.parametrize("mode", ["POSES", "CURVES"])
+def test_windows_cost_little_against_one_piece(walk_clip, mode):
+    """On a clip of two windows the windowed reduction's mean error is within 10 % of the one piece's."""
+    skeleton, channels = walk_clip
+    model = _tiled(skeleton, channels, 2 * WINDOW - 100)
+    assert len(R.window_bounds(len(model.values), WINDOW)) == 3
+    windowed = R.reduce(model, mode=mode, ratio=0.048, window=WINDOW)
+    whole = R.reduce(model, mode=mode, ratio=0.048, window=None)
+    assert windowed.n_keys == whole.n_keys
+    e_windowed, e_whole = windowed.errors["mpjpe"].mean(), whole.errors["mpjpe"].mean()
+    assert e_windowed <= 1.1 * e_whole, (e_windowed, e_whole)
+
+
+def test_window_bounds():
+    assert R.window_bounds(100, 200).tolist() == [0, 99]
+    assert R.window_bounds(201, 101).tolist() == [0, 100, 200]
+    assert R.window_bounds(202, 101).tolist() == [0, 67, 134, 201]
+    assert R.window_bounds(10_000, 101, most=3).tolist() == [0, 3333, 6666, 9999]
