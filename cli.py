@@ -829,7 +829,8 @@ def _reduce_target(args, n_frames: int, n_channels: int) -> dict:
 
 
 def run_reduce(args) -> int:
-    _keep_freed_memory()
+    # freed memory not kept in the heap (no _keep_freed_memory): the clip's arrays are freed while others
+    # of other sizes are made, and the windows' tables between them, so kept blocks would add up
     import contextlib
     import json
 

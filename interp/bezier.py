@@ -483,7 +483,7 @@ def curves_from_fit(
 
 
 def evaluate_fit(
-    keys_per_channel: list[np.ndarray], fitted: Fit, n_frames: int, *, block: int = 16384
+    keys_per_channel: list[np.ndarray], fitted: Fit, n_frames: int, *, block: int = 4096
 ) -> np.ndarray:
     """The fitted curves ``(F, C)`` at frames ``0..F-1`` (handles at thirds: ``t`` linear, exact).
 

@@ -53,7 +53,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..parallel import blas_threads
+from ..parallel import blas_threads, heap
 from . import bezier
 from .key_placement import CurvesDP, PosesDP, curves_search, lambda_scale
 from .segment_costs import FREE, Aligned, curve_costs, default_lengths, pose_costs
@@ -387,8 +387,15 @@ def _reduce_windows(model, values, flat, mode, handles, target, tolerance, fit_v
             _Window(model, values[a : b + 1]), values[a : b + 1], flat, mode, handles,
             None if target is None else int(targets[i]), tolerance, fit_values, max_length, slopes, ends,
         )  # fmt: skip
-        parts.append((red.keys, red.fitted))
-    return _joined(model, values, flat, mode, handles, fit_values, tolerance, bounds[:-1], parts)
+        fit = red.fitted  # copied: its arrays are views of the whole solution of the window's fit
+        copies = ([a.copy() for a in part] for part in (fit.values, fit.right, fit.left))
+        parts.append((red.keys, bezier.Fit(*copies)))
+        del red, fit
+        heap.release_freed_memory()  # the window's tables: back to the system, not holes in the heap
+    red = _joined(model, values, flat, mode, handles, fit_values, tolerance, bounds[:-1], parts)
+    del parts
+    heap.release_freed_memory()
+    return red
 
 
 def window_bounds(n_frames: int, window: int, most: int | None = None) -> np.ndarray:

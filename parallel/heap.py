@@ -7,7 +7,10 @@ whole-clip array pays its page faults again every time; under Dask's nanny
 (``M_MMAP_THRESHOLD`` = -3, ``M_TRIM_THRESHOLD`` = -1 in malloc.h) keep freed
 memory in the heap for the next array; it goes back to the system when the
 process ends.  For short numpy processes (the CLI's numpy subcommands, study
-workers), not Blender.
+workers), not Blender.  :func:`release_freed_memory` is the other way: the
+freed memory the heap holds, given back now (between the windows of a long
+key reduction, whose tables would otherwise leave holes that the next
+whole-clip array does not fit).
 """
 
 from __future__ import annotations
@@ -30,4 +33,16 @@ def keep_freed_memory() -> None:
         libc.mallopt(-3, 256 << 20)
         libc.mallopt(-1, 512 << 20)
     except (OSError, AttributeError):  # no mallopt (not glibc): the default allocator
+        pass
+
+
+def release_freed_memory() -> None:
+    """glibc's ``malloc_trim(0)``: the heap's free pages back to the system (elsewhere: nothing)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
         pass

@@ -135,3 +135,41 @@ def test_channels_sharing_key_frames_fit_as_each_alone(handles):
                 getattr(together, part)[c], getattr(alone, part)[0], rtol=1e-10, atol=1e-12
             )
         np.testing.assert_allclose(values[:, c], bezier.evaluate_fit([keys[c]], alone, 61)[:, 0], atol=1e-12)
+
+
+def test_pinned_ends_are_the_least_squares_given_the_data_at_the_ends():
+    """FREE, key values fitted, both ends pinned: the ends the data's, the rest a dense lstsq given them."""
+    rng = np.random.default_rng(6)
+    data = np.cumsum(rng.normal(size=(61, 1)), axis=0)
+    keys = np.array([0, 12, 30, 47, 60])
+    fitted = bezier.fit(data, [keys], fit_values=True, ridge=0.0, pinned_ends=(np.zeros(1), np.zeros(1)))
+    assert fitted.values[0][0] == data[0, 0] and fitted.values[0][-1] == data[60, 0]
+    design = np.zeros((61, 3 * len(keys) - 2))  # unknowns v0 r0 l1 v1 r1 l2 …
+    for s, (a, b) in enumerate(zip(keys[:-1], keys[1:], strict=True)):
+        f = np.arange(a, b + 1)
+        design[f, 3 * s : 3 * s + 4] = bezier.basis((f - a) / (b - a))
+    y = data[:, 0] - design[:, 0] * data[0, 0] - design[:, -1] * data[60, 0]
+    want, *_ = np.linalg.lstsq(design[:, 1:-1], y, rcond=None)
+    got = np.stack([fitted.right[0], fitted.left[0], np.append(fitted.values[0][1:-1], np.nan)], -1).ravel()
+    np.testing.assert_allclose(got[:-1], want, rtol=1e-8, atol=1e-10)
+
+
+@pytest.mark.parametrize("handles", bezier.HANDLE_TYPES)
+@pytest.mark.parametrize("fit_values", [True, False])
+def test_two_fits_pinned_at_their_join_meet_on_the_data(handles, fit_values):
+    """Two halves fitted apart, pinned where they meet: one key value there (the data's) and, ALIGNED, one
+    slope (the given one) on both sides."""
+    rng = np.random.default_rng(7)
+    data = np.cumsum(rng.normal(size=(81, 3)), axis=0)
+    slope = rng.normal(size=3)
+    first = bezier.fit(data[:41], [np.array([0, 15, 40])] * 3, handles=handles, fit_values=fit_values,
+                       pinned_ends=(None, slope))  # fmt: skip
+    second = bezier.fit(data[40:], [np.array([0, 22, 40])] * 3, handles=handles, fit_values=fit_values,
+                        pinned_ends=(slope, None))  # fmt: skip
+    for c in range(3):
+        assert first.values[c][-1] == second.values[c][0] == data[40, c]
+        if handles == "ALIGNED":  # the handles at thirds of segments of 25 and 22 frames
+            np.testing.assert_allclose((data[40, c] - first.left[c][-1]) / (25 / 3), slope[c], rtol=1e-12)
+            np.testing.assert_allclose((second.right[c][0] - data[40, c]) / (22 / 3), slope[c], rtol=1e-12)
+    whole = bezier.fit(data[:41], [np.array([0, 15, 40])] * 3, handles=handles, fit_values=fit_values)
+    assert whole.values[0][0] != data[0, 0] or not fit_values  # unpinned: the end values fitted
