@@ -847,8 +847,8 @@ def run_reduce(args) -> int:
     red = reduction.reduce(model, mode=args.mode, handles=args.handles, **target)
     values = red.evaluate()
     e = red.measure(values)["mpjpe"]
+    red.measure = model.values = None  # measured: the capture's values go before the result's angles come
     rebuilt = model.to_channels(values)
-    red.measure = None  # measured: the clip's values go with the model (peak memory)
     del values, model
     out = rebuilt.to_motion(skeleton, motion)
     del rebuilt, motion  # the text is written from ``out`` alone

@@ -1,6 +1,7 @@
 """Peak memory of reading big AMC files, and of every numpy command of ``cli.py`` on them.
 
-    python benchmarks/bench_memory.py [--sizes 50 250] [--commands interpolate evaluate reduce study]
+    python benchmarks/bench_memory.py [--sizes 50 250]
+        [--commands interpolate evaluate reduce reduce_curves study]
         [--method slerp] [-N 40] [--keep DIR]
 
 Generates, in a temporary folder, AMC files of about each size in MB: 135_06-martialArts repeated,
@@ -9,7 +10,8 @@ RSS of ``read_amc`` (with ``read_asf``), that of a process that only imports the
 overhead), the reader's peak over the file size (target: peak ≤ 3 × size + 100 MB), its wall time;
 then the peak RSS and wall time of each command's whole process (its worker processes included, for
 ``study``): ``interpolate`` (parse, interpolation, writing), ``evaluate`` (one method at one N),
-``reduce`` (``--ratio 0.048``), ``study`` (one clip, one method at one N), against the same bound.
+``reduce`` (``--ratio 0.048``), ``reduce_curves`` (the same, ``--mode curves``), ``study`` (one
+clip, one method at one N), against the same bound.
 """
 
 from __future__ import annotations
@@ -58,11 +60,12 @@ def _command(command: str, amc: Path, out: Path, method: str, n: int) -> list[st
         "interpolate": ["interpolate", asf, amc, "--method", method, "-N", n, "-o", out],
         "evaluate": ["evaluate", asf, amc, "--methods", method, "-N", n, "--no-progress"],
         "reduce": ["reduce", asf, amc, "--ratio", "0.048", "-o", out],
+        "reduce_curves": ["reduce", asf, amc, "--ratio", "0.048", "--mode", "curves", "-o", out],
         "study": ["study", amc, "--asf", asf, "--methods", method, "-N", n, "--out", out, "--no-progress"],
     }[command]
 
 
-COMMANDS = ("interpolate", "evaluate", "reduce", "study")
+COMMANDS = ("interpolate", "evaluate", "reduce", "reduce_curves", "study")
 
 
 def make_amc(path: Path, megabytes: float) -> int:
