@@ -119,3 +119,35 @@ def test_missing_output_folder_is_one_line(tmp_path, run_clip):
     assert r.stderr.strip() == (
         f"cli.py reduce: error: {out}: the folder {out.parent} does not exist; expected an existing folder"
     )
+
+
+def test_a_long_clip_is_reduced_window_by_window(tmp_path):
+    """135_06 twice over (more frames than a window): every frame written, the budget kept, the keys
+    the curves written, one key at the join of the two windows on the capture's values."""
+    from mocap_interp.interp import reduce as reduction
+
+    asf, amc = need_shared(MOCAP / "135-martialArts.asf"), need_shared(MOCAP / "135_06-martialArts.amc")
+    text = amc.read_text()
+    head, body = text[: text.index("\n1\n") + 1], text[text.index("\n1\n") + 1 :]
+    parts = re.split(r"(?m)^(\d+)\n", body)[1:]  # number, frame text, number, frame text, …
+    n = len(parts) // 2
+    long = tmp_path / "long.amc"
+    long.write_text(head + "".join(f"{k + 1}\n{parts[2 * (k % n) + 1]}" for k in range(2 * n)))
+    out, keys_out = tmp_path / "out.amc", tmp_path / "keys.json"
+    r = run_cli("reduce", asf, long, "--ratio", 0.048, "-o", out, "--keys-out", keys_out)
+    assert r.returncode == 0, r.stderr
+    skeleton = read_asf(asf)
+    source = AmcErrorModel(skeleton, Channels.from_motion(skeleton, read_amc(long, skeleton)))
+    written = AmcErrorModel(skeleton, Channels.from_motion(skeleton, read_amc(out, skeleton)))
+    n_frames, n_ch = source.values.shape
+    assert n_frames == 2 * n > reduction.WINDOW and written.values.shape == source.values.shape
+    doc = json.loads(keys_out.read_text())
+    assert doc["n_keys"] <= round(0.048 * n_frames * n_ch)
+    frames = np.arange(1.0, n_frames + 1)
+    join = reduction.window_bounds(n_frames, reduction.WINDOW)[1]
+    for c, channel in enumerate(doc["channels"]):
+        curve = bezier.evaluate(channel["co"], channel["handle_left"], channel["handle_right"], frames)
+        np.testing.assert_allclose(written.values[:, c], curve, rtol=1e-8, atol=1e-7)
+        co = np.asarray(channel["co"])
+        if len(co) > 2:  # a moving channel: keyed at the join, on the capture's value
+            assert co[np.searchsorted(co[:, 0], join + 1), 1] == source.values[join, c]

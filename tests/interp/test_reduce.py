@@ -440,16 +440,28 @@ def test_a_long_clip_holds_the_budget_window_by_window(walk_clip, mode, handles,
 
 
 @pytest.mark.parametrize(
-    "mode, tolerance", [("POSES", ("max_cm", 0.5)), ("CURVES", ("max_cm", 0.5)), ("CURVES", ("mean_cm", 0.3))]
+    "mode, tolerance",
+    [
+        ("POSES", ("max_cm", 0.5)),
+        ("CURVES", ("max_cm", 0.5)),
+        ("CURVES", ("mean_cm", 0.3)),
+        ("POSES", ("max_deg", 3.0)),
+    ],
 )
 def test_a_long_clip_holds_the_tolerance_window_by_window(walk_clip, mode, tolerance):
+    """Each window within the tolerance: the clip too, measured on the whole clip."""
     skeleton, channels = walk_clip
     model = _tiled(skeleton, channels, 3 * WINDOW - 100)
     red = R.reduce(model, mode=mode, tolerance=tolerance, window=WINDOW)
     kind, value = tolerance
-    errors = S.frame_errors(model, red.evaluate(), degrees=False)["mpjpe"]
-    np.testing.assert_array_equal(errors, red.errors["mpjpe"])
-    assert (errors.max() if kind == "max_cm" else errors.mean()) <= value
+    errors = S.frame_errors(model, red.evaluate(), degrees=True)
+    np.testing.assert_array_equal(errors["mpjpe"], red.errors["mpjpe"])
+    worst = {
+        "max_cm": errors["mpjpe"].max(),
+        "mean_cm": errors["mpjpe"].mean(),
+        "max_deg": errors["deg"].max(),
+    }
+    assert worst[kind] <= value
     assert red.ratio < 0.25
     _assert_joined(red, model, R.window_bounds(len(model.values), WINDOW)[1:-1], "FREE")
 
