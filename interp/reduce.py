@@ -292,6 +292,8 @@ def _reduce(model, mode, handles, ratio, count, tolerance, fit_values, max_lengt
     n_frames, n_ch = values.shape
     flat = flat_channels(values)
     target = _check_target(n_frames, n_ch, mode, ratio, count, tolerance, int(flat.sum()))
+    if window is not None and window < 3:
+        raise ValueError(f"a window holds at least 3 frames, not {window}")
     if window is not None and n_frames > window and not flat.all():
         return _reduce_windows(model, values, flat, mode, handles, target, tolerance, fit_values,
                                max_length, window)  # fmt: skip

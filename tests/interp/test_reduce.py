@@ -479,7 +479,9 @@ def test_windows_cost_little_against_one_piece(walk_clip, mode):
     assert e_windowed <= 1.1 * e_whole, (e_windowed, e_whole)
 
 
-def test_window_bounds():
+def test_window_bounds(run_clip):
+    with pytest.raises(ValueError, match="at least 3 frames"):
+        R.reduce(run_clip[-1], ratio=0.048, window=2)
     assert R.window_bounds(100, 200).tolist() == [0, 99]
     assert R.window_bounds(201, 101).tolist() == [0, 100, 200]
     assert R.window_bounds(202, 101).tolist() == [0, 67, 134, 201]
