@@ -444,8 +444,8 @@ def test_a_long_clip_holds_the_budget_window_by_window(walk_clip, mode, handles,
     [
         ("POSES", ("max_cm", 0.5)),
         ("CURVES", ("max_cm", 0.5)),
-        ("CURVES", ("mean_cm", 0.3)),
-        ("POSES", ("max_deg", 3.0)),
+        pytest.param("CURVES", ("mean_cm", 0.3), marks=pytest.mark.slow),
+        pytest.param("POSES", ("max_deg", 3.0), marks=pytest.mark.slow),
     ],
 )
 def test_a_long_clip_holds_the_tolerance_window_by_window(walk_clip, mode, tolerance):
