@@ -570,19 +570,24 @@ def _poses_tolerance(problem: _Problem, dp: PosesDP, tolerance) -> Reduction:
     k = max(8, int(np.ceil((n_frames - 1) / dp.lengths[-1])) + 1)  # the fewest keys the lengths allow
     while hi is None:  # grow the key count geometrically until the tolerance holds
         k = min(k, n_frames)
-        red = problem.poses(dp.keys(k))
-        if _holds(red, tolerance) or k == n_frames:
+        red = _coverable_poses(problem, dp, k)
+        if red is not None and (_holds(red, tolerance) or k == n_frames):
             hi, best = k, red
         else:
             lo, k = k, 2 * k
     while hi - lo > 1:  # then bisect (the DP's optimum is near monotone in K)
         mid = (lo + hi) // 2
-        red = problem.poses(dp.keys(mid))
-        if _holds(red, tolerance):
+        red = _coverable_poses(problem, dp, mid)
+        if red is not None and _holds(red, tolerance):
             hi, best = mid, red
         else:
             lo = mid
     return best
+
+
+def _coverable_poses(problem: _Problem, dp: PosesDP, k: int) -> Reduction | None:
+    """The POSES result of ``k`` keys, or None where no ``k - 1`` of the DP's lengths add up to the clip."""
+    return problem.poses(dp.keys(k)) if np.isfinite(dp.total(k)) else None
 
 
 def _curves_tolerance(problem: _Problem, cost, lengths, tolerance, *, refine: int = 4) -> Reduction:

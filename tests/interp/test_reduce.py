@@ -466,6 +466,17 @@ def test_a_long_clip_holds_the_tolerance_window_by_window(walk_clip, mode, toler
     _assert_joined(red, model, R.window_bounds(len(model.values), WINDOW)[1:-1], "FREE")
 
 
+def test_poses_tolerance_where_the_fewest_keys_cannot_cover_the_clip(walk_clip):
+    """1700 frames: 12 keys are the fewest segments of 160 frames allow, but no 11 of the DP's lengths
+    add up to the clip; the search goes on from there."""
+    skeleton, channels = walk_clip
+    model = _tiled(skeleton, channels, 1700)
+    lengths = SC.default_lengths("POSES", 1700, model.n_channels, None)
+    assert not np.isfinite(KP.PosesDP(np.zeros((1700, len(lengths))), lengths).total(12))
+    red = R.reduce(model, mode="POSES", tolerance=("max_cm", 0.5), window=None)
+    assert red.errors["mpjpe"].max() <= 0.5
+
+
 @pytest.mark.parametrize("mode", ["POSES", "CURVES"])
 def test_windows_cost_little_against_one_piece(walk_clip, mode):
     """On a clip of two windows the windowed reduction's mean error is within 10 % of the one piece's."""
