@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -67,6 +68,17 @@ def need_shared(path: Path) -> Path:
             pytest.fail(msg + " — required when CI=true")
         pytest.skip(msg)
     return path
+
+
+def repeated_amc(amc: Path, out: Path, times: int) -> Path:
+    """``amc``'s frames ``times`` over, renumbered from 1: a longer clip of the same motion, at ``out``."""
+    text = amc.read_text()
+    start = text.index("\n1\n") + 1
+    parts = re.split(r"(?m)^(\d+)\n", text[start:])[1:]  # number, frame text, number, frame text, …
+    frames = parts[1::2]
+    body = "".join(f"{k + 1}\n{frames[k % len(frames)]}" for k in range(times * len(frames)))
+    out.write_text(text[:start] + body)
+    return out
 
 
 @pytest.fixture(params=CMU_CLIPS, ids=CMU_IDS)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -23,7 +24,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import MOCAP, SAMPLES, need_shared
+from conftest import MOCAP, SAMPLES, need_shared, repeated_amc
 from steps import PanelLayout, action_hash, blender_points, import_clip, state
 
 pytestmark = pytest.mark.blender
@@ -259,6 +260,26 @@ def test_tolerance_holds_on_every_frame(blender):
         per_frame = ext.sub("blender.reduce").frame_mpjpe(model, model.positions(values), new)
         assert per_frame.max() <= 0.4 * (1 + 1e-6), (mode, per_frame.max())
         assert abs(per_frame.max() - action["mocap_mpjpe_max_cm"]) < 1e-9
+
+
+@pytest.mark.slow
+def test_a_long_action_is_reduced_window_by_window(blender, tmp_path):
+    """135_06 twice over (more frames than a window): Poses keys shared by the moving curves, within the
+    budget, the reduced action close to its source."""
+    bpy, ext = blender
+    asf = need_shared(MOCAP / "135-martialArts.asf")
+    shutil.copy(asf, tmp_path / asf.name)
+    amc = repeated_amc(need_shared(MOCAP / "135_06-martialArts.amc"), tmp_path / "long.amc", 2)
+    obj = import_clip(bpy, tmp_path / asf.name, amc)
+    source = obj.animation_data.action
+    first, last = (int(round(x)) for x in source.frame_range)
+    assert last - first + 1 > ext.sub("interp.reduce").WINDOW
+    assert reduce(bpy, mode="POSES", ratio=0.048) == {"FINISHED"}
+    action = obj.animation_data.action
+    n_keys = np.array([len(fc.keyframe_points) for fc in ext.sub("blender.compat").fcurves(action)])
+    assert len(set(n_keys[n_keys > 2])) == 1 and n_keys.max() > 2
+    assert n_keys.sum() <= round(0.048 * (last - first + 1) * len(n_keys))
+    assert 0.0 < action["mocap_mpjpe_cm"] <= action["mocap_mpjpe_max_cm"] < 3.0
 
 
 def assert_refused(bpy, ext, match, **props):

@@ -7,7 +7,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import MOCAP, need_shared, run_cli
+from conftest import MOCAP, need_shared, repeated_amc, run_cli
 
 from mocap_interp.interp import bezier
 from mocap_interp.interp.channels import Channels
@@ -127,12 +127,8 @@ def test_a_long_clip_is_reduced_window_by_window(tmp_path):
     from mocap_interp.interp import reduce as reduction
 
     asf, amc = need_shared(MOCAP / "135-martialArts.asf"), need_shared(MOCAP / "135_06-martialArts.amc")
-    text = amc.read_text()
-    head, body = text[: text.index("\n1\n") + 1], text[text.index("\n1\n") + 1 :]
-    parts = re.split(r"(?m)^(\d+)\n", body)[1:]  # number, frame text, number, frame text, …
-    n = len(parts) // 2
-    long = tmp_path / "long.amc"
-    long.write_text(head + "".join(f"{k + 1}\n{parts[2 * (k % n) + 1]}" for k in range(2 * n)))
+    long = repeated_amc(amc, tmp_path / "long.amc", 2)
+    n = read_amc(amc, read_asf(asf)).n_frames
     out, keys_out = tmp_path / "out.amc", tmp_path / "keys.json"
     r = run_cli("reduce", asf, long, "--ratio", 0.048, "-o", out, "--keys-out", keys_out)
     assert r.returncode == 0, r.stderr
