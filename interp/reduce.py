@@ -34,13 +34,14 @@ each reduced as a clip of its own, and the windows joined.  Neighbouring
 windows share the frame between them, a key on every channel whose value is
 the capture's (and, for ALIGNED handles, whose slope is the capture's:
 ``bezier.fit(pinned_ends=...)``), so the curves meet there on one value and,
-ALIGNED, one tangent; memory and time are a window's, times the windows.
-A budget is shared in proportion to the windows' lengths (each window keeps
+ALIGNED, one tangent: the memory is a window's, the time a window's times
+the windows.  A budget is shared in proportion to the windows' lengths (each window keeps
 the clip's ratio; POSES: the poses, CURVES: the keyframe points, hit
 exactly once the joins are counted once); a tolerance holds in every window,
 hence on the clip (``mean_cm``: each window's bound lowered for the joins,
 exact frames that two windows count).  Flat channels are flat on the clip:
-keyed at its two ends.  A clip within the window is reduced in one piece.
+keyed at its two ends.  A clip within the window, or a budget too small to
+key every join (fewer windows then), is reduced in one piece.
 """
 
 from __future__ import annotations
