@@ -40,8 +40,8 @@ the clip's ratio; POSES: the poses, CURVES: the keyframe points, hit
 exactly once the joins are counted once); a tolerance holds in every window,
 hence on the clip (``mean_cm``: each window's bound lowered for the joins,
 exact frames that two windows count).  Flat channels are flat on the clip:
-keyed at its two ends.  A clip within the window, or a budget too small to
-key every join (fewer windows then), is reduced in one piece.
+keyed at its two ends.  A clip within the window is reduced in one piece; a
+budget too small to key every join, in fewer, longer windows (or one piece).
 """
 
 from __future__ import annotations
