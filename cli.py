@@ -13,6 +13,7 @@
     python cli.py reduce ASF AMC (--ratio 0.048 | --count K | --tolerance-cm 0.5 [--tolerance-kind max|mean]
         | --tolerance-deg D) [--mode poses|curves] [--handles aligned|free] -o out.amc [--keys-out keys.json]
     python cli.py study DIR_OR_GLOB [...] --methods all -N 5 10 20 40 [--reduce 0.025 0.048 0.091]
+        [--gaps-bench [--gap-lengths 5 10 20 40 80] [--gap-trials 20] [--seed 0]]
         --out results/ [--workers K] [--scheduler local|tcp://HOST:PORT] [--asf A.asf] [--index FILE]
     python cli.py fill ASF AMC (--gaps BONE:FROM-TO[,...] | --glitches) [--method M|auto] -o out.amc
     blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
@@ -120,6 +121,7 @@ EXAMPLES = {
     "study": [
         "cli.py study cmu/subjects --methods all -N 5 10 20 40 --out results/",
         "cli.py study 'mocap/*.amc' --reduce 0.025 0.048 --workers 2 --out results/",
+        "cli.py study 'mocap/*.amc' --gaps-bench --gap-lengths 10 40 --gap-trials 10 --out results/",
     ],
 }
 
@@ -364,12 +366,22 @@ def _three_dof_layout(args, skeleton, bones=None, *, forced: bool) -> bool:
 
 def _reads_back(values, digits: int) -> bool:
     """Whether every one of ``values`` (the values that must stay exact) reads back from ``%.{digits}g``."""
+    import numpy as np
+
     from mocap_interp.io_asf_amc.amc import fits_digits
 
-    if digits <= 15:  # the vectorised check is sure where it says yes (tiny values: not decided)
-        values = values[~fits_digits(values, digits)]
     fmt = f"%.{digits}g"
-    return all(float(fmt % x) == x for x in values.tolist())
+    values = np.asarray(values).ravel()
+    for start in range(0, len(values), _CHECK_BLOCK):  # in blocks: the check's temporaries stay small
+        block = values[start : start + _CHECK_BLOCK]
+        if digits <= 15:  # the vectorised check is sure where it says yes (tiny values: not decided)
+            block = block[~fits_digits(block, digits)]
+        if not all(float(fmt % x) == x for x in block.tolist()):
+            return False
+    return True
+
+
+_CHECK_BLOCK = 1 << 16
 
 
 def run_interpolate(args) -> int:
@@ -955,7 +967,7 @@ def _fill_gaps(args, skeleton, channels):
             return gaps.parse_gaps(args.gaps, channels.names, channels.n_frames)
         except ValueError as exc:
             raise UsageError(f"--gaps: {exc}") from None
-    found = glitches.find(channels, near=glitches.neighbours(skeleton, channels.names))
+    found = glitches.find(channels, skeleton=skeleton)
     for g in found:
         print(f"glitch: {g.bone} frames {g.first + 1}-{g.last + 1} ({g.kind}, score {g.score:.1f})",
               file=sys.stderr)  # fmt: skip
@@ -964,7 +976,6 @@ def _fill_gaps(args, skeleton, channels):
 
 def run_fill(args) -> int:
     _keep_freed_memory()
-    import numpy as np
 
     from mocap_interp.interp import gaps
     from mocap_interp.io_asf_amc.amc import write_amc
@@ -980,14 +991,15 @@ def run_fill(args) -> int:
     for f in result.filled:
         bones = "all bones" if len(f.bones) == channels.n_bones else ", ".join(f.bones)
         print(f"filled frames {f.first + 1}-{f.last + 1} of {bones}: {f.method.lower()}", file=sys.stderr)
-    out = result.channels.to_motion(skeleton, motion, force_3dof=three)
+    index, filled, result = {n: b for b, n in enumerate(channels.names)}, result.mask, result.channels
+    del channels  # the source's angles: the result holds its own (peak memory: one clip's less)
+    out = result.to_motion(skeleton, motion, force_3dof=three)
+    del result, motion  # the text is written from ``out`` alone
     digits = args.digits
     precision = None
-    index = {n: b for b, n in enumerate(channels.names)}
-    known = [
-        v[~result.mask[:, index[n]]].ravel() if n in index else v.ravel() for n, v in out.channels.items()
-    ]
-    if 0 < digits < 17 and _reads_back(np.concatenate(known), digits):
+    if 0 < digits < 17 and all(
+        _reads_back(v[~filled[:, index[n]]] if n in index else v, digits) for n, v in out.channels.items()
+    ):
         precision = digits
     with atomic_write(args.output) as f:
         write_amc(f, out, skeleton, force_3dof=three, precision=precision)
@@ -1077,6 +1089,21 @@ def add_study(sub) -> None:
         "--reduce", nargs="+", type=float, default=[], metavar="RATIO",
         help="also key reduction (POSES and CURVES) at these budgets, e.g. 0.025 0.048 0.091 (≈ N 40 20 10)",
     )  # fmt: skip
+    p.add_argument(
+        "--gaps-bench", action="store_true",
+        help="also the gap benchmark per clip (as evaluate --gaps-bench, without Blender): seeded random "
+        "gaps, half whole-body, half one limb, refilled by the methods, pattern fill and auto; MPJPE on the "
+        "gap frames into gaps.csv, and study.md's Fill Gaps section (the mean over the clips)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gap-lengths", nargs="+", type=int, default=None, metavar="LENGTH",
+        help="the gap lengths of --gaps-bench, in frames (default: 5 10 20 40 80)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gap-trials", type=int, default=None, metavar="N",
+        help="gaps per length and clip for --gaps-bench (default: 20)",
+    )  # fmt: skip
+    p.add_argument("--seed", type=int, default=None, help="the seed of --gaps-bench's gaps (default: 0)")
     p.add_argument("--out", default="results", help="results folder (default: results/); rerun to resume")
     p.add_argument(
         "--workers", type=int, default=None,
@@ -1090,6 +1117,27 @@ def add_study(sub) -> None:
     p.add_argument("--parquet", action="store_true", help="also results/study.parquet (needs pyarrow)")
     p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
     p.set_defaults(func=run_study)
+
+
+def _gap_bench_options(args) -> dict:
+    """``--gaps-bench``'s part of the study's options (checked): gap lengths, trials, seed."""
+    from mocap_interp.study.task import GAP_LENGTHS, GAP_TRIALS
+
+    given = [o for o, v in (("--gap-lengths", args.gap_lengths), ("--gap-trials", args.gap_trials),
+                            ("--seed", args.seed)) if v is not None]  # fmt: skip
+    if not args.gaps_bench:
+        if given:
+            raise UsageError(f"{given[0]} goes with --gaps-bench")
+        return {}
+    lengths = tuple(args.gap_lengths or GAP_LENGTHS)
+    trials = GAP_TRIALS if args.gap_trials is None else args.gap_trials
+    if min(lengths) < 1:
+        raise UsageError(f"--gap-lengths {min(lengths)}: expected gap lengths of at least 1 frame")
+    if trials < 1:
+        raise UsageError(f"--gap-trials {trials}: expected at least 1 gap per length and clip")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: expected a seed of 0 or more")
+    return {"gaps": lengths, "gap_trials": trials, "gap_seed": args.seed or 0}
 
 
 def run_study(args) -> int:
@@ -1116,8 +1164,9 @@ def run_study(args) -> int:
                 "--scheduler needs Dask distributed: pip install -r requirements/study.txt"
             ) from None
     options = StudyOptions(
-        tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last, tuple(args.reduce)
-    )
+        tuple(_methods_arg(args.methods)), tuple(args.n_skip), args.keep_last, tuple(args.reduce),
+        **_gap_bench_options(args),
+    )  # fmt: skip
     try:
         run = study(
             args.inputs, options, args.out, asf=args.asf, workers=args.workers, scheduler=args.scheduler,

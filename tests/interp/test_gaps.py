@@ -157,6 +157,18 @@ def test_pattern_fill_copies_a_repeating_motion_onto_the_gap():
     assert np.abs(out["PATTERN"].channels.translation - ch.translation).max() < 1e-6
 
 
+def test_pattern_search_stays_near_the_gap():
+    """``search`` bounds how far from the gap a source may start (the search's cost on a long clip)."""
+    ch = synthetic(n_frames=1200, period=50)
+    truth = ch.quaternions()
+    known = ~G.gaps_to_mask([G.Gap(n, 900, 949) for n in ch.names], ch.names, 1200)
+    anywhere = pattern.match(truth, known, 900, 949, [0, 1, 2])
+    near = pattern.match(truth, known, 900, 949, [0, 1, 2], search=120)
+    assert anywhere.accept and near.accept
+    assert all(abs(s - 900) <= 120 for s in near.sources)
+    assert any(abs(s - 900) > 120 for s in pattern.match(truth, known, 900, 949, [0, 1, 2], top=20).sources)
+
+
 def test_pattern_fill_joins_the_boundaries_in_value_and_velocity():
     ch = synthetic(n_frames=600, period=50)
     ch.euler[:, 1, 0] += np.linspace(0, 30, 600)  # a drift the copy must be brought onto
@@ -244,6 +256,43 @@ def test_whole_body_and_limb_gaps_on_the_walk(walk):
     assert e["PATTERN"] < e["CUBIC_QUAT"] < e["SLERP"]
 
 
+def test_pattern_fill_beats_the_spline_on_the_walk_at_80_frames(walk, monkeypatch):
+    skeleton, ch = walk
+    limbs = (
+        list(ch.names),
+        ["lfemur", "ltibia", "lfoot", "ltoes"],
+        ["rhumerus", "rradius", "rwrist", "rhand"],
+    )
+    firsts = np.random.default_rng(24).integers(30, ch.n_frames - 80 - 30, 9)
+    cases = [
+        ([G.Gap(n, int(f), int(f) + 79) for n in limbs[i % 3]], slice(f, f + 80))
+        for i, f in enumerate(firsts)
+    ]
+
+    def error(method):
+        return np.mean([_mpjpe(skeleton, ch, G.fill(ch, gaps, method), frames) for gaps, frames in cases])
+
+    e = {m: error(m) for m in ("PATTERN", "CUBIC_QUAT")}
+    assert e["PATTERN"] < 0.75 * e["CUBIC_QUAT"], e
+    monkeypatch.setattr(pattern, "FADE", 2)  # the cubic Hermite offset: the boundary velocities carried on
+    assert e["PATTERN"] < 0.85 * error("PATTERN"), e
+
+
+def test_the_offset_meets_the_ends_in_value_and_slope():
+    rng = np.random.default_rng(1)
+    h0, h1, m0, m1 = rng.normal(size=(4, 3))
+    tau = np.array([0.0, 1e-6, 1.0 - 1e-6, 1.0])
+    for fade in (2, pattern.FADE):
+        v = pattern._offset(h0, h1, m0, m1, tau, fade)
+        assert np.allclose(v[0], h0) and np.allclose(v[3], h1)
+        assert np.allclose((v[1] - v[0]) / 1e-6, m0, atol=1e-4)
+        assert np.allclose((v[3] - v[2]) / 1e-6, m1, atol=1e-4)
+    cubic = pattern._offset(h0, h1, m0, m1, np.array([0.5]), 2)
+    assert np.allclose(cubic, (h0 + h1) / 2 + (m0 - m1) / 8)  # the cubic Hermite's middle
+    faded = pattern._offset(h0, h1, m0, m1, np.array([0.5]), pattern.FADE)
+    assert np.abs(faded - (h0 + h1) / 2).max() < 0.1 * np.abs((m0 - m1) / 8).max()
+
+
 # --- glitch finder ------------------------------------------------------------------------
 
 
@@ -251,10 +300,27 @@ def _found(gaps, bone, first, last):
     return any(g.bone == bone and g.first <= last and g.last >= first for g in gaps)
 
 
+def test_a_long_clip_is_searched_window_by_window(walk):
+    """A clip longer than the window: the windows' gaps joined (one per glitch, in clip frames), the same
+    as the whole clip's on the walk, and a pop across two windows' overlap found once."""
+    skeleton, ch = walk
+    whole = glitches.find(ch, skeleton=skeleton)
+    windowed = glitches.find(ch, skeleton=skeleton, window=300)
+    assert windowed == whole
+    b, first = ch.index("lfemur"), 240  # frames 240-242: in the overlap of the windows 0-299 and 225-524
+    bad = ch.copy()
+    q = rot.quat_multiply(
+        rot.quat_exp(np.radians(20.0) * np.array([1.0, 0.0, 0.0])), bad.quaternions()[240:243, b]
+    )
+    bad.euler[240:243, b] = np.degrees(rot.quat_to_euler(q, ch.orders[b]))
+    hits = [g for g in glitches.find(bad, skeleton=skeleton, window=300) if g.bone == "lfemur"]
+    assert [(g.first, g.last, g.kind) for g in hits] == [(first, first + 2, "pop")]
+
+
 def test_the_glitch_finder_finds_injected_glitches(walk):
     skeleton, ch = walk
     near = glitches.neighbours(skeleton, ch.names)
-    clean = glitches.find(ch, near=near)
+    clean = glitches.find(ch, skeleton=skeleton, near=near)
     core = {"root", "lowerback", "upperback", "thorax", "lfemur", "rfemur", "ltibia", "rtibia", "lhumerus"}
     assert not [g for g in clean if g.bone in core], clean  # the walk's noisy ends (toes, hands) aside
     b = ch.index("lfemur")
@@ -276,7 +342,7 @@ def test_the_glitch_finder_finds_injected_glitches(walk):
     frozen.euler[150:170, b] = ch.euler[149, b]
     cases.append((frozen, 150, 169, "frozen"))
     for bad, first, last, kind in cases:
-        found = glitches.find(bad, near=near)
+        found = glitches.find(bad, skeleton=skeleton, near=near)
         hits = [g for g in found if g.bone == "lfemur" and g.first <= last and g.last >= first]
         assert hits, (kind, first, found)
         assert kind in hits[0].kind and hits[0].score > 0
@@ -295,7 +361,7 @@ def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
 
     skeleton, ch = walk
     rows = {r["kind"]: r for r in gap_bench.glitch_rows([("07_05", skeleton, ch)], trials=1)}
-    clean = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    clean = glitches.find(ch, skeleton=skeleton)
     main = [g for g in clean if g.bone not in gap_bench.END_BONES]
     assert len(main) < len(clean)  # the walk's flags are mostly on toes and hands
     assert rows["clean clip"]["found"] == len(clean)
@@ -311,11 +377,13 @@ def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(w
     frozen.euler[40:47, b] = ch.euler[39, b]  # the knee straight at frame 39 (its limit), held 7 frames
     assert glitches._at_limit(frozen, b, 39, 46)
     hits = [
-        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
+        g
+        for g in glitches.find(frozen, skeleton=skeleton, near=near)
+        if g.bone == "rtibia" and g.first <= 46 and g.last >= 40
     ]
     assert hits and "frozen" in hits[0].kind, hits
     # the walk's own knees, straight at every step and leaving it at their usual speed, are not frozen
-    assert not [g for g in glitches.find(ch, near=near) if g.bone in ("ltibia", "rtibia")]
+    assert not [g for g in glitches.find(ch, skeleton=skeleton, near=near) if g.bone in ("ltibia", "rtibia")]
 
 
 def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
@@ -328,10 +396,85 @@ def test_a_bone_frozen_long_is_found_without_a_catch_up_step():
     frozen.euler[50:65, b] = ch.euler[49, b]  # half a stride held: the knee comes back near it by frame 65
     assert abs(ch.euler[65, b, 0] - ch.euler[49, b, 0]) < 5.0
     hits = [
-        g for g in glitches.find(frozen, near=near) if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
+        g
+        for g in glitches.find(frozen, skeleton=skeleton, near=near)
+        if g.bone == "rtibia" and g.first <= 64 and g.last >= 50
     ]
     assert hits and "frozen" in hits[0].kind, hits
-    assert not [g for g in glitches.find(ch, near=near) if "frozen" in g.kind]  # the run as it is
+    assert not [
+        g for g in glitches.find(ch, skeleton=skeleton, near=near) if "frozen" in g.kind
+    ]  # the run as it is
+
+
+def _clip(asf, amc):
+    skeleton = read_asf(need_shared(MOCAP / asf))
+    return skeleton, Channels.from_motion(skeleton, read_amc(need_shared(MOCAP / amc), skeleton))
+
+
+#: 135_06's punches locking the elbow: the upper arm's twist spins for a few frames (frames 0-based).
+ELBOW_LOCKS = {
+    "lhumerus": ((693, 711), (758, 773), (1818, 1830), (1903, 1914), (2126, 2131)),
+    "rhumerus": ((1580, 1582), (2049, 2052)),
+}
+
+
+def test_the_upper_arms_twist_at_a_punchs_locked_elbow_is_no_pop():
+    """135_06's punches: the elbow locks straight and the upper arm's twist spins for a few frames while
+    the elbow and wrist stay on their paths and the wrist turns it back: no pop with the skeleton (the
+    pose below the arm), a spike of the arm's own rotation without it."""
+    skeleton, ch = _clip("135-martialArts.asf", "135_06-martialArts.amc")
+    found = glitches.find(ch, skeleton=skeleton)
+    alone = glitches.find(ch, near=glitches.neighbours(skeleton, ch.names))
+    for bone, spans in ELBOW_LOCKS.items():
+        for a, z in spans:
+            assert not _found(found, bone, a, z), (bone, a, z, [g for g in found if g.bone == bone])
+            assert _found(alone, bone, a, z), (bone, a, z)
+
+
+def test_pops_next_to_a_punchs_locked_elbow_are_found():
+    """Pops injected (the benchmark's: 15-90° about a random axis the bone turns about) on the upper arm
+    as the punch straightens it, on the forearm's twist (lwrist, about its own axis: it moves no joint
+    of a straight hand, but the hand turns with it whole) and on the elbow, at the twist spikes' frames."""
+    from mocap_interp.report import gap_bench
+
+    skeleton, ch = _clip("135-martialArts.asf", "135_06-martialArts.amc")
+    rng = np.random.default_rng(24)
+    cases = [("rhumerus", 1576, 3), ("rhumerus", 2046, 2), ("lhumerus", 1815, 3), ("lhumerus", 1900, 1)]
+    cases += [("lwrist", 1825, 3), ("lwrist", 760, 2), ("rradius", 1580, 2), ("lradius", 2127, 4)]
+    for bone, first, n in cases:
+        for _ in range(3):
+            bad = gap_bench.inject(ch, "pop", ch.index(bone), first, n, rng)
+            found = glitches.find(bad, skeleton=skeleton)
+            assert _found(found, bone, first, first + n - 1), (bone, first, n)
+
+
+def test_a_knee_held_straight_once_in_a_clip_is_at_its_limit():
+    """131_04's right knee straightens (0°, which it passes nowhere else in the clip) for 7 frames and
+    bends again at the speed it came in at: a joint limit, not frozen; the same knee frozen mid-bend is."""
+    skeleton, ch = _clip("131-dance.asf", "131_04-dance.amc")
+    b = ch.index("rtibia")
+    assert np.all(np.abs(ch.euler[694:701, b, 0]) < 1e-6) and ch.euler[:694, b, 0].min() > 1.0
+    assert glitches._at_limit(ch, b, 694, 700)
+    assert not [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rtibia"]
+    frozen = ch.copy()
+    frozen.euler[710:720, b] = ch.euler[709, b]
+    hits = [g for g in glitches.find(frozen, skeleton=skeleton) if g.bone == "rtibia"]
+    assert hits and "frozen" in hits[0].kind and hits[0].first == 710 and 719 <= hits[0].last <= 721, hits
+
+
+def test_a_bone_frozen_from_the_clips_first_frame_is_refilled_from_the_frame_after(walk):
+    """07_05's right foot is at its rest pose (0°, 0°) on frames 0-6 while the leg moves, then jumps 21°:
+    the gap takes in frame 0 (nothing before it shows the held value is a capture), and the fill holds
+    the first frame after it instead of easing out of the rest pose."""
+    skeleton, ch = walk
+    b = ch.index("rfoot")
+    assert np.all(ch.euler[:7, b] == 0.0) and np.abs(ch.euler[7, b]).max() > 20.0
+    hits = [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rfoot"]
+    assert [(g.first, g.last, g.kind) for g in hits] == [(0, 6, "frozen")]
+    fixed = G.fill(ch, hits, "auto")
+    q = fixed.rotations[:, b]
+    err = np.degrees(rot.quat_angle(q[:7], ch.quaternions()[7:8, b]))
+    assert err.max() < 2.0, err
 
 
 def test_robust_z_ignores_the_outliers_it_finds():
