@@ -80,9 +80,9 @@ LIMIT_DEG = 1e-6
 LIMIT_FAST = 1.3
 #: Clips longer than :data:`WINDOW` frames are searched window by window, the windows overlapping by
 #: :data:`OVERLAP` frames (a quarter of a shorter window; each keeps the gaps that start in its half of
-#: the overlaps): the statistics are a window's (over two minutes at 120 fps, plenty for a median), and
+#: the overlaps): the statistics are a window's (over a minute at 120 fps, plenty for a median), and
 #: memory and time grow linearly with the clip's length.
-WINDOW = 16384
+WINDOW = 8192
 OVERLAP = 512
 
 
