@@ -975,7 +975,8 @@ def _fill_gaps(args, skeleton, channels):
 
 
 def run_fill(args) -> int:
-    _keep_freed_memory()
+    # freed memory not kept in the heap (no _keep_freed_memory): the glitch finder's windows and pattern
+    # fill's stretches are freed while the clip's arrays stay, so kept blocks would add up
 
     from mocap_interp.interp import gaps
     from mocap_interp.io_asf_amc.amc import write_amc
