@@ -955,6 +955,7 @@ def add_fill(sub) -> None:
         action="store_true",
         help="write each bone's ASF dofs only, a 2-dof bone's filled rotations projected on its dofs",
     )
+    p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
     p.set_defaults(func=run_fill)
 
 
@@ -974,6 +975,10 @@ def _fill_gaps(args, skeleton, channels):
     return found
 
 
+#: ``fill`` shows a progress bar from this many runs of frames to fill (a long clip's glitches).
+FILL_PROGRESS_MIN = 50
+
+
 def run_fill(args) -> int:
     # freed memory not kept in the heap (no _keep_freed_memory): the glitch finder's windows and pattern
     # fill's stretches are freed while the clip's arrays stay, so kept blocks would add up
@@ -988,7 +993,14 @@ def run_fill(args) -> int:
     if not found:
         _warn("no gaps to fill: the output is a copy of the input")
     three = _three_dof_layout(args, skeleton, sorted({g.bone for g in found}), forced=args.force_3dof)
-    result = gaps.fill(channels, found, args.method, full_3dof=three, in_place=True)
+    bar = []  # the progress bar, made once the number of runs to fill is known
+
+    def progress(done: int, total: int) -> None:
+        if not bar:
+            bar.append(Progress(total, enabled=args.progress and total >= FILL_PROGRESS_MIN))
+        bar[0].step()
+
+    result = gaps.fill(channels, found, args.method, full_3dof=three, in_place=True, progress=progress)
     for f in result.filled:
         bones = "all bones" if len(f.bones) == channels.n_bones else ", ".join(f.bones)
         print(f"filled frames {f.first + 1}-{f.last + 1} of {bones}: {f.method.lower()}", file=sys.stderr)

@@ -428,6 +428,7 @@ def fill(
     full_3dof: bool = False,
     pattern_options: dict | None = None,
     in_place: bool = False,
+    progress=None,
 ) -> GapFill:
     """The clip with its gaps refilled by ``method`` (a registry id, ``PATTERN`` or ``AUTO``; any case).
 
@@ -437,7 +438,7 @@ def fill(
     may use all three Euler slots (else it is projected on the bone's dofs, as the AMC layout needs).
     ``pattern_options``: keyword arguments of :func:`interp.pattern.match`.  ``in_place``: the result's
     arrays are ``channels``' own, its missing frames overwritten (a caller that gives the source up: a
-    long clip is not copied).
+    long clip is not copied).  ``progress(done, total)``: called after each run of frames is filled.
     """
     from . import pattern as patterns
 
@@ -458,7 +459,8 @@ def fill(
     known_all = ~mask
     report = []
     layouts: dict[tuple, str] = {}
-    for (first, last), bones in _groups(mask).items():
+    groups = _groups(mask)
+    for done, ((first, last), bones) in enumerate(groups.items(), 1):
         known = known_all[:, bones].all(axis=1)
         length = last - first + 1
         chosen, found = method_id, None
@@ -503,6 +505,8 @@ def fill(
             clip.put_quats(q, first, last, bones)
         match = None if found is None else (found.source + lo, found.cost)
         report.append(FilledGap(first, last, tuple(names[b] for b in bones), chosen, match))
+        if progress is not None:
+            progress(done, len(groups))
     clip.finish()
     out = replace(channels, euler=clip.euler, translation=clip.translation)
     return GapFill(out, mask, report, channels, clip.parts)

@@ -64,6 +64,19 @@ def test_a_quaternion_fill_of_a_2dof_bone_writes_3dof_with_a_warning(tmp_path, r
     assert ":FORCE-ALL-JOINTS-BE-3DOF" not in out.read_text()
 
 
+def test_many_runs_to_fill_show_a_progress_bar(tmp_path):
+    """135_06's glitches: more runs than FILL_PROGRESS_MIN, a bar on stderr (a pipe: drawn at the end);
+    --no-progress: none."""
+    asf = need_shared(MOCAP / "135-martialArts.asf")
+    amc = need_shared(MOCAP / "135_06-martialArts.amc")
+    shown = run_cli("fill", asf, amc, "--glitches", "-o", tmp_path / "a.amc")
+    bar = [line for line in shown.stderr.splitlines() if "[####" in line]
+    assert bar and bar[-1].split()[1].split("/")[0] == bar[-1].split()[1].split("/")[1]  # done/total
+    quiet = run_cli("fill", asf, amc, "--glitches", "--no-progress", "-o", tmp_path / "b.amc")
+    assert "[####" not in quiet.stderr
+    assert (tmp_path / "a.amc").read_bytes() == (tmp_path / "b.amc").read_bytes()
+
+
 def test_glitches_are_found_and_refilled(tmp_path, run_clip):
     asf, amc = run_clip
     skeleton = read_asf(asf)
