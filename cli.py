@@ -984,11 +984,13 @@ def run_fill(args) -> int:
     # fill's stretches are freed while the clip's arrays stay, so kept blocks would add up
 
     from mocap_interp.interp import gaps
+    from mocap_interp.interp.channels import motion_template
     from mocap_interp.io_asf_amc.amc import write_amc
     from mocap_interp.io_asf_amc.files import atomic_write
 
     _output(args.output, (args.asf, args.amc))
     skeleton, motion, channels = _load_clip(args.asf, args.amc)
+    motion = motion_template(motion)  # the values are the channels' now (peak memory: a clip's less)
     found = _fill_gaps(args, skeleton, channels)
     if not found:
         _warn("no gaps to fill: the output is a copy of the input")

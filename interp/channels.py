@@ -138,6 +138,21 @@ class Channels:
         return Motion(frame_numbers, channels, dofs, angle_unit="deg", force_3dof=force_3dof, **kwargs)
 
 
+def motion_template(motion: Motion) -> Motion:
+    """``motion`` without the columns :class:`Channels` holds (the rotations, the root's translation): all
+    that :meth:`Channels.to_motion` takes from a template, so that a caller holding the clip as channels
+    can let the motion's values go (a long clip's memory)."""
+    channels, dofs = {}, {}
+    for name, cols in motion.dofs.items():
+        keep = [
+            j for j, d in enumerate(cols)
+            if d.lower() not in ROTATION_DOFS and not (name == "root" and d.lower() in TRANSLATION_DOFS)
+        ]  # fmt: skip
+        channels[name] = motion.channels[name][:, keep]
+        dofs[name] = tuple(cols[j] for j in keep)
+    return replace(motion, channels=channels, dofs=dofs)
+
+
 def _order_of(skeleton: Skeleton, name: str) -> str:
     order = skeleton.root.axis if name == "root" else skeleton.bones[name].axis_order
     return str(order).upper()

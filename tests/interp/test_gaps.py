@@ -528,3 +528,31 @@ def test_a_source_stretch_inside_another_gap_is_no_match():
     mask[clean.source : clean.source + 20, 2] = True  # the other bone, matched inside the gap, lost there
     other = pattern.match(ch.quaternions(), ~mask, 150, 229, [0, 1])
     assert other.source != clean.source and other.cost < 0.1
+
+
+@pytest.mark.parametrize("force_3dof", [False, True])
+def test_a_motion_template_builds_the_same_motion(walk, force_3dof):
+    """:func:`motion_template` (the motion without the channels' columns, as ``cli.py fill`` keeps it):
+    ``to_motion`` gives the same motion as from the whole one, a non-rotation column (a bone's length
+    channel) kept."""
+    from dataclasses import replace
+
+    from mocap_interp.interp.channels import motion_template
+
+    skeleton, ch = walk
+    motion = read_amc(MOCAP / "07_05-walk.amc", skeleton)
+    lengths = np.linspace(1.0, 2.0, motion.n_frames)[:, None]
+    extra = dict(motion.channels, lfemur=np.hstack((motion.channels["lfemur"], lengths)))
+    motion = replace(motion, channels=extra, dofs=dict(motion.dofs, lfemur=(*motion.dofs["lfemur"], "l")))
+    template = motion_template(motion)
+    assert template.dofs["lfemur"] == ("l",) and template.channels["root"].shape == (motion.n_frames, 0)
+    skeleton.bones["lfemur"].dofs = (*skeleton.dofs_of("lfemur"), "l")
+    try:
+        a = ch.to_motion(skeleton, motion, force_3dof=force_3dof)
+        b = ch.to_motion(skeleton, template, force_3dof=force_3dof)
+    finally:
+        skeleton.bones["lfemur"].dofs = skeleton.dofs_of("lfemur")[:-1]
+    assert a.dofs == b.dofs and "l" in a.dofs["lfemur"]
+    assert all(np.array_equal(a.channels[n], b.channels[n]) for n in a.channels)
+    assert np.array_equal(a.channels["lfemur"][:, a.dofs["lfemur"].index("l")], lengths[:, 0])
+    assert (a.header, a.frame_rate, list(a.frame_numbers)) == (b.header, b.frame_rate, list(b.frame_numbers))
