@@ -371,47 +371,26 @@ def find(
     (:func:`neighbours`), for frozen bones; default the skeleton's, else every other bone.  Bones without
     rotation dofs are never reported.  ``window``: the longest stretch searched at once (:data:`WINDOW`).
     """
-    options = dict(
-        skeleton=skeleton, near=near, z_threshold=z_threshold, acc_floor_deg=acc_floor_deg,
-        speed_floor_deg=speed_floor_deg, merge=merge, residual_deg=residual_deg, flip_deg=flip_deg,
-        flip_step_deg=flip_step_deg, flip_max=flip_max, frozen_min=frozen_min, still_deg=still_deg,
-        moving_deg=moving_deg,
-    )  # fmt: skip
     F = channels.n_frames
-    if F <= window:
-        return _find(channels, **options)
-    overlap = min(OVERLAP, window // 4)
-    half = overlap // 2
-    found = []
-    for a in range(0, F - overlap, window - overlap):
-        z = min(a + window, F)
-        part = replace(channels, euler=channels.euler[a:z], translation=channels.translation[a:z])
-        own = (a + half if a else 0, z - half if z < F else F)  # the frames whose gaps this window reports
-        found += [replace(g, first=g.first + a, last=g.last + a) for g in _find(part, **options)
-                  if own[0] <= g.first + a < own[1]]  # fmt: skip
-    return _merge(found)
-
-
-def _find(
-    channels: Channels,
-    *,
-    skeleton,
-    near,
-    z_threshold: float,
-    acc_floor_deg: float,
-    speed_floor_deg: float,
-    merge: int,
-    residual_deg: float,
-    flip_deg: float,
-    flip_step_deg: float,
-    flip_max: int,
-    frozen_min: int,
-    still_deg: float,
-    moving_deg: float,
-) -> list[Gap]:
-    """:func:`find` on one stretch of a clip."""
+    if F > window:  # window by window, each searched whole by this function
+        options = dict(
+            skeleton=skeleton, near=near, z_threshold=z_threshold, acc_floor_deg=acc_floor_deg,
+            speed_floor_deg=speed_floor_deg, merge=merge, residual_deg=residual_deg, flip_deg=flip_deg,
+            flip_step_deg=flip_step_deg, flip_max=flip_max, frozen_min=frozen_min, still_deg=still_deg,
+            moving_deg=moving_deg, window=window,
+        )  # fmt: skip
+        overlap = min(OVERLAP, window // 4)
+        half = overlap // 2
+        found = []
+        for a in range(0, F - overlap, window - overlap):
+            z = min(a + window, F)
+            part = replace(channels, euler=channels.euler[a:z], translation=channels.translation[a:z])
+            own = (a + half if a else 0, z - half if z < F else F)  # the frames whose gaps it reports
+            found += [replace(g, first=g.first + a, last=g.last + a) for g in find(part, **options)
+                      if own[0] <= g.first + a < own[1]]  # fmt: skip
+        return _merge(found)
     names = channels.names
-    F, B = channels.n_frames, channels.n_bones
+    B = channels.n_bones
     if F < 4:
         return []
     rotating = channels.dof_mask.any(axis=1)
