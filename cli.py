@@ -927,8 +927,8 @@ def add_fill(sub) -> None:
     which.add_argument(
         "--glitches",
         action="store_true",
-        help="refill the frames the glitch finder flags (pops, Euler branch flips, frozen bones); a line "
-        "per glitch on stderr",
+        help="refill the frames the glitch finder flags (pops, Euler branch flips, frozen bones, dropouts "
+        "to the rest pose); a line per glitch on stderr",
     )
     p.add_argument(
         "--method", "-m", default="auto", type=str.lower, choices=fill_method_names(),

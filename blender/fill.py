@@ -9,7 +9,7 @@ The gaps come from the action itself (:func:`plan`):
   missing a key on any of its curves misses that frame);
 * ``SELECTED``: the selected pose bones over a frame range;
 * ``GLITCHES``: what :func:`interp.glitches.find` finds (pops, flips, frozen
-  bones), whose keys are there but wrong;
+  bones, dropouts to the rest pose), whose keys are there but wrong;
 * ``SELECTED_KEYS``: the frames of each bone's selected keys (Find Glitches
   selects its finds, the user reviews the selection).
 
@@ -50,7 +50,8 @@ SOURCE_ITEMS = (
     ("MISSING", "Missing Keys", "The frames where a bone's curves have no key between its keys "
      "(keys deleted in the Dope Sheet or Graph Editor)"),
     ("SELECTED", "Selected Bones", "The selected pose bones over the frame range below"),
-    ("GLITCHES", "Glitches", "What Find Glitches finds: pops, flipped and frozen bones"),
+    ("GLITCHES", "Glitches", "What Find Glitches finds: pops, flipped and frozen bones, dropouts to the "
+     "rest pose"),
     ("SELECTED_KEYS", "Selected Keys", "The frames of each bone's selected keys (what Find Glitches "
      "selected, once reviewed)"),
 )  # fmt: skip

@@ -1,6 +1,6 @@
 """Glitch finder: the frames of a capture that look broken, per bone, as gaps to refill.
 
-Three kinds, each measured against the clip itself:
+Four kinds, each measured against the clip itself:
 
 * ``pop``: a bone's angular acceleration (the second difference of its
   rotations, in the tangent space) or angular speed is an outlier against
@@ -28,10 +28,19 @@ Three kinds, each measured against the clip itself:
   leaves it far faster than it ever moves otherwise), and bones still most
   of the time (held on purpose) are never frozen.  A run from the clip's
   first frame takes that frame in: nothing before it shows the held value
-  is a capture.
+  is a capture;
+* ``dropout``: frames (one or more) where a bone's dofs are all exactly 0
+  (its rest pose, as the capture writes a bone whose markers it lost) while
+  the frames next to them are off it by more than :data:`REST_DEG`; a bone
+  at 0 all through the clip is never one, nor one at 0 where 0 is its joint
+  limit (a knee held straight, :func:`_is_limit`) unless it snaps there or
+  back with a spike of its speed (the pops' test).  Searched on the whole
+  clip, however long (a run, its two neighbours, the bone's own values).
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
-surer) and the kind, overlapping gaps of a bone merged.
+surer) and the kind, overlapping or touching gaps of a bone merged (kinds
+joined with ``+`` in the order above; a freeze on a dropout's frames is
+that dropout, so ``frozen`` is left out of a gap that is a ``dropout``).
 """
 
 from __future__ import annotations
@@ -78,6 +87,11 @@ FROZEN_LONG = 12
 LIMIT_DEG = 1e-6
 #: A step leaving a joint limit ends a freeze if it is this many times the bone's fastest step elsewhere.
 LIMIT_FAST = 1.3
+#: A dropout's bone is off its rest pose by more than this (degrees, on one of its dofs) on the frames
+#: next to the run (it is written back to rest, not eased into it).
+REST_DEG = 0.5
+#: Kinds, in the order a merged gap names them.
+KINDS = ("pop", "flip", "frozen", "dropout")
 #: Clips longer than :data:`WINDOW` frames are searched window by window, the windows overlapping by
 #: :data:`OVERLAP` frames (a quarter of a shorter window; each keeps the gaps that start in its half of
 #: the overlaps): the statistics are a window's (over a minute at 120 fps, plenty for a median), and
@@ -123,16 +137,24 @@ def robust_z(x, axis: int = 0) -> np.ndarray:
     return (x - med) / np.maximum(mad, 1e-12)
 
 
+def _kinds(*labels: str) -> str:
+    """The kinds of ``labels`` (each ``"a+b"``) as one label, in :data:`KINDS` order; ``frozen`` left out
+    beside ``dropout`` (a dropout's frames are exactly still: that freeze is the dropout)."""
+    kinds = {k for label in labels for k in label.split("+")}
+    if "dropout" in kinds:
+        kinds.discard("frozen")
+    return "+".join(k for k in KINDS if k in kinds)
+
+
 def _merge(gaps: list[Gap]) -> list[Gap]:
-    """Overlapping or touching gaps of a bone as one (the largest score, the kinds joined)."""
+    """Overlapping or touching gaps of a bone as one (the largest score, the kinds joined: :func:`_kinds`)."""
     out: list[Gap] = []
     for g in sorted(gaps, key=lambda g: (g.bone, g.first, g.last)):
         if out and out[-1].bone == g.bone and g.first <= out[-1].last + 1:
             h = out[-1]
-            kinds = h.kind if g.kind in h.kind.split("+") else f"{h.kind}+{g.kind}"
-            out[-1] = Gap(h.bone, h.first, max(h.last, g.last), max(h.score, g.score), kinds)
+            out[-1] = Gap(h.bone, h.first, max(h.last, g.last), max(h.score, g.score), _kinds(h.kind, g.kind))
         else:
-            out.append(g)
+            out.append(replace(g, kind=_kinds(g.kind)))
     return sorted(out, key=lambda g: (g.first, g.bone))
 
 
@@ -304,10 +326,14 @@ def _at_limit(channels: Channels, b: int, f: int, last: int) -> bool:
     stops one dof, so a bone whose other dofs are held too must be at each one's limit)."""
     dofs = channels.dof_mask[b]
     e = channels.euler[:, b][:, dofs]
-    outside = np.r_[e[:f], e[last + 1 :]]
+    return _is_limit(e[f], np.r_[e[:f], e[last + 1 :]])
+
+
+def _is_limit(held, outside) -> bool:
+    """Whether dof values ``held`` ``(D,)`` are a joint limit of the values ``outside`` ``(n, D)``: one of
+    them the extreme of its dof, or all at or beyond theirs (:func:`_at_limit`)."""
     if not len(outside):
         return False
-    held = e[f]
     low, high = held - outside.min(axis=0), outside.max(axis=0) - held
     reached = (np.abs(low) < LIMIT_DEG) | (np.abs(high) < LIMIT_DEG)
     beyond = (low < LIMIT_DEG) | (high < LIMIT_DEG)
@@ -346,6 +372,47 @@ def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, mo
     return out
 
 
+def _dropouts(channels: Channels, z_threshold: float, speed_floor: float) -> list[Gap]:
+    """The runs of frames where a bone's dofs are all exactly 0 while the frames next to them (those the
+    clip has, one at least) are more than :data:`REST_DEG` off 0.  Where 0 is the bone's joint limit
+    (:func:`_is_limit` of its values off 0), only if it snaps there or back: the step (the largest change
+    of one of its dofs) a spike of its speed, robust z-score above ``z_threshold`` and above
+    ``speed_floor`` (the pops' test).  Score: 180 (a pop's, an angle off its path, is at most that) plus
+    the largest dof's value next to the run (the step to the rest pose)."""
+    F, names, dofs = channels.n_frames, channels.names, channels.dof_mask
+    rotating = dofs.any(axis=1)
+    rest = np.empty((F + 2, channels.n_bones), dtype=np.int8)  # padded with a frame not at rest each side
+    rest[[0, -1]] = 0
+    for a in range(0, F, WINDOW):  # a block's comparison at a time
+        e = channels.euler[a : a + WINDOW]
+        rest[a + 1 : a + 1 + len(e)] = np.all((e == 0.0) | ~dofs, axis=-1) & rotating
+    edge = np.diff(rest, axis=0).T  # (B, F + 1): +1 where a run starts, -1 a frame after it ends
+    del rest
+    bone, first = np.nonzero(edge == 1)  # by bone, then frame: each start with its end
+    end = np.nonzero(edge == -1)[1]
+    del edge
+
+    def off_rest(frames):  # the largest dof's distance from 0 on those frames of each run's bone
+        return np.max(np.abs(channels.euler[frames, bone]) * dofs[bone], axis=-1, initial=0.0)
+
+    before = np.where(first > 0, off_rest(np.maximum(first - 1, 0)), np.inf)
+    after = np.where(end < F, off_rest(np.minimum(end, F - 1)), np.inf)
+    keep = ((first > 0) | (end < F)) & (before > REST_DEG) & (after > REST_DEG)
+    step = np.maximum(np.where(first > 0, before, 0.0), np.where(end < F, after, 0.0))
+    bone, first, last, step = bone[keep], first[keep], end[keep] - 1, step[keep]
+    snapped = np.ones(len(bone), dtype=bool)
+    for b in np.unique(bone):  # a bone at 0 at its joint limit: only the runs it snaps to or from
+        e = channels.euler[:, b][:, dofs[b]]
+        if not _is_limit(np.zeros(e.shape[1]), e[np.any(e != 0.0, axis=1)]):
+            continue
+        speed = np.abs(np.diff(e, axis=0)).max(axis=1)  # (F-1,): frame f → f + 1, padded each side
+        spike = np.r_[False, (robust_z(speed) > z_threshold) & (speed > speed_floor), False]
+        at = bone == b
+        snapped[at] = spike[first[at]] | spike[last[at] + 1]  # the steps into and out of each run
+    found = zip(bone[snapped], first[snapped], last[snapped], step[snapped], strict=True)
+    return [Gap(names[b], int(f), int(z), 180.0 + float(s), "dropout") for b, f, z, s in found]
+
+
 def find(
     channels: Channels,
     *,
@@ -363,36 +430,42 @@ def find(
     still_deg: float = STILL_DEG,
     moving_deg: float = MOVING_DEG,
     window: int = WINDOW,
+    kinds=KINDS,
 ) -> list[Gap]:
-    """The suspicious frames of ``channels`` as gaps (``kind`` pop, flip or frozen; ``score`` larger: surer).
+    """The suspicious frames of ``channels`` as gaps (``kind`` pop, flip, frozen or dropout, or those of a
+    merged gap joined by ``+``; ``score`` larger: surer).
 
     ``skeleton``: the clip's skeleton (:mod:`io_asf_amc.asf`), for pops judged by the pose below the
     bone (:func:`_passed_down`) and the default ``near``.  ``near``: the neighbours of every bone
     (:func:`neighbours`), for frozen bones; default the skeleton's, else every other bone.  Bones without
-    rotation dofs are never reported.  ``window``: the longest stretch searched at once (:data:`WINDOW`).
+    rotation dofs are never reported.  ``window``: the longest stretch searched at once (:data:`WINDOW`;
+    dropouts: the whole clip).  ``kinds``: those searched for (of :data:`KINDS`).
     """
     F = channels.n_frames
+    unknown = set(kinds) - set(KINDS)
+    if unknown:
+        raise ValueError(f"unknown glitch kinds {sorted(unknown)}: expected some of {', '.join(KINDS)}")
+    gaps = _dropouts(channels, z_threshold, speed_floor_deg) if "dropout" in kinds else []
+    if F < 4 or not set(kinds) - {"dropout"}:
+        return _merge(gaps)
     if F > window:  # window by window, each searched whole by this function
         options = dict(
             skeleton=skeleton, near=near, z_threshold=z_threshold, acc_floor_deg=acc_floor_deg,
             speed_floor_deg=speed_floor_deg, merge=merge, residual_deg=residual_deg, flip_deg=flip_deg,
             flip_step_deg=flip_step_deg, flip_max=flip_max, frozen_min=frozen_min, still_deg=still_deg,
-            moving_deg=moving_deg, window=window,
+            moving_deg=moving_deg, window=window, kinds=[k for k in kinds if k != "dropout"],
         )  # fmt: skip
         overlap = min(OVERLAP, window // 4)
         half = overlap // 2
-        found = []
         for a in range(0, F - overlap, window - overlap):
             z = min(a + window, F)
             part = replace(channels, euler=channels.euler[a:z], translation=channels.translation[a:z])
             own = (a + half if a else 0, z - half if z < F else F)  # the frames whose gaps it reports
-            found += [replace(g, first=g.first + a, last=g.last + a) for g in find(part, **options)
-                      if own[0] <= g.first + a < own[1]]  # fmt: skip
-        return _merge(found)
+            gaps += [replace(g, first=g.first + a, last=g.last + a) for g in find(part, **options)
+                     if own[0] <= g.first + a < own[1]]  # fmt: skip
+        return _merge(gaps)
     names = channels.names
     B = channels.n_bones
-    if F < 4:
-        return []
     rotating = channels.dof_mask.any(axis=1)
     quats = channels.quaternions()
     omega = angular_velocity(quats)
@@ -401,18 +474,13 @@ def find(
         near = [[c for c in n if c != b] for b, n in enumerate(near)]
     near = [[c for c in n if rotating[c]] for n in near]
     below = _Below(skeleton, channels, quats) if skeleton is not None else None
-    gaps = _pops(
-        names,
-        quats,
-        omega,
-        rotating,
-        z_threshold,
-        acc_floor_deg,
-        speed_floor_deg,
-        merge,
-        residual_deg,
-        below,
-    )
-    gaps += _flips(channels, omega, flip_deg, flip_step_deg, flip_max)
-    gaps += _frozen(channels, omega, rotating, near, frozen_min, still_deg, moving_deg)
+    if "pop" in kinds:
+        gaps += _pops(
+            names, quats, omega, rotating, z_threshold, acc_floor_deg, speed_floor_deg, merge, residual_deg,
+            below,
+        )  # fmt: skip
+    if "flip" in kinds:
+        gaps += _flips(channels, omega, flip_deg, flip_step_deg, flip_max)
+    if "frozen" in kinds:
+        gaps += _frozen(channels, omega, rotating, near, frozen_min, still_deg, moving_deg)
     return _merge(gaps)

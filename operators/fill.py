@@ -56,8 +56,8 @@ around them (in place, or into a new action)"""
 
 
 class ANIM_OT_mocap_find_glitches(bpy.types.Operator):
-    """Find the suspicious frames of the active armature's action (pops, flipped and frozen bones) and \
-select their keys per bone for review"""
+    """Find the suspicious frames of the active armature's action (pops, flipped and frozen bones, \
+dropouts to the rest pose) and select their keys per bone for review"""
 
     bl_idname = "anim.mocap_find_glitches"
     bl_label = "Find Glitches"

@@ -384,6 +384,61 @@ def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
     assert rows["false gaps"]["per_1000"] == pytest.approx(1000.0 * len(main) / ch.n_frames)
 
 
+def test_the_walks_right_foot_written_at_its_rest_pose_is_a_dropout(walk):
+    """07_05 writes ``rfoot 0 0`` and ``rtoes 0`` on AMC frames 1-7 while the leg moves, then the foot
+    jumps 21°: dropouts, surer than any pop of the walk, the same searched window by window.  Its knees,
+    exactly 0 on single frames as they straighten (the frames around them at 0 too), are not."""
+    skeleton, ch = walk
+    found = glitches.find(ch, skeleton=skeleton)
+    drops = [(g.bone, g.first, g.last, g.kind) for g in found if "dropout" in g.kind]
+    assert drops == [("rfoot", 0, 6, "dropout"), ("rtoes", 0, 6, "dropout")]
+    pops = [g.score for g in found if "pop" in g.kind]
+    assert pops and min(g.score for g in found if "dropout" in g.kind) > max(pops)
+    assert glitches.find(ch, skeleton=skeleton, window=300) == found
+    knees = [ch.index("ltibia"), ch.index("rtibia")]
+    assert (ch.euler[:, knees, 0] == 0.0).sum() >= 2
+    assert not [g for g in found if g.bone in ("ltibia", "rtibia")]
+
+
+def _dropped(ch, bone, first, last):
+    """``ch`` with ``bone``'s dofs 0 on frames ``first..last``, checked to be off 0 around them."""
+    b = ch.index(bone)
+    assert np.abs(ch.euler[[first - 1, last + 1], b]).max(axis=1).min() > 1.0, (bone, first, last)
+    out = ch.copy()
+    out.euler[first : last + 1, b] = 0.0
+    return out
+
+
+def test_dropouts_injected_in_a_clip_are_found_on_their_frames():
+    """135_06 with bones set to their rest pose mid-clip: one frame, a few, a knee (0 is where it is
+    straight, its joint limit) from a bend, and a long run across a window's overlap: each is a dropout
+    on exactly its frames, window by window as on the whole clip; with the other kinds, one gap (the
+    snaps to and from the rest pose a pop, a frame next to it at most taken in)."""
+    skeleton, ch = _clip("135-martialArts.asf", "135_06-martialArts.amc")
+    b = ch.index("rtibia")
+    bent = int(np.flatnonzero(ch.euler[1000:1100, b, 0] > 40.0)[0]) + 1000 + 2
+    for bone, first, last in (("rfemur", 2000, 2000), ("lhumerus", 1500, 1503), ("rtibia", bent, bent + 2),
+                              ("lfemur", 800, 1300)):  # fmt: skip
+        bad = _dropped(ch, bone, first, last)
+        drops = glitches.find(bad, skeleton=skeleton, kinds=("dropout",))
+        assert [(g.bone, g.first, g.last, g.kind) for g in drops if g.bone == bone] == [
+            (bone, first, last, "dropout")
+        ]
+        for window in (glitches.WINDOW, 1000):
+            found = glitches.find(bad, skeleton=skeleton, window=window)
+            hits = [g for g in found if _found([g], bone, first, last)]
+            assert len(hits) == 1 and "dropout" in hits[0].kind and "frozen" not in hits[0].kind, hits
+            assert first - 1 <= hits[0].first <= first and last <= hits[0].last <= last + 1, hits
+
+
+def test_a_bone_at_its_rest_pose_all_through_the_clip_is_no_dropout():
+    skeleton, ch = _clip("09-run.asf", "09_06-run.amc")
+    still = ch.copy()
+    still.euler[:, ch.index("lhumerus")] = 0.0
+    assert not [g for g in glitches.find(still, skeleton=skeleton) if g.bone == "lhumerus"]
+    assert not glitches.find(still, skeleton=skeleton, kinds=("dropout",))
+
+
 def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(walk):
     skeleton, ch = walk
     near = glitches.neighbours(skeleton, ch.names)
@@ -465,12 +520,17 @@ def test_pops_next_to_a_punchs_locked_elbow_are_found():
 
 def test_a_knee_held_straight_once_in_a_clip_is_at_its_limit():
     """131_04's right knee straightens (0°, which it passes nowhere else in the clip) for 7 frames and
-    bends again at the speed it came in at: a joint limit, not frozen; the same knee frozen mid-bend is."""
+    bends again at the speed it came in at: a joint limit, not frozen, nor a dropout written exactly 0
+    there; the same knee frozen mid-bend is."""
     skeleton, ch = _clip("131-dance.asf", "131_04-dance.amc")
     b = ch.index("rtibia")
     assert np.all(np.abs(ch.euler[694:701, b, 0]) < 1e-6) and ch.euler[:694, b, 0].min() > 1.0
     assert glitches._at_limit(ch, b, 694, 700)
     assert not [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rtibia"]
+    clamped = ch.copy()
+    clamped.euler[694:701, b] = 0.0
+    assert min(ch.euler[693, b, 0], ch.euler[701, b, 0]) > 5.0  # off 0 around it, come at its usual speed
+    assert not [g for g in glitches.find(clamped, skeleton=skeleton) if g.bone == "rtibia"]
     frozen = ch.copy()
     frozen.euler[710:720, b] = ch.euler[709, b]
     hits = [g for g in glitches.find(frozen, skeleton=skeleton) if g.bone == "rtibia"]
@@ -479,13 +539,17 @@ def test_a_knee_held_straight_once_in_a_clip_is_at_its_limit():
 
 def test_a_bone_frozen_from_the_clips_first_frame_is_refilled_from_the_frame_after(walk):
     """07_05's right foot is at its rest pose (0°, 0°) on frames 0-6 while the leg moves, then jumps 21°:
-    the gap takes in frame 0 (nothing before it shows the held value is a capture), and the fill holds
-    the first frame after it instead of easing out of the rest pose."""
+    a dropout, and a freeze when dropouts are not searched for; the freeze takes in frame 0 (nothing
+    before it shows the held value is a capture), and the fill holds the first frame after it instead of
+    easing out of the rest pose."""
     skeleton, ch = walk
     b = ch.index("rfoot")
     assert np.all(ch.euler[:7, b] == 0.0) and np.abs(ch.euler[7, b]).max() > 20.0
+    no_dropouts = glitches.find(ch, skeleton=skeleton, kinds=("pop", "flip", "frozen"))
+    frozen = [g for g in no_dropouts if g.bone == "rfoot"]
+    assert [(g.first, g.last, g.kind) for g in frozen] == [(0, 6, "frozen")]
     hits = [g for g in glitches.find(ch, skeleton=skeleton) if g.bone == "rfoot"]
-    assert [(g.first, g.last, g.kind) for g in hits] == [(0, 6, "frozen")]
+    assert [(g.first, g.last, g.kind) for g in hits] == [(0, 6, "dropout")]
     fixed = G.fill(ch, hits, "auto")
     q = fixed.rotations[:, b]
     err = np.degrees(rot.quat_angle(q[:7], ch.quaternions()[7:8, b]))
