@@ -9,9 +9,12 @@ limb), each filled by every method and by Blender (the clip imported with
 Euler bones, every F-curve thinned to the frames left, auto-clamped Bezier,
 evaluated by Blender: ``scene.baseline``); MPJPE (cm) on the gap frames.
 Then injected glitches (pops of 15–90° over 1–5 frames, Euler branch flips
-and frozen bones of 5–30 frames) and the gaps flagged on the clips as they
-are, and the time to fill 40 gaps × 40 frames of 135_06 at once.  Prints
-figures; nothing is asserted.  ``--quick``: 10 trials.
+and frozen bones of 5–30 frames, dropouts to the rest pose of 1–30 frames)
+and the gaps flagged on the clips as they are: all, those on the main bones
+and, of these, the false gaps (those the raw values do not show as a
+dropout: ``report.gap_bench.on_rest_pose``), and the time to fill 40 gaps ×
+40 frames of 135_06 at once.  Prints figures; nothing is asserted.
+``--quick``: 10 trials.
 """
 
 from __future__ import annotations
@@ -147,7 +150,8 @@ def main() -> None:
         print(gap_bench.markdown(g, ("clip", "kind", "trials", "found", "per_1000", "seconds")))
         print(
             "\n(per_1000: recall in % for injected kinds; flagged gaps per 1000 frames on the clip as it is:"
-            " all of them, and those on the main bones, counted as false: gap_bench.END_BONES)"
+            " all of them, those on the main bones (not gap_bench.END_BONES), and those of them counted as"
+            " false: all but the dropouts the raw values show, every dof exactly 0 off 0 next to it)"
         )
     channels = dict((name, ch) for name, _sk, ch in clips)["135_06-martialArts"]
     print("\n## 40 gaps × 40 frames (whole body) on 135_06 at once: seconds (best of 3)\n")

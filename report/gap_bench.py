@@ -162,13 +162,14 @@ def markdown(rows, columns=GAP_COLUMNS) -> str:
 
 # --- the glitch finder ------------------------------------------------------------------------
 
-KINDS = ("pop", "flip", "frozen")
+KINDS = ("pop", "flip", "frozen", "dropout")
 
 
 def inject(channels, kind: str, bone: int, first: int, n: int, rng):
     """A copy of ``channels`` with a glitch of ``kind`` on frames ``first .. first + n - 1`` of ``bone``:
     ``pop`` a rotation of 15–90° about a random axis in the span of the bone's dof axes, ``flip`` the
-    other Euler branch (3-dof bones), ``frozen`` the frame before held."""
+    other Euler branch (3-dof bones), ``frozen`` the frame before held, ``dropout`` every dof 0 (the rest
+    pose, as a capture writes a bone it lost)."""
     out = channels.copy()
     frames = slice(first, first + n)
     order = channels.orders[bone]
@@ -181,6 +182,8 @@ def inject(channels, kind: str, bone: int, first: int, n: int, rng):
         out.euler[frames, bone] = np.degrees(e)
     elif kind == "flip":
         out.euler[frames, bone] = np.degrees(other_branch(np.radians(channels.euler[frames, bone]), order))
+    elif kind == "dropout":
+        out.euler[frames, bone] = 0.0
     else:
         out.euler[frames, bone] = channels.euler[first - 1, bone]
     return out
@@ -188,12 +191,29 @@ def inject(channels, kind: str, bone: int, first: int, n: int, rng):
 
 #: The end bones that one or two CMU markers carry (hands, fingers, thumbs, wrists, toes): their markers
 #: really swap and drop out, so the finder's flags there on a clip as it is are mostly true glitches.  The
-#: flags on the other bones (the main bones, each tracked by several markers) are counted as false gaps:
-#: an upper bound, every one taken as false without looking.
+#: flags on the other bones (the main bones, each tracked by several markers) are counted as false gaps
+#: (an upper bound) unless the raw values show a dropout there (:func:`on_rest_pose`).
 END_BONES = (
     *("lhand", "rhand", "lfingers", "rfingers", "lthumb", "rthumb"),
     *("lwrist", "rwrist", "ltoes", "rtoes"),
 )
+#: A bone next to a dropout is off its rest pose by more than this (degrees, on one of its dofs).
+REST_OFF_DEG = 0.5
+
+
+def on_rest_pose(channels, gap) -> bool:
+    """Whether a flag is a dropout as the file wrote it, read off the raw values (``channels.euler``, not
+    the finder's judgement): the bone has dofs, all of them exactly 0.0 on every frame of the flag, and
+    one of them more than :data:`REST_OFF_DEG` off 0 on each frame next to it (those the clip has, one at
+    least).  A flag only partly on such frames, or on a part of a longer run at 0, is not (counted false:
+    its other frames are the finder's guess)."""
+    b = channels.index(gap.bone)
+    values = channels.euler[:, b][:, channels.dof_mask[b]]
+    next_to = [f for f in (gap.first - 1, gap.last + 1) if 0 <= f < len(values)]
+    if not values.shape[1] or not next_to:
+        return False
+    at_rest = bool(np.all(values[gap.first : gap.last + 1] == 0.0))
+    return at_rest and all(np.abs(values[f]).max() > REST_OFF_DEG for f in next_to)
 
 
 #: An injected glitch that moves the bone less than this (degrees) is no glitch (a freeze of a still bone).
@@ -210,8 +230,9 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
     """Per clip and glitch kind: recall of :func:`interp.glitches.find` on ``trials`` injected glitches
     (one per trial on a random bone that moves, away from what the finder flags on the clean clip; a glitch
     that moves the bone less than :data:`NO_OP_DEG` is skipped), and the gaps it flags on the clip as it
-    is (per 1000 frames): all of them (``clean clip``) and those on the main bones (``false gaps``, not on
-    :data:`END_BONES`)."""
+    is (per 1000 frames): all of them (``clean clip``), those on the main bones (``main-bone flags``, not
+    on :data:`END_BONES`) and those of them not a dropout in the raw values (``false gaps``,
+    :func:`on_rest_pose`)."""
     rows = []
     for name, skeleton, channels in clips:
         near = glitches.neighbours(skeleton, channels.names)
@@ -226,13 +247,16 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
         rows.append(dict(clip=name, kind="clean clip", trials=F, found=len(clean),
                          per_1000=1000.0 * len(clean) / F, seconds=seconds))  # fmt: skip
         main = [g for g in clean if g.bone not in END_BONES]
-        rows.append(dict(clip=name, kind="false gaps", trials=F, found=len(main),
-                         per_1000=1000.0 * len(main) / F, seconds=np.nan))  # fmt: skip
+        false = [g for g in main if not on_rest_pose(channels, g)]
+        for kind, flags in (("main-bone flags", main), ("false gaps", false)):
+            rows.append(dict(clip=name, kind=kind, trials=F, found=len(flags),
+                             per_1000=1000.0 * len(flags) / F, seconds=np.nan))  # fmt: skip
         for kind in KINDS:
             rng = np.random.default_rng([seed, KINDS.index(kind)])
             hits = done = 0
             for _ in range(trials):
-                n = int(rng.integers(1, 6)) if kind == "pop" else int(rng.integers(5, 31))
+                low, high = {"pop": (1, 6), "dropout": (1, 31)}.get(kind, (5, 31))
+                n = int(rng.integers(low, high))
                 pool = three if kind == "flip" else moving
                 bone = int(pool[rng.integers(len(pool))])
                 first = int(rng.integers(2, F - n - 2))

@@ -371,7 +371,10 @@ def test_the_glitch_finder_finds_injected_glitches(walk):
         assert err.max() < 8.0, (kind, err.max())
 
 
-def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
+def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_but_the_dropouts(walk):
+    """The walk's flags on the main bones: its right foot at the rest pose on frames 0-6 only (a main-bone
+    flag), shown a dropout by the raw values (no false gap); a flag partly on those frames, or on a part
+    of them, is not one."""
     from mocap_interp.report import gap_bench
 
     skeleton, ch = walk
@@ -379,9 +382,15 @@ def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_only(walk):
     clean = glitches.find(ch, skeleton=skeleton)
     main = [g for g in clean if g.bone not in gap_bench.END_BONES]
     assert len(main) < len(clean)  # the walk's flags are mostly on toes and hands
+    assert [(g.bone, g.first, g.last) for g in main] == [("rfoot", 0, 6)]
     assert rows["clean clip"]["found"] == len(clean)
-    assert rows["false gaps"]["found"] == len(main)
-    assert rows["false gaps"]["per_1000"] == pytest.approx(1000.0 * len(main) / ch.n_frames)
+    assert rows["main-bone flags"]["found"] == 1
+    assert rows["main-bone flags"]["per_1000"] == pytest.approx(1000.0 / ch.n_frames)
+    assert rows["false gaps"]["found"] == 0 and rows["false gaps"]["per_1000"] == 0.0
+    assert gap_bench.on_rest_pose(ch, G.Gap("rfoot", 0, 6))
+    for first, last in ((0, 7), (1, 6), (0, 5)):  # beyond the rest frames, or a part of them
+        assert not gap_bench.on_rest_pose(ch, G.Gap("rfoot", first, last)), (first, last)
+    assert not gap_bench.on_rest_pose(ch, G.Gap("lfemur", 100, 102))
 
 
 def test_the_walks_right_foot_written_at_its_rest_pose_is_a_dropout(walk):
