@@ -29,13 +29,15 @@ Four kinds, each measured against the clip itself:
   of the time (held on purpose) are never frozen.  A run from the clip's
   first frame takes that frame in: nothing before it shows the held value
   is a capture;
-* ``dropout``: frames (one or more) where a bone's dofs are all exactly 0
-  (its rest pose, as the capture writes a bone whose markers it lost) while
-  the frames next to them are off it by more than :data:`REST_DEG`; a bone
-  at 0 all through the clip is never one, nor one at 0 where 0 is its joint
-  limit (a knee held straight, :func:`_is_limit`) unless it snaps there or
-  back with a spike of its speed (the pops' test).  Searched on the whole
-  clip, however long (a run, its two neighbours, the bone's own values).
+* ``dropout``: frames (one or more) where a bone's dofs are all 0 (within
+  :data:`ZERO_DEG`: the file's exact 0, read back from Blender's curves
+  too), its rest pose as the capture writes a bone whose markers it lost,
+  while the frames next to them are off it by more than :data:`REST_DEG`;
+  a bone at 0 all through the clip is never one, nor one at 0 where 0 is
+  its joint limit (a knee held straight, :func:`_is_limit`) unless it snaps
+  there and back with spikes of its speed (the pops' test).  Searched on
+  the whole clip, however long (a run, its two neighbours, the bone's own
+  values).
 
 :func:`find` returns them as :class:`interp.gaps.Gap` with a score (larger:
 surer) and the kind, overlapping or touching gaps of a bone merged (kinds
@@ -87,6 +89,9 @@ FROZEN_LONG = 12
 LIMIT_DEG = 1e-6
 #: A step leaving a joint limit ends a freeze if it is this many times the bone's fastest step elsewhere.
 LIMIT_FAST = 1.3
+#: A dof within this of 0 (degrees) is at its rest pose: the file's 0, through Blender's curves and the
+#: bones' rest frames off it by rounding only (1e-14), far below an AMC's last digit (1e-6).
+ZERO_DEG = 1e-9
 #: A dropout's bone is off its rest pose by more than this (degrees, on one of its dofs) on the frames
 #: next to the run (it is written back to rest, not eased into it).
 REST_DEG = 0.5
@@ -373,19 +378,20 @@ def _frozen(channels: Channels, omega, rotating, near, frozen_min, still_deg, mo
 
 
 def _dropouts(channels: Channels, z_threshold: float, speed_floor: float) -> list[Gap]:
-    """The runs of frames where a bone's dofs are all exactly 0 while the frames next to them (those the
-    clip has, one at least) are more than :data:`REST_DEG` off 0.  Where 0 is the bone's joint limit
-    (:func:`_is_limit` of its values off 0), only if it snaps there or back: the step (the largest change
-    of one of its dofs) a spike of its speed, robust z-score above ``z_threshold`` and above
-    ``speed_floor`` (the pops' test).  Score: 180 (a pop's, an angle off its path, is at most that) plus
-    the largest dof's value next to the run (the step to the rest pose)."""
+    """The runs of frames where a bone's dofs are all 0 (:data:`ZERO_DEG`) while the frames next to them
+    (those the clip has, one at least) are more than :data:`REST_DEG` off 0.  Where 0 is the bone's
+    joint limit (:func:`_is_limit` of its values off 0), only if it snaps there and back: each step to
+    and from the run the clip has (the largest change of one of its dofs) a spike of its speed, robust
+    z-score above ``z_threshold`` and above ``speed_floor`` (the pops' test; a bone that eases to its
+    limit and leaves it at a leap is held there, a freeze).  Score: 180 (a pop's, an angle off its path,
+    is at most that) plus the largest dof's value next to the run (the step to the rest pose)."""
     F, names, dofs = channels.n_frames, channels.names, channels.dof_mask
     rotating = dofs.any(axis=1)
     rest = np.empty((F + 2, channels.n_bones), dtype=np.int8)  # padded with a frame not at rest each side
     rest[[0, -1]] = 0
     for a in range(0, F, WINDOW):  # a block's comparison at a time
         e = channels.euler[a : a + WINDOW]
-        rest[a + 1 : a + 1 + len(e)] = np.all((e == 0.0) | ~dofs, axis=-1) & rotating
+        rest[a + 1 : a + 1 + len(e)] = np.all((np.abs(e) <= ZERO_DEG) | ~dofs, axis=-1) & rotating
     edge = np.diff(rest, axis=0).T  # (B, F + 1): +1 where a run starts, -1 a frame after it ends
     del rest
     bone, first = np.nonzero(edge == 1)  # by bone, then frame: each start with its end
@@ -401,14 +407,14 @@ def _dropouts(channels: Channels, z_threshold: float, speed_floor: float) -> lis
     step = np.maximum(np.where(first > 0, before, 0.0), np.where(end < F, after, 0.0))
     bone, first, last, step = bone[keep], first[keep], end[keep] - 1, step[keep]
     snapped = np.ones(len(bone), dtype=bool)
-    for b in np.unique(bone):  # a bone at 0 at its joint limit: only the runs it snaps to or from
+    for b in np.unique(bone):  # a bone at 0 at its joint limit: only the runs it snaps to and from
         e = channels.euler[:, b][:, dofs[b]]
-        if not _is_limit(np.zeros(e.shape[1]), e[np.any(e != 0.0, axis=1)]):
+        if not _is_limit(np.zeros(e.shape[1]), e[np.any(np.abs(e) > ZERO_DEG, axis=1)]):
             continue
         speed = np.abs(np.diff(e, axis=0)).max(axis=1)  # (F-1,): frame f → f + 1, padded each side
-        spike = np.r_[False, (robust_z(speed) > z_threshold) & (speed > speed_floor), False]
+        spike = np.r_[True, (robust_z(speed) > z_threshold) & (speed > speed_floor), True]
         at = bone == b
-        snapped[at] = spike[first[at]] | spike[last[at] + 1]  # the steps into and out of each run
+        snapped[at] = spike[first[at]] & spike[last[at] + 1]  # the steps into and out of each run
     found = zip(bone[snapped], first[snapped], last[snapped], step[snapped], strict=True)
     return [Gap(names[b], int(f), int(z), 180.0 + float(s), "dropout") for b, f, z, s in found]
 

@@ -422,7 +422,7 @@ def test_panel_draws_fill_settings_and_summary(blender):
     labels = [kw.get("text", "") for name, _, kw in log if name == "label"]
     assert "lhand 10-14 (5): CUBIC_QUAT" in labels, labels
     assert obj.animation_data.action["mocap_fill_summary"] in labels
-    assert any(t.startswith("7 glitches (2 frozen, 5 pop) on ") for t in labels), labels
+    assert any(t.startswith("7 glitches (2 dropout, 5 pop) on ") for t in labels), labels
     ops = [args[0] for name, args, _ in log if name == "operator"]
     assert ops == ["anim.mocap_find_glitches", "anim.mocap_fill_gaps"]
     props = [args[1] for name, args, _ in log if name == "prop"]

@@ -395,8 +395,9 @@ def test_the_glitch_benchmark_counts_false_gaps_on_the_main_bones_but_the_dropou
 
 def test_the_walks_right_foot_written_at_its_rest_pose_is_a_dropout(walk):
     """07_05 writes ``rfoot 0 0`` and ``rtoes 0`` on AMC frames 1-7 while the leg moves, then the foot
-    jumps 21°: dropouts, surer than any pop of the walk, the same searched window by window.  Its knees,
-    exactly 0 on single frames as they straighten (the frames around them at 0 too), are not."""
+    jumps 21°: dropouts, surer than any pop of the walk, the same searched window by window or read back
+    with rounding (1e-22°).  Its knees, exactly 0 on single frames as they straighten (the frames around
+    them near 0 too), are not."""
     skeleton, ch = walk
     found = glitches.find(ch, skeleton=skeleton)
     drops = [(g.bone, g.first, g.last, g.kind) for g in found if "dropout" in g.kind]
@@ -404,6 +405,10 @@ def test_the_walks_right_foot_written_at_its_rest_pose_is_a_dropout(walk):
     pops = [g.score for g in found if "pop" in g.kind]
     assert pops and min(g.score for g in found if "dropout" in g.kind) > max(pops)
     assert glitches.find(ch, skeleton=skeleton, window=300) == found
+    read_back = ch.copy()  # as Blender's curves give the foot back through its rest frame
+    read_back.euler[:7, ch.index("rfoot")] = [4.5e-29, 0.0, 6.6e-22]
+    dropouts = [g for g in found if "dropout" in g.kind]
+    assert [g for g in glitches.find(read_back, skeleton=skeleton) if "dropout" in g.kind] == dropouts
     knees = [ch.index("ltibia"), ch.index("rtibia")]
     assert (ch.euler[:, knees, 0] == 0.0).sum() >= 2
     assert not [g for g in found if g.bone in ("ltibia", "rtibia")]
