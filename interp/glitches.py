@@ -411,7 +411,8 @@ def _dropouts(channels: Channels, z_threshold: float, speed_floor: float) -> lis
         e = channels.euler[:, b][:, dofs[b]]
         if not _is_limit(np.zeros(e.shape[1]), e[np.any(np.abs(e) > ZERO_DEG, axis=1)]):
             continue
-        speed = np.abs(np.diff(e, axis=0)).max(axis=1)  # (F-1,): frame f → f + 1, padded each side
+        speed = np.abs(np.diff(e, axis=0)).max(axis=1)  # (F-1,): frame f → f + 1
+        # at f: the step into frame f (none before the first frame, nor after the last: no test there)
         spike = np.r_[True, (robust_z(speed) > z_threshold) & (speed > speed_floor), True]
         at = bone == b
         snapped[at] = spike[first[at]] & spike[last[at] + 1]  # the steps into and out of each run

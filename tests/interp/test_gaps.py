@@ -451,6 +451,8 @@ def test_a_bone_at_its_rest_pose_all_through_the_clip_is_no_dropout():
     still.euler[:, ch.index("lhumerus")] = 0.0
     assert not [g for g in glitches.find(still, skeleton=skeleton) if g.bone == "lhumerus"]
     assert not glitches.find(still, skeleton=skeleton, kinds=("dropout",))
+    with pytest.raises(ValueError, match="unknown glitch kinds"):
+        glitches.find(still, kinds=("dropouts",))
 
 
 def test_a_bone_frozen_at_its_joint_limit_is_found_when_it_leaves_it_at_a_leap(walk):
