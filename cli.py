@@ -983,7 +983,7 @@ def run_fill(args) -> int:
     # freed memory not kept in the heap (no _keep_freed_memory): the glitch finder's windows and pattern
     # fill's stretches are freed while the clip's arrays stay, so kept blocks would add up
 
-    from mocap_interp.interp import gaps
+    from mocap_interp.interp import gaps, kinematics
     from mocap_interp.interp.channels import motion_template
     from mocap_interp.io_asf_amc.amc import write_amc
     from mocap_interp.io_asf_amc.files import atomic_write
@@ -1002,7 +1002,15 @@ def run_fill(args) -> int:
             bar.append(Progress(total, enabled=args.progress and total >= FILL_PROGRESS_MIN))
         bar[0].step()
 
-    result = gaps.fill(channels, found, args.method, full_3dof=three, in_place=True, progress=progress)
+    result = gaps.fill(
+        channels,
+        found,
+        args.method,
+        full_3dof=three,
+        in_place=True,
+        progress=progress,
+        chain=kinematics.chain(skeleton, channels.names),
+    )
     for f in result.filled:
         bones = "all bones" if len(f.bones) == channels.n_bones else ", ".join(f.bones)
         print(f"filled frames {f.first + 1}-{f.last + 1} of {bones}: {f.method.lower()}", file=sys.stderr)

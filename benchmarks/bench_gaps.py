@@ -153,10 +153,13 @@ def main() -> None:
             " all of them, those on the main bones (not gap_bench.END_BONES), and those of them counted as"
             " false: all but the dropouts the raw values show, every dof exactly 0 off 0 next to it)"
         )
-    channels = dict((name, ch) for name, _sk, ch in clips)["135_06-martialArts"]
+    from mocap_interp.interp.kinematics import chain
+
+    skeleton, channels = {name: (sk, ch) for name, sk, ch in clips}["135_06-martialArts"]
     print("\n## 40 gaps × 40 frames (whole body) on 135_06 at once: seconds (best of 3)\n")
+    body = chain(skeleton, channels.names)
     for m in methods:
-        print(f"- {m.lower()}: {gap_bench.fill_speed(channels, m):.3f} s")
+        print(f"- {m.lower()}: {gap_bench.fill_speed(channels, m, chain=body):.3f} s")
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..interp import euler as euler_angles
 from ..interp import gaps as gap_fill
-from ..interp import glitches, methods
+from ..interp import glitches, kinematics, methods
 from ..interp import rotations as rot
 from ..interp.channels import Channels
 from . import armature as asf_armature
@@ -440,7 +440,8 @@ def run(context, p: Plan) -> Outcome:
     """Fill, then key the gap frames in place or on a new action; returns the outcome."""
     start = time.perf_counter()
     try:
-        result = gap_fill.fill(p.c.channels, p.mask, p.method, full_3dof=True)
+        chain = None if p.c.joint is None else kinematics.chain(p.c.joint.skeleton, p.c.channels.names)
+        result = gap_fill.fill(p.c.channels, p.mask, p.method, full_3dof=True, chain=chain)
     except ValueError as exc:
         raise FillError(f"{p.c.action.name}: {exc}") from None
     writes = bone_values(p, result)

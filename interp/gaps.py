@@ -35,9 +35,9 @@ FILL_METHODS = (*METHODS, PATTERN, AUTO)
 #: length apart (the uniform schedule the method was designed for, the gap its middle segment);
 #: ``"mixed"`` (the C2 spline, at its frame times) the two frames next to the gap on each side, which
 #: carry the capture's velocity and acceleration into it, and two more a gap length and two out, which
-#: carry the trend at the gap's own scale; ``"choose"`` (the C2 spline) whichever of :data:`CHOICE`
-#: refills known frames of the clip best (:func:`choose_layout`: slow smooth moves such as a walk's
-#: favour ``"stride"``, fast ones ``"mixed"``).
+#: carry the trend at the gap's own scale; ``"half"`` keys half a gap length and one out; ``"choose"``
+#: (the C2 spline) whichever of :data:`CHOICE` refills known frames of the clip best (:func:`choose_layout`:
+#: slow smooth moves such as a walk's favour ``"half"``, fast ones ``"mixed"``).
 KEY_LAYOUT = {
     "LINEAR_EULER": "stride",
     "BEZIER_EULER": "stride",
@@ -49,8 +49,9 @@ KEY_LAYOUT = {
 }
 #: ``"choose"`` (:func:`choose_layout`): the layouts tried (the first by default), the probe gaps over the
 #: clip that judge them (at most, at least), the longest gap judged (longer ones keep the first layout: the
-#: probes misjudge them on the benchmark) and how much better another layout must do on the probes.
-CHOICE = ("mixed", "stride")
+#: probes misjudge them on the benchmark) and, without a chain (probes judged by rotation angles), how much
+#: better another layout must do on the probes.
+CHOICE = ("mixed", "half", "stride")
 PROBES, MIN_PROBES = 40, 16
 CHOICE_MAX = 30
 CHOICE_MARGIN = 0.8
@@ -225,9 +226,9 @@ def key_frames(
 
     ``known`` ``(F,)`` bool: the frames the bone (all the bones filled together) has.  ``"stride"``: the
     frames next to the gap and one gap length further out (keys of the uniform schedule with ``N`` the
-    gap's length); ``"mixed"``: the two frames next to the gap and those one and two gap lengths out on
-    each side; ``"dense"``: up to ``context`` (default :data:`DENSE_CONTEXT`) contiguous known frames on
-    each side.
+    gap's length); ``"half"``: those and the frames half a gap length out; ``"mixed"``: the two frames
+    next to the gap and those one and two gap lengths out on each side; ``"dense"``: up to ``context``
+    (default :data:`DENSE_CONTEXT`) contiguous known frames on each side.
     """
     n = len(known)
     context = DENSE_CONTEXT if context is None else context
@@ -235,6 +236,9 @@ def key_frames(
     if layout == "stride":
         step = last - first + 2
         cand = [before - step, before, after, after + step]
+    elif layout == "half":
+        step = last - first + 2
+        cand = [before - step, before - step // 2, before, after, after + step // 2, after + step]
     elif layout == "mixed":
         step = last - first + 2
         cand = [
@@ -272,15 +276,19 @@ def _spline(method_id: str, keys, values, frames, space):
     return curve(keys, values, SPHERE if space is SPHERE else EUCLID)(held)
 
 
-def choose_layout(rotations, known, length: int, bones, method_id: str = "CUBIC_QUAT") -> int:
+def choose_layout(
+    channels: Channels, known, length: int, bones, method_id: str = "CUBIC_QUAT", *, chain=None, dof_mask=None
+) -> int:
     """The index in :data:`CHOICE` of the layout whose ``method_id`` curve best refills probe gaps of
     ``length`` frames of ``bones`` spread over the clip (up to :data:`PROBES`, on frames all the bones
-    know): per bone the sum of its rotation angles off the capture against the first layout's, the median
-    over the bones; another layout than the first only where it is clearly better (:data:`CHOICE_MARGIN`)
-    and on :data:`MIN_PROBES` probes at least, for gaps up to :data:`CHOICE_MAX` frames.
-    ``rotations(frames, bones)`` the clip's rotations ``(n, len(bones), 4)`` at those frames (only the
-    probes' are asked for: a long clip's rotations are never all made), ``known`` ``(F,)`` the frames the
-    bones have."""
+    know; ``known`` ``(F,)`` the frames the bones have), for gaps up to :data:`CHOICE_MAX` frames.
+
+    With a ``chain`` (:class:`interp.kinematics.Chain`) a probe is filled as :func:`fill` fills (its
+    curves on world rotations) and scored by its joints' positions, what a fill is judged by: the layout
+    with the smallest error wins.  Without one (an armature whose rest pose is unknown) the score is,
+    per bone, the sum of its rotation angles off the capture against the first layout's, the median over
+    the bones; another layout than the first only where it is clearly better (:data:`CHOICE_MARGIN`).
+    Either way on :data:`MIN_PROBES` probes at least, else the first layout."""
     L, F = length, len(known)
     if L > CHOICE_MAX:
         return 0
@@ -289,20 +297,39 @@ def choose_layout(rotations, known, length: int, bones, method_id: str = "CUBIC_
     probes = starts[clear[starts + L] - clear[starts] == 0]  # never a gap: it is not known
     if len(probes) < MIN_PROBES:
         return 0
+    clip = _Clip(channels, np.zeros((F, channels.n_bones), dtype=bool), channels.dof_mask if dof_mask is None
+                 else dof_mask, in_place=True, chain=chain)  # fmt: skip
+    frames = probes[:, None] + np.arange(L)  # (P, L)
+    truth = clip.key_quats(frames.ravel(), list(range(channels.n_bones))).reshape(len(probes), L, -1, 4)
     errors = np.zeros((len(CHOICE), len(bones)))
+    fk = np.zeros(len(CHOICE))
+    if chain is not None:
+        want = chain.positions(chain.world(truth), channels.translation[frames])
     for i, layout in enumerate(CHOICE):
-        for s in probes:
+        together: dict[tuple, list] = {}  # the probes whose keys lie alike around them
+        for j, s in enumerate(probes):
             held = known.copy()
             held[s : s + L] = False
-            keys = key_frames(held, s, s + L - 1, layout)
-            if len(keys) == 0:
-                errors[i] = np.inf
-                break
-            frames = np.arange(s, s + L)
-            curve = _spline(method_id, keys, rotations(keys, bones), frames, SPHERE)
-            errors[i] += rot.quat_angle(curve, rotations(frames, bones)).sum(axis=0)
+            together.setdefault(tuple(key_frames(held, s, s + L - 1, layout) - s), []).append(j)
+        offsets, js = max(together.items(), key=lambda item: len(item[1]))  # one curve: the most probes'
+        if len(js) < MIN_PROBES or not offsets:
+            errors[i] = fk[i] = np.inf
+            continue
+        q, _euler, t = _curves(clip, method_id, probes[js], L, bones, np.array(offsets))
+        filled = truth[js].copy()
+        filled[:, :, bones] = q
+        if chain is not None:
+            translation = channels.translation[frames[js]] if t is None else t
+            got = chain.positions(chain.world(filled), translation)
+            fk[i] = np.linalg.norm(got - want[js], axis=-1).mean()
+        else:
+            errors[i] = rot.quat_angle(q, truth[js][:, :, bones]).mean(axis=(0, 1))
+    if chain is not None:
+        return int(np.argmin(fk)) if np.isfinite(fk).any() else 0
     # the bones' median error ratio: the hands' and toes' large errors (their markers flip) do not outvote
     # the body's, and one layout for all the bones keeps their errors consistent along the chain
+    if not np.isfinite(errors[0]).all():
+        return 0
     ratio = np.median(errors / np.maximum(errors[0], 1e-12), axis=1)
     best = int(np.argmin(ratio))
     return best if ratio[best] < CHOICE_MARGIN else 0
@@ -316,8 +343,9 @@ class _Clip:
     result being built; the Euler angles of the filled rotations are decomposed at the end, all the gaps
     of a set of bones at once (:meth:`finish`)."""
 
-    def __init__(self, channels: Channels, mask, dof_mask, in_place: bool = False):
+    def __init__(self, channels: Channels, mask, dof_mask, in_place: bool = False, chain=None):
         self.source = channels
+        self.chain = chain
         self.mask = np.asarray(mask, dtype=bool)
         self.dof_mask = dof_mask
         # in place, the source's missing frames are overwritten: a fill reads the source's known frames only
@@ -337,6 +365,20 @@ class _Clip:
         if "quats" in self.__dict__:
             return self.quats[keys][:, bones]
         return euler_to_quats(self.source.euler[keys][:, bones], [self.source.orders[b] for b in bones])
+
+    def composable(self, bones, lo: int, hi: int) -> bool:
+        """Whether the world rotations of ``bones`` on frames ``lo..hi`` are known: a chain is given and
+        every ancestor of theirs that is not among them has those frames."""
+        if self.chain is None:
+            return False
+        inside, above = set(bones), set()
+        for b in bones:
+            p = self.chain.parents[b]
+            while p >= 0:
+                above.add(int(p))
+                p = self.chain.parents[p]
+        above -= inside
+        return not above or not self.mask[lo : hi + 1, sorted(above)].any()
 
     def around(self, first: int, last: int, reach: int) -> tuple[int, np.ndarray]:
         """The first frame and the source's rotations ``(n, B, 4)`` of the frames within ``reach`` of the
@@ -394,21 +436,74 @@ def _euler_of(clip: _Clip, quats, first: int, last: int, bones, dof_mask) -> np.
     return euler_angles.continuous(quats[::-1], orders, dof_mask, start=ends[0])[::-1]
 
 
-def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys):
-    """Fill the gap ``first..last`` of ``bones`` with ``method_id``'s curves through ``keys``; returns the
-    rotations ``(L, n, 4)`` (a quaternion method's, not yet put: :meth:`_Clip.put_quats`) or None (an
-    Euler method's, put)."""
+def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets):
+    """``method_id``'s curves on gaps of ``length`` frames of ``bones`` starting at ``starts`` ``(P,)``,
+    each through keys at ``start + offsets`` (one layout for all of them: :func:`choose_layout`'s probes
+    together), nothing written: the local rotations ``(P, L, n, 4)``, the Euler degrees ``(P, L, n, 3)``
+    of an Euler method (else None) and the root translation ``(P, L, 3)`` (None without the root).
+
+    A quaternion method's curves run on the bones' world rotations where the clip's chain composes them
+    (:meth:`_Clip.composable`): a joint's position follows its bones' world rotations, and the curves of
+    the bones of a limb or a body do not add their errors along it.  Each bone's local rotation is then
+    taken under its parent as filled, parents first, on its dofs (a 1- or 2-dof bone's nearest
+    rotation), so that a child makes up for its parent's projection."""
     ch = clip.source
-    frames = np.arange(first, last + 1)
-    method = METHODS[method_id]
+    starts, offsets = np.asarray(starts), np.asarray(offsets)
+    P, K, L = len(starts), len(offsets), length
+    keys = (starts[:, None] + offsets).ravel()  # (P·K,) probe by probe
+    frames = np.arange(L)
+
+    def curve(values, space):  # values (P·K, ...) → (P, L, ...): every gap's curve in one
+        v = values.reshape(P, K, -1).transpose(1, 0, 2).reshape((K, P) + values.shape[1:])
+        out = _spline(method_id, offsets, v, frames, space)
+        return np.moveaxis(out, 1, 0)
+
+    translation = None
     if clip.root is not None and clip.root in bones:
-        clip.translation[first : last + 1] = _spline(method_id, keys, ch.translation[keys], frames, None)
-    if method.rotation_space == "euler":
-        e = _spline(method_id, keys, ch.euler[keys][:, bones], frames, EUCLID)
-        clip.euler[first : last + 1, bones] = e
-        clip.parts.append((first, last, bones, euler_to_quats(e, [ch.orders[b] for b in bones])))
-        return None
-    return _spline(method_id, keys, clip.key_quats(keys, bones), frames, SPHERE)
+        translation = curve(ch.translation[keys], None)
+    if METHODS[method_id].rotation_space == "euler":
+        e = curve(ch.euler[keys][:, bones], EUCLID)
+        return euler_to_quats(e, [ch.orders[b] for b in bones]), e, translation
+    if not all(clip.composable(bones, int(s + offsets[0]), int(s + offsets[-1])) for s in starts):
+        return curve(clip.key_quats(keys, bones), SPHERE), None, translation
+    chain = clip.chain
+    inside = (starts[:, None] + frames).ravel()
+    both = clip.key_quats(np.concatenate((keys, inside)), list(range(ch.n_bones)))
+    world = chain.world(both)
+    q = curve(world[: P * K, bones], SPHERE)  # (P, L, n, 4)
+    world = world[P * K :].reshape(P, L, ch.n_bones, 4)  # the gap's frames: the bones above the gap's
+    out = np.empty_like(q)
+    for i, b in enumerate(bones):  # parents before children
+        p = chain.parents[b]
+        above = None if p < 0 else world[:, :, p]
+        local = chain.local(q[:, :, i], above, b)
+        if not clip.dof_mask[b].all():
+            order = ch.orders[b]
+            local = rot.euler_to_quat(rot.quat_to_euler(local, order, dof_mask=clip.dof_mask[b]), order)
+        out[:, :, i] = local
+        world[:, :, b] = chain.compose(local, above, b)
+    # sign-continuous along the gap, on the side of the key before it (a quaternion F-curve's neighbour)
+    out = rot.quat_continuous(out, axis=1)
+    before = both[: P * K].reshape(P, K, -1, 4)[:, max(int(np.sum(offsets < 0)) - 1, 0)][:, bones]
+    out *= np.where(np.sum(out[:, 0] * before, axis=-1) < 0.0, -1.0, 1.0)[:, None, :, None]
+    return out, None, translation
+
+
+def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys):
+    """Fill the gap ``first..last`` of ``bones`` with ``method_id``'s curves through ``keys``
+    (:func:`_curves`); returns the rotations ``(L, n, 4)`` (a quaternion method's, not yet put:
+    :meth:`_Clip.put_quats`) or None (an Euler method's, put)."""
+    q, e, translation = (
+        None if a is None else a[0]
+        for a in _curves(clip, method_id, [first], last - first + 1, bones, keys - first)
+    )
+    if translation is not None:
+        clip.translation[first : last + 1] = translation
+    if e is None:
+        return q
+    clip.euler[first : last + 1, bones] = e
+    clip.parts.append((first, last, bones, q))
+    return None
 
 
 def _groups(mask) -> dict[tuple[int, int], list[int]]:
@@ -429,6 +524,7 @@ def fill(
     pattern_options: dict | None = None,
     in_place: bool = False,
     progress=None,
+    chain=None,
 ) -> GapFill:
     """The clip with its gaps refilled by ``method`` (a registry id, ``PATTERN`` or ``AUTO``; any case).
 
@@ -439,6 +535,9 @@ def fill(
     ``pattern_options``: keyword arguments of :func:`interp.pattern.match`.  ``in_place``: the result's
     arrays are ``channels``' own, its missing frames overwritten (a caller that gives the source up: a
     long clip is not copied).  ``progress(done, total)``: called after each run of frames is filled.
+    ``chain`` (:func:`interp.kinematics.chain`, or an armature's): the quaternion methods' curves run
+    on world rotations and the C2 spline's keys are chosen by the joints' positions (:func:`_curves`,
+    :func:`choose_layout`); without it, on the local rotations.
     """
     from . import pattern as patterns
 
@@ -455,7 +554,7 @@ def fill(
     dof_mask = channels.dof_mask.copy()
     if full_3dof:
         dof_mask[dof_mask.sum(axis=1) > 1] = True
-    clip = _Clip(channels, mask, dof_mask, in_place)
+    clip = _Clip(channels, mask, dof_mask, in_place, chain)
     known_all = ~mask
     report = []
     layouts: dict[tuple, str] = {}
@@ -484,7 +583,9 @@ def fill(
             if layout == "choose":  # the probes depend on the gap's length and bones only
                 at = (length, tuple(bones), chosen)
                 if at not in layouts:
-                    layouts[at] = CHOICE[choose_layout(clip.key_quats, known, length, bones, chosen)]
+                    layouts[at] = CHOICE[
+                        choose_layout(channels, known, length, bones, chosen, chain=chain, dof_mask=dof_mask)
+                    ]
                 layout = layouts[at]
             keys = key_frames(known, first, last, layout)
             if len(keys) == 0:

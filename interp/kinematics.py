@@ -14,6 +14,8 @@ The root has ``C`` from ``orientation`` (in ``root.axis`` order) and sits at
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..io_asf_amc.skeleton import Skeleton
@@ -52,36 +54,73 @@ def forward_kinematics(
     return world_pose(skeleton, channels, rotations_q=rotations_q, translation=translation)[0]
 
 
+@dataclass(frozen=True)
+class Chain:
+    """A hierarchy to compose rotations on: ``parents`` ``(B,)`` (-1 for a root, parents before children),
+    each bone's joint frame ``frames`` ``(B, 4)`` (the quaternion of ``C``) and its rest offset
+    ``offsets`` ``(B, 3)`` (the vector its own rotation carries).  Built from an Acclaim skeleton by
+    :func:`chain`, or from any armature's rest pose (bone space: ``C`` the bone's rest orientation)."""
+
+    parents: np.ndarray
+    frames: np.ndarray
+    offsets: np.ndarray
+
+    def world(self, local) -> np.ndarray:
+        """World rotations ``(..., B, 4)`` of local rotations ``(..., B, 4)``:
+        ``W_b = W_parent · C_b L_b C_b⁻¹``, parents before children."""
+        world = np.empty(np.shape(local))
+        for b, p in enumerate(self.parents):
+            world[..., b, :] = self.compose(local[..., b, :], None if p < 0 else world[..., p, :], b)
+        return world
+
+    def local(self, world, parent_world, b: int) -> np.ndarray:
+        """Bone ``b``'s local rotation ``L = C⁻¹ (W_parent⁻¹ W) C`` for its world rotation ``world`` under
+        ``parent_world`` (None: a root)."""
+        mul, conj = rotations.quat_multiply, rotations.quat_conjugate
+        turn = world if parent_world is None else mul(conj(parent_world), world)
+        return mul(mul(conj(self.frames[b]), turn), self.frames[b])
+
+    def compose(self, local, parent_world, b: int) -> np.ndarray:
+        """Bone ``b``'s world rotation ``W_parent · C L C⁻¹`` (:meth:`local`'s inverse)."""
+        mul, conj = rotations.quat_multiply, rotations.quat_conjugate
+        turn = mul(mul(self.frames[b], local), conj(self.frames[b]))
+        return turn if parent_world is None else mul(parent_world, turn)
+
+    def positions(self, world, origin) -> np.ndarray:
+        """Joint positions ``(..., B, 3)``: a root at ``origin`` ``(..., 3)``, every other bone's end point
+        ``end_parent + W_b · offset_b``."""
+        mul, conj = rotations.quat_multiply, rotations.quat_conjugate
+        pure = np.concatenate((np.zeros((len(self.parents), 1)), self.offsets), axis=1)
+        pos = np.empty(world.shape[:-1] + (3,))
+        for b, p in enumerate(self.parents):
+            w = world[..., b, :]
+            pos[..., b, :] = origin if p < 0 else pos[..., p, :] + mul(mul(w, pure[b]), conj(w))[..., 1:]
+        return pos
+
+
+def chain(skeleton: Skeleton, names: list[str]) -> Chain:
+    """The :class:`Chain` of an Acclaim skeleton's bones ``names`` (``"root"`` first)."""
+    index = {name: b for b, name in enumerate(names)}
+    parents = np.array([-1 if n == "root" else index[skeleton.bones[n].parent] for n in names])
+    frames = rotations.matrix_to_quat(joint_frames(skeleton, names))
+    return Chain(parents, frames, rest_offsets(skeleton, names))
+
+
 def world_pose(
     skeleton: Skeleton, channels: Channels, *, rotations_q=None, translation=None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Joint positions ``(F, B, 3)`` (the root's position, then every bone's end point) and every bone's
-    world rotation ``(F, B, 4)`` (the root's and the joints' frames composed, parents before children).
+    world rotation ``(F, B, 4)`` (:meth:`Chain.world`, all frames at once).
 
     Local rotations come from ``channels`` (Euler) unless ``rotations_q``
     ``(F, B, 4)`` quaternions are given; likewise ``translation`` ``(F, 3)``.
-    ``W_b = W_parent · C_b L_b C_b⁻¹`` is composed as quaternions, all
-    frames at once, parents before children.
     """
-    names = channels.names
     quats = channels.quaternions() if rotations_q is None else np.asarray(rotations_q, dtype=np.float64)
     trans = channels.translation if translation is None else np.asarray(translation, dtype=np.float64)
-    mul, conj = rotations.quat_multiply, rotations.quat_conjugate
-    c = rotations.matrix_to_quat(joint_frames(skeleton, names))  # (B, 4)
-    local = mul(mul(c, quats), conj(c))  # C L C⁻¹, (F, B, 4)
-    offsets = np.concatenate((np.zeros((len(names), 1)), rest_offsets(skeleton, names)), axis=1)  # pure
-    index = {name: b for b, name in enumerate(names)}
-    world = np.empty(local.shape)
-    pos = np.empty(local.shape[:-1] + (3,))
-    for b, name in enumerate(names):  # parents before children
-        if name == "root":
-            world[:, b] = local[:, b]
-            pos[:, b] = np.asarray(skeleton.root.position, dtype=np.float64) + trans
-            continue
-        p = index[skeleton.bones[name].parent]
-        w = world[:, b] = mul(world[:, p], local[:, b])
-        pos[:, b] = pos[:, p] + mul(mul(w, offsets[b]), conj(w))[:, 1:]  # W · offset · W⁻¹
-    return pos, world
+    body = chain(skeleton, channels.names)
+    world = body.world(quats)
+    origin = np.asarray(skeleton.root.position, dtype=np.float64) + trans
+    return body.positions(world, origin), world
 
 
 def cm_per_unit(skeleton: Skeleton) -> float:

@@ -25,7 +25,7 @@ from ..interp import glitches
 from ..interp import rotations as rot
 from ..interp.euler import other_branch
 from ..interp.keyframes import explicit
-from ..interp.kinematics import cm_per_unit, forward_kinematics
+from ..interp.kinematics import chain, cm_per_unit, forward_kinematics
 
 LENGTHS = (5, 10, 20, 40, 80)
 #: The limbs of a one-limb trial (the bones a clip has of each).
@@ -62,6 +62,7 @@ class GapScorer:
 
     def __init__(self, skeleton, channels):
         self.skeleton, self.channels = skeleton, channels
+        self.chain = chain(skeleton, channels.names)
         self.truth_q = channels.quaternions()
         self.truth = forward_kinematics(skeleton, channels, rotations_q=self.truth_q)
         self.cm = cm_per_unit(skeleton)
@@ -107,7 +108,7 @@ def gap_rows(clips, method_ids, lengths=LENGTHS, *, trials: int = 100, seed: int
                 gaps = [G.Gap(channels.names[b], first, last) for b in bones]
                 for method in method_ids:
                     t = time.perf_counter()
-                    out = G.fill(channels, gaps, method)
+                    out = G.fill(channels, gaps, method, chain=scorer.chain)
                     seconds = time.perf_counter() - t
                     results.setdefault(method, []).append(
                         (*scorer.score(out.rotations, out.channels.translation, first, last), seconds)
@@ -278,15 +279,16 @@ def glitch_rows(clips, *, trials: int = 100, seed: int = 0, progress=None) -> li
     return rows
 
 
-def fill_speed(channels, method: str, *, n_gaps: int = 40, length: int = 40, repeat: int = 3) -> float:
+def fill_speed(channels, method: str, *, n_gaps: int = 40, length: int = 40, repeat: int = 3,
+               chain=None) -> float:  # fmt: skip
     """Seconds (best of ``repeat``) to fill ``n_gaps`` whole-body gaps of ``length`` frames at once, spread
-    evenly over the clip."""
+    evenly over the clip (``chain``: as :func:`interp.gaps.fill`)."""
     F = channels.n_frames
     step = (F - 4) // n_gaps
     gaps = [G.Gap(n, 2 + i * step, 2 + i * step + length - 1) for i in range(n_gaps) for n in channels.names]
     best = np.inf
     for _ in range(repeat):
         t = time.perf_counter()
-        G.fill(channels, gaps, method)
+        G.fill(channels, gaps, method, chain=chain)
         best = min(best, time.perf_counter() - t)
     return best

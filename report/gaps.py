@@ -16,6 +16,7 @@ import numpy as np
 
 from ..interp import gaps as G
 from ..interp.keyframes import explicit
+from ..interp.kinematics import chain
 from . import gap_bench
 from . import graphs as graph_data
 
@@ -70,7 +71,7 @@ def study(name, skeleton, channels, method_ids, lengths, *, trials: int, seed: i
     whole = [G.Gap(n, first, last) for n in channels.names]
     shown = [m for m in GRAPH_METHODS if m in method_ids] or list(method_ids[:1])
     for m in shown:
-        result = G.fill(channels, whole, m)
+        result = G.fill(channels, whole, m, chain=chain(skeleton, channels.names))
         fills[m], out.filled[m] = result.channels, result.filled
     out.graph = graph_data.gap_graph(name, channels, fills, first, last, joint, axis, labels=labels)
     if progress is not None:

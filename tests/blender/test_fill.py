@@ -17,7 +17,7 @@ from steps import PanelLayout, action_hash, blender_points, evaluated_pose, impo
 from mocap_interp.interp import gaps as G
 from mocap_interp.interp import glitches
 from mocap_interp.interp.channels import Channels
-from mocap_interp.interp.kinematics import cm_per_unit, forward_kinematics
+from mocap_interp.interp.kinematics import chain, cm_per_unit, forward_kinematics
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
 
@@ -67,7 +67,8 @@ def core_fill(asf, amc, bones, first, last, method="AUTO"):
     skeleton = read_asf(str(asf))
     ch = Channels.from_motion(skeleton, read_amc(str(amc), skeleton))
     gaps = [G.Gap(b, first - 1, last - 1) for b in bones]
-    result = G.fill(ch, gaps, method)
+    # as Fill Gaps on an ASF armature: world-rotation curves, a bone's three Euler slots
+    result = G.fill(ch, gaps, method, full_3dof=True, chain=chain(skeleton, ch.names))
     frames = np.arange(first - 1, last)
     truth = forward_kinematics(skeleton, ch)[frames]
     got = forward_kinematics(skeleton, result.channels, rotations_q=result.rotations)[frames]

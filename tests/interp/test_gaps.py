@@ -7,7 +7,7 @@ import pytest
 from conftest import MOCAP, need_shared
 
 from mocap_interp.interp import gaps as G
-from mocap_interp.interp import glitches, pattern
+from mocap_interp.interp import glitches, kinematics, pattern
 from mocap_interp.interp import rotations as rot
 from mocap_interp.interp.channels import Channels
 from mocap_interp.interp.kinematics import cm_per_unit, forward_kinematics
@@ -224,22 +224,53 @@ def _mpjpe(skeleton, ch, out, frames):
 
 def test_the_c2_spline_takes_the_layout_that_refills_the_clip_best(walk, monkeypatch):
     skeleton, ch = walk
+    chain = kinematics.chain(skeleton, ch.names)
     bones = list(range(len(ch.names)))
     known = np.ones(ch.n_frames, dtype=bool)
-    q = ch.quaternions()
-    rotations = lambda frames, bones: q[frames][:, bones]  # noqa: E731
-    # the walk's slow smooth moves: keys a gap length apart beat the mixed layout on its own frames
-    assert G.CHOICE[G.choose_layout(rotations, known, 10, bones)] == "stride"
-    assert G.choose_layout(rotations, known, 80, bones) == 0  # long gaps keep the first layout
-    errors = {}
-    for layout in ("choose", "mixed"):
+    assert G.choose_layout(ch, known, 80, bones, chain=chain) == 0  # long gaps keep the first layout
+    # gaps the probes never saw, scored by FK written here: the chosen layout is the best one of them
+    starts = range(43, 470, 37)
+
+    def mpjpe(layout, length):
         monkeypatch.setitem(G.KEY_LAYOUT, "CUBIC_QUAT", layout)
-        errors[layout] = np.mean([
-            _mpjpe(skeleton, ch, G.fill(ch, [G.Gap(n, f, f + 9) for n in ch.names], "cubic_quat"),
-                   slice(f, f + 10))
-            for f in range(40, 480, 37)
+        return np.mean([
+            _mpjpe(skeleton, ch, G.fill(ch, [G.Gap(n, f, f + length - 1) for n in ch.names], "cubic_quat",
+                                        chain=chain), slice(f, f + length))
+            for f in starts
         ])  # fmt: skip
-    assert errors["choose"] < 0.9 * errors["mixed"], errors
+
+    for length in (10, 20):
+        chosen = G.CHOICE[G.choose_layout(ch, known, length, bones, chain=chain)]
+        errors = {layout: mpjpe(layout, length) for layout in G.CHOICE}
+        assert errors[chosen] <= 1.05 * min(errors.values()), (length, chosen, errors)
+        assert errors[chosen] < 0.9 * max(errors.values()), (length, chosen, errors)
+    # without a chain (an armature whose rest pose is unknown) the probes judge rotation angles
+    assert G.CHOICE[G.choose_layout(ch, known, 10, bones)] in G.CHOICE
+
+
+def test_world_rotation_curves_beat_local_ones_on_the_walk(walk):
+    """The C2 spline on world rotations (a chain given) against the same on local rotations: lower MPJPE on
+    whole-body and one-limb gaps of 20 frames, and a 1-dof bone (the knee) stays on its dof."""
+    skeleton, ch = walk
+    chain = kinematics.chain(skeleton, ch.names)
+    limb = [ch.names.index(n) for n in ("lfemur", "ltibia", "lfoot", "ltoes")]
+    for bones in (list(range(len(ch.names))), limb):
+        e = {}
+        for name, c in (("local", None), ("world", chain)):
+            e[name] = np.mean([
+                _mpjpe(skeleton, ch, G.fill(ch, [G.Gap(ch.names[b], f, f + 19) for b in bones], "cubic_quat",
+                                            chain=c), slice(f, f + 20))
+                for f in range(30, 480, 41)
+            ])  # fmt: skip
+        assert e["world"] < 0.9 * e["local"], (bones, e)
+    out = G.fill(ch, [G.Gap(ch.names[b], 200, 219) for b in limb], "cubic_quat", chain=chain)
+    knee = ch.names.index("ltibia")
+    assert ch.dof_mask[knee].sum() == 1
+    axis = ch.dof_mask[knee]
+    e = rot.quat_to_euler(out.rotations[200:220, knee], ch.orders[knee])
+    assert np.abs(e[:, ~axis]).max() < 1e-9  # on the knee's one dof
+    assert np.array_equal(out.channels.euler[:200], ch.euler[:200])
+    assert np.array_equal(out.channels.euler[220:], ch.euler[220:])
 
 
 def test_whole_body_and_limb_gaps_on_the_walk(walk):

@@ -18,6 +18,7 @@ from test_report import read_png
 
 from mocap_interp.interp import gaps as G
 from mocap_interp.interp.channels import Channels
+from mocap_interp.interp.kinematics import chain
 from mocap_interp.io_asf_amc.amc import read_amc
 from mocap_interp.io_asf_amc.asf import read_asf
 from mocap_interp.report import gap_bench
@@ -149,10 +150,11 @@ def test_gap_graph_is_the_fill(clip):
     assert gap_study.graph_gap(channels.n_frames) == (FIRST, LAST)
     one = gap_study.study(CLIP, skeleton, channels, FILL, LENGTHS, trials=1, seed=SEED)
     whole = [G.Gap(n, FIRST, LAST) for n in channels.names]
-    expected = {m: G.fill(channels, whole, m).channels for m in ("CUBIC_QUAT", "AUTO")}
+    body = chain(skeleton, channels.names)
+    expected = {m: G.fill(channels, whole, m, chain=body).channels for m in ("CUBIC_QUAT", "AUTO")}
     check_graph(one.graph, channels, expected)
     assert [f.method for f in one.filled["AUTO"]] == [
-        f.method for f in G.fill(channels, whole, "AUTO").filled
+        f.method for f in G.fill(channels, whole, "AUTO", chain=body).filled
     ]
 
 
@@ -187,6 +189,9 @@ def test_gap_section_with_blender(blender, tmp_path, clip):
     check_numbers(out, expected, {**LABELS, "blender_fcurve": "Blender's refill (F-curves)"})
     assert "Blender's refill (dashed)" in (out / "report.md").read_text()
     whole = [G.Gap(n, FIRST, LAST) for n in channels.names]
-    fills = {m: G.fill(channels, whole, m).channels for m in ("CUBIC_QUAT", "AUTO")}
+    fills = {
+        m: G.fill(channels, whole, m, chain=chain(skeleton, channels.names)).channels
+        for m in ("CUBIC_QUAT", "AUTO")
+    }
     check_graph(one.graph, channels, {"BLENDER_FCURVE": blender_refill, **fills})
     assert len(bpy.data.objects) == 0 and len(bpy.data.actions) == 0
