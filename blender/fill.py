@@ -90,6 +90,7 @@ class Clip:
     bones: list  # (B,) the pose bone of each channel (bone space: the root channel is "root")
     near: list  # (B,) the neighbours of each bone (interp.glitches.neighbours)
     joint: object = None  # fcurves.JointClip of an ASF armature, else None
+    chain: object = None  # interp.kinematics.Chain: the fill's world rotations (None: on local ones)
 
 
 def bone_channels(obj, tracks) -> tuple[Channels, list[str]]:
@@ -140,6 +141,21 @@ def _hierarchy(obj, bones) -> dict:
     return parents
 
 
+def _bone_chain(obj, bones, parents) -> kinematics.Chain | None:
+    """The armature's rest pose as a :class:`interp.kinematics.Chain` of the bone-space channels: a bone's
+    joint frame its rest orientation in the armature, its offset head to tail (a bone's head off its
+    parent's tail is left out: the offsets only weigh the probes of the C2 spline's layout).  None where a
+    channel comes before its parent's (the fill then runs on local rotations)."""
+    if any(p is not None and p > b for b, p in parents.items()):
+        return None
+    rest = [obj.data.bones[n] for n in bones]
+    return kinematics.Chain(
+        np.array([-1 if parents[b] is None else parents[b] for b in range(len(bones))]),
+        np.array([tuple(b.matrix_local.to_quaternion()) for b in rest], dtype=np.float64),
+        np.array([tuple(b.tail_local - b.head_local) for b in rest], dtype=np.float64),
+    )
+
+
 def read(context, *, what: str = "fill") -> Clip:
     """The active armature's action as a :class:`Clip`; :class:`FillError` for what cannot be read."""
     obj = context.active_object
@@ -169,6 +185,7 @@ def read(context, *, what: str = "fill") -> Clip:
         joint = fcurve_io.joint_clip(obj, tracks)
         channels, bones = joint.channels, list(joint.channels.names)
         near = glitches.neighbours(joint.skeleton, bones)
+        chain = kinematics.chain(joint.skeleton, bones)
     else:
         channels, bones = bone_channels(obj, tracks)
         parents = _hierarchy(obj, bones)
@@ -177,6 +194,7 @@ def read(context, *, what: str = "fill") -> Clip:
             for b, p in parents.items()
         })  # fmt: skip
         near = glitches.neighbours(skeleton, channels.names)
+        chain = _bone_chain(obj, bones, parents)
     times = {
         (fcurve_io.fcurve_path(bone, prop), i): t
         for (bone, prop), group in curves.items()
@@ -191,7 +209,7 @@ def read(context, *, what: str = "fill") -> Clip:
             continue
         for path in t.paths:
             known[:, b] &= np.isin(f32, times[path])
-    return Clip(obj, action, curves, frames, tracks, channels, known, bones, near, joint)
+    return Clip(obj, action, curves, frames, tracks, channels, known, bones, near, joint, chain)
 
 
 # --- Find Glitches --------------------------------------------------------------------------
@@ -440,8 +458,7 @@ def run(context, p: Plan) -> Outcome:
     """Fill, then key the gap frames in place or on a new action; returns the outcome."""
     start = time.perf_counter()
     try:
-        chain = None if p.c.joint is None else kinematics.chain(p.c.joint.skeleton, p.c.channels.names)
-        result = gap_fill.fill(p.c.channels, p.mask, p.method, full_3dof=True, chain=chain)
+        result = gap_fill.fill(p.c.channels, p.mask, p.method, full_3dof=True, chain=p.c.chain)
     except ValueError as exc:
         raise FillError(f"{p.c.action.name}: {exc}") from None
     writes = bone_values(p, result)

@@ -298,6 +298,19 @@ def test_bvh_import_bone_space(blender, tmp_path, rotate_mode):
     names = pose_names(obj)
     frames = np.r_[FIRST : LAST + 1, 300:310]
     truth = blender_points(bpy, obj, names, frames)
+    # the fill's world rotations (its chain of the rest pose) turn each bone as Blender poses it
+    c = ext.sub("blender.fill").read(bpy.context)
+    at = frames - int(c.frames[0])
+    world = c.chain.world(c.channels.quaternions()[at])
+    ends = c.chain.positions(world, np.zeros((len(at), 3)))
+    has_parent = [b for b in range(len(c.bones)) if c.chain.parents[b] >= 0]
+    got = (ends[:, has_parent] - ends[:, c.chain.parents[has_parent]]) @ np.array(obj.matrix_world)[:3, :3].T
+    index = {n: i for i, n in enumerate(names)}
+    want = np.stack(
+        [truth[:, len(names) + index[c.bones[b]]] - truth[:, index[c.bones[b]]] for b in has_parent], 1
+    )
+    cosine = np.sum(got * want, axis=-1) / np.linalg.norm(got, axis=-1) / np.linalg.norm(want, axis=-1)
+    assert np.degrees(np.arccos(np.clip(cosine, -1, 1))).max() < 0.01
     before = all_keys(ext, action)
     delete_keys(ext, action, GAP_BONES, FIRST, LAST)
     delete_keys(ext, action, ("root",), 300, 309)
