@@ -55,6 +55,8 @@ CHOICE = ("mixed", "half", "stride")
 PROBES, MIN_PROBES = 40, 16
 CHOICE_MAX = 30
 CHOICE_MARGIN = 0.8
+#: Gaps alike filled in one curve at most (:func:`_curves_of`).
+BATCH = 256
 #: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
 DENSE_CONTEXT = 6
 #: ``AUTO``: the spline it uses, the shortest gap it tries pattern fill on, and the weight of an accepted
@@ -315,7 +317,7 @@ def choose_layout(
         if len(js) < MIN_PROBES or not offsets:
             errors[i] = fk[i] = np.inf
             continue
-        q, _euler, t = _curves(clip, method_id, probes[js], L, bones, np.array(offsets))
+        q, _euler, t = _curves(clip, method_id, probes[js], L, bones, np.array(offsets), chain is not None)
         filled = truth[js].copy()
         filled[:, :, bones] = q
         if chain is not None:
@@ -436,16 +438,17 @@ def _euler_of(clip: _Clip, quats, first: int, last: int, bones, dof_mask) -> np.
     return euler_angles.continuous(quats[::-1], orders, dof_mask, start=ends[0])[::-1]
 
 
-def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets):
+def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets, world: bool):
     """``method_id``'s curves on gaps of ``length`` frames of ``bones`` starting at ``starts`` ``(P,)``,
     each through keys at ``start + offsets`` (one layout for all of them: :func:`choose_layout`'s probes
     together), nothing written: the local rotations ``(P, L, n, 4)``, the Euler degrees ``(P, L, n, 3)``
     of an Euler method (else None) and the root translation ``(P, L, 3)`` (None without the root).
 
-    A quaternion method's curves run on the bones' world rotations where the clip's chain composes them
-    (:meth:`_Clip.composable`): a joint's position follows its bones' world rotations, and the curves of
-    the bones of a limb or a body do not add their errors along it.  Each bone's local rotation is then
-    taken under its parent as filled, parents first, on its dofs (a 1- or 2-dof bone's nearest
+    ``world``: a quaternion method's curves run on the bones' world rotations (the clip's chain composes
+    them: :meth:`_Clip.composable`), else on their local rotations.  A joint's position follows its
+    bones' world rotations, so the curves of the bones of a limb or a body do not add their errors along
+    it.  Each bone's local rotation is then taken under its parent as filled, parents first, on its dofs
+    (a 1- or 2-dof bone's nearest
     rotation), so that a child makes up for its parent's projection."""
     ch = clip.source
     starts, offsets = np.asarray(starts), np.asarray(offsets)
@@ -464,7 +467,7 @@ def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets):
     if METHODS[method_id].rotation_space == "euler":
         e = curve(ch.euler[keys][:, bones], EUCLID)
         return euler_to_quats(e, [ch.orders[b] for b in bones]), e, translation
-    if not all(clip.composable(bones, int(s + offsets[0]), int(s + offsets[-1])) for s in starts):
+    if not world:
         return curve(clip.key_quats(keys, bones), SPHERE), None, translation
     chain = clip.chain
     inside = (starts[:, None] + frames).ravel()
@@ -489,14 +492,11 @@ def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets):
     return out, None, translation
 
 
-def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys):
-    """Fill the gap ``first..last`` of ``bones`` with ``method_id``'s curves through ``keys``
-    (:func:`_curves`); returns the rotations ``(L, n, 4)`` (a quaternion method's, not yet put:
+def _put_curve(clip: _Clip, first: int, last: int, bones, curve):
+    """Write a gap's curve (:func:`_curves`' arrays of one gap): its root translation, an Euler method's
+    angles; returns the rotations ``(L, n, 4)`` of a quaternion method (not yet put:
     :meth:`_Clip.put_quats`) or None (an Euler method's, put)."""
-    q, e, translation = (
-        None if a is None else a[0]
-        for a in _curves(clip, method_id, [first], last - first + 1, bones, keys - first)
-    )
+    q, e, translation = curve
     if translation is not None:
         clip.translation[first : last + 1] = translation
     if e is None:
@@ -504,6 +504,25 @@ def _fill_spline(clip: _Clip, method_id: str, first: int, last: int, bones, keys
     clip.euler[first : last + 1, bones] = e
     clip.parts.append((first, last, bones, q))
     return None
+
+
+def _curves_of(clip: _Clip, plans) -> dict[int, tuple]:
+    """The curves of the planned gaps ``(first, last, bones, method_id, keys)``, by plan index; gaps alike
+    (method, length, bones, keys around them, world or local) in one :func:`_curves` call."""
+    alike: dict[tuple, list[int]] = {}
+    for i, (first, last, bones, method_id, keys) in enumerate(plans):
+        world = clip.composable(bones, int(keys[0]), int(keys[-1]))
+        key = (method_id, last - first + 1, tuple(bones), tuple(keys - first), world)
+        alike.setdefault(key, []).append(i)
+    out = {}
+    for (method_id, length, bones, offsets, world), same in alike.items():
+        for at in range(0, len(same), BATCH):  # a batch's arrays only (a long clip's many glitches)
+            idx = same[at : at + BATCH]
+            starts = np.array([plans[i][0] for i in idx])
+            arrays = _curves(clip, method_id, starts, length, list(bones), np.array(offsets), world)
+            for j, i in enumerate(idx):
+                out[i] = tuple(None if a is None else a[j] for a in arrays)
+    return out
 
 
 def _groups(mask) -> dict[tuple[int, int], list[int]]:
@@ -559,10 +578,29 @@ def fill(
     report = []
     layouts: dict[tuple, str] = {}
     groups = _groups(mask)
-    for done, ((first, last), bones) in enumerate(groups.items(), 1):
+
+    def spline_keys(first: int, last: int, bones, known, spline: str):
+        layout = KEY_LAYOUT[spline]
+        if layout == "choose":  # the probes depend on the gap's length and bones only
+            at = (last - first + 1, tuple(bones), spline)
+            if at not in layouts:
+                choice = choose_layout(channels, known, at[0], bones, spline, chain=chain, dof_mask=dof_mask)
+                layouts[at] = CHOICE[choice]
+            layout = layouts[at]
+        keys = key_frames(known, first, last, layout)
+        if len(keys) == 0:
+            raise ValueError(f"frames {first}-{last}: nothing known to fill from")
+        return keys
+
+    spline = AUTO_SPLINE if method_id in (PATTERN, AUTO) else method_id
+    plans = []  # every gap's spline first (gaps alike in one curve; pattern fill's fallback), then each gap
+    for (first, last), bones in groups.items():
         known = known_all[:, bones].all(axis=1)
+        plans.append((first, last, bones, spline, spline_keys(first, last, bones, known, spline)))
+    curves = _curves_of(clip, plans)
+    for done, (first, last, bones, chosen, _keys) in enumerate(plans, 1):
         length = last - first + 1
-        chosen, found = method_id, None
+        found = None
         if method_id == PATTERN or (method_id == AUTO and length >= AUTO_PATTERN_MIN):
             # the search's stretch of the clip: sources start within ``search`` of the gap, with their
             # window on each side, up to the longest source length
@@ -575,22 +613,10 @@ def fill(
                 around, known_all[lo : lo + len(around)], first - lo, last - lo, bones, **options
             )
         use_pattern = found is not None and (method_id == PATTERN or found.accept)
-        if chosen in (PATTERN, AUTO):
-            chosen = AUTO_SPLINE
         q = None
         if method_id != PATTERN or not use_pattern:
-            layout = KEY_LAYOUT[chosen]
-            if layout == "choose":  # the probes depend on the gap's length and bones only
-                at = (length, tuple(bones), chosen)
-                if at not in layouts:
-                    layouts[at] = CHOICE[
-                        choose_layout(channels, known, length, bones, chosen, chain=chain, dof_mask=dof_mask)
-                    ]
-                layout = layouts[at]
-            keys = key_frames(known, first, last, layout)
-            if len(keys) == 0:
-                raise ValueError(f"frames {first}-{last}: nothing known to fill from")
-            q = _fill_spline(clip, chosen, first, last, bones, keys)
+            q = _put_curve(clip, first, last, bones, curves[done - 1])
+        del curves[done - 1]
         if use_pattern:
             p, t = patterns.apply(around, channels.translation[lo:], found, first - lo, last - lo, bones)
             chosen = PATTERN

@@ -68,9 +68,11 @@ class Chain:
     def world(self, local) -> np.ndarray:
         """World rotations ``(..., B, 4)`` of local rotations ``(..., B, 4)``:
         ``W_b = W_parent · C_b L_b C_b⁻¹``, parents before children."""
-        world = np.empty(np.shape(local))
-        for b, p in enumerate(self.parents):
-            world[..., b, :] = self.compose(local[..., b, :], None if p < 0 else world[..., p, :], b)
+        mul, conj = rotations.quat_multiply, rotations.quat_conjugate
+        world = mul(mul(self.frames, local), conj(self.frames))  # C L C⁻¹, every bone at once
+        for b, p in enumerate(self.parents):  # parents before children
+            if p >= 0:
+                world[..., b, :] = mul(world[..., p, :], world[..., b, :])
         return world
 
     def local(self, world, parent_world, b: int) -> np.ndarray:
