@@ -667,3 +667,22 @@ def test_a_motion_template_builds_the_same_motion(walk, force_3dof):
     assert all(np.array_equal(a.channels[n], b.channels[n]) for n in a.channels)
     assert np.array_equal(a.channels["lfemur"][:, a.dofs["lfemur"].index("l")], lengths[:, 0])
     assert (a.header, a.frame_rate, list(a.frame_numbers)) == (b.header, b.frame_rate, list(b.frame_numbers))
+
+
+def test_gaps_alike_filled_together_as_one_by_one(walk, monkeypatch):
+    """Gaps of the same bones and length are one curve call (:func:`interp.gaps._curves_of`): each comes
+    out as it does filled alone, with and without a chain, for quaternion and Euler methods (the C2
+    spline on one layout: its probes avoid every gap, so with more gaps they may choose another)."""
+    skeleton, ch = walk
+    monkeypatch.setitem(G.KEY_LAYOUT, "CUBIC_QUAT", "mixed")
+    chain = kinematics.chain(skeleton, ch.names)
+    limb = ["rhumerus", "rradius", "rwrist"]
+    starts = (60, 160, 260, 360)
+    for method in ("CUBIC_QUAT", "SLERP", "SQUAD", "BEZIER_EULER"):
+        for c in (None, chain):
+            together = G.fill(ch, [G.Gap(n, f, f + 14) for f in starts for n in limb], method, chain=c)
+            for f in starts:
+                alone = G.fill(ch, [G.Gap(n, f, f + 14) for n in limb], method, chain=c)
+                frames = slice(f, f + 15)
+                assert np.array_equal(together.channels.euler[frames], alone.channels.euler[frames])
+                assert np.array_equal(together.rotations[frames], alone.rotations[frames])
