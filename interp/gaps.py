@@ -474,22 +474,53 @@ def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets, wo
     both = clip.key_quats(np.concatenate((keys, inside)), list(range(ch.n_bones)))
     world = chain.world(both)
     q = curve(world[: P * K, bones], SPHERE)  # (P, L, n, 4)
-    world = world[P * K :].reshape(P, L, ch.n_bones, 4)  # the gap's frames: the bones above the gap's
-    out = np.empty_like(q)
+    above = world[P * K :].reshape(P, L, ch.n_bones, 4)  # the gap's frames: the bones above the gap's
+    before = both[: P * K].reshape(P, K, -1, 4)[:, max(int(np.sum(offsets < 0)) - 1, 0)][:, bones]
+    out = _locals(clip, q, above, bones, before)
+    return out, None, translation
+
+
+def _locals(clip: _Clip, world, above, bones, before) -> np.ndarray:
+    """The local rotations ``(..., L, n, 4)`` of ``bones`` whose world rotations a fill made (``world``),
+    each taken under its parent as filled, parents first, on its dofs (a 1- or 2-dof bone's nearest
+    rotation: a child makes up for its parent's projection); ``above`` ``(..., L, B, 4)``: the world
+    rotations of the bones above them (those filled are overwritten); sign-continuous along the gap, on
+    the side of ``before`` ``(..., n, 4)`` (the frame before it: a quaternion F-curve's neighbour)."""
+    chain, ch = clip.chain, clip.source
+    out = np.empty_like(world)
     for i, b in enumerate(bones):  # parents before children
         p = chain.parents[b]
-        above = None if p < 0 else world[:, :, p]
-        local = chain.local(q[:, :, i], above, b)
+        parent = None if p < 0 else above[..., p, :]
+        local = chain.local(world[..., i, :], parent, b)
         if not clip.dof_mask[b].all():
             order = ch.orders[b]
             local = rot.euler_to_quat(rot.quat_to_euler(local, order, dof_mask=clip.dof_mask[b]), order)
-        out[:, :, i] = local
-        world[:, :, b] = chain.compose(local, above, b)
-    # sign-continuous along the gap, on the side of the key before it (a quaternion F-curve's neighbour)
-    out = rot.quat_continuous(out, axis=1)
-    before = both[: P * K].reshape(P, K, -1, 4)[:, max(int(np.sum(offsets < 0)) - 1, 0)][:, bones]
-    out *= np.where(np.sum(out[:, 0] * before, axis=-1) < 0.0, -1.0, 1.0)[:, None, :, None]
-    return out, None, translation
+        out[..., i, :] = local
+        above[..., b, :] = chain.compose(local, parent, b)
+    out = rot.quat_continuous(out, axis=-3)
+    out *= np.where(np.sum(out[..., :1, :, :] * before[..., None, :, :], axis=-1) < 0.0, -1.0, 1.0)[..., None]
+    return out
+
+
+def _pattern(clip: _Clip, around, lo: int, found, first: int, last: int, bones):
+    """Pattern fill's rotations ``(L, n, 4)`` and root translation of the gap ``first..last``: the matched
+    stretches of ``around`` (the source's rotations from frame ``lo``) brought onto the gap
+    (:func:`interp.pattern.apply`), on the bones' world rotations where the clip's chain composes them on
+    the gap's frames and the sources' (as :func:`_curves`), else on their local rotations."""
+    from . import pattern as patterns
+
+    translation = clip.source.translation[lo:]
+    sources = found.sources or (found.source,)
+    lengths = found.lengths or (last - first + 1,) * len(sources)
+    spans = [(first - 3, last + 3)] + [
+        (lo + s - 3, lo + s + n + 3) for s, n in zip(sources, lengths, strict=True)
+    ]
+    if not all(clip.composable(bones, a, z) for a, z in spans):
+        return patterns.apply(around, translation, found, first - lo, last - lo, bones)
+    world = clip.chain.world(around)
+    q, t = patterns.apply(world, translation, found, first - lo, last - lo, bones)
+    above = world[first - lo : last - lo + 1].copy()
+    return _locals(clip, q, above, bones, around[max(first - lo - 1, 0), bones]), t
 
 
 def _put_curve(clip: _Clip, first: int, last: int, bones, curve):
@@ -618,7 +649,7 @@ def fill(
             q = _put_curve(clip, first, last, bones, curves[done - 1])
         del curves[done - 1]
         if use_pattern:
-            p, t = patterns.apply(around, channels.translation[lo:], found, first - lo, last - lo, bones)
+            p, t = _pattern(clip, around, lo, found, first, last, bones)
             chosen = PATTERN
             if method_id == AUTO:  # the two predictions averaged: their errors are largely independent
                 w = AUTO_BLEND
