@@ -505,8 +505,10 @@ def _locals(clip: _Clip, world, above, bones, before) -> np.ndarray:
 def _pattern(clip: _Clip, around, lo: int, found, first: int, last: int, bones):
     """Pattern fill's rotations ``(L, n, 4)`` and root translation of the gap ``first..last``: the matched
     stretches of ``around`` (the source's rotations from frame ``lo``) brought onto the gap
-    (:func:`interp.pattern.apply`), on the bones' world rotations where the clip's chain composes them on
-    the gap's frames and the sources' (as :func:`_curves`), else on their local rotations."""
+    (:func:`interp.pattern.apply`), on the bones' world rotations under the root's (the pose as the body
+    holds it, wherever it faces) where the clip's chain composes them on the gap's and the sources'
+    frames (the local rotations then taken as :func:`_curves` takes them), else on their local
+    rotations."""
     from . import pattern as patterns
 
     translation = clip.source.translation[lo:]
@@ -518,8 +520,18 @@ def _pattern(clip: _Clip, around, lo: int, found, first: int, last: int, bones):
     if not all(clip.composable(bones, a, z) for a, z in spans):
         return patterns.apply(around, translation, found, first - lo, last - lo, bones)
     world = clip.chain.world(around)
-    q, t = patterns.apply(world, translation, found, first - lo, last - lo, bones)
-    above = world[first - lo : last - lo + 1].copy()
+    roots = np.flatnonzero(clip.chain.parents < 0)
+    top = int(roots[0])
+    # every other bone's world rotation as the body holds it (under the root's): a source stretch where
+    # the body faces elsewhere brings its pose, not its heading
+    body = rot.quat_multiply(rot.quat_conjugate(world[:, top : top + 1]), world)
+    body[:, roots] = world[:, roots]
+    q, t = patterns.apply(body, translation, found, first - lo, last - lo, bones)
+    gap = slice(first - lo, last - lo + 1)
+    above = world[gap].copy()
+    root = q[:, bones.index(top)] if top in bones else above[:, top]
+    inside = [i for i, b in enumerate(bones) if b not in roots]
+    q[:, inside] = rot.quat_multiply(root[:, None], q[:, inside])
     return _locals(clip, q, above, bones, around[max(first - lo - 1, 0), bones]), t
 
 
