@@ -447,9 +447,7 @@ def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets, wo
     ``world``: a quaternion method's curves run on the bones' world rotations (the clip's chain composes
     them: :meth:`_Clip.composable`), else on their local rotations.  A joint's position follows its
     bones' world rotations, so the curves of the bones of a limb or a body do not add their errors along
-    it.  Each bone's local rotation is then taken under its parent as filled, parents first, on its dofs
-    (a 1- or 2-dof bone's nearest
-    rotation), so that a child makes up for its parent's projection."""
+    it.  Each bone's local rotation is then taken under its parent as filled (:func:`_locals`)."""
     ch = clip.source
     starts, offsets = np.asarray(starts), np.asarray(offsets)
     P, K, L = len(starts), len(offsets), length
@@ -469,12 +467,11 @@ def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets, wo
         return euler_to_quats(e, [ch.orders[b] for b in bones]), e, translation
     if not world:
         return curve(clip.key_quats(keys, bones), SPHERE), None, translation
-    chain = clip.chain
     inside = (starts[:, None] + frames).ravel()
     both = clip.key_quats(np.concatenate((keys, inside)), list(range(ch.n_bones)))
-    world = chain.world(both)
-    q = curve(world[: P * K, bones], SPHERE)  # (P, L, n, 4)
-    above = world[P * K :].reshape(P, L, ch.n_bones, 4)  # the gap's frames: the bones above the gap's
+    turned = clip.chain.world(both)
+    q = curve(turned[: P * K, bones], SPHERE)  # (P, L, n, 4)
+    above = turned[P * K :].reshape(P, L, ch.n_bones, 4)  # the gap's frames: the bones above the gap's
     before = both[: P * K].reshape(P, K, -1, 4)[:, max(int(np.sum(offsets < 0)) - 1, 0)][:, bones]
     out = _locals(clip, q, above, bones, before)
     return out, None, translation
