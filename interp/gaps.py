@@ -511,8 +511,9 @@ def _pattern(clip: _Clip, around, lo: int, found, first: int, last: int, bones):
     translation = clip.source.translation[lo:]
     sources = found.sources or (found.source,)
     lengths = found.lengths or (last - first + 1,) * len(sources)
-    spans = [(first - 3, last + 3)] + [
-        (lo + s - 3, lo + s + n + 3) for s, n in zip(sources, lengths, strict=True)
+    e = patterns.ENDS  # the frames apply reads around the gap and around each source stretch
+    spans = [(first - e, last + e)] + [
+        (lo + s - e, lo + s + n - 1 + e) for s, n in zip(sources, lengths, strict=True)
     ]
     if not all(clip.composable(bones, a, z) for a, z in spans):
         return patterns.apply(around, translation, found, first - lo, last - lo, bones)

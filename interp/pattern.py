@@ -44,6 +44,9 @@ FADE_DEG = 10.0
 #: Stretches averaged (the best ones at least a gap length apart and at most 1.5× + 0.5° the best's RMS
 #: cost, each brought onto the boundaries).
 TOP = 3
+#: Known frames on each side of a gap (and of a source stretch) that bring the stretch onto the gap
+#: (:func:`_ends`: the boundary value and a centred slope).
+ENDS = 3
 #: Source stretches start at most this many frames before or after the gap (100 s at 120 fps): a move
 #: repeats within a take, and the search's cost and memory per gap stay bounded on a long clip.
 SEARCH = 12000
@@ -202,8 +205,8 @@ def _onto(quats, translation, s: int, n_src: int, first: int, last: int, bones, 
     """The stretch of ``n_src`` frames from ``s`` time-scaled and brought onto the gap ``first..last``
     (:func:`_offset` with ``fade``)."""
     L = last - first + 1
-    target_frames = np.r_[first - 3 : first, last + 1 : last + 4]
-    source_frames = np.r_[s - 3 : s, s + n_src : s + n_src + 3]
+    target_frames = np.r_[first - ENDS : first, last + 1 : last + 1 + ENDS]
+    source_frames = np.r_[s - ENDS : s, s + n_src : s + n_src + ENDS]
     # the source time of each gap frame: boundary frames onto boundary frames
     at = s - 1 + np.arange(1, L + 1) * (n_src + 1) / (L + 1)
     lo = np.floor(at).astype(np.int64)
