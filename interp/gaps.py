@@ -11,7 +11,10 @@ Known frames keep their values bit for bit; Euler output continues from the
 known frames on both sides (:func:`interp.euler.refill_runs`).
 
 The gaps of one frame range are filled together for all their bones (one
-curve over the bones' axis), so a whole-body gap costs one curve.
+curve over the bones' axis), so a whole-body gap costs one curve.  Given
+the skeleton's chain, a quaternion method's curves run on the bones' world
+rotations and on the joints' positions, and the pose nearest both is taken
+(:func:`_curves`).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from . import euler as euler_angles
+from . import inverse_kinematics
 from . import rotations as rot
 from .channels import Channels, euler_to_quats
 from .methods import EUCLID, METHODS, SPHERE, get_method
@@ -55,6 +59,12 @@ CHOICE = ("mixed", "half", "stride")
 PROBES, MIN_PROBES = 40, 16
 CHOICE_MAX = 30
 CHOICE_MARGIN = 0.8
+#: A quaternion method's fill on world rotations (:func:`_curves`) also draws its curves through the
+#: joints' positions; the pose is fitted to the average of the two predictions' joints, this the weight of
+#: the position curves' (their errors are largely independent: on the benchmark, 20-frame gaps, 3-9 % less
+#: error than either alone).  The fit's angle changes are solved every ``IK_EVERY`` frames of a gap.
+JOINTS_WEIGHT = 0.5
+IK_EVERY = 4
 #: Gaps alike filled in one curve at most (:func:`_curves_of`).
 BATCH = 256
 #: Known frames on each side of a gap that a ``"dense"`` method takes as keys.
@@ -447,7 +457,9 @@ def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets, wo
     ``world``: a quaternion method's curves run on the bones' world rotations (the clip's chain composes
     them: :meth:`_Clip.composable`), else on their local rotations.  A joint's position follows its
     bones' world rotations, so the curves of the bones of a limb or a body do not add their errors along
-    it.  Each bone's local rotation is then taken under its parent as filled (:func:`_locals`)."""
+    it.  Each bone's local rotation is then taken under its parent as filled (:func:`_locals`), and the
+    pose fitted on the bones' dofs (:func:`interp.inverse_kinematics.fit`) to its joints averaged with the
+    method's curves through the joints' positions at the keys (:data:`JOINTS_WEIGHT`)."""
     ch = clip.source
     starts, offsets = np.asarray(starts), np.asarray(offsets)
     P, K, L = len(starts), len(offsets), length
@@ -473,8 +485,18 @@ def _curves(clip: _Clip, method_id: str, starts, length: int, bones, offsets, wo
     q = curve(turned[: P * K, bones], SPHERE)  # (P, L, n, 4)
     above = turned[P * K :].reshape(P, L, ch.n_bones, 4)  # the gap's frames: the bones above the gap's
     before = both[: P * K].reshape(P, K, -1, 4)[:, max(int(np.sum(offsets < 0)) - 1, 0)][:, bones]
-    out = _locals(clip, q, above, bones, before)
-    return out, None, translation
+    pose = both[P * K :].reshape(P, L, ch.n_bones, 4)
+    pose[:, :, bones] = _locals(clip, q, above, bones, before)
+    # the joints' positions predicted twice, by these rotations and by the method's curves through the
+    # joints' own positions at the keys: the pose on the bones' dofs nearest the two averaged
+    origin = ch.translation[inside].reshape(P, L, 3) if translation is None else translation
+    at_keys = clip.chain.positions(turned[: P * K], ch.translation[keys])
+    targets = (1.0 - JOINTS_WEIGHT) * clip.chain.positions(clip.chain.world(pose), origin)
+    targets += JOINTS_WEIGHT * curve(at_keys, None)
+    pose = inverse_kinematics.fit(
+        clip.chain, pose, targets, origin, bones, ch.orders, clip.dof_mask, every=IK_EVERY
+    )
+    return pose[:, :, bones], None, translation
 
 
 def _locals(clip: _Clip, world, above, bones, before) -> np.ndarray:

@@ -686,3 +686,37 @@ def test_gaps_alike_filled_together_as_one_by_one(walk, monkeypatch):
                 frames = slice(f, f + 15)
                 assert np.array_equal(together.channels.euler[frames], alone.channels.euler[frames])
                 assert np.array_equal(together.rotations[frames], alone.rotations[frames])
+
+
+def test_the_joints_position_curves_lower_the_world_fills_error(walk, monkeypatch):
+    """The world fill's pose fitted to the average of its joints and the joints' own position curves
+    (:data:`interp.gaps.JOINTS_WEIGHT`) against the rotation curves alone: lower MPJPE on whole-body and
+    one-limb gaps of 20 frames of the walk (FK written apart scores both), the known frames untouched."""
+    skeleton, ch = walk
+    chain = kinematics.chain(skeleton, ch.names)
+    limb = [ch.names.index(n) for n in ("rfemur", "rtibia", "rfoot", "rtoes")]
+    for bones in (list(range(len(ch.names))), limb):
+        e = {}
+        for weight in (0.0, G.JOINTS_WEIGHT):
+            monkeypatch.setattr(G, "JOINTS_WEIGHT", weight)
+            e[weight] = np.mean([
+                _mpjpe(skeleton, ch, G.fill(ch, [G.Gap(ch.names[b], f, f + 19) for b in bones], "cubic_quat",
+                                            chain=chain), slice(f, f + 20))
+                for f in range(30, 480, 41)
+            ])  # fmt: skip
+        assert e[G.JOINTS_WEIGHT] < 0.98 * e[0.0], (bones, e)
+
+
+def test_a_fill_never_reads_its_gaps_frames(walk):
+    """A bone's gap under bones that are known (the thigh of a glitch, the knee and foot kept): the fill of
+    frames holding garbage is the fill of the capture's own frames, bit for bit."""
+    skeleton, ch = walk
+    chain = kinematics.chain(skeleton, ch.names)
+    thigh = ch.names.index("rfemur")
+    bad = ch.copy()
+    bad.euler[70:73, thigh] += [0.0, 40.0, 25.0]
+    for method in ("CUBIC_QUAT", "SLERP", "AUTO"):
+        clean = G.fill(ch, [G.Gap("rfemur", 70, 72)], method, chain=chain)
+        fixed = G.fill(bad, [G.Gap("rfemur", 70, 72)], method, chain=chain)
+        assert np.array_equal(fixed.channels.euler, clean.channels.euler), method
+        assert np.array_equal(fixed.rotations[70:73], clean.rotations[70:73]), method
