@@ -454,11 +454,14 @@ def _euler_runs(bone_q, source_euler, rows, mode) -> np.ndarray:
     return out
 
 
-def run(context, p: Plan) -> Outcome:
-    """Fill, then key the gap frames in place or on a new action; returns the outcome."""
+def run(context, p: Plan, progress=None) -> Outcome:
+    """Fill, then key the gap frames in place or on a new action; returns the outcome.
+    ``progress(fraction)`` is called as the gaps are filled (each run of frames) and once keyed."""
     start = time.perf_counter()
+    step = progress or (lambda _f: None)
     try:
-        result = gap_fill.fill(p.c.channels, p.mask, p.method, full_3dof=True, chain=p.c.chain)
+        result = gap_fill.fill(p.c.channels, p.mask, p.method, full_3dof=True, chain=p.c.chain,
+                               progress=lambda done, total: step(0.9 * done / total))  # fmt: skip
     except ValueError as exc:
         raise FillError(f"{p.c.action.name}: {exc}") from None
     writes = bone_values(p, result)
@@ -486,4 +489,5 @@ def run(context, p: Plan) -> Outcome:
     summary = f"{n} gap{'s' if n != 1 else ''} filled ({n_frames} bone frames, {where})"
     action[SUMMARY_TAG] = summary
     action[GAPS_TAG] = lines
+    step(1.0)
     return Outcome(action, summary, lines, time.perf_counter() - start)

@@ -43,8 +43,14 @@ around them (in place, or into a new action)"""
 
     def execute(self, context):
         options = {name: getattr(self, name) for name in FillOptions.OPTIONS}
+        wm = context.window_manager
         try:
-            outcome = fill.run(context, fill.plan(context, **options))
+            p = fill.plan(context, **options)
+            wm.progress_begin(0, 100)
+            try:
+                outcome = fill.run(context, p, progress=lambda f: wm.progress_update(int(100 * f)))
+            finally:
+                wm.progress_end()
         except fill.FillError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

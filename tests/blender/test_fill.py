@@ -183,6 +183,13 @@ def test_selected_bones_over_a_range(blender):
         diff = np.flatnonzero(before[path][1] != after[path][1])
         assert diff.min() >= 49 and diff.max() <= 58, path
     assert list(action["mocap_fill_gaps"]) == ["rradius 50-59 (10): SLERP"]
+    # the progress the operator shows: rising with the gaps filled, done once keyed
+    fill = ext.sub("blender.fill")
+    delete_keys(ext, action, ("lhumerus", "lradius"), 100, 109)
+    delete_keys(ext, action, ("rfemur",), 300, 329)
+    seen = []
+    fill.run(bpy.context, fill.plan(bpy.context, source="MISSING", method="CUBIC_QUAT"), progress=seen.append)
+    assert len(seen) == 3 and seen == sorted(seen) and 0 < seen[0] < seen[1] < 1.0 == seen[-1], seen
 
 
 def compat_select(bpy, obj, names) -> None:
