@@ -61,8 +61,9 @@ CHOICE_MAX = 30
 CHOICE_MARGIN = 0.8
 #: A quaternion method's fill on world rotations (:func:`_curves`) also draws its curves through the
 #: joints' positions; the pose is fitted to the average of the two predictions' joints, this the weight of
-#: the position curves' (their errors are largely independent: on the benchmark, 20-frame gaps, 3-9 % less
-#: error than either alone).  The fit's angle changes are solved every ``IK_EVERY`` frames of a gap.
+#: the position curves' (their errors are largely independent: on the benchmark's 20-frame gaps 2-8 % less
+#: error than the rotation curves alone).  The fit's angle changes are solved every ``IK_EVERY`` frames of
+#: a gap (the changes are smooth along it).
 JOINTS_WEIGHT = 0.5
 IK_EVERY = 4
 #: Gaps alike filled in one curve at most (:func:`_curves_of`).
