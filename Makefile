@@ -92,7 +92,7 @@ report: $(STAMP)
 	@if [ -d $(MOCAP) ]; then files="$(addprefix $(MOCAP)/,$(REPORT_CLIPS))"; \
 	else echo "[report] $(MOCAP) is absent: the embedded sample only"; files="samples/sample.asf samples/sample.amc"; fi; \
 	start=$$(date +%s); $(BIN)/python cli.py report $$files -N 20 --reduce $(REDUCE_BUDGETS) \
-		--gaps $(GAP_LENGTHS) --gap-trials $(GAP_TRIALS) --out out/report \
+		--gaps-bench $(GAP_LENGTHS) --gap-trials $(GAP_TRIALS) --out out/report \
 		$(REPORT_ARGS) && \
 	echo "[report] $$(( $$(date +%s) - start )) s -> out/report/report.md"
 

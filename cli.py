@@ -3,17 +3,17 @@
     python cli.py interpolate ASF AMC --method bezier_slerp -N 40 -o out.amc [--mocapplayer]
         [--force-3dof | --project-dofs]
     python cli.py evaluate ASF AMC [ASF AMC ...] --methods all -N 5 10 20 40 [--csv FILE]
-        [--blender-baseline] [--gaps-bench 5 10 20 40 80 [--trials 100] [--seed 0]]
+        [--blender-baseline] [--gaps-bench 5 10 20 40 80 [--gap-trials 100] [--gap-seed 0]]
     python cli.py render --asf A.asf --amc M.amc -N 40 --methods bezier_slerp [slerp ...]
         --layout superimposed|side --out video.mp4 [--frames 600-800] [--resolution 1280x720]
         [--every 4] [--png DIR]
     python cli.py report ASF AMC [ASF AMC ...] -N 20 [--methods ...] [--ns 5 10 20 40 60]
         [--joint lfemur --axis x --frames 600-800] [--root-axis z --root-frames 200-500]
-        [--gaps 5 10 20 40 80 [--gap-trials 20] [--gap-seed 0]] [--no-blender-baseline] --out report/
+        [--gaps-bench 5 10 20 40 80 [--gap-trials 20] [--gap-seed 0]] [--no-blender-baseline] --out report/
     python cli.py reduce ASF AMC (--ratio 0.048 | --count K | --tolerance-cm 0.5 [--tolerance-kind max|mean]
         | --tolerance-deg D) [--mode poses|curves] [--handles aligned|free] -o out.amc [--keys-out keys.json]
     python cli.py study DIR_OR_GLOB [...] --methods all -N 5 10 20 40 [--reduce 0.025 0.048 0.091]
-        [--gaps-bench [--gap-lengths 5 10 20 40 80] [--gap-trials 20] [--seed 0]]
+        [--gaps-bench [5 10 20 40 80] [--gap-trials 20] [--gap-seed 0]]
         --out results/ [--workers K] [--scheduler local|tcp://HOST:PORT] [--asf A.asf] [--index FILE]
     python cli.py fill ASF AMC (--gaps BONE:FROM-TO[,...] | --glitches) [--method M|auto] -o out.amc
     blender -b --python cli.py -- SUBCOMMAND ...   (arguments after "--")
@@ -121,7 +121,7 @@ EXAMPLES = {
     "study": [
         "cli.py study cmu/subjects --methods all -N 5 10 20 40 --out results/",
         "cli.py study 'mocap/*.amc' --reduce 0.025 0.048 --workers 2 --out results/",
-        "cli.py study 'mocap/*.amc' --gaps-bench --gap-lengths 10 40 --gap-trials 10 --out results/",
+        "cli.py study 'mocap/*.amc' --gaps-bench 10 40 --gap-trials 10 --out results/",
     ],
 }
 
@@ -444,7 +444,12 @@ def add_evaluate(sub) -> None:
         "fraction; errors over every frame)",
     )  # fmt: skip
     p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
-    _add_gap_bench_options(p)
+    _add_gap_bench_options(
+        p, "instead of the uniform-N table: the Fill Gaps benchmark, seeded random gaps of these lengths "
+        "(half whole-body, half one limb), MPJPE on the gap frames per fill method (--methods: those of "
+        "fill); with --blender-baseline Blender's refill of the same frames", trials=100,
+        before=(("--trials", "gap_trials", None), ("--seed", "gap_seed", None)),
+    )  # fmt: skip
     p.set_defaults(func=run_evaluate)
 
 
@@ -476,8 +481,9 @@ def _sub_clip(channels, first: int, last: int):
 
 def run_evaluate(args) -> int:
     _keep_freed_memory()
-    if args.gaps_bench:
-        return run_gap_bench(args)
+    bench = _gap_bench(args)
+    if bench is not None:
+        return run_gap_bench(args, *bench)
     if len(args.files) % 2:
         raise UsageError("give ASF AMC pairs")
     method_ids = _methods_arg(args.methods)
@@ -711,14 +717,11 @@ def add_report(sub) -> None:
         help="key-reduction section at these fractions of keys kept, e.g. 0.025 0.048 0.091 (uniform keys, "
         "Reduce Keys POSES and CURVES, Blender's Decimate with the baseline)",
     )  # fmt: skip
-    p.add_argument(
-        "--gaps", nargs="+", type=int, default=[], metavar="LENGTH",
-        help="Fill Gaps section at these gap lengths (frames), e.g. 5 10 20 40 80: seeded random gaps per "
-        "clip (as evaluate --gaps-bench), MPJPE on the gap frames per fill method, Blender's refill with the "
-        "baseline, a graph of --joint --axis over a filled gap",
+    _add_gap_bench_options(
+        p, "a Fill Gaps section at these gap lengths (frames): seeded random gaps per clip (as evaluate "
+        "--gaps-bench), MPJPE on the gap frames per fill method, Blender's refill with the baseline, a graph "
+        "of --joint --axis over a filled gap", trials=20, before=(("--gaps", "gaps_bench", "+"),),
     )  # fmt: skip
-    p.add_argument("--gap-trials", type=int, default=20, help="gaps per length and clip (default: 20)")
-    p.add_argument("--gap-seed", type=int, default=0, help="the seed of the gaps (default: 0)")
     p.add_argument("--out", default="report", help="output folder (default: report/)")
     p.add_argument("--no-progress", dest="progress", action="store_false", help=NO_PROGRESS)
     p.set_defaults(func=run_report)
@@ -732,8 +735,8 @@ def run_report(args) -> int:
     if use_blender and not _bpy_available():
         raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
     _check_budgets(args.reduce)
-    if args.gaps and (args.gap_trials < 1 or min(args.gaps) < 1):
-        raise UsageError("--gaps: expected gap lengths and --gap-trials of at least 1")
+    bench = _gap_bench(args)
+    gap_lengths, gap_trials, gap_seed = bench or ((), 20, 0)
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {args.out}: is a file; expected a folder")
@@ -766,9 +769,9 @@ def run_report(args) -> int:
             root_frames=args.root_frames,
         ),
         argv=getattr(args, "argv", None),
-        gaps=args.gaps,
-        gap_trials=args.gap_trials,
-        gap_seed=args.gap_seed,
+        gaps=list(gap_lengths),
+        gap_trials=gap_trials,
+        gap_seed=gap_seed,
     )  # fmt: skip
     path = report.make_report(
         clips,
@@ -1029,19 +1032,46 @@ def run_fill(args) -> int:
     return 0
 
 
-def _add_gap_bench_options(p) -> None:
-    """``evaluate --gaps-bench``: the gap benchmark instead of the uniform-N table."""
-    p.add_argument(
-        "--gaps-bench", nargs="+", type=int, metavar="LENGTH", default=None,
-        help="instead of the uniform-N table: the Fill Gaps benchmark, seeded random gaps of these lengths "
-        "(half whole-body, half one limb), MPJPE on the gap frames per fill method (--methods: those of "
-        "fill); with --blender-baseline Blender's refill of the same frames",
-    )  # fmt: skip
-    p.add_argument("--trials", type=int, default=100, help="gaps per length for --gaps-bench (default: 100)")
-    p.add_argument("--seed", type=int, default=0, help="the seed of --gaps-bench (default: 0)")
+def _add_gap_bench_options(p, what: str, *, trials: int, before=()) -> None:
+    """The gap benchmark's options, spelt alike by evaluate, report and study: ``--gaps-bench [LENGTH
+    ...]`` (no lengths: :data:`report.gap_bench.LENGTHS`), ``--gap-trials``, ``--gap-seed``; ``before``:
+    ``(option, dest, nargs)`` of a command's earlier spellings, still read, not shown."""
+    p.add_argument("--gaps-bench", nargs="*", type=int, metavar="LENGTH", default=None,
+                   help=f"{what} (default lengths: 5 10 20 40 80)")  # fmt: skip
+    p.add_argument("--gap-trials", type=int, default=None, metavar="N",
+                   help=f"gaps per length and clip for --gaps-bench (default: {trials})")  # fmt: skip
+    p.add_argument("--gap-seed", type=int, default=None, metavar="SEED",
+                   help="the seed of --gaps-bench's gaps (default: 0)")  # fmt: skip
+    for option, dest, nargs in before:
+        p.add_argument(
+            option, dest=dest, type=int, nargs=nargs, default=argparse.SUPPRESS, help=argparse.SUPPRESS
+        )
+    p.set_defaults(gap_trials_default=trials)
 
 
-def run_gap_bench(args) -> int:
+def _gap_bench(args) -> tuple[tuple[int, ...], int, int] | None:
+    """``--gaps-bench``'s lengths, trials and seed (checked), or None without it."""
+    from mocap_interp.report.gap_bench import LENGTHS
+
+    options = (("--gap-trials", args.gap_trials), ("--gap-seed", args.gap_seed))
+    given = [o for o, v in options if v is not None]
+    if args.gaps_bench is None:
+        if given:
+            raise UsageError(f"{given[0]} goes with --gaps-bench")
+        return None
+    lengths = tuple(args.gaps_bench or LENGTHS)
+    trials = args.gap_trials_default if args.gap_trials is None else args.gap_trials
+    seed = 0 if args.gap_seed is None else args.gap_seed
+    if min(lengths) < 1:
+        raise UsageError(f"--gaps-bench {min(lengths)}: expected gap lengths of at least 1 frame")
+    if trials < 1:
+        raise UsageError(f"--gap-trials {trials}: expected at least 1 gap per length and clip")
+    if seed < 0:
+        raise UsageError(f"--gap-seed {seed}: expected a seed of 0 or more")
+    return lengths, trials, seed
+
+
+def run_gap_bench(args, lengths, trials: int, seed: int) -> int:
     """``evaluate --gaps-bench LENGTH ...`` (:func:`report.gap_bench.gap_rows`)."""
     from mocap_interp.arguments import method_ids
     from mocap_interp.io_asf_amc.files import atomic_write
@@ -1055,8 +1085,6 @@ def run_gap_bench(args) -> int:
         raise UsageError(str(exc)) from None
     if args.frames or args.reduce:
         raise UsageError("--gaps-bench runs on whole clips, without --frames or --reduce")
-    if args.trials < 1 or min(args.gaps_bench) < 1:
-        raise UsageError("--gaps-bench: expected gap lengths and --trials of at least 1")
     if args.csv:
         _output(args.csv, args.files)
     if args.blender_baseline and not _bpy_available():
@@ -1078,9 +1106,9 @@ def run_gap_bench(args) -> int:
                 opened[name] = BlenderClip(*files[name])
             return opened[name].interpolate(by_name[name], schedule)
 
-    progress = Progress(len(pairs) * len(args.gaps_bench) * args.trials, enabled=args.progress)
-    rows = gap_bench.gap_rows(clips, methods, args.gaps_bench, trials=args.trials, seed=args.seed,
-                              baseline=baseline, progress=progress)  # fmt: skip
+    progress = Progress(len(pairs) * len(lengths) * trials, enabled=args.progress)
+    rows = gap_bench.gap_rows(clips, methods, lengths, trials=trials, seed=seed, baseline=baseline,
+                              progress=progress)  # fmt: skip
     print(gap_bench.markdown(rows))
     if args.csv:
         import csv
@@ -1112,21 +1140,12 @@ def add_study(sub) -> None:
         "--reduce", nargs="+", type=float, default=[], metavar="RATIO",
         help="also key reduction (POSES and CURVES) at these budgets, e.g. 0.025 0.048 0.091 (≈ N 40 20 10)",
     )  # fmt: skip
-    p.add_argument(
-        "--gaps-bench", action="store_true",
-        help="also the gap benchmark per clip (as evaluate --gaps-bench, without Blender): seeded random "
-        "gaps, half whole-body, half one limb, refilled by the methods, pattern fill and auto; MPJPE on the "
-        "gap frames into gaps.csv, and study.md's Fill Gaps section (the mean over the clips)",
+    _add_gap_bench_options(
+        p, "also the gap benchmark per clip at these lengths (as evaluate --gaps-bench, without Blender): "
+        "seeded random gaps, half whole-body, half one limb, refilled by the methods, pattern fill and auto; "
+        "MPJPE on the gap frames into gaps.csv, and study.md's Fill Gaps section (the mean over the clips)",
+        trials=20, before=(("--gap-lengths", "gap_lengths", "+"), ("--seed", "gap_seed", None)),
     )  # fmt: skip
-    p.add_argument(
-        "--gap-lengths", nargs="+", type=int, default=None, metavar="LENGTH",
-        help="the gap lengths of --gaps-bench, in frames (default: 5 10 20 40 80)",
-    )  # fmt: skip
-    p.add_argument(
-        "--gap-trials", type=int, default=None, metavar="N",
-        help="gaps per length and clip for --gaps-bench (default: 20)",
-    )  # fmt: skip
-    p.add_argument("--seed", type=int, default=None, help="the seed of --gaps-bench's gaps (default: 0)")
     p.add_argument("--out", default="results", help="results folder (default: results/); rerun to resume")
     p.add_argument(
         "--workers", type=int, default=None,
@@ -1144,23 +1163,16 @@ def add_study(sub) -> None:
 
 def _gap_bench_options(args) -> dict:
     """``--gaps-bench``'s part of the study's options (checked): gap lengths, trials, seed."""
-    from mocap_interp.study.task import GAP_LENGTHS, GAP_TRIALS
-
-    given = [o for o, v in (("--gap-lengths", args.gap_lengths), ("--gap-trials", args.gap_trials),
-                            ("--seed", args.seed)) if v is not None]  # fmt: skip
-    if not args.gaps_bench:
-        if given:
-            raise UsageError(f"{given[0]} goes with --gaps-bench")
+    before = getattr(args, "gap_lengths", None)  # the lengths' earlier spelling, --gap-lengths
+    if before is not None:
+        if args.gaps_bench is None:
+            raise UsageError("--gap-lengths goes with --gaps-bench")
+        args.gaps_bench = args.gaps_bench or before
+    bench = _gap_bench(args)
+    if bench is None:
         return {}
-    lengths = tuple(args.gap_lengths or GAP_LENGTHS)
-    trials = GAP_TRIALS if args.gap_trials is None else args.gap_trials
-    if min(lengths) < 1:
-        raise UsageError(f"--gap-lengths {min(lengths)}: expected gap lengths of at least 1 frame")
-    if trials < 1:
-        raise UsageError(f"--gap-trials {trials}: expected at least 1 gap per length and clip")
-    if args.seed is not None and args.seed < 0:
-        raise UsageError(f"--seed {args.seed}: expected a seed of 0 or more")
-    return {"gaps": lengths, "gap_trials": trials, "gap_seed": args.seed or 0}
+    lengths, trials, seed = bench
+    return {"gaps": lengths, "gap_trials": trials, "gap_seed": seed}
 
 
 def run_study(args) -> int:

@@ -130,12 +130,18 @@ STUDY_REFUSALS = {
     "glob": (["{db}/nothing-*.amc"], r"nothing-\*\.amc: no \.amc file here$"),
     "asf as motion": (["{db}/09-run.asf"], r"09-run\.asf: is a skeleton \(\.asf\), not a motion"),
     "methods": (["{db}", "--methods", "nope"], r"^unknown method 'nope'; choose from: all, "),
-    "gap lengths 0": (["{db}", "--gaps-bench", "--gap-lengths", "5", "0"],
-                      r"^--gap-lengths 0: expected gap lengths of at least 1 frame$"),
+    "gap lengths 0": (["{db}", "--gaps-bench", "5", "0"],
+                      r"^--gaps-bench 0: expected gap lengths of at least 1 frame$"),
+    "gap lengths 0, the earlier spelling": (["{db}", "--gaps-bench", "--gap-lengths", "5", "0"],
+                                            r"^--gaps-bench 0: expected gap lengths of at least 1 frame$"),
     "gap trials 0": (["{db}", "--gaps-bench", "--gap-trials", "0"],
                      r"^--gap-trials 0: expected at least 1 gap per length and clip$"),
     "gap lengths alone": (["{db}", "--gap-lengths", "5"], r"^--gap-lengths goes with --gaps-bench$"),
-    "seed -1": (["{db}", "--gaps-bench", "--seed", "-1"], r"^--seed -1: expected a seed of 0 or more$"),
+    "gap trials alone": (["{db}", "--gap-trials", "3"], r"^--gap-trials goes with --gaps-bench$"),
+    "seed -1": (["{db}", "--gaps-bench", "--gap-seed", "-1"],
+                r"^--gap-seed -1: expected a seed of 0 or more$"),
+    "seed -1, the earlier spelling": (["{db}", "--gaps-bench", "--seed", "-1"],
+                                      r"^--gap-seed -1: expected a seed of 0 or more$"),
 }  # fmt: skip
 
 

@@ -40,7 +40,7 @@ def files():
 def report(out, *extra):
     asf, amc = files()
     args = ["report", asf, amc, "-N", 20, "--ns", 10, "--methods", *METHODS, "--out", out, "--no-progress"]
-    r = run_cli(*args, "--gaps", *LENGTHS, "--gap-trials", TRIALS, "--gap-seed", SEED, *extra)
+    r = run_cli(*args, "--gaps-bench", *LENGTHS, "--gap-trials", TRIALS, "--gap-seed", SEED, *extra)
     assert r.stdout.strip().endswith("report.md"), r.stdout + r.stderr
     return out
 
@@ -160,9 +160,15 @@ def test_gap_graph_is_the_fill(clip):
 
 def test_gap_arguments_are_checked(tmp_path):
     asf, amc = files()
-    for bad in (["--gaps", "0"], ["--gaps", "5", "--gap-trials", "0"]):
+    cases = {
+        ("--gaps-bench", "0"): "--gaps-bench 0: expected gap lengths of at least 1 frame",
+        ("--gaps", "0"): "--gaps-bench 0: expected gap lengths of at least 1 frame",  # the earlier spelling
+        ("--gaps-bench", "5", "--gap-trials", "0"): "--gap-trials 0: expected at least 1 gap per length",
+        ("--gap-trials", "5"): "--gap-trials goes with --gaps-bench",
+    }
+    for bad, message in cases.items():
         r = run_cli("report", asf, amc, *bad, "--out", tmp_path, "--no-progress", check=False)
-        assert r.returncode == 2 and "--gaps: expected gap lengths" in r.stderr, r.stderr
+        assert r.returncode == 2 and message in r.stderr, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "report.md").exists()
 
 

@@ -329,7 +329,7 @@ def test_gap_bench_rows_are_evaluate_gaps_bench_per_clip(tmp_path):
         shutil.copy(need_shared(MOCAP / asf), folder)
         shutil.copy(need_shared(MOCAP / amc), folder)
     out = tmp_path / "r"
-    bench = ["--gaps-bench", "--gap-lengths", 5, 30, "--gap-trials", 3, "--seed", 7]
+    bench = ["--gaps-bench", 5, 30, "--gap-trials", 3, "--gap-seed", 7]
     command = ["study", folder, "--methods", *METHODS, "-N", 10, *bench, "--out", out, "--no-progress"]
     r = cli(*command)
     assert "2 clip(s): 2 studied, 0 already done, 0 failed" in r.stderr
@@ -343,6 +343,7 @@ def test_gap_bench_rows_are_evaluate_gaps_bench_per_clip(tmp_path):
         assert all(np.isfinite(row[c]) for c in (*GAP_SCORES, "seconds")) and row["mpjpe_cm"] > 0
     reference = tmp_path / "evaluate.csv"
     pairs = [folder / name for clip in clips for name in clip]
+    # evaluate in its earlier spelling of --gap-trials and --gap-seed: the same gaps
     cli("evaluate", *pairs, "--methods", *methods, "--gaps-bench", 5, 30, "--trials", 3, "--seed", 7,
         "--csv", reference, "--no-progress")  # fmt: skip
     with open(reference, newline="") as f:
