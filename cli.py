@@ -736,7 +736,7 @@ def run_report(args) -> int:
         raise UsageError("--blender-baseline needs the bpy module (Blender as a Python module)")
     _check_budgets(args.reduce)
     bench = _gap_bench(args)
-    gap_lengths, gap_trials, gap_seed = bench or ((), 20, 0)
+    gap_lengths, gap_trials, gap_seed = bench or ((), args.gap_trials_default, 0)
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {args.out}: is a file; expected a folder")
