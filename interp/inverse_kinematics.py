@@ -46,13 +46,16 @@ class _Dofs:
     """The dofs of ``bones`` as angle columns ``(bone, slot)``, parents first, grouped by Euler order."""
 
     def __init__(self, bones, orders, dof_mask):
-        self.orders, self.mask = orders, np.asarray(dof_mask, dtype=bool)
-        pairs = [(int(b), a) for b in bones for a in rot.axes(orders[b]) if self.mask[b][a]]
+        mask = np.asarray(dof_mask, dtype=bool)
+        pairs = [(int(b), a) for b in bones for a in rot.axes(orders[b]) if mask[b][a]]
         self.bone = np.array([b for b, _a in pairs], dtype=np.int64)
         self.slot = np.array([a for _b, a in pairs], dtype=np.int64)
         self.groups: dict[str, list[int]] = {}
+        #: (order, dof pattern) → bones: the Euler decomposition takes one dof pattern at a time
+        self.kinds: dict[tuple, list[int]] = {}
         for b in dict.fromkeys(self.bone.tolist()):
             self.groups.setdefault(orders[b], []).append(b)
+            self.kinds.setdefault((orders[b], tuple(mask[b].tolist())), []).append(b)
         #: (order, slot) → the dof columns of that slot in the group and their bones' places in it
         self.columns = {
             (order, a): (np.flatnonzero(np.isin(self.bone, idx) & (self.slot == a)),
@@ -66,11 +69,7 @@ class _Dofs:
     def angles(self, q) -> np.ndarray:
         """The dofs' principal Euler angles ``(N, D)`` of local rotations ``(N, B, 4)``."""
         out = np.zeros(q.shape[:-1] + (3,))
-        kinds: dict[tuple, list[int]] = {}  # the decomposition takes one dof pattern at a time
-        for order, idx in self.groups.items():
-            for b in idx:
-                kinds.setdefault((order, tuple(self.mask[b].tolist())), []).append(b)
-        for (order, mask), idx in kinds.items():
+        for (order, mask), idx in self.kinds.items():
             out[:, idx] = rot.quat_to_euler(q[:, idx], order, dof_mask=mask)
         return out[:, self.bone, self.slot]
 
@@ -100,9 +99,10 @@ def fit(chain: Chain, local, targets, origin, bones, orders, dof_mask, *, every:
         return local.copy()
     targets = np.broadcast_to(np.asarray(targets, dtype=np.float64), shape[:-1] + (3,))
     origin = np.broadcast_to(np.asarray(origin, dtype=np.float64), shape[:-2] + (3,))
+    flat = local.reshape(-1, shape[-2], 4)
     L = shape[-3] if local.ndim >= 3 else 1
     at = np.unique(np.r_[0:L:every, L - 1]) if every > 1 else np.arange(L)
-    if every > 1 and len(at) < L:
+    if len(at) < L:  # solved on the frames ``at`` of each curve, interpolated between
         sampled = (Ellipsis, at, slice(None), slice(None))
         q = local[sampled].reshape(-1, shape[-2], 4)
         change = _change(chain, q, targets[sampled].reshape(len(q), -1, 3), origin[..., at, :].reshape(-1, 3),
@@ -110,14 +110,11 @@ def fit(chain: Chain, local, targets, origin, bones, orders, dof_mask, *, every:
         frames = np.arange(L)
         right = np.clip(np.searchsorted(at, frames, side="right"), 1, len(at) - 1)
         t = ((frames - at[right - 1]) / (at[right] - at[right - 1]))[:, None]
-        change = change[..., right - 1, :] * (1.0 - t) + change[..., right, :] * t
-        flat = local.reshape(-1, shape[-2], 4)
-        theta = dofs.angles(flat) + change.reshape(len(flat), -1)
-        return rot.quat_align(dofs.pose(flat, theta), flat).reshape(shape)
-    q = local.reshape(-1, shape[-2], 4)
-    targets, origin = targets.reshape(len(q), -1, 3), origin.reshape(-1, 3)
-    change = _change(chain, q, targets, origin, dofs, iterations, damping)
-    return rot.quat_align(dofs.pose(q, dofs.angles(q) + change), q).reshape(shape)
+        change = (change[..., right - 1, :] * (1.0 - t) + change[..., right, :] * t).reshape(len(flat), -1)
+    else:
+        change = _change(chain, flat, targets.reshape(len(flat), -1, 3), origin.reshape(-1, 3), dofs,
+                         iterations, damping)  # fmt: skip
+    return rot.quat_align(dofs.pose(flat, dofs.angles(flat) + change), flat).reshape(shape)
 
 
 def _change(chain: Chain, q, targets, origin, dofs: _Dofs, iterations: int, damping: float) -> np.ndarray:
